@@ -1,0 +1,227 @@
+"""Packings as the paper made them (Sec. III A): random disks/spheres fall under gravity
+into a rectangular container, come to rest, gravity is switched off and the packing is
+relaxed to a strain-free state.
+
+Protocol (:func:`make_packing`), all in reduced units (length d, stress E, density 1):
+
+1. Radii: diameters uniform in [1 - w, 1 + w] (w = ``polydispersity``, 0.1 in 2D), then
+   rescaled so that the mean diameter is exactly 1.
+2. Random sequential addition of non-overlapping grains in a tall box of the container's
+   width (initial packing fraction ``phi_start``).
+3. Velocity-Verlet fall under gravity g with a normal dashpot on every contact (restitution
+   ``restitution``) and a weak viscous drag, walls fixed, no top wall, until the kinetic
+   energy per grain is below ``ke_tol`` x m g d.
+4. Gravity off; FIRE relaxation of the elastic energy with the top open until no overlap
+   exceeds ``overlap_tol`` d: the strain-free packing.  The top wall is then placed on the
+   highest grain.
+
+The packing is a pure function of (parameters, seed): numpy's PCG64 generator seeded with
+``seed`` drives every random draw, and all kernels are deterministic.
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+from numba import njit
+
+from .integrate import MDState, VelocityVerlet
+from .minimize import FireParams, Problem, relax
+
+log = logging.getLogger(__name__)
+
+
+@dataclass
+class PackingParams:
+    dim: int = 2
+    n_grains: int = 300
+    width: tuple = (15.0,)          # container extent along the non-vertical axes [d]
+    polydispersity: float = 0.1     # half-width of the uniform diameter distribution [-]
+    phi_start: float = 0.35         # packing fraction of the random initial gas [-]
+    gravity: float = 1e-4           # [E / (rho d)]
+    restitution: float = 0.2        # normal restitution coefficient of the dashpot [-]
+    drag: float = 1e-3              # viscous drag rate [1/tau], tau = d sqrt(rho / E)
+    ke_tol: float = 1e-6            # stop when KE per grain < ke_tol * m g d
+    max_time: float = 1e5           # [tau]
+    overlap_tol: float = 1e-9       # strain-free: largest overlap left [d]
+    law: str = "paper2d"
+    Es: float = 0.5494505494505495  # E_* / E for nu = 0.3
+    seed: int = 0
+    block_steps: int = 500          # steps between rest checks / progress lines
+    dt_safety: float = 0.15         # dt = dt_safety * sqrt(m_min / k_max)
+
+
+@dataclass
+class Packing:
+    positions: np.ndarray
+    radii: np.ndarray
+    box_lo: np.ndarray
+    box_hi: np.ndarray
+    diagnostics: dict = field(default_factory=dict)
+
+    @property
+    def packing_fraction(self) -> float:
+        dim = self.positions.shape[1]
+        vol = np.pi * self.radii**2 if dim == 2 else 4.0 / 3.0 * np.pi * self.radii**3
+        return float(vol.sum() / np.prod(self.box_hi - self.box_lo))
+
+
+def draw_radii(n: int, polydispersity: float, rng) -> np.ndarray:
+    """Diameters uniform within +-polydispersity of the mean, mean diameter exactly 1."""
+    if not 0.0 <= polydispersity < 1.0:
+        raise ValueError(f"polydispersity must lie in [0, 1), got {polydispersity}")
+    d = rng.uniform(1.0 - polydispersity, 1.0 + polydispersity, n) if polydispersity else np.ones(n)
+    return 0.5 * d / d.mean()
+
+
+@njit(cache=True)
+def _rsa(rad, lo, hi, u, max_tries):
+    """Random sequential addition; u (max_tries, D) uniform draws in [0, 1)."""
+    n = rad.shape[0]
+    dim = lo.shape[0]
+    cell = 2.0 * rad.max()
+    ncell = np.empty(dim, dtype=np.int64)
+    for k in range(dim):
+        ncell[k] = max(1, int((hi[k] - lo[k]) / cell))
+    total = 1
+    for k in range(dim):
+        total *= ncell[k]
+    cap = 16
+    members = -np.ones((total, cap), dtype=np.int64)
+    count = np.zeros(total, dtype=np.int64)
+    pos = np.zeros((n, dim))
+    placed = 0
+    t = 0
+    ci = np.empty(dim, dtype=np.int64)
+    while placed < n and t < max_tries:
+        R = rad[placed]
+        x = np.empty(dim)
+        for k in range(dim):
+            x[k] = lo[k] + R + u[t, k] * (hi[k] - lo[k] - 2.0 * R)
+            ci[k] = min(int((x[k] - lo[k]) / cell), ncell[k] - 1)
+        t += 1
+        ok = True
+        for s in range(3 ** dim):
+            q = s
+            c = 0
+            stride = 1
+            inside = True
+            for k in range(dim):
+                ck = ci[k] + q % 3 - 1
+                q //= 3
+                if ck < 0 or ck >= ncell[k]:
+                    inside = False
+                    break
+                c += ck * stride
+                stride *= ncell[k]
+            if not inside:
+                continue
+            for m in range(count[c]):
+                j = members[c, m]
+                r2 = 0.0
+                for k in range(dim):
+                    r2 += (pos[j, k] - x[k]) ** 2
+                if r2 < (R + rad[j]) ** 2:
+                    ok = False
+                    break
+            if not ok:
+                break
+        if ok:
+            c = 0
+            stride = 1
+            for k in range(dim):
+                c += ci[k] * stride
+                stride *= ncell[k]
+            if count[c] < cap:
+                members[c, count[c]] = placed
+                count[c] += 1
+                pos[placed] = x
+                placed += 1
+    return pos, placed
+
+
+def random_gas(rad, width, phi, rng):
+    """Non-overlapping random positions in a box of the given width, height set by phi."""
+    dim = len(width) + 1
+    vol = np.pi * rad**2 if dim == 2 else 4.0 / 3.0 * np.pi * rad**3
+    height = vol.sum() / (phi * np.prod(width))
+    lo = np.zeros(dim)
+    hi = np.array(list(width) + [height], dtype=float)
+    tries = 200 * len(rad) + 1000
+    pos, placed = _rsa(rad, lo, hi, rng.random((tries, dim)), tries)
+    if placed < len(rad):
+        raise RuntimeError(f"random sequential addition placed only {placed} of {len(rad)} grains "
+                           f"at phi = {phi}: lower phi_start")
+    return pos, hi
+
+
+def make_packing(prm: PackingParams, progress=None) -> Packing:
+    """Deposit, come to rest, switch gravity off, relax strain-free (module doc)."""
+    from .contact import law_id
+
+    t0 = time.perf_counter()
+    rng = np.random.default_rng(prm.seed)
+    dim = prm.dim
+    if len(prm.width) != dim - 1:
+        raise ValueError(f"width needs {dim - 1} entries for a {dim}D packing, got {prm.width}")
+    law = law_id(prm.law, dim)
+    rad = draw_radii(prm.n_grains, prm.polydispersity, rng)
+    pos, top = random_gas(rad, prm.width, prm.phi_start, rng)
+    # container: side walls at 0 and width, floor at 0, no lid (far above the gas)
+    walls = np.ravel([[0.0, w] for w in prm.width] + [[0.0, 10.0 * top[-1] + 10.0]])
+    mass = np.pi * rad**2 if dim == 2 else 4.0 / 3.0 * np.pi * rad**3
+    k = 0.5 * np.pi * prm.Es if dim == 2 else 4.0 * prm.Es * np.sqrt(0.25 * 1e-2)
+    meff = 0.5 * mass.min()
+    lne = np.log(prm.restitution)
+    zeta = -lne / np.sqrt(np.pi**2 + lne**2)
+    gamma_n = 2.0 * zeta * np.sqrt(k / meff)
+    md = VelocityVerlet(rad, walls, law, prm.Es, gravity=prm.gravity, gamma=prm.drag,
+                        gamma_n=gamma_n, mass=mass)
+    s = MDState(pos.copy(), np.zeros_like(pos))
+    f = np.zeros_like(pos)
+    md.forces(s.x, f)
+    dt = md.stable_dt(prm.dt_safety)
+    ke_stop = prm.ke_tol * float(mass.mean()) * prm.gravity
+    ke = np.inf
+    while s.t < prm.max_time:
+        s, f, e = md.run(s, dt, prm.block_steps, f)
+        ke = 0.5 * float(np.sum(mass[:, None] * s.v**2)) / prm.n_grains
+        dt = min(dt, md.stable_dt(prm.dt_safety))
+        if progress:
+            progress(s, ke)
+        if ke < ke_stop:
+            break
+    settled = ke < ke_stop
+    log.info("deposition: t=%.1f tau, %d steps, KE/grain=%.3e (%s)", s.t, s.steps, ke,
+             "at rest" if settled else "max_time reached")
+    # gravity off: relax overlaps with the lid open
+    prob = Problem(ref=s.x, rad=rad, wall_ref=walls, law=law, Es=prm.Es, pressure=None, mass=mass)
+    from .contact import pair_force_energy
+
+    rmin = float(rad.min())
+    e_tol = pair_force_energy(law, 2.0 * rmin - prm.overlap_tol, rmin, rmin, prm.Es)[1]
+    res = relax(prob, tol_force=0.0, tol_stress=1.0, max_iter=500_000, log_every=0,
+                params=FireParams(), tol_energy=e_tol)
+    x = prob.ref + res.state.q[: rad.size * dim].reshape(-1, dim)
+    from .forces import contact_list, wall_contact_list
+
+    _, _, _, ov, _ = contact_list(x, rad, law, prm.Es)
+    top_y = float(np.max(x[:, -1] + rad))
+    lo = np.zeros(dim)
+    hi = np.array(list(prm.width) + [top_y])
+    _, _, _, wov = wall_contact_list(x, rad, lo, hi, law, prm.Es)
+    max_ov = float(max(ov.max(initial=0.0), wov.max(initial=0.0)))
+    diag = {
+        "deposition_time": s.t, "deposition_steps": s.steps, "deposition_dt": dt,
+        "kinetic_energy_per_grain_at_stop": ke, "settled": bool(settled),
+        "relax_iterations": res.iterations, "relax_reason": res.reason,
+        "max_overlap": max_ov, "n_overlaps": int((ov > prm.overlap_tol).sum()),
+        "wall_time": time.perf_counter() - t0, "gamma_n": gamma_n,
+    }
+    if max_ov > prm.overlap_tol:
+        log.warning("strain-free relaxation left a largest overlap of %.3e d > tolerance %.1e d",
+                    max_ov, prm.overlap_tol)
+    return Packing(x, rad, lo, hi, diag)

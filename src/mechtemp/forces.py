@@ -1,0 +1,210 @@
+"""Force and energy assembly: grain-grain contacts over the Verlet list, grain-wall contacts.
+
+Positions are split as ``x = ref + disp``: ``ref`` is a reference configuration quantised
+to multiples of 2^-40 d (see :func:`quantise`), so that ``ref[j] - ref[i]`` is exact and the
+separation of two grains carries the rounding error of the small displacement only.  This
+keeps overlaps of 1e-9 d resolvable in a box 150 d wide (the float64 floor of absolute
+positions would be ~1e-14 * 150 d per coordinate).
+
+Walls: the container is axis-aligned; wall ``2k`` is the plane x_k = lo[k] (inner normal +e_k),
+wall ``2k+1`` the plane x_k = hi[k] (inner normal -e_k).  Each wall position is likewise
+``wall_ref + wall_disp``.
+
+All kernels gather per grain (no scatter), so results are bit-identical for any thread count.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit, prange
+
+from .contact import pair_force_energy, pair_stiffness, wall_force_energy, wall_stiffness
+
+QUANTUM = 2.0 ** -40
+
+
+def quantise(x):
+    """Round to multiples of 2^-40 so that differences of values < 2^12 are exact in float64."""
+    return np.round(np.asarray(x, dtype=np.float64) / QUANTUM) * QUANTUM
+
+
+@njit(parallel=True, cache=True)
+def compute_forces(ref, disp, rad, offsets, neighbours, law, Es, wall_ref, wall_disp, use_walls,
+                   force, energy, fsum, nc, ksum, wall_f):
+    """All contact forces on every grain, gathered per grain (no write races).
+
+    Inputs: ``ref``/``disp`` (N, D) reference positions and displacements, ``rad`` (N,),
+    the full Verlet list (``offsets``, ``neighbours``), contact law id and E_*, the wall
+    reference positions and displacements (2D,), ``use_walls``.
+    Outputs (overwritten): ``force`` (N, D) total contact force on each grain,
+    ``energy`` (N,) its wall contacts' energy plus half its grain contacts' energy (so
+    energy.sum() is the total elastic energy), ``fsum`` (N,) sum of its grain-contact force
+    magnitudes, ``nc`` (N,) its grain-contact count, ``ksum`` (N,) the sum of all its contact
+    stiffnesses (for the stable time step), ``wall_f`` (N, 2D) the force it exerts on each wall.
+    """
+    n, dim = ref.shape
+    for i in prange(n):
+        fx = 0.0
+        fy = 0.0
+        fz = 0.0
+        e = 0.0
+        fs = 0.0
+        ks = 0.0
+        c = 0
+        Ri = rad[i]
+        for m in range(offsets[i], offsets[i + 1]):
+            j = neighbours[m]
+            dx = (ref[j, 0] - ref[i, 0]) + (disp[j, 0] - disp[i, 0])
+            dy = (ref[j, 1] - ref[i, 1]) + (disp[j, 1] - disp[i, 1])
+            dz = 0.0
+            if dim == 3:
+                dz = (ref[j, 2] - ref[i, 2]) + (disp[j, 2] - disp[i, 2])
+            r2 = dx * dx + dy * dy + dz * dz
+            Rsum = Ri + rad[j]
+            if r2 >= Rsum * Rsum:
+                continue
+            r = np.sqrt(r2)
+            f, w = pair_force_energy(law, r, Ri, rad[j], Es)
+            s = f / r
+            fx -= s * dx  # repulsion pushes i away from j
+            fy -= s * dy
+            fz -= s * dz
+            e += 0.5 * w
+            fs += f
+            ks += pair_stiffness(law, r, Ri, rad[j], Es)
+            c += 1
+        if use_walls:
+            for k in range(dim):
+                h_lo = (ref[i, k] - wall_ref[2 * k]) + (disp[i, k] - wall_disp[2 * k])
+                h_hi = (wall_ref[2 * k + 1] - ref[i, k]) + (wall_disp[2 * k + 1] - disp[i, k])
+                f_lo, w_lo = wall_force_energy(law, h_lo, Ri, Es)
+                f_hi, w_hi = wall_force_energy(law, h_hi, Ri, Es)
+                wall_f[i, 2 * k] = f_lo
+                wall_f[i, 2 * k + 1] = f_hi
+                if f_lo > 0.0:
+                    ks += wall_stiffness(law, h_lo, Ri, Es)
+                if f_hi > 0.0:
+                    ks += wall_stiffness(law, h_hi, Ri, Es)
+                e += w_lo + w_hi
+                if k == 0:
+                    fx += f_lo - f_hi
+                elif k == 1:
+                    fy += f_lo - f_hi
+                else:
+                    fz += f_lo - f_hi
+        force[i, 0] = fx
+        force[i, 1] = fy
+        if dim == 3:
+            force[i, 2] = fz
+        energy[i] = e
+        fsum[i] = fs
+        nc[i] = c
+        ksum[i] = ks
+
+
+@njit(cache=True)
+def wall_loads(wall_f, out):
+    """Total force of the grains on each wall, summed in grain order (deterministic)."""
+    out[:] = 0.0
+    for i in range(wall_f.shape[0]):
+        for w in range(wall_f.shape[1]):
+            out[w] += wall_f[i, w]
+
+
+@njit(parallel=True, cache=True)
+def contact_damping(x, v, rad, mass, offsets, neighbours, gamma_n, force):
+    """Add a normal dashpot -gamma_n m_eff (v_rel . n) n to every overlapping pair
+    (deposition only; the static solver never sees it).  ``gamma_n`` in 1/time."""
+    n, dim = x.shape
+    for i in prange(n):
+        for m in range(offsets[i], offsets[i + 1]):
+            j = neighbours[m]
+            r2 = 0.0
+            for k in range(dim):
+                d = x[j, k] - x[i, k]
+                r2 += d * d
+            Rsum = rad[i] + rad[j]
+            if r2 >= Rsum * Rsum:
+                continue
+            r = np.sqrt(r2)
+            vn = 0.0
+            for k in range(dim):
+                vn += (v[j, k] - v[i, k]) * (x[j, k] - x[i, k]) / r
+            meff = mass[i] * mass[j] / (mass[i] + mass[j])
+            for k in range(dim):
+                # approaching (vn < 0) -> pushes i away from j
+                force[i, k] += gamma_n * meff * vn * (x[j, k] - x[i, k]) / r
+
+
+class ForceField:
+    """All forces on grains and walls for one configuration; owns the work arrays.
+
+    Parameters: ``rad`` (N,) radii, ``law`` integer contact-law id (:mod:`mechtemp.contact`),
+    ``Es`` reduced modulus (units of E), ``walls`` True to include the 2D container walls.
+    """
+
+    def __init__(self, rad, law: int, Es: float, walls: bool = True, dim: int | None = None):
+        self.rad = np.ascontiguousarray(rad, dtype=np.float64)
+        self.law = int(law)
+        self.Es = float(Es)
+        self.walls = walls
+        n = len(self.rad)
+        self.energy = np.zeros(n)
+        self.fsum = np.zeros(n)
+        self.nc = np.zeros(n, dtype=np.int64)
+        self.ksum = np.zeros(n)
+        self.wall_f = np.zeros((n, 2 * (dim or 3)))
+        self.wall_load = np.zeros(2 * (dim or 3))
+
+    def compute(self, ref, disp, offsets, neighbours, wall_ref, wall_disp, force):
+        """Fill ``force`` (N, D); return (total elastic energy, wall loads (2D,))."""
+        dim = ref.shape[1]
+        if self.wall_f.shape[1] != 2 * dim:
+            self.wall_f = np.zeros((len(self.rad), 2 * dim))
+            self.wall_load = np.zeros(2 * dim)
+        compute_forces(ref, disp, self.rad, offsets, neighbours, self.law, self.Es,
+                       wall_ref, wall_disp, self.walls, force, self.energy, self.fsum,
+                       self.nc, self.ksum, self.wall_f)
+        wall_loads(self.wall_f, self.wall_load)
+        return float(self.energy.sum()), self.wall_load.copy()
+
+    def mean_contact_force(self) -> float:
+        """f-bar over grain-grain contacts of the last :meth:`compute` (0 if none)."""
+        n = int(self.nc.sum())
+        return float(self.fsum.sum() / n) if n else 0.0
+
+
+def contact_list(x, rad, law: int, Es: float, skin: float = 0.0):
+    """Every grain-grain contact of configuration ``x``: arrays (i, j, force, overlap, branch),
+    i < j, branch = x_j - x_i, sorted by (i, j)."""
+    from .neighbours import build_verlet
+
+    offsets, neigh = build_verlet(x, rad, skin)
+    ii = np.repeat(np.arange(len(rad)), np.diff(offsets))
+    keep = ii < neigh
+    i, j = ii[keep], neigh[keep]
+    branch = x[j] - x[i]
+    r = np.linalg.norm(branch, axis=1)
+    overlap = rad[i] + rad[j] - r
+    touching = overlap > 0
+    i, j, branch, r, overlap = i[touching], j[touching], branch[touching], r[touching], overlap[touching]
+    f = np.array([pair_force_energy(law, r[k], rad[i[k]], rad[j[k]], Es)[0] for k in range(len(r))])
+    order = np.lexsort((j, i))
+    return i[order], j[order], f[order] if len(f) else np.zeros(0), overlap[order], branch[order]
+
+
+def wall_contact_list(x, rad, lo, hi, law: int, Es: float):
+    """Every grain-wall contact: arrays (grain, wall, force, overlap)."""
+    dim = x.shape[1]
+    g, w, f, ov = [], [], [], []
+    for k in range(dim):
+        for side, h in ((0, x[:, k] - lo[k]), (1, hi[k] - x[:, k])):
+            idx = np.nonzero(h < rad)[0]
+            for i in idx:
+                g.append(i)
+                w.append(2 * k + side)
+                f.append(wall_force_energy(law, h[i], rad[i], Es)[0])
+                ov.append(rad[i] - h[i])
+    order = np.lexsort((np.asarray(w, dtype=np.int64), np.asarray(g, dtype=np.int64)))
+    return (np.asarray(g, dtype=np.int64)[order], np.asarray(w, dtype=np.int64)[order],
+            np.asarray(f, dtype=float)[order], np.asarray(ov, dtype=float)[order])

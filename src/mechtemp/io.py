@@ -1,0 +1,89 @@
+"""Atomic writers and checked readers.
+
+Every long output is written to a temporary name in the same directory and renamed when
+complete, so an interrupted run never leaves a half file that Snakemake would take as done.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import tempfile
+from contextlib import contextmanager
+from pathlib import Path
+
+
+@contextmanager
+def atomic_path(path, suffix=None):
+    """Yield a temporary path beside ``path``; rename onto ``path`` only on success."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=suffix or path.suffix, dir=path.parent)
+    os.close(fd)
+    try:
+        yield Path(tmp)
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+
+
+def write_netcdf(ds, path, attrs: dict | None = None):
+    """Write an xarray Dataset with the netCDF4 engine, atomically.
+
+    ``attrs`` (e.g. :func:`mechtemp.provenance.provenance_attrs`) are merged into the
+    global attributes.
+    """
+    if attrs:
+        ds = ds.copy()
+        ds.attrs.update(attrs)
+    with atomic_path(path, suffix=".nc") as tmp:
+        ds.to_netcdf(tmp, engine="netcdf4")
+
+
+def read_netcdf(path, required_vars=()):
+    """Open a netCDF file fully into memory; a clear error naming the file if it is bad."""
+    import xarray as xr
+
+    path = Path(path)
+    if not path.exists():
+        raise FileNotFoundError(f"input netCDF file does not exist: {path}")
+    try:
+        with xr.open_dataset(path, engine="netcdf4") as ds:
+            ds = ds.load()
+    except Exception as exc:  # netCDF4 raises OSError/RuntimeError/ValueError variously
+        raise ValueError(f"cannot read netCDF file {path} (corrupt or truncated?): {exc}") from exc
+    missing = [v for v in required_vars if v not in ds.variables]
+    if missing:
+        raise ValueError(f"netCDF file {path} lacks required variables {missing}")
+    return ds
+
+
+def write_text(text: str, path):
+    """Write a text file atomically."""
+    with atomic_path(path) as tmp:
+        Path(tmp).write_text(text)
+
+
+def write_csv(df, path, sidecar: dict | None = None, **kwargs):
+    """Write a pandas DataFrame as CSV atomically; provenance to ``<path>.json`` if given."""
+    with atomic_path(path, suffix=".csv") as tmp:
+        df.to_csv(tmp, index=False, **kwargs)
+    if sidecar is not None:
+        write_json(sidecar, str(path) + ".json")
+
+
+def write_json(obj, path):
+    write_text(json.dumps(obj, indent=2, sort_keys=True, default=str) + "\n", path)
+
+
+def save_figure(fig, paths, provenance: dict | None = None):
+    """Save a matplotlib figure to each path (pdf/png), atomically, with a JSON sidecar."""
+    for p in [paths] if isinstance(paths, (str, Path)) else paths:
+        p = Path(p)
+        with atomic_path(p) as tmp:
+            fig.savefig(tmp, format=p.suffix.lstrip("."), dpi=150, bbox_inches="tight",
+                        metadata=None if p.suffix == ".png" else {"Creator": "mechtemp"})
+        if provenance is not None:
+            write_json(provenance, str(p) + ".json")

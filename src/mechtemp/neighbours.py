@@ -1,0 +1,187 @@
+"""Neighbour search: a cell list feeding a full Verlet list with a skin.
+
+The Verlet list holds, for every grain i, all grains j != i with
+``|x_i - x_j| < R_i + R_j + skin`` in CSR form (``offsets`` of length N+1, ``neighbours``
+of length offsets[N]).  It is a *full* list (each pair appears twice) so that the force
+kernel can gather per grain without write races: the result does not depend on the
+number of threads.  Building it costs O(N) through the cell list; it stays valid until
+two grains may have approached by more than the skin, i.e. until twice the largest
+displacement since the build exceeds the skin (:func:`needs_rebuild`).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit, prange
+
+
+@njit(cache=True)
+def _cell_grid(pos, cell_size):
+    n, dim = pos.shape
+    lo = np.empty(dim)
+    ncell = np.empty(dim, dtype=np.int64)
+    for k in range(dim):
+        mn = pos[0, k]
+        mx = pos[0, k]
+        for i in range(n):
+            mn = min(mn, pos[i, k])
+            mx = max(mx, pos[i, k])
+        lo[k] = mn
+        ncell[k] = max(1, int((mx - mn) / cell_size))
+    return lo, ncell
+
+
+@njit(cache=True)
+def _cell_of(pos, lo, ncell, cell_size):
+    n, dim = pos.shape
+    cell = np.empty(n, dtype=np.int64)
+    for i in range(n):
+        c = 0
+        stride = 1
+        for k in range(dim):
+            ck = int((pos[i, k] - lo[k]) / cell_size)
+            ck = min(max(ck, 0), ncell[k] - 1)
+            c += ck * stride
+            stride *= ncell[k]
+        cell[i] = c
+    return cell
+
+
+@njit(cache=True)
+def _sort_into_cells(cell, ncells):
+    """Stable counting sort: members of cell c are order[start[c]:start[c+1]], ascending."""
+    n = cell.shape[0]
+    start = np.zeros(ncells + 1, dtype=np.int64)
+    for i in range(n):
+        start[cell[i] + 1] += 1
+    for c in range(ncells):
+        start[c + 1] += start[c]
+    fill = start[:-1].copy()
+    order = np.empty(n, dtype=np.int64)
+    for i in range(n):
+        order[fill[cell[i]]] = i
+        fill[cell[i]] += 1
+    return start, order
+
+
+@njit(cache=True)
+def _stencil(dim):
+    m = 3 ** dim
+    st = np.empty((m, dim), dtype=np.int64)
+    for s in range(m):
+        q = s
+        for k in range(dim):
+            st[s, k] = q % 3 - 1
+            q //= 3
+    return st
+
+
+@njit(parallel=True, cache=True)
+def _scan(pos, rad, skin, lo, ncell, cell_size, cell, start, order, offsets, neighbours, fill):
+    """Count (fill=False) or write (fill=True) the neighbours of every grain."""
+    n, dim = pos.shape
+    st = _stencil(dim)
+    for i in prange(n):
+        # cell coordinates of i
+        c = cell[i]
+        ci = np.empty(dim, dtype=np.int64)
+        for k in range(dim):
+            ci[k] = c % ncell[k]
+            c //= ncell[k]
+        count = 0
+        w = offsets[i] if fill else 0
+        for s in range(st.shape[0]):
+            cn = 0
+            stride = 1
+            ok = True
+            for k in range(dim):
+                ck = ci[k] + st[s, k]
+                if ck < 0 or ck >= ncell[k]:
+                    ok = False
+                    break
+                cn += ck * stride
+                stride *= ncell[k]
+            if not ok:
+                continue
+            for m in range(start[cn], start[cn + 1]):
+                j = order[m]
+                if j == i:
+                    continue
+                cut = rad[i] + rad[j] + skin
+                r2 = 0.0
+                for k in range(dim):
+                    d = pos[j, k] - pos[i, k]
+                    r2 += d * d
+                if r2 < cut * cut:
+                    if fill:
+                        neighbours[w] = j
+                        w += 1
+                    count += 1
+        if not fill:
+            offsets[i + 1] = count
+
+
+def build_verlet(pos: np.ndarray, rad: np.ndarray, skin: float):
+    """Full Verlet list of all pairs closer than R_i + R_j + skin.
+
+    Parameters: ``pos`` (N, D) positions, ``rad`` (N,) radii, ``skin`` >= 0 (length d).
+    Returns ``(offsets, neighbours)``: int64 arrays of shapes (N+1,) and (offsets[-1],);
+    the neighbours of grain i are ``neighbours[offsets[i]:offsets[i+1]]``.
+    """
+    pos = np.ascontiguousarray(pos, dtype=np.float64)
+    rad = np.ascontiguousarray(rad, dtype=np.float64)
+    n = pos.shape[0]
+    offsets = np.zeros(n + 1, dtype=np.int64)
+    if n == 0:
+        return offsets, np.zeros(0, dtype=np.int64)
+    cell_size = 2.0 * float(rad.max()) + skin
+    lo, ncell = _cell_grid(pos, cell_size)
+    # a huge, sparse box must not allocate more cells than grains
+    while np.prod(ncell.astype(np.float64)) > 8 * n + 64:
+        cell_size *= 1.5
+        lo, ncell = _cell_grid(pos, cell_size)
+    cell = _cell_of(pos, lo, ncell, cell_size)
+    start, order = _sort_into_cells(cell, int(np.prod(ncell)))
+    dummy = np.zeros(0, dtype=np.int64)
+    _scan(pos, rad, skin, lo, ncell, cell_size, cell, start, order, offsets, dummy, False)
+    np.cumsum(offsets, out=offsets)
+    neighbours = np.empty(offsets[-1], dtype=np.int64)
+    _scan(pos, rad, skin, lo, ncell, cell_size, cell, start, order, offsets, neighbours, True)
+    return offsets, neighbours
+
+
+def brute_force_pairs(pos: np.ndarray, rad: np.ndarray, skin: float) -> set:
+    """Reference O(N^2) set of pairs (i, j), i < j, closer than R_i + R_j + skin."""
+    d = np.linalg.norm(pos[:, None, :] - pos[None, :, :], axis=-1)
+    cut = rad[:, None] + rad[None, :] + skin
+    i, j = np.nonzero(np.triu(d < cut, k=1))
+    return set(zip(i.tolist(), j.tolist()))
+
+
+def pairs_of(offsets: np.ndarray, neighbours: np.ndarray) -> set:
+    """The set of pairs (i, j), i < j, in a full Verlet list."""
+    out = set()
+    for i in range(len(offsets) - 1):
+        for j in neighbours[offsets[i]:offsets[i + 1]]:
+            if i < j:
+                out.add((i, int(j)))
+    return out
+
+
+@njit(cache=True)
+def max_displacement(x, x_at_build):
+    """Largest displacement of any grain since the list was built."""
+    n, dim = x.shape
+    m = 0.0
+    for i in range(n):
+        d2 = 0.0
+        for k in range(dim):
+            d = x[i, k] - x_at_build[i, k]
+            d2 += d * d
+        m = max(m, d2)
+    return np.sqrt(m)
+
+
+def needs_rebuild(x, x_at_build, skin: float) -> bool:
+    """True once two grains may have closed the skin: 2 * max displacement > skin."""
+    return 2.0 * max_displacement(x, x_at_build) > skin

@@ -1,0 +1,42 @@
+"""Reduced units and the paper's units.
+
+Inside the engine: length in mean grain diameters d, stress in Young's modulus E, so
+2D forces (per unit disk thickness) are in E d and 3D forces in E d^2; mass density is 1.
+
+At the edges:
+
+- 2D pressure in the paper's "units": 1 unit = ``pressure_unit_2d`` x E.  Reading of the OCR
+  (Sec. III A and Fig. 3 caption): 1 unit = 5e-3 E, i.e. 1 GPa for E = 200 GPa.
+- 3D pressure in GPa with the config's E (200 GPa in the paper).
+"""
+
+from __future__ import annotations
+
+
+def reduced_modulus(E: float = 1.0, nu: float = 0.3) -> float:
+    """E_* = E / (2 (1 - nu^2)) for two grains of the same material (below Eq. 6)."""
+    if not (-1.0 < nu < 0.5):
+        raise ValueError(f"Poisson's ratio must lie in (-1, 0.5), got {nu}")
+    return E / (2.0 * (1.0 - nu * nu))
+
+
+def pressure_to_reduced(p: float, dim: int, *, E_GPa: float = 200.0, pressure_unit_2d: float = 5e-3) -> float:
+    """Pressure in the paper's units (2D: 'units'; 3D: GPa) -> p / E."""
+    if dim == 2:
+        return p * pressure_unit_2d
+    if dim == 3:
+        return p / E_GPa
+    raise ValueError(f"dim must be 2 or 3, got {dim}")
+
+
+def pressure_from_reduced(p_over_E: float, dim: int, *, E_GPa: float = 200.0, pressure_unit_2d: float = 5e-3) -> float:
+    """Inverse of :func:`pressure_to_reduced`."""
+    if dim == 2:
+        return p_over_E / pressure_unit_2d
+    if dim == 3:
+        return p_over_E * E_GPa
+    raise ValueError(f"dim must be 2 or 3, got {dim}")
+
+
+def pressure_unit_name(dim: int) -> str:
+    return "unit (5e-3 E)" if dim == 2 else "GPa"

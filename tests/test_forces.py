@@ -1,0 +1,106 @@
+"""Force assembly: numba kernel against a plain-NumPy reference, Newton's third law,
+zero net force, independence of the thread count, precision of the displacement split."""
+
+import numba
+import numpy as np
+import pytest
+from conftest import jammed_gas
+
+from mechtemp import contact as C
+from mechtemp.forces import ForceField, quantise
+from mechtemp.neighbours import brute_force_pairs, build_verlet
+
+ES = 0.55
+LAWS = [(C.PAPER2D, 2), (C.LINEAR2D, 2), (C.PAPER3D, 3), (C.HERTZ3D, 3)]
+
+
+def numpy_forces(x, rad, walls, law):
+    """Plain-NumPy reference: loop-free over the brute-force pair list."""
+    pairs = np.array(sorted(brute_force_pairs(x, rad, 0.0)))
+    n, dim = x.shape
+    F = np.zeros_like(x)
+    E = 0.0
+    if len(pairs):
+        i, j = pairs.T
+        d = x[j] - x[i]
+        r = np.linalg.norm(d, axis=1)
+        fw = np.array([C.pair_force_energy(law, r[k], rad[i[k]], rad[j[k]], ES) for k in range(len(r))])
+        fn = (fw[:, 0] / r)[:, None] * d
+        np.add.at(F, i, -fn)
+        np.add.at(F, j, fn)
+        E += fw[:, 1].sum()
+    loads = np.zeros(2 * dim)
+    for k in range(dim):
+        for side, h, sgn in ((0, x[:, k] - walls[2 * k], 1.0), (1, walls[2 * k + 1] - x[:, k], -1.0)):
+            fw = np.array([C.wall_force_energy(law, h[m], rad[m], ES) for m in range(n)])
+            F[:, k] += sgn * fw[:, 0]
+            E += fw[:, 1].sum()
+            loads[2 * k + side] = fw[:, 0].sum()
+    return F, E, loads
+
+
+def kernel_forces(x, rad, walls, law, skin=0.3):
+    off, nb = build_verlet(x, rad, skin)
+    ff = ForceField(rad, law, ES, dim=x.shape[1])
+    F = np.zeros_like(x)
+    E, loads = ff.compute(x, np.zeros_like(x), off, nb, walls, np.zeros_like(walls), F)
+    return F, E, loads, ff
+
+
+@pytest.mark.parametrize("law,dim", LAWS)
+def test_kernel_agrees_with_numpy_reference(law, dim):
+    rng = np.random.default_rng(dim)
+    x, rad, walls = jammed_gas(rng, 150, dim)
+    F, E, loads, _ = kernel_forces(x, rad, walls, law)
+    Fr, Er, loads_r = numpy_forces(x, rad, walls, law)
+    scale = np.abs(Fr).max()
+    assert np.abs(F - Fr).max() <= 1e-13 * scale
+    assert E == pytest.approx(Er, rel=1e-13)
+    np.testing.assert_allclose(loads, loads_r, rtol=1e-13)
+
+
+@pytest.mark.parametrize("law,dim", LAWS)
+def test_newton_third_law_and_zero_net_force(law, dim):
+    rng = np.random.default_rng(11 + dim)
+    x, rad, walls = jammed_gas(rng, 200, dim)
+    far = np.ravel([[-1e3, 1e3]] * dim)  # walls out of reach: an isolated packing
+    F, _, loads, ff = kernel_forces(x, rad, far, law)
+    assert not loads.any()
+    assert np.abs(F.sum(axis=0)).max() <= 1e-13 * ff.fsum.sum()
+    # with walls the grains' net force balances the walls' reactions
+    F, _, loads, ff = kernel_forces(x, rad, walls, law)
+    net_wall = np.array([loads[2 * k] - loads[2 * k + 1] for k in range(dim)])
+    np.testing.assert_allclose(F.sum(axis=0), net_wall, atol=1e-12 * (ff.fsum.sum() + loads.sum()))
+
+
+@pytest.mark.parametrize("law,dim", LAWS)
+def test_same_result_with_one_and_two_threads(law, dim):
+    rng = np.random.default_rng(5)
+    x, rad, walls = jammed_gas(rng, 500, dim)
+    before = numba.get_num_threads()
+    try:
+        numba.set_num_threads(1)
+        F1, E1, L1, _ = kernel_forces(x, rad, walls, law)
+        numba.set_num_threads(min(2, numba.config.NUMBA_NUM_THREADS))
+        F2, E2, L2, _ = kernel_forces(x, rad, walls, law)
+    finally:
+        numba.set_num_threads(before)
+    assert np.array_equal(F1, F2) and E1 == E2 and np.array_equal(L1, L2)
+
+
+def test_displacement_split_resolves_tiny_overlaps_far_from_origin():
+    """Two grains 150 d from the origin overlapping by 1e-9 d: with x = ref + disp the
+    force is exact to ~1e-6 relative; with absolute positions it is off by ~1e-5 or worse."""
+    R, delta = 0.5, 1e-9
+    ref = quantise(np.array([[150.0, 150.0], [151.0, 150.0]]))
+    disp = np.array([[0.0, 0.0], [-delta, 0.0]])
+    rad = np.full(2, R)
+    off, nb = build_verlet(ref + disp, rad, 0.3)
+    ff = ForceField(rad, C.LINEAR2D, ES, walls=False, dim=2)
+    F = np.zeros((2, 2))
+    ff.compute(ref, disp, off, nb, np.zeros(4), np.zeros(4), F)
+    exact = 0.5 * np.pi * ES * delta
+    assert F[1, 0] == pytest.approx(exact, rel=1e-6)
+    F_abs = np.zeros((2, 2))
+    ff.compute(ref + disp, np.zeros_like(disp), off, nb, np.zeros(4), np.zeros(4), F_abs)
+    assert abs(F_abs[1, 0] / exact - 1) > 1e-6  # the floor the split removes

@@ -1,0 +1,74 @@
+"""Cell + Verlet lists against brute force: random gases, dense packings, grains crowded
+into walls and box corners, and across rebuilds after displacements."""
+
+import numpy as np
+import pytest
+
+from mechtemp.neighbours import brute_force_pairs, build_verlet, needs_rebuild, pairs_of
+
+
+def random_config(rng, n, dim, L, polydispersity=0.1):
+    pos = rng.uniform(0, L, (n, dim))
+    rad = 0.5 * rng.uniform(1 - polydispersity, 1 + polydispersity, n)
+    return pos, rad
+
+
+@pytest.mark.parametrize("dim", [2, 3])
+@pytest.mark.parametrize("skin", [0.0, 0.1, 0.4])
+def test_verlet_equals_brute_force_random(dim, skin):
+    rng = np.random.default_rng(dim * 10 + int(skin * 10))
+    for n, L in [(1, 3.0), (2, 1.2), (50, 4.0), (400, 8.0 if dim == 2 else 5.0)]:
+        pos, rad = random_config(rng, n, dim, L)
+        off, nb = build_verlet(pos, rad, skin)
+        assert pairs_of(off, nb) == brute_force_pairs(pos, rad, skin)
+        # a full list: every pair twice, no self pairs
+        assert len(nb) == 2 * len(brute_force_pairs(pos, rad, skin))
+        assert all(i not in nb[off[i]:off[i + 1]] for i in range(n))
+
+
+@pytest.mark.parametrize("dim", [2, 3])
+def test_verlet_near_walls_and_corners(dim):
+    """Grains piled into the corners and along the faces of the box (cell-grid edges)."""
+    rng = np.random.default_rng(7)
+    L = 6.0
+    corners = np.array(np.meshgrid(*[[0.0, L]] * dim)).reshape(dim, -1).T
+    pts = [c + rng.normal(0, 0.4, (30, dim)) for c in corners]
+    face = rng.uniform(0, L, (60, dim))
+    face[:, 0] = rng.choice([0.0, L], 60) + rng.normal(0, 0.05, 60)
+    pos = np.clip(np.vstack(pts + [face]), 0.0, L)
+    rad = 0.5 * rng.uniform(0.9, 1.1, len(pos))
+    for skin in (0.0, 0.3):
+        off, nb = build_verlet(pos, rad, skin)
+        assert pairs_of(off, nb) == brute_force_pairs(pos, rad, skin)
+
+
+@pytest.mark.parametrize("dim", [2, 3])
+def test_verlet_valid_until_rebuild_criterion(dim):
+    """Move grains randomly; while needs_rebuild is False the old list still contains every
+    touching pair; after a rebuild the list equals brute force again."""
+    rng = np.random.default_rng(3)
+    pos, rad = random_config(rng, 300, dim, 7.0 if dim == 2 else 4.5)
+    skin = 0.3
+    off, nb = build_verlet(pos, rad, skin)
+    x_build = pos.copy()
+    listed = pairs_of(off, nb)
+    x = pos.copy()
+    rebuilds = 0
+    for step in range(200):
+        x += rng.normal(0, 0.01, x.shape)
+        if needs_rebuild(x, x_build, skin):
+            off, nb = build_verlet(x, rad, skin)
+            x_build = x.copy()
+            listed = pairs_of(off, nb)
+            rebuilds += 1
+            assert listed == brute_force_pairs(x, rad, skin)
+        touching = brute_force_pairs(x, rad, 0.0)
+        assert touching <= listed
+    assert rebuilds >= 2
+
+
+def test_sparse_huge_box_does_not_allocate_a_huge_grid():
+    pos = np.array([[0.0, 0.0], [1e6, 1e6], [1e6 + 0.9, 1e6]])
+    rad = np.full(3, 0.5)
+    off, nb = build_verlet(pos, rad, 0.1)
+    assert pairs_of(off, nb) == {(1, 2)}

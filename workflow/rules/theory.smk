@@ -1,0 +1,75 @@
+# Theory (Sec. II): maximum-entropy tables, their comparison with the print, Figs. 1-2, and the
+# 3D solver's error-vs-runtime study.  Wiring only; the work is in mechtemp.maxent / .work.
+
+TABLE_DIM = {"1": 2, "2": 3}
+FIGURE_DIM = {"1": 2, "2": 3}
+
+
+rule theory_table:
+    """Table I (2D, Eq. 8) or II (3D, Eq. 11) with the printed values beside ours."""
+    input:
+        paper=PAPER_VALUES,
+    output:
+        csv="results/tables/table{table}.csv",
+        nc="results/tables/table{table}.nc",
+    params:
+        dim=lambda wc: TABLE_DIM[wc.table],
+        theory=lambda wc: config["theory"],
+    wildcard_constraints:
+        table="1|2",
+    log:
+        "logs/theory_table_{table}.log",
+    benchmark:
+        "benchmarks/theory_table_{table}.tsv"
+    script:
+        "../scripts/theory_tables.py"
+
+
+rule theory_disagreements:
+    """Every printed entry that differs from ours beyond the print's precision, explained."""
+    input:
+        paper=PAPER_VALUES,
+    output:
+        md="results/tables/table_disagreements.md",
+        csv="results/tables/table_disagreements.csv",
+    params:
+        theory=config["theory"],
+    log:
+        "logs/theory_disagreements.log",
+    benchmark:
+        "benchmarks/theory_disagreements.tsv"
+    script:
+        "../scripts/theory_disagreements.py"
+
+
+rule theory_figure:
+    """Fig. 1 (2D) / Fig. 2 (3D): P(x) on a log axis for the config's figure_kappas."""
+    output:
+        png="results/figures/fig{fig}.png",
+        pdf="results/figures/fig{fig}.pdf",
+    params:
+        dim=lambda wc: FIGURE_DIM[wc.fig],
+        theory=config["theory"],
+    wildcard_constraints:
+        fig="1|2",
+    log:
+        "logs/theory_figure_{fig}.log",
+    benchmark:
+        "benchmarks/theory_figure_{fig}.tsv"
+    script:
+        "../scripts/theory_figures.py"
+
+
+rule theory_convergence:
+    """3D solver: error against mpmath vs run time as the quadrature resolution varies."""
+    output:
+        csv="results/convergence/theory_error_vs_runtime.csv",
+        png="results/convergence/theory_error_vs_runtime.png",
+    params:
+        theory=config["theory"],
+    log:
+        "logs/theory_convergence.log",
+    benchmark:
+        "benchmarks/theory_convergence.tsv"
+    script:
+        "../scripts/theory_convergence.py"
