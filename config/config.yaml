@@ -32,3 +32,67 @@ theory:
     n_quad: [8, 12, 16, 24, 32, 48, 64, 96, 128, 192, 256]
     dps: 32             # digits of the mpmath reference
     repeats: 5          # timing: best of this many uncached solves
+
+# ---------------------------------------------------------------- DEM engine (Sec. III A)
+engine:
+  tol_force: 1.0e-8        # converged when max per-grain |F| / fbar below this [-]
+  tol_stress: 1.0e-6       # ... and max |sigma_wall - p| / p below this [-]
+  max_iter: 20000000       # FIRE iteration cap (a run that hits it is reported, not kept)
+  skin: 0.3                # Verlet-list skin [d]
+  log_every: 50000         # progress line in the rule's log every this many iterations
+  history_every: 1000      # residual-history sampling [iterations]
+  checkpoint_every: 200000 # minimiser checkpoint interval [iterations]
+
+# Deposition protocol (src/mechtemp/deposition.py), reduced units: length d, stress E,
+# density rho = 1, time tau = d sqrt(rho / E).
+deposition:
+  phi_start_2d: 0.35       # packing fraction of the random initial gas, 2D [-] (RSA limit 0.547)
+  phi_start_3d: 0.20       # ... 3D [-] (RSA limit 0.38)
+  gravity: 1.0e-4          # g [E / (rho d)]: bottom pressure ~ rho g H ~ 1e-2 E at H = 70 d
+  restitution: 0.2         # normal restitution coefficient of the contact dashpot [-]
+  drag: 1.0e-3             # viscous drag rate [1 / tau]
+  ke_tol: 1.0e-6           # at rest when kinetic energy per grain < ke_tol * m g d [-]
+  max_time: 1.0e+5         # [tau]
+  overlap_tol: 1.0e-9      # strain-free: largest overlap left after relaxation [d]
+  dt_safety: 0.15          # deposition dt = dt_safety * sqrt(m_min / k_max) [-]
+
+# ---------------------------------------------------------------- scenes
+# Each scene: dimension, contact law, grain-size spread, pressures (2D in the paper's
+# "units" = pressure_unit_2d x E; 3D in GPa with material.E_GPa), its packings (each an
+# independent deposition: n_grains, container width(s) along the non-vertical axes [d], seed)
+# and the outputs it needs.
+scenes:
+  smoke2d:
+    dim: 2
+    law: paper2d
+    polydispersity: 0.1
+    pressures: [0.01, 1.0, 10.0]
+    packings:
+      a: {n_grains: 300, width: [15.0], seed: 11}
+  smoke3d:
+    dim: 3
+    law: paper3d
+    polydispersity: 0.0
+    pressures: [0.01, 1.0, 10.0]
+    packings:
+      a: {n_grains: 300, width: [6.0, 6.0], seed: 12}
+  paper2d:
+    dim: 2
+    law: paper2d
+    polydispersity: 0.1
+    pressures: [1.0e-4, 1.0e-3, 0.01, 0.1, 1.0, 10.0]
+    packings:
+      w148: {n_grains: 11112, width: [148.0], seed: 2003}   # 148 d x ~70 d, as in the paper
+      w102: {n_grains: 10176, width: [102.0], seed: 2004}   # 102 d x ~93 d, same area fraction
+  paper3d:
+    dim: 3
+    law: paper3d
+    polydispersity: 0.0
+    pressures: [0.001, 0.01, 0.1, 1.0, 10.0]
+    packings:
+      cube: {n_grains: 5000, width: [16.0, 16.0], seed: 3003}  # reading "5x10^3" of the OCR's "§10°"
+
+# ---------------------------------------------------------------- force histograms
+histogram:
+  x_max: 6.0               # upper edge of the last bin of x = f / fbar [-] (Fig. 3 axis)
+  n_bins: 30               # number of equal bins on [0, x_max]

@@ -72,3 +72,12 @@ def test_sparse_huge_box_does_not_allocate_a_huge_grid():
     rad = np.full(3, 0.5)
     off, nb = build_verlet(pos, rad, 0.1)
     assert pairs_of(off, nb) == {(1, 2)}
+
+
+def test_rows_are_sorted_so_force_sums_do_not_depend_on_build_time():
+    rng = np.random.default_rng(9)
+    pos, rad = random_config(rng, 500, 2, 10.0)
+    off, nb = build_verlet(pos, rad, 0.4)
+    for i in range(len(rad)):
+        row = nb[off[i]:off[i + 1]]
+        assert np.all(np.diff(row) > 0)

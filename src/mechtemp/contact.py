@@ -123,6 +123,23 @@ def pair_force_energy(law, r, R1, R2, Es):
 
 
 @njit(cache=True)
+def pair_force(law, r, R1, R2, Es):
+    """Force of :func:`pair_force_energy` without the energy (the minimiser's hot loop)."""
+    delta = R1 + R2 - r
+    if delta <= 0.0:
+        return 0.0
+    Rs = R1 * R2 / (R1 + R2)
+    if law == LINEAR2D:
+        return 0.5 * np.pi * Es * delta
+    if law == HERTZ3D:
+        return 4.0 / 3.0 * Es * np.sqrt(Rs * delta) * delta
+    a2 = lens_a2(r, R1, R2)
+    if law == PAPER2D:
+        return 0.25 * np.pi * Es / Rs * a2
+    return 4.0 * Es / (3.0 * Rs) * a2 * np.sqrt(a2)
+
+
+@njit(cache=True)
 def wall_force_energy(law, h, R, Es):
     """Force and energy of a grain of radius R whose centre is at distance h from a wall.
 

@@ -225,3 +225,32 @@ def make_packing(prm: PackingParams, progress=None) -> Packing:
         log.warning("strain-free relaxation left a largest overlap of %.3e d > tolerance %.1e d",
                     max_ov, prm.overlap_tol)
     return Packing(x, rad, lo, hi, diag)
+
+
+def packing_dataset(pk: Packing, *, law: str, Es: float):
+    """A packing as a self-describing xarray Dataset."""
+    import xarray as xr
+
+    dim = pk.positions.shape[1]
+    axes = ["x", "y", "z"][:dim]
+    L = "d (mean grain diameter)"
+    ds = xr.Dataset(
+        {
+            "positions": (("grain", "axis"), pk.positions, {"units": L, "long_name": "grain centre"}),
+            "radii": (("grain",), pk.radii, {"units": L, "long_name": "grain radius"}),
+            "box_lo": (("axis",), pk.box_lo, {"units": L, "long_name": "lower wall positions"}),
+            "box_hi": (("axis",), pk.box_hi, {"units": L, "long_name": "upper wall positions"}),
+        },
+        coords={"axis": ("axis", axes)},
+    )
+    diag = {k: (int(v) if isinstance(v, (bool, np.bool_)) else v) for k, v in pk.diagnostics.items()}
+    ds.attrs.update({"dim": dim, "law": law, "Es_over_E": Es, "n_grains": int(len(pk.radii)),
+                     "packing_fraction": pk.packing_fraction,
+                     **{k: (float(v) if isinstance(v, (np.floating,)) else v) for k, v in diag.items()}})
+    return ds
+
+
+def packing_from_dataset(ds) -> Packing:
+    return Packing(np.asarray(ds["positions"].values, float), np.asarray(ds["radii"].values, float),
+                   np.asarray(ds["box_lo"].values, float), np.asarray(ds["box_hi"].values, float),
+                   dict(ds.attrs))

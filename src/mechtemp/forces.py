@@ -18,7 +18,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit, prange
 
-from .contact import pair_force_energy, pair_stiffness, wall_force_energy, wall_stiffness
+from .contact import pair_force, pair_force_energy, pair_stiffness, wall_force_energy, wall_stiffness
 
 QUANTUM = 2.0 ** -40
 
@@ -30,7 +30,7 @@ def quantise(x):
 
 @njit(parallel=True, cache=True)
 def compute_forces(ref, disp, rad, offsets, neighbours, law, Es, wall_ref, wall_disp, use_walls,
-                   force, energy, fsum, nc, ksum, wall_f):
+                   force, energy, fsum, nc, ksum, wall_f, mode=3):
     """All contact forces on every grain, gathered per grain (no write races).
 
     Inputs: ``ref``/``disp`` (N, D) reference positions and displacements, ``rad`` (N,),
@@ -41,7 +41,11 @@ def compute_forces(ref, disp, rad, offsets, neighbours, law, Es, wall_ref, wall_
     energy.sum() is the total elastic energy), ``fsum`` (N,) sum of its grain-contact force
     magnitudes, ``nc`` (N,) its grain-contact count, ``ksum`` (N,) the sum of all its contact
     stiffnesses (for the stable time step), ``wall_f`` (N, 2D) the force it exerts on each wall.
+    ``mode`` bit 1: compute ``energy`` (else it is left at 0); bit 2: compute ``ksum``
+    (else left at 0).  The minimiser needs neither on most iterations.
     """
+    with_energy = (mode & 1) != 0
+    with_stiffness = (mode & 2) != 0
     n, dim = ref.shape
     for i in prange(n):
         fx = 0.0
@@ -64,14 +68,18 @@ def compute_forces(ref, disp, rad, offsets, neighbours, law, Es, wall_ref, wall_
             if r2 >= Rsum * Rsum:
                 continue
             r = np.sqrt(r2)
-            f, w = pair_force_energy(law, r, Ri, rad[j], Es)
+            if with_energy:
+                f, w = pair_force_energy(law, r, Ri, rad[j], Es)
+                e += 0.5 * w
+            else:
+                f = pair_force(law, r, Ri, rad[j], Es)
             s = f / r
             fx -= s * dx  # repulsion pushes i away from j
             fy -= s * dy
             fz -= s * dz
-            e += 0.5 * w
             fs += f
-            ks += pair_stiffness(law, r, Ri, rad[j], Es)
+            if with_stiffness:
+                ks += pair_stiffness(law, r, Ri, rad[j], Es)
             c += 1
         if use_walls:
             for k in range(dim):
@@ -81,11 +89,13 @@ def compute_forces(ref, disp, rad, offsets, neighbours, law, Es, wall_ref, wall_
                 f_hi, w_hi = wall_force_energy(law, h_hi, Ri, Es)
                 wall_f[i, 2 * k] = f_lo
                 wall_f[i, 2 * k + 1] = f_hi
-                if f_lo > 0.0:
-                    ks += wall_stiffness(law, h_lo, Ri, Es)
-                if f_hi > 0.0:
-                    ks += wall_stiffness(law, h_hi, Ri, Es)
-                e += w_lo + w_hi
+                if with_stiffness:
+                    if f_lo > 0.0:
+                        ks += wall_stiffness(law, h_lo, Ri, Es)
+                    if f_hi > 0.0:
+                        ks += wall_stiffness(law, h_hi, Ri, Es)
+                if with_energy:
+                    e += w_lo + w_hi
                 if k == 0:
                     fx += f_lo - f_hi
                 elif k == 1:

@@ -15,7 +15,7 @@ semi-implicit Euler integrator, the "initial delay", the backtrack x -= dt v / 2
 steps, and the velocity mixing done in mass-weighted coordinates (so walls and grains of
 different masses share one metric).  The step bound comes from the stiffest current
 contact: the Gershgorin bound of the mass-weighted Hessian, omega_max^2 <= max_i 2 sum_j
-k_ij / m_i, gives dt_max = 1.8 / omega_max, re-evaluated every iteration as the Hertz
+k_ij / m_i, gives dt_max = 1.8 / omega_max, re-evaluated every 16 iterations as the Hertz
 stiffness grows with the load.
 
 ``init`` / ``step`` are the two pieces (a small state record in, the same record out);
@@ -106,6 +106,7 @@ class FireState:
     v: np.ndarray            # velocities, same layout
     dt: float
     alpha: float
+    omega: float = 0.0       # stiffness bound omega_max in use (updated every STIFFNESS_EVERY its)
     n_pos: int = 0
     n_neg: int = 0
     it: int = 0
@@ -139,6 +140,8 @@ class RelaxResult:
     n_rebuilds: int
     history: dict = field(default_factory=dict)
 
+
+STIFFNESS_EVERY = 16  # iterations between updates of the stable-step bound omega_max
 
 STATUS = {0: "chunk done", 1: "converged", 2: "rebuild", 3: "stalled (too many uphill steps)",
           4: "non-finite force or energy"}
@@ -215,12 +218,13 @@ class Minimiser:
         q = np.zeros_like(self.force) if q is None else np.array(q, dtype=float)
         ev = self.evaluate(q)
         dt = self.params.dt_start * self.params.dt_safety / max(ev.omega_max, self.omega_floor)
-        return FireState(q=q, v=np.zeros_like(q), dt=dt, alpha=self.params.alpha0), ev
+        return FireState(q=q, v=np.zeros_like(q), dt=dt, alpha=self.params.alpha0,
+                         omega=ev.omega_max), ev
 
     def run(self, s: FireState, n: int, tol_force=0.0, tol_stress=0.0, tol_energy=-1.0):
         """Up to ``n`` FIRE iterations (fewer if converged or stalled); returns
         (state, evaluation, status) with status a key of :data:`STATUS`."""
-        fst = np.array([s.dt, s.alpha])
+        fst = np.array([s.dt, s.alpha, s.omega])
         ist = np.array([s.n_pos, s.n_neg, s.it], dtype=np.int64)
         target = s.it + n
         while True:
@@ -229,13 +233,17 @@ class Minimiser:
                                  target - ist[2], *self._args())
             if status == 2:  # Verlet list expired: rebuild, re-evaluate, carry on
                 self._rebuild(s.q)
-                _evaluate(s.q, *self._args())
+                _evaluate(s.q, *self._args(), 2 if ist[2] % STIFFNESS_EVERY == 0 else 0)
+                if ist[2] % STIFFNESS_EVERY == 0:
+                    fst[2] = self.ev_raw[5]
                 if ist[2] < target:
                     continue
                 status = 0
             break
-        s.dt, s.alpha = float(fst[0]), float(fst[1])
+        s.dt, s.alpha, s.omega = float(fst[0]), float(fst[1]), float(fst[2])
         s.n_pos, s.n_neg, s.it = int(ist[0]), int(ist[1]), int(ist[2])
+        # energy and enthalpy at the end of the chunk (diagnostics; same forces, no state change)
+        _evaluate(s.q, *self._args(), 1)
         return s, self._evaluation(), int(status)
 
     def step(self, s: FireState, ev: Evaluation | None = None) -> tuple[FireState, Evaluation]:
@@ -246,14 +254,17 @@ class Minimiser:
 
 @njit(cache=True)
 def _evaluate(q, ref, nd, rad, offsets, neigh, law, Es, wall_ref, pressure, fixed, mass,
-              force, energy, fsum, nc, ksum, wall_f, wall_load, area, ev):
-    """Generalised forces at ``q``; ev <- [U_el, H, f-bar, max|F_grain|, stress error, omega_max]."""
+              force, energy, fsum, nc, ksum, wall_f, wall_load, area, ev, mode=3):
+    """Generalised forces at ``q``; ev <- [U_el, H, f-bar, max|F_grain|, stress error, omega_max].
+
+    ``mode`` as in :func:`mechtemp.forces.compute_forces`: without bit 1 the energy entries
+    are left unchanged, without bit 2 omega_max is."""
     n, dim = ref.shape
     disp = q[:nd].reshape((n, dim))
     fg = force[:nd].reshape((n, dim))
     wd = q[nd:]
     compute_forces(ref, disp, rad, offsets, neigh, law, Es, wall_ref, wd, True,
-                   fg, energy, fsum, nc, ksum, wall_f)
+                   fg, energy, fsum, nc, ksum, wall_f, mode)
     wall_loads(wall_f, wall_load)
     vol = 1.0
     ext = np.empty(dim)
@@ -290,12 +301,14 @@ def _evaluate(q, ref, nd, rad, offsets, neigh, law, Es, wall_ref, pressure, fixe
         for w in range(2 * dim):
             serr = max(serr, abs(wall_load[w] / area[w] - pressure) / pressure)
         h = e + pressure * vol
-    ev[0] = e
-    ev[1] = h
+    if mode & 1:
+        ev[0] = e
+        ev[1] = h
     ev[2] = fs / ncount if ncount > 0 else 0.0
     ev[3] = np.sqrt(fmax2)
     ev[4] = serr
-    ev[5] = np.sqrt(lam)
+    if mode & 2:
+        ev[5] = np.sqrt(lam)
 
 
 @njit(cache=True)
@@ -304,11 +317,14 @@ def _fire_chunk(q, v, inv_m, sqrt_inv_m, fst, ist, fpar, ipar, q_build, skin,
                 ref, nd, rad, offsets, neigh, law, Es, wall_ref, pressure, fixed, mass,
                 force, energy, fsum, nc, ksum, wall_f, wall_load, area, ev):
     """Up to n_iter FIRE 2.0 iterations; returns 0 done, 1 converged, 2 rebuild needed,
-    3 stalled, 4 non-finite.  fst = [dt, alpha], ist = [n_pos, n_neg, it]."""
+    3 stalled, 4 non-finite.  fst = [dt, alpha, omega_max], ist = [n_pos, n_neg, it].
+
+    Inside the loop neither the energy (FIRE needs only F.v) nor, except every
+    ``STIFFNESS_EVERY`` iterations, the stiffness bound omega_max is evaluated."""
     dt_safety, dt_min, f_inc, f_dec, alpha0, f_alpha, omega_floor = (
         fpar[0], fpar[1], fpar[2], fpar[3], fpar[4], fpar[5], fpar[6])
     n_delay, initial_delay, n_neg_max = ipar[0], ipar[1], ipar[2]
-    dt, alpha = fst[0], fst[1]
+    dt, alpha, omega = fst[0], fst[1], fst[2]
     n_pos, n_neg, it = ist[0], ist[1], ist[2]
     status = 0
     ndof = q.shape[0]
@@ -323,7 +339,7 @@ def _fire_chunk(q, v, inv_m, sqrt_inv_m, fst, ist, fpar, ipar, q_build, skin,
         if n_neg > n_neg_max:
             status = 3
             break
-        dtmax = dt_safety / max(ev[5], omega_floor)
+        dtmax = dt_safety / max(omega, omega_floor)
         power = 0.0
         for i in range(ndof):
             power += force[i] * v[i]
@@ -372,13 +388,17 @@ def _fire_chunk(q, v, inv_m, sqrt_inv_m, fst, ist, fpar, ipar, q_build, skin,
         if 4.0 * dmax2 > skin * skin:
             status = 2
             break
+        stiff = it % STIFFNESS_EVERY == 0
         _evaluate(q, ref, nd, rad, offsets, neigh, law, Es, wall_ref, pressure, fixed, mass,
-                  force, energy, fsum, nc, ksum, wall_f, wall_load, area, ev)
-        if not np.isfinite(ev[1]):
+                  force, energy, fsum, nc, ksum, wall_f, wall_load, area, ev, 2 if stiff else 0)
+        if stiff:
+            omega = ev[5]
+        if not (np.isfinite(ev[3]) and np.isfinite(ev[4])):
             status = 4
             break
     fst[0] = dt
     fst[1] = alpha
+    fst[2] = omega
     ist[0] = n_pos
     ist[1] = n_neg
     ist[2] = it
@@ -388,12 +408,13 @@ def _fire_chunk(q, v, inv_m, sqrt_inv_m, fst, ist, fpar, ipar, q_build, skin,
 def relax(problem: Problem, *, tol_force: float = 1e-8, tol_stress: float = 1e-6,
           max_iter: int = 1_000_000, params: FireParams | None = None, q0=None,
           log_every: int = 10_000, history_every: int = 100, state: FireState | None = None,
-          callback=None, callback_every: int = 10_000, tol_energy: float | None = None) -> RelaxResult:
+          callback=None, callback_every: int = 10_000, tol_energy: float | None = None,
+          history: dict | None = None) -> RelaxResult:
     """Minimise the enthalpy of ``problem`` until static equilibrium (see module doc).
 
-    ``q0`` starts from given displacements; ``state`` resumes a checkpointed FireState.
-    ``callback(state, evaluation)`` is called every ``callback_every`` iterations (e.g. to
-    checkpoint).  ``tol_energy`` (fixed walls): also stop once the elastic energy is below
+    ``q0`` starts from given displacements; ``state`` (and its ``history``) resumes a
+    checkpointed run.  ``callback(state, evaluation, history)`` is called every
+    ``callback_every`` iterations (e.g. to checkpoint).  ``tol_energy`` (fixed walls): also stop once the elastic energy is below
     it, i.e. once no overlap is left (the strain-free relaxation).  Raises
     :class:`DivergenceError` on NaN/inf, a runaway wall or an energy explosion.  Returns a
     :class:`RelaxResult` whose ``reason`` says why it stopped.
@@ -405,7 +426,8 @@ def relax(problem: Problem, *, tol_force: float = 1e-8, tol_stress: float = 1e-6
     else:
         m.init(state.q)
         ev = m.evaluate(state.q)
-    hist = {k: [] for k in ("iteration", "residual", "stress_error", "enthalpy", "dt")}
+    keys = ("iteration", "residual", "stress_error", "enthalpy", "dt")
+    hist = {k: list(history.get(k, [])) if history else [] for k in keys}
     extent0 = problem.wall_ref[1::2] - problem.wall_ref[0::2]
     H0 = ev.enthalpy
     scale_H = abs(H0) + (problem.pressure or 0.0) * float(np.prod(extent0)) + 1e-300
@@ -416,7 +438,8 @@ def relax(problem: Problem, *, tol_force: float = 1e-8, tol_stress: float = 1e-6
             hist[k].append(val)
 
     reason = "max_iter"
-    record()
+    if not history:
+        record()
     while True:
         n = min(chunk - state.it % chunk, max_iter - state.it)
         if n <= 0:
@@ -436,7 +459,7 @@ def relax(problem: Problem, *, tol_force: float = 1e-8, tol_stress: float = 1e-6
             log.info("FIRE it=%d residual=%.3e stress_err=%.3e H=%.12e dt=%.3e rebuilds=%d",
                      state.it, ev.residual, ev.stress_error, ev.enthalpy, state.dt, m.n_rebuilds)
         if callback is not None and state.it % callback_every == 0:
-            callback(state, ev)
+            callback(state, ev, hist)
     record()
     wall = time.perf_counter() - t0
     log.info("FIRE stopped: %s after %d iterations, residual %.3e, stress error %.3e, %.1f s",

@@ -117,7 +117,18 @@ def _scan(pos, rad, skin, lo, ncell, cell_size, cell, start, order, offsets, nei
                         neighbours[w] = j
                         w += 1
                     count += 1
-        if not fill:
+        if fill:
+            # canonical order (ascending j): forces are then summed in the same order whatever
+            # the positions at the last rebuild, so a resumed run is bit-identical
+            a = offsets[i]
+            for p in range(a + 1, a + count):
+                key = neighbours[p]
+                q = p - 1
+                while q >= a and neighbours[q] > key:
+                    neighbours[q + 1] = neighbours[q]
+                    q -= 1
+                neighbours[q + 1] = key
+        else:
             offsets[i + 1] = count
 
 
@@ -126,7 +137,7 @@ def build_verlet(pos: np.ndarray, rad: np.ndarray, skin: float):
 
     Parameters: ``pos`` (N, D) positions, ``rad`` (N,) radii, ``skin`` >= 0 (length d).
     Returns ``(offsets, neighbours)``: int64 arrays of shapes (N+1,) and (offsets[-1],);
-    the neighbours of grain i are ``neighbours[offsets[i]:offsets[i+1]]``.
+    the neighbours of grain i are ``neighbours[offsets[i]:offsets[i+1]]``, in ascending order.
     """
     pos = np.ascontiguousarray(pos, dtype=np.float64)
     rad = np.ascontiguousarray(rad, dtype=np.float64)

@@ -38,5 +38,6 @@ def pressure_from_reduced(p_over_E: float, dim: int, *, E_GPa: float = 200.0, pr
     raise ValueError(f"dim must be 2 or 3, got {dim}")
 
 
-def pressure_unit_name(dim: int) -> str:
-    return "unit (5e-3 E)" if dim == 2 else "GPa"
+def pressure_unit_name(dim: int, pressure_unit_2d: float = 5e-3) -> str:
+    """Name of the paper's pressure unit: 2D 'unit (5e-3 E)', 3D 'GPa'."""
+    return f"unit ({pressure_unit_2d:g} E)" if dim == 2 else "GPa"

@@ -41,4 +41,66 @@ properties:
           repeats: {type: integer, minimum: 1, default: 5}
         default: {kappas: [1.0e-4, 0.01, 1, 10, 1.0e+4], n_quad: [8, 12, 16, 24, 32, 48, 64, 96, 128, 192, 256]}
     required: [kappas, figure_kappas]
+  engine:
+    type: object
+    additionalProperties: false
+    properties:
+      tol_force: {type: number, exclusiveMinimum: 0, default: 1.0e-8}
+      tol_stress: {type: number, exclusiveMinimum: 0, default: 1.0e-6}
+      max_iter: {type: integer, minimum: 1, default: 20000000}
+      skin: {type: number, exclusiveMinimum: 0, default: 0.3}
+      log_every: {type: integer, minimum: 1, default: 50000}
+      history_every: {type: integer, minimum: 1, default: 1000}
+      checkpoint_every: {type: integer, minimum: 1, default: 200000}
+    default: {}
+  deposition:
+    type: object
+    additionalProperties: false
+    properties:
+      phi_start_2d: {type: number, exclusiveMinimum: 0, exclusiveMaximum: 0.54, default: 0.35}
+      phi_start_3d: {type: number, exclusiveMinimum: 0, exclusiveMaximum: 0.38, default: 0.2}
+      gravity: {type: number, exclusiveMinimum: 0, default: 1.0e-4}
+      restitution: {type: number, exclusiveMinimum: 0, exclusiveMaximum: 1, default: 0.2}
+      drag: {type: number, minimum: 0, default: 1.0e-3}
+      ke_tol: {type: number, exclusiveMinimum: 0, default: 1.0e-6}
+      max_time: {type: number, exclusiveMinimum: 0, default: 1.0e+5}
+      overlap_tol: {type: number, exclusiveMinimum: 0, default: 1.0e-9}
+      dt_safety: {type: number, exclusiveMinimum: 0, maximum: 0.5, default: 0.15}
+    default: {}
+  histogram:
+    type: object
+    additionalProperties: false
+    properties:
+      x_max: {type: number, exclusiveMinimum: 0, default: 6.0}
+      n_bins: {type: integer, minimum: 1, default: 30}
+    default: {}
+  scenes:
+    type: object
+    minProperties: 1
+    propertyNames: {pattern: "^[A-Za-z][A-Za-z0-9_]*$"}
+    additionalProperties:
+      type: object
+      additionalProperties: false
+      properties:
+        dim: {type: integer, enum: [2, 3]}
+        law: {type: string, enum: [paper2d, linear2d, paper3d, hertz3d]}
+        polydispersity: {type: number, minimum: 0, exclusiveMaximum: 1}
+        pressures:
+          type: array
+          minItems: 1
+          uniqueItems: true
+          items: {type: number, exclusiveMinimum: 0}
+        packings:
+          type: object
+          minProperties: 1
+          propertyNames: {pattern: "^[A-Za-z][A-Za-z0-9_]*$"}
+          additionalProperties:
+            type: object
+            additionalProperties: false
+            properties:
+              n_grains: {type: integer, minimum: 1}
+              width: {type: array, minItems: 1, maxItems: 2, items: {type: number, exclusiveMinimum: 0}}
+              seed: {type: integer, minimum: 0}
+            required: [n_grains, width, seed]
+      required: [dim, law, polydispersity, pressures, packings]
 required: [material, theory]

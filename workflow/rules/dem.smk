@@ -1,0 +1,70 @@
+# DEM (Sec. III): seed -> packing -> compaction at each pressure -> measurements, histograms.
+# Wiring only; the work is in mechtemp.deposition / .compaction / .measure / .histogram.
+
+
+rule packing:
+    """Gravity deposition and strain-free relaxation of one packing (a pure function of its
+    config and seed)."""
+    output:
+        "results/{scene}/packings/{packing}.nc",
+    params:
+        packing=packing_params,
+    threads: 1
+    log:
+        "logs/packing/{scene}_{packing}.log",
+    benchmark:
+        "benchmarks/packing/{scene}_{packing}.tsv"
+    script:
+        "../scripts/packing.py"
+
+
+rule compaction:
+    """Hydrostatic compaction of a packing at one pressure to static equilibrium."""
+    input:
+        "results/{scene}/packings/{packing}.nc",
+    output:
+        "results/{scene}/compactions/{packing}/p{pressure}.nc",
+    params:
+        compaction=compaction_params,
+        checkpoint=lambda wc: f"results/{wc.scene}/compactions/{wc.packing}/.p{wc.pressure}.checkpoint.npz",
+    threads: 1
+    log:
+        "logs/compaction/{scene}_{packing}_p{pressure}.log",
+    benchmark:
+        "benchmarks/compaction/{scene}_{packing}_p{pressure}.tsv"
+    script:
+        "../scripts/compaction.py"
+
+
+rule measurements:
+    """Z, rattlers, mean force, Love-Weber stress, packing fraction, deformation, psi6/q6:
+    one row per packing x pressure."""
+    input:
+        lambda wc: compactions_of(wc.scene),
+    output:
+        "results/{scene}/measurements.csv",
+    params:
+        scene=lambda wc: scene(wc.scene),
+    log:
+        "logs/measurements/{scene}.log",
+    benchmark:
+        "benchmarks/measurements/{scene}.tsv"
+    script:
+        "../scripts/measurements.py"
+
+
+rule histograms:
+    """Force histograms P(f / fbar), dims (pressure, bin), per packing and pooled."""
+    input:
+        lambda wc: compactions_of(wc.scene),
+    output:
+        "results/{scene}/histograms.nc",
+    params:
+        scene=lambda wc: scene(wc.scene),
+        bins=config["histogram"],
+    log:
+        "logs/histograms/{scene}.log",
+    benchmark:
+        "benchmarks/histograms/{scene}.tsv"
+    script:
+        "../scripts/histograms.py"
