@@ -7,7 +7,10 @@ min_version("9.0")
 configfile: "config/config.yaml"
 
 
-validate(config, "workflow/schemas/config.schema.yaml")
+from mechtemp.config import check_config
+
+check_config(config, "workflow/schemas/config.schema.yaml")  # names every bad key, before any job
+validate(config, "workflow/schemas/config.schema.yaml")  # fills the schema's defaults
 
 
 include: "workflow/rules/common.smk"

@@ -14,7 +14,7 @@ ES = 0.55
 LAWS = [(C.PAPER2D, 2), (C.LINEAR2D, 2), (C.PAPER3D, 3), (C.HERTZ3D, 3)]
 
 
-def numpy_forces(x, rad, walls, law):
+def numpy_forces(x, rad, walls, law, Es=ES):
     """Plain-NumPy reference: loop-free over the brute-force pair list."""
     pairs = np.array(sorted(brute_force_pairs(x, rad, 0.0)))
     n, dim = x.shape
@@ -24,7 +24,7 @@ def numpy_forces(x, rad, walls, law):
         i, j = pairs.T
         d = x[j] - x[i]
         r = np.linalg.norm(d, axis=1)
-        fw = np.array([C.pair_force_energy(law, r[k], rad[i[k]], rad[j[k]], ES) for k in range(len(r))])
+        fw = np.array([C.pair_force_energy(law, r[k], rad[i[k]], rad[j[k]], Es) for k in range(len(r))])
         fn = (fw[:, 0] / r)[:, None] * d
         np.add.at(F, i, -fn)
         np.add.at(F, j, fn)
@@ -32,7 +32,7 @@ def numpy_forces(x, rad, walls, law):
     loads = np.zeros(2 * dim)
     for k in range(dim):
         for side, h, sgn in ((0, x[:, k] - walls[2 * k], 1.0), (1, walls[2 * k + 1] - x[:, k], -1.0)):
-            fw = np.array([C.wall_force_energy(law, h[m], rad[m], ES) for m in range(n)])
+            fw = np.array([C.wall_force_energy(law, h[m], rad[m], Es) for m in range(n)])
             F[:, k] += sgn * fw[:, 0]
             E += fw[:, 1].sum()
             loads[2 * k + side] = fw[:, 0].sum()

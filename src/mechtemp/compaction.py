@@ -101,6 +101,7 @@ def compact(positions, radii, box_lo, box_hi, *, pressure: float, law: int, Es: 
         state, prev_hist = _load_checkpoint(ckpt, checkpoint_key)
         if state is not None:
             log.info("resuming from checkpoint %s at iteration %d", ckpt, state.it)
+    resumed_from = state.it if state is not None else 0
 
     def on_checkpoint(s, ev, hist):
         if ckpt is not None:
@@ -124,7 +125,7 @@ def compact(positions, radii, box_lo, box_hi, *, pressure: float, law: int, Es: 
         "mean_force": float(ev.mean_force), "enthalpy": float(ev.enthalpy),
         "elastic_energy": float(ev.energy), "n_rebuilds": int(res.n_rebuilds),
         "wall_time": time.perf_counter() - t0,
-        "resumed_from_iteration": int(state.it) if state is not None and prev_hist is not None else 0,
+        "resumed_from_iteration": int(resumed_from),
     }
     return CompactionResult(x, prob.rad, lo, hi, pressure, law, Es,
                             {"i": ci, "j": cj, "force": cf, "overlap": co, "branch": cb},

@@ -1,0 +1,54 @@
+"""Config validation at the door: every error names its key path and the bad value,
+before Snakemake builds the DAG (so before any compute starts)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import yaml
+
+LAW_DIM = {"paper2d": 2, "linear2d": 2, "paper3d": 3, "hertz3d": 3}
+
+
+class ConfigError(ValueError):
+    pass
+
+
+def _path(parts) -> str:
+    return ".".join(str(p) for p in parts) or "<top level>"
+
+
+def config_errors(config: dict, schema_file: str | Path) -> list[str]:
+    """All schema violations plus the cross-field rules, one line each."""
+    import jsonschema
+
+    schema = yaml.safe_load(Path(schema_file).read_text())
+    validator = jsonschema.Draft202012Validator(schema)
+    out = []
+    for e in sorted(validator.iter_errors(config), key=lambda e: list(map(str, e.absolute_path))):
+        bad = "" if e.validator in ("required", "additionalProperties") else f" (got {e.instance!r})"
+        out.append(f"{_path(e.absolute_path)}: {e.message}{bad}" if bad and repr(e.instance) not in e.message
+                   else f"{_path(e.absolute_path)}: {e.message}")
+    for name, sc in (config.get("scenes") or {}).items():
+        if not isinstance(sc, dict):
+            continue
+        dim, law = sc.get("dim"), sc.get("law")
+        if law in LAW_DIM and dim in (2, 3) and LAW_DIM[law] != dim:
+            out.append(f"scenes.{name}.law: {law!r} is a {LAW_DIM[law]}D contact law but scenes.{name}.dim is {dim}")
+        for pk, p in (sc.get("packings") or {}).items():
+            if isinstance(p, dict) and dim in (2, 3) and isinstance(p.get("width"), list) \
+                    and len(p["width"]) != dim - 1:
+                out.append(f"scenes.{name}.packings.{pk}.width: a {dim}D container needs {dim - 1} "
+                           f"width(s), got {p['width']!r}")
+    for name in config.get("reproduce", []) or []:
+        if name not in (config.get("scenes") or {}):
+            out.append(f"reproduce: scene {name!r} is not defined under scenes")
+    return out
+
+
+def check_config(config: dict, schema_file: str | Path,
+                 source: str = "config/config.yaml with any --configfile / --config overrides"):
+    """Raise :class:`ConfigError` listing every problem, or return None."""
+    errors = config_errors(config, schema_file)
+    if errors:
+        raise ConfigError(f"invalid configuration ({source}):\n  " + "\n  ".join(errors))

@@ -1,0 +1,306 @@
+r"""Fits of the inverse mechanical temperature kappa to simulated contact forces (Figs. 3, 7).
+
+The model is the maximum-entropy distribution of :mod:`mechtemp.maxent`, a one-parameter
+family in kappa (f0 or lambda, and A, are tied to kappa by :math:`\int P = \int xP = 1`):
+
+.. math::
+
+    \text{2D, Eq. (8): } P(x) = A e^{-\kappa (x - f_0)^2},\qquad
+    \text{3D, Eq. (11): } P(x) = A e^{-\kappa (x^{5/3} - \lambda x)},\qquad x = f/\bar f .
+
+Two estimators, both by bounded scalar minimisation in :math:`\ln\kappa` (Brent,
+``scipy.optimize.minimize_scalar(method="bounded")``; every kappa visited is solved once and
+cached by :func:`mechtemp.maxent.solve`):
+
+*Least squares on the histogram* (:func:`fit_lsq`, the paper's way: "fitted by Eq. (8) with
+kappa = 0.2").  The model is averaged over each bin (Gauss-Legendre, ``n_gl`` nodes per bin)
+and compared with the normalised histogram ``counts / (n_total * width)``.  ``weighting``:
+
+- ``"poisson"`` (default) -- residuals divided by the Poisson error of the observed density,
+  ``sqrt(count) / (n_total * width)`` (Neyman's chi^2); empty bins carry no error estimate and
+  are left out;
+- ``"pearson"`` -- divided by the Poisson error of the *model*'s expected count (Pearson's
+  chi^2; empty bins included);
+- ``"none"`` -- unweighted residuals of the density (dominated by the peak);
+- ``"log"`` -- unweighted residuals of ln(density) over the non-empty bins (what fitting by
+  eye on the paper's log axis weighs; every decade counts the same).
+
+*Maximum likelihood on the raw forces* (:func:`fit_mle`).  The log-likelihood depends on the
+data only through ``n``, :math:`\sum x` and :math:`\sum T(x)`, :math:`T = x^2` (2D) or
+:math:`x^{5/3}` (3D).  Because the model's mean is exactly 1 for every kappa and the sample
+mean of x = f/f-bar is exactly 1, the score is
+
+.. math::  \frac{d\ell}{d\kappa} = n\,[\,U(\kappa) - \overline{T}\,],\qquad
+           U(\kappa) = \int_0^\infty T(x) P(x)\,dx
+
+(U is the energy column of Tables I-II), so the MLE is the kappa whose model energy equals the
+sample's mean energy; U falls monotonically from its exponential value (2, resp.
+Gamma(8/3) = 1.5046) at kappa -> 0 to 1 at kappa -> infinity, so the likelihood is unimodal
+and the MLE is unique.  A sample with :math:`\overline T` at or above the exponential value
+(broader than e^{-x}) has its MLE on the lower bound (``at_bound``).
+
+Confidence intervals (:func:`fit_kappa`): percentile bootstrap over contacts.  Each replicate
+resamples the contacts of every force set (packing x pressure) with replacement, renormalises
+each resampled set by its own mean force (so that every replicate again has mean x = 1, as the
+data do), pools and refits.  Contacts of one packing are not independent (force chains), so
+this interval measures the sampling noise of the estimator on this many contacts, not the
+packing-to-packing spread: compare with the per-packing fits.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.optimize import minimize_scalar
+
+from . import maxent
+
+__all__ = ["KappaFit", "energy_statistic", "sufficient_statistics", "neg_log_likelihood", "fit_mle",
+           "bin_model", "lsq_objective", "fit_lsq", "pool_normalised", "bootstrap_kappa", "fit_kappa",
+           "sample_model", "WEIGHTINGS"]
+
+WEIGHTINGS = ("poisson", "pearson", "none", "log")
+#: default search interval of kappa (inside the solver's tested range 1e-4 .. 1e4)
+KAPPA_BOUNDS = (1e-3, 1e3)
+_XATOL = 1e-7  # in ln(kappa)
+
+
+@dataclass(frozen=True)
+class KappaFit:
+    """One kappa estimate.
+
+    kappa : the estimate; method : "mle" or "lsq:<weighting>"; dim : 2 or 3;
+    n : number of forces (MLE) or of bins used (LSQ); objective : -ln L / n (MLE) or the sum
+    of squared (weighted) residuals (LSQ) at the estimate; at_bound : True if the estimate lies
+    on an end of ``bounds`` (the data prefer a kappa outside it); n_eval : objective
+    evaluations.  After :func:`fit_kappa`: kappa_lo, kappa_hi (bootstrap percentile interval at
+    ``ci_level``), kappa_se (bootstrap standard deviation of ln kappa, times kappa), boot (the
+    replicate estimates).
+    """
+
+    kappa: float
+    method: str
+    dim: int
+    n: int
+    objective: float
+    at_bound: bool
+    n_eval: int
+    bounds: tuple = KAPPA_BOUNDS
+    kappa_lo: float = float("nan")
+    kappa_hi: float = float("nan")
+    kappa_se: float = float("nan")
+    ci_level: float = float("nan")
+    boot: np.ndarray = field(default_factory=lambda: np.zeros(0), repr=False)
+
+    def covers(self, kappa: float) -> bool:
+        """True if ``kappa`` lies inside the bootstrap interval."""
+        return bool(self.kappa_lo <= kappa <= self.kappa_hi)
+
+
+def _check_dim(dim):
+    if dim not in (2, 3):
+        raise ValueError(f"dim must be 2 or 3, got {dim}")
+
+
+def energy_statistic(x, dim: int) -> np.ndarray:
+    """T(x) = x^2 (2D) or x^(5/3) (3D): the small-force work W(f) / W-unit of Eqs. (7), (10)."""
+    _check_dim(dim)
+    x = np.asarray(x, dtype=float)
+    return x * x if dim == 2 else np.cbrt(x) ** 5
+
+
+def sufficient_statistics(x, dim: int):
+    """(n, sum x, sum T(x)) of normalised forces x ((M,) >= 0)."""
+    x = np.asarray(x, dtype=float).ravel()
+    if x.size == 0:
+        raise ValueError("no forces to fit")
+    if np.any(x < 0) or not np.all(np.isfinite(x)):
+        raise ValueError("normalised forces must be finite and >= 0")
+    return x.size, float(x.sum()), float(energy_statistic(x, dim).sum())
+
+
+def neg_log_likelihood(kappa: float, stats, dim: int, n_quad: int | None = None) -> float:
+    """-ln L / n of Eq. (8) / (11) for sufficient statistics ``stats`` = (n, sum x, sum T).
+
+    2D uses ln P = ln P(0) - kappa x (x - 2 f0) (no cancellation of ln A against kappa f0^2
+    at small kappa); 3D ln P = ln A - kappa (x^(5/3) - lambda x).
+    """
+    n, s1, sT = stats
+    sol = maxent.solve(kappa, dim, n_quad)
+    if dim == 2:
+        ll = n * sol.log_p0 - sol.kappa * (sT - 2.0 * sol.shift * s1)
+    else:
+        ll = n * sol.log_A - sol.kappa * (sT - sol.shift * s1)
+    return -ll / n
+
+
+def _minimise_log_kappa(obj, bounds):
+    lo, hi = (math.log(float(b)) for b in bounds)
+    if not (lo < hi):
+        raise ValueError(f"bounds must be increasing and positive, got {bounds}")
+    res = minimize_scalar(lambda u: obj(math.exp(u)), bounds=(lo, hi), method="bounded",
+                          options={"xatol": _XATOL, "maxiter": 500})
+    u = float(res.x)
+    at_bound = (u - lo) < 1e-4 or (hi - u) < 1e-4
+    return math.exp(u), float(res.fun), at_bound, int(res.nfev)
+
+
+def fit_mle(x, dim: int, *, bounds=KAPPA_BOUNDS, n_quad: int | None = None, stats=None) -> KappaFit:
+    """Maximum-likelihood kappa of Eq. (8) (dim=2) / Eq. (11) (dim=3) for normalised forces x.
+
+    x : (M,) normalised forces f/f-bar (mean 1; see module docstring).  ``stats`` may be given
+    instead of x (from :func:`sufficient_statistics`).
+    """
+    _check_dim(dim)
+    stats = sufficient_statistics(x, dim) if stats is None else stats
+    k, f, at_b, nev = _minimise_log_kappa(lambda k: neg_log_likelihood(k, stats, dim, n_quad), bounds)
+    return KappaFit(kappa=k, method="mle", dim=dim, n=int(stats[0]), objective=f, at_bound=at_b,
+                    n_eval=nev, bounds=tuple(bounds))
+
+
+def _gl_nodes(edges, n_gl):
+    u, w = np.polynomial.legendre.leggauss(n_gl)
+    lo, hi = edges[:-1, None], edges[1:, None]
+    half = 0.5 * (hi - lo)
+    return lo + half * (u + 1.0), 0.5 * w[None, :]  # nodes (nb, n_gl); weights of the bin mean
+
+
+def bin_model(edges, kappa: float, dim: int, *, n_gl: int = 8, n_quad: int | None = None) -> np.ndarray:
+    """Bin-averaged model density (1/w_b) int_bin P(x) dx on each bin: (n_bins,).
+
+    ``n_gl`` Gauss-Legendre nodes per bin (8: exact to < 1e-9 relative for bins of width 0.2
+    at kappa <= 10 in 2D; the 3D first bin, where x^(5/3) is not smooth at 0, to ~1e-5).
+    """
+    e = np.asarray(edges, dtype=float)
+    xs, w = _gl_nodes(e, n_gl)
+    return (maxent.pdf(xs, kappa, dim, n_quad) * w).sum(axis=1)
+
+
+def lsq_objective(kappa, counts, edges, n_total, dim, *, weighting="poisson", n_gl=8, n_quad=None) -> float:
+    """Sum of squared residuals of the normalised histogram against :func:`bin_model`.
+
+    counts : (n_bins,) int; edges : (n_bins + 1,); n_total : all forces (including those outside
+    the bins, so that the density estimates P on each bin).  ``weighting`` see module docstring.
+    """
+    counts = np.asarray(counts, dtype=float)
+    width = np.diff(np.asarray(edges, dtype=float))
+    dens = counts / (n_total * width)
+    model = bin_model(edges, kappa, dim, n_gl=n_gl, n_quad=n_quad)
+    if weighting == "poisson":
+        ok = counts > 0
+        r = (dens[ok] - model[ok]) / (np.sqrt(counts[ok]) / (n_total * width[ok]))
+    elif weighting == "pearson":
+        expected = np.maximum(model * n_total * width, 1e-300)
+        r = (counts - expected) / np.sqrt(expected)
+    elif weighting == "none":
+        r = dens - model
+    elif weighting == "log":
+        ok = counts > 0
+        r = np.log(dens[ok]) - np.log(np.maximum(model[ok], 1e-300))
+    else:
+        raise ValueError(f"weighting must be one of {WEIGHTINGS}, got {weighting!r}")
+    return float(r @ r)
+
+
+def fit_lsq(counts, edges, n_total, dim: int, *, weighting: str = "poisson", bounds=KAPPA_BOUNDS,
+            n_gl: int = 8, n_quad: int | None = None) -> KappaFit:
+    """Least-squares kappa of the normalised histogram (the paper's fits of Figs. 3 and 7)."""
+    _check_dim(dim)
+    if weighting not in WEIGHTINGS:
+        raise ValueError(f"weighting must be one of {WEIGHTINGS}, got {weighting!r}")
+    counts = np.asarray(counts)
+    if counts.sum() == 0:
+        raise ValueError("empty histogram")
+    k, f, at_b, nev = _minimise_log_kappa(
+        lambda k: lsq_objective(k, counts, edges, n_total, dim, weighting=weighting, n_gl=n_gl,
+                                n_quad=n_quad), bounds)
+    n_used = int(np.sum(counts > 0)) if weighting in ("poisson", "log") else int(counts.size)
+    return KappaFit(kappa=k, method=f"lsq:{weighting}", dim=dim, n=n_used, objective=f, at_bound=at_b,
+                    n_eval=nev, bounds=tuple(bounds))
+
+
+# --------------------------------------------------------------------------- pooling, bootstrap
+def pool_normalised(force_sets: Sequence) -> np.ndarray:
+    """Concatenate force sets, each divided by its own mean (as :func:`mechtemp.histogram.pool_packings`)."""
+    out = []
+    for f in force_sets:
+        f = np.asarray(f, dtype=float).ravel()
+        if f.size == 0 or not f.mean() > 0:
+            raise ValueError("every force set needs at least one positive force")
+        out.append(f / f.mean())
+    return np.concatenate(out)
+
+
+def _resample(force_sets, rng):
+    return pool_normalised([f[rng.integers(0, f.size, f.size)] for f in force_sets])
+
+
+def bootstrap_kappa(force_sets: Sequence, estimator, *, n_boot: int = 200, seed: int = 0) -> np.ndarray:
+    """Bootstrap replicate estimates of kappa: (n_boot,).
+
+    ``estimator(x) -> float`` is applied to each replicate: contacts of every set in
+    ``force_sets`` resampled with replacement, each set renormalised by its resample's mean.
+    """
+    rng = np.random.default_rng(seed)
+    sets = [np.asarray(f, dtype=float).ravel() for f in force_sets]
+    return np.array([estimator(_resample(sets, rng)) for _ in range(int(n_boot))])
+
+
+def _with_ci(fit: KappaFit, boot: np.ndarray, level: float) -> KappaFit:
+    a = 0.5 * (1.0 - level)
+    lo, hi = np.quantile(boot, [a, 1.0 - a]) if boot.size else (np.nan, np.nan)
+    se = float(np.std(np.log(boot), ddof=1) * fit.kappa) if boot.size > 1 else float("nan")
+    return KappaFit(**{**fit.__dict__, "kappa_lo": float(lo), "kappa_hi": float(hi), "kappa_se": se,
+                       "ci_level": float(level), "boot": boot})
+
+
+def fit_kappa(force_sets: Sequence, dim: int, edges, *, weighting: str = "poisson", n_boot: int = 200,
+              seed: int = 0, ci_level: float = 0.95, bounds=KAPPA_BOUNDS, n_gl: int = 8,
+              n_quad: int | None = None) -> dict:
+    """Both estimators with bootstrap intervals for one pool of force sets.
+
+    force_sets : sequence of (Nc_k,) raw contact forces (any units), one per packing x pressure
+    in the pool; each is normalised by its own mean.  edges : histogram bin edges of x.
+    Returns ``{"mle": KappaFit, "lsq": KappaFit, "n_forces": int, "mean_T": float}``; the same
+    replicates (seeded by ``seed``) serve both estimators.
+    """
+    sets = [np.asarray(f, dtype=float).ravel() for f in force_sets]
+    x = pool_normalised(sets)
+    e = np.asarray(edges, dtype=float)
+
+    def lsq(xx):
+        c, _ = np.histogram(xx, bins=e)
+        return fit_lsq(c, e, xx.size, dim, weighting=weighting, bounds=bounds, n_gl=n_gl, n_quad=n_quad)
+
+    def mle(xx):
+        return fit_mle(xx, dim, bounds=bounds, n_quad=n_quad)
+
+    f_mle, f_lsq = mle(x), lsq(x)
+    rng = np.random.default_rng(seed)
+    b_mle, b_lsq = np.empty(int(n_boot)), np.empty(int(n_boot))
+    for b in range(int(n_boot)):
+        xb = _resample(sets, rng)
+        b_mle[b], b_lsq[b] = mle(xb).kappa, lsq(xb).kappa
+    return {"mle": _with_ci(f_mle, b_mle, ci_level), "lsq": _with_ci(f_lsq, b_lsq, ci_level),
+            "n_forces": int(x.size), "mean_T": float(energy_statistic(x, dim).mean())}
+
+
+# --------------------------------------------------------------------------- synthetic data
+def sample_model(kappa: float, dim: int, size: int, rng, *, x_max: float | None = None,
+                 n_grid: int = 20001, n_quad: int | None = None) -> np.ndarray:
+    """Draw ``size`` samples of x from Eq. (8) / (11) by inverse-CDF on a fine grid.
+
+    The CDF is the cumulative trapezoid of P on ``n_grid`` points of [0, x_max] (default: where
+    ln P has fallen 40 below its maximum), inverted by linear interpolation.  For tests.
+    """
+    if x_max is None:
+        sd = math.sqrt(maxent.solve(kappa, dim, n_quad).variance)
+        x_max = 1.0 + 40.0 * max(sd, 1.0)
+    x = np.linspace(0.0, x_max, n_grid)
+    p = maxent.pdf(x, kappa, dim, n_quad)
+    cdf = np.concatenate([[0.0], np.cumsum(0.5 * (p[1:] + p[:-1]) * np.diff(x))])
+    cdf /= cdf[-1]
+    return np.interp(rng.uniform(size=size), cdf, x)

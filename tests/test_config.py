@@ -1,0 +1,86 @@
+"""Bad input is refused before any job starts, with a message naming the key and value."""
+
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+import yaml
+
+from mechtemp.config import config_errors
+
+ROOT = Path(__file__).resolve().parents[1]
+SCHEMA = ROOT / "workflow/schemas/config.schema.yaml"
+
+
+def base():
+    return yaml.safe_load((ROOT / "config/config.yaml").read_text())
+
+
+def dry_run(tmp_path, overrides: dict | None, *targets):
+    cmd = [sys.executable, "-m", "snakemake", *targets, "-n", "--nolock", "-d", str(ROOT),
+           "-s", str(ROOT / "Snakefile")]
+    if overrides is not None:  # last: --configfile takes several values
+        f = tmp_path / "override.yaml"
+        f.write_text(yaml.safe_dump(overrides))
+        cmd += ["--configfile", str(f)]
+    return subprocess.run(cmd, capture_output=True, text=True, cwd=ROOT, timeout=120)
+
+
+def test_shipped_config_is_valid():
+    assert config_errors(base(), SCHEMA) == []
+
+
+BAD = [
+    ({"engine": {"bogus_key": 1}}, "engine: Additional properties are not allowed ('bogus_key'"),
+    ({"engine": {"max_iter": "1.0e5"}}, "engine.max_iter: '1.0e5' is not of type 'integer'"),
+    ({"scenes": {"smoke2d": {"pressures": [0.0, 1.0]}}}, "scenes.smoke2d.pressures.0: 0.0 is less than or equal"),
+    ({"scenes": {"smoke2d": {"packings": {"a": {"n_grains": 0, "width": [15.0], "seed": 1}}}}},
+     "scenes.smoke2d.packings.a.n_grains: 0 is less than the minimum of 1"),
+    ({"scenes": {"smoke2d": {"polydispersity": 1.0}}}, "scenes.smoke2d.polydispersity: 1.0 is greater than or equal"),
+    ({"theory": {"kappas": [0.1, -2]}}, "theory.kappas.1: -2 is less than or equal to the minimum of 0"),
+    ({"scenes": {"smoke2d": {"law": "hertz3d"}}}, "scenes.smoke2d.law: 'hertz3d' is a 3D contact law"),
+    ({"scenes": {"smoke3d": {"packings": {"a": {"n_grains": 10, "width": [6.0], "seed": 1}}}}},
+     "scenes.smoke3d.packings.a.width: a 3D container needs 2 width(s)"),
+    ({"material": {"nu": 0.5}}, "material.nu: 0.5 is greater than or equal to the maximum of 0.5"),
+]
+
+
+def merged(override):
+    cfg = base()
+
+    def deep(a, b):
+        for k, v in b.items():
+            if isinstance(v, dict) and isinstance(a.get(k), dict):
+                deep(a[k], v)
+            else:
+                a[k] = v
+    deep(cfg, override)
+    return cfg
+
+
+@pytest.mark.parametrize("override,message", BAD)
+def test_bad_value_is_named(override, message):
+    errors = config_errors(merged(override), SCHEMA)
+    assert any(message in e for e in errors), errors
+
+
+def test_snakemake_refuses_bad_config_before_building_the_dag(tmp_path):
+    r = dry_run(tmp_path, {"engine": {"max_iter": -3}, "scenes": {"smoke2d": {"pressures": [-1.0]}}},
+                "results/smoke2d/measurements.csv")
+    assert r.returncode != 0
+    out = r.stdout + r.stderr
+    assert "engine.max_iter: -3 is less than the minimum of 1" in out
+    assert "scenes.smoke2d.pressures.0: -1.0 is less than or equal to the minimum of 0" in out
+    assert not (ROOT / "results/smoke2d/packings/.a.nc").exists()
+
+
+def test_undefined_scene_is_named(tmp_path):
+    r = dry_run(tmp_path, None, "results/nosuchscene/measurements.csv")
+    assert r.returncode != 0
+    assert "scene 'nosuchscene' is not defined" in r.stdout + r.stderr
+
+
+def test_good_config_dry_runs(tmp_path):
+    r = dry_run(tmp_path, None, "results/smoke2d/measurements.csv")
+    assert r.returncode == 0, r.stdout + r.stderr

@@ -1,0 +1,111 @@
+"""FIRE 2.0 with force-controlled walls: the analytic state of a compressed square / simple
+cubic lattice, one iteration against a NumPy reference, thread independence, divergence."""
+
+import numba
+import numpy as np
+import pytest
+from conftest import jammed_gas
+from test_forces import numpy_forces
+
+from mechtemp import contact as C
+from mechtemp.minimize import DivergenceError, FireParams, Minimiser, Problem, relax
+
+ES = 0.5494505494505495
+LAWS = [(C.PAPER2D, 2), (C.LINEAR2D, 2), (C.PAPER3D, 3), (C.HERTZ3D, 3)]
+
+
+@pytest.mark.parametrize("law,dim", LAWS)
+@pytest.mark.parametrize("f", [1e-6, 1e-3])
+def test_lattice_under_pressure_reaches_the_analytic_state(lattice, law, dim, f):
+    """Every contact force equals f, the box equals L, the walls carry exactly p."""
+    n = 5 if dim == 2 else 4
+    x, L, p = lattice(dim, n, law, f, ES)
+    rng = np.random.default_rng(2)
+    x0 = x * 1.01 + rng.normal(0, 0.004, x.shape)  # dilated and jittered start
+    prob = Problem(ref=x0, rad=np.full(len(x), 0.5), wall_ref=np.ravel([[0.0, 1.01 * L]] * dim),
+                   law=law, Es=ES, pressure=p)
+    res = relax(prob, tol_force=1e-10, tol_stress=1e-10, log_every=0, max_iter=100_000)
+    assert res.converged, res.reason
+    m = Minimiser(prob)
+    ev = m.evaluate(res.state.q)
+    assert ev.mean_force / f == pytest.approx(1.0, abs=1e-8)
+    assert np.all(np.abs(m.ff.fsum / np.maximum(m.ff.nc, 1) / f - 1)[m.ff.nc > 0] < 1e-8)
+    assert np.all(np.abs(ev.wall_load / ev.wall_area / p - 1) < 1e-8)
+    w = m.walls(res.state.q)
+    np.testing.assert_allclose(w[1::2] - w[0::2], L, rtol=1e-10)
+    # relative positions are the lattice's (the whole packing may have translated)
+    xr = m.positions(res.state.q) - w[0::2]
+    np.testing.assert_allclose(xr, x, atol=1e-9 * L)
+
+
+def numpy_fire_step(prob, q, v, dt, alpha, force):
+    """One FIRE 2.0 iteration (semi-implicit Euler + mass-weighted mixing), in NumPy,
+    for a state with positive power and n_pos > n_delay (so dt, alpha only grow/shrink)."""
+    inv_m = np.concatenate([np.repeat(1 / prob.mass, prob.dim), 1 / prob.wall_mass])
+    v = v + dt * force * inv_m
+    vt, ft = v / np.sqrt(inv_m), force * np.sqrt(inv_m)
+    v = (1 - alpha) * v + alpha * np.linalg.norm(vt) / np.linalg.norm(ft) * force * inv_m
+    return q + dt * v, v
+
+
+@pytest.mark.parametrize("law,dim", LAWS)
+def test_one_iteration_matches_numpy_reference(law, dim):
+    rng = np.random.default_rng(4)
+    x, rad, walls = jammed_gas(rng, 100, dim)
+    p = 1e-3
+    prob = Problem(ref=x, rad=rad, wall_ref=walls, law=law, Es=ES, pressure=p)
+    m = Minimiser(prob)
+    s, ev = m.init()
+    # put the state in the "accelerating" branch: P > 0, n_pos beyond the delay
+    s.v = 1e-3 * ev.force / np.abs(ev.force).max()
+    s.n_pos, s.it = 100, 100
+    dt, alpha = s.dt, s.alpha
+    F0 = ev.force.copy()
+    # reference generalised forces from the NumPy force routine
+    xq = prob.ref + s.q[: prob.n * dim].reshape(-1, dim)
+    Fg, _, loads = numpy_forces(xq, rad, prob.wall_ref + s.q[prob.n * dim:], law, ES)
+    wl = prob.wall_ref + s.q[prob.n * dim:]
+    ext = wl[1::2] - wl[0::2]
+    area = np.repeat([np.prod(np.delete(ext, k)) for k in range(dim)], 2)
+    Fw = np.tile([1.0, -1.0], dim) * (p * area - loads)
+    Fref = np.concatenate([Fg.ravel(), Fw])
+    np.testing.assert_allclose(F0, Fref, rtol=0, atol=1e-13 * np.abs(Fref).max())
+    q_ref, v_ref = numpy_fire_step(prob, s.q.copy(), s.v.copy(), min(dt * 1.1, 1e9), alpha * 0.99, Fref)
+    s, ev = m.step(s)
+    np.testing.assert_allclose(s.q, q_ref, rtol=0, atol=1e-14 * (1 + np.abs(q_ref).max()))
+    np.testing.assert_allclose(s.v, v_ref, rtol=1e-12, atol=1e-18)
+
+
+def test_relaxation_independent_of_thread_count():
+    rng = np.random.default_rng(8)
+    x, rad, walls = jammed_gas(rng, 400, 2)
+    out = []
+    before = numba.get_num_threads()
+    try:
+        for t in (1, min(2, numba.config.NUMBA_NUM_THREADS)):
+            numba.set_num_threads(t)
+            prob = Problem(ref=x, rad=rad, wall_ref=walls, law=C.PAPER2D, Es=ES, pressure=1e-3)
+            out.append(relax(prob, max_iter=3000, log_every=0, tol_force=0, tol_stress=0).state.q)
+    finally:
+        numba.set_num_threads(before)
+    assert np.array_equal(out[0], out[1])
+
+
+def test_fixed_walls_relax_overlaps_away():
+    """Below jamming the energy minimum is overlap-free: tol_energy stops there."""
+    rng = np.random.default_rng(3)
+    x, rad, walls = jammed_gas(rng, 64, 2, spacing=1.0, jitter=0.03, polydispersity=0.0)
+    walls = walls * 1.1  # room to spare: an unjammed system
+    prob = Problem(ref=x, rad=rad * 0.95, wall_ref=walls, law=C.PAPER2D, Es=ES, pressure=None)
+    res = relax(prob, tol_force=0.0, tol_energy=1e-30, max_iter=100_000, log_every=0)
+    assert res.converged
+    assert res.evaluation.energy <= 1e-30
+
+
+def test_divergence_is_detected_and_named():
+    """An absurd step size blows the system up: the detector stops with a clear message."""
+    rng = np.random.default_rng(1)
+    x, rad, walls = jammed_gas(rng, 64, 2)
+    prob = Problem(ref=x, rad=rad, wall_ref=walls, law=C.LINEAR2D, Es=ES, pressure=1e-2)
+    with pytest.raises(DivergenceError, match="iteration"):
+        relax(prob, params=FireParams(dt_safety=50.0, dt_start=1.0), max_iter=5000, log_every=0)
