@@ -16,6 +16,8 @@ validate(config, "workflow/schemas/config.schema.yaml")  # fills the schema's de
 include: "workflow/rules/common.smk"
 include: "workflow/rules/theory.smk"
 include: "workflow/rules/dem.smk"
+include: "workflow/rules/stability.smk"
+include: "workflow/rules/analysis.smk"
 
 
 rule all:

@@ -42,6 +42,10 @@ engine:
   log_every: 50000         # progress line in the rule's log every this many iterations
   history_every: 1000      # residual-history sampling [iterations]
   checkpoint_every: 200000 # minimiser checkpoint interval [iterations]
+  # overlap_warn: 0.1      # warn (log + record overlap_warning) if the largest overlap exceeds this [d]:
+  #                        # the small-strain validity limit of Hertz / Eqs. 6, 9.  Default 0.1 in
+  #                        # CompactionParams; setting it here changes every compaction's params
+  #                        # (Snakemake then reruns finished compactions), hence commented out.
 
 # Deposition protocol (src/mechtemp/deposition.py), reduced units: length d, stress E,
 # density rho = 1, time tau = d sqrt(rho / E).
@@ -60,9 +64,10 @@ deposition:
 # Each scene: dimension, contact law, grain-size spread, pressures (2D in the paper's
 # "units" = pressure_unit_2d x E; 3D in GPa with material.E_GPa), its packings (each an
 # independent deposition: n_grains, container width(s) along the non-vertical axes [d], seed)
-# and the outputs it needs.
+# and the outputs it needs (`outputs:`, any of summary, fig3 ... fig9; a scene builds only these).
 scenes:
   smoke2d:
+    outputs: [summary, fig3, fig4, fig5, fig6, fig9]   # what this scene builds (figures/tables)
     dim: 2
     law: paper2d
     polydispersity: 0.1
@@ -70,6 +75,7 @@ scenes:
     packings:
       a: {n_grains: 300, width: [15.0], seed: 11}
   smoke3d:
+    outputs: [summary, fig7, fig8]   # what this scene builds (figures/tables)
     dim: 3
     law: paper3d
     polydispersity: 0.0
@@ -77,6 +83,7 @@ scenes:
     packings:
       a: {n_grains: 300, width: [6.0, 6.0], seed: 12}
   paper2d:
+    outputs: [summary, fig3, fig4, fig5, fig6, fig9]   # what this scene builds (figures/tables)
     dim: 2
     law: paper2d
     polydispersity: 0.1
@@ -85,6 +92,7 @@ scenes:
       w148: {n_grains: 11112, width: [148.0], seed: 2003}   # 148 d x ~70 d, as in the paper
       w102: {n_grains: 10176, width: [102.0], seed: 2004}   # 102 d x ~93 d, same area fraction
   paper3d:
+    outputs: [summary, fig7, fig8]   # what this scene builds (figures/tables)
     dim: 3
     law: paper3d
     polydispersity: 0.0
@@ -96,3 +104,34 @@ scenes:
 histogram:
   x_max: 6.0               # upper edge of the last bin of x = f / fbar [-] (Fig. 3 axis)
   n_bins: 30               # number of equal bins on [0, x_max]
+
+# ---------------------------------------------------------------- kappa fits (Figs. 3, 7, 9)
+# src/mechtemp/fit.py.  Changing any of these reruns only kappa_fit -> summary -> figures.
+fit:
+  weighting: poisson       # LSQ residual weights: poisson (observed counts) | pearson (model) | none | log
+  n_boot: 200              # bootstrap replicates over contacts (CI of kappa)
+  seed: 2003               # bootstrap seed (each row seeded by (seed, row index))
+  ci_level: 0.95           # two-sided percentile interval
+  kappa_bounds: [1.0e-3, 1.0e+3]   # search interval of kappa [-]
+  n_gl: 8                  # Gauss-Legendre nodes per histogram bin (bin-averaged model)
+  primary: mle             # estimator behind kappa_lo/hi, theta and the red curves: mle | lsq
+  # load range where the paper finds P(x) invariant (Sec. III B): pooled fit over p <= this
+  pooled_max_pressure_2d: 1.0   # [units]  (paper: "up to about 1 unit")
+  pooled_max_pressure_3d: 1.0   # [GPa]    (paper: 0.001 .. 1 GPa)
+
+# ---------------------------------------------------------------- figures 3-9
+figures:
+  n_pictures: 3            # pressures pictured in Figs. 4, 5, 8 (lowest, top of invariant range, highest)
+  region_size_d: 30.0      # side of the central region pictured [d] (clipped to the box)
+  slab_thickness_d: 1.5    # Fig. 8: thickness of the central slab normal to y [d]
+  network_linewidth: 1.0   # Figs. 5, 8: line width [pt] per unit of f / (p d^(D-1))
+
+# ---------------------------------------------------------------- comparison with the paper
+comparison:
+  scene_2d: paper2d        # scenes compared in results/comparison.{csv,md}
+  scene_3d: paper3d
+  n_table_rows: 3          # largest disagreements listed per printed table
+
+# Scenes `snakemake -j2` builds (their declared outputs, results/figures/fig3-9 and the
+# comparison) in addition to the theory targets.  Tests and CI never build these.
+reproduce: [paper2d, paper3d]

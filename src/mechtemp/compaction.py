@@ -34,6 +34,7 @@ class CompactionParams:
     log_every: int = 20_000        # progress line every this many iterations
     history_every: int = 1_000     # residual history sampling
     checkpoint_every: int = 200_000
+    overlap_warn: float = 0.1      # warn if the largest overlap exceeds this [d] (law validity)
 
 
 @dataclass
@@ -111,7 +112,7 @@ def compact(positions, radii, box_lo, box_hi, *, pressure: float, law: int, Es: 
     res = relax(prob, tol_force=prm.tol_force, tol_stress=prm.tol_stress, max_iter=prm.max_iter,
                 log_every=prm.log_every, history_every=prm.history_every, state=state,
                 history=prev_hist, callback=on_checkpoint if ckpt else None,
-                callback_every=prm.checkpoint_every)
+                callback_every=prm.checkpoint_every, overlap_warn=prm.overlap_warn)
     ev = res.evaluation
     x = prob.ref + res.state.q[: prob.n * dim].reshape(-1, dim)
     w = prob.wall_ref + res.state.q[prob.n * dim:]
@@ -126,6 +127,11 @@ def compact(positions, radii, box_lo, box_hi, *, pressure: float, law: int, Es: 
         "elastic_energy": float(ev.energy), "n_rebuilds": int(res.n_rebuilds),
         "wall_time": time.perf_counter() - t0,
         "resumed_from_iteration": int(resumed_from),
+        # largest overlap (grain-grain or grain-wall) over the mean diameter, where, and whether
+        # it is past the contact law's small-strain validity (``overlap_warn``, logged by relax)
+        "max_overlap_over_d": res.overlaps["max_overlap_over_d"],
+        "max_overlap_contact": res.overlaps["max_overlap_contact"],
+        "overlap_warning": bool(res.overlaps["max_overlap_over_d"] > prm.overlap_warn),
     }
     return CompactionResult(x, prob.rad, lo, hi, pressure, law, Es,
                             {"i": ci, "j": cj, "force": cf, "overlap": co, "branch": cb},

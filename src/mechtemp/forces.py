@@ -21,6 +21,7 @@ from numba import njit, prange
 from .contact import pair_force, pair_force_energy, pair_stiffness, wall_force_energy, wall_stiffness
 
 QUANTUM = 2.0 ** -40
+WALL_NAMES = ("x lo", "x hi", "y lo", "y hi", "z lo", "z hi")  # wall 2k: lower, 2k+1: upper of axis k
 
 
 def quantise(x):
@@ -218,3 +219,57 @@ def wall_contact_list(x, rad, lo, hi, law: int, Es: float):
     order = np.lexsort((np.asarray(w, dtype=np.int64), np.asarray(g, dtype=np.int64)))
     return (np.asarray(g, dtype=np.int64)[order], np.asarray(w, dtype=np.int64)[order],
             np.asarray(f, dtype=float)[order], np.asarray(ov, dtype=float)[order])
+
+
+@njit(cache=True)
+def overlap_extremes(ref, disp, rad, offsets, neighbours, law, wall_ref, wall_disp, out):
+    """Largest overlaps and contacts beyond the contact law's range (validity checks).
+
+    Writes ``out`` (10,) float: [largest grain-grain overlap, its i, its j, largest grain-wall
+    overlap, its grain, its wall, first collapsed pair's i (-1 if none), its j, first grain
+    whose centre is on or beyond a wall plane (-1 if none), that wall].  Overlaps in length d.
+
+    A contact is *collapsed* when the centre of one body lies inside the other: a pair at
+    r <= max(R1, R2), a grain-wall contact at h <= 0 (centre on or beyond the wall plane).
+    That line is well beyond any contact law's validity (~0.1 d) and just before the laws
+    break down: the geometric laws (paper2d, paper3d) stop growing with the overlap at
+    r^2 = |R1^2 - R2^2| (< max(R)^2) and at h = 0, their wall force turns attractive past
+    h = -R, and at r = 0 no law has a direction (NaN).  ``law`` is accepted for future
+    law-specific limits.  Serial: run once per chunk, not in the hot loop.
+    """
+    n, dim = ref.shape
+    for k in range(10):
+        out[k] = -1.0
+    out[0] = 0.0
+    out[3] = 0.0
+    for i in range(n):
+        Ri = rad[i]
+        for m in range(offsets[i], offsets[i + 1]):
+            j = neighbours[m]
+            if j <= i:
+                continue
+            r2 = 0.0
+            for k in range(dim):
+                d = (ref[j, k] - ref[i, k]) + (disp[j, k] - disp[i, k])
+                r2 += d * d
+            Rj = rad[j]
+            ov = Ri + Rj - np.sqrt(r2)
+            if ov > out[0]:
+                out[0] = ov
+                out[1] = i
+                out[2] = j
+            Rmax = max(Ri, Rj)
+            if out[6] < 0.0 and not r2 > Rmax * Rmax:  # also catches NaN
+                out[6] = i
+                out[7] = j
+        for k in range(dim):
+            h_lo = (ref[i, k] - wall_ref[2 * k]) + (disp[i, k] - wall_disp[2 * k])
+            h_hi = (wall_ref[2 * k + 1] - ref[i, k]) + (wall_disp[2 * k + 1] - disp[i, k])
+            for w, h in ((2 * k, h_lo), (2 * k + 1, h_hi)):
+                if Ri - h > out[3]:
+                    out[3] = Ri - h
+                    out[4] = i
+                    out[5] = w
+                if out[8] < 0.0 and not h > 0.0:  # also catches NaN
+                    out[8] = i
+                    out[9] = w

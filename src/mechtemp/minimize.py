@@ -35,14 +35,22 @@ from dataclasses import dataclass, field
 import numpy as np
 from numba import njit
 
-from .forces import ForceField, compute_forces, quantise, wall_loads
+from .forces import WALL_NAMES, ForceField, compute_forces, overlap_extremes, quantise, wall_loads
 from .neighbours import build_verlet, needs_rebuild
 
 log = logging.getLogger(__name__)
 
 
 class DivergenceError(RuntimeError):
-    """The minimiser blew up (NaN/inf, runaway wall, energy explosion); nothing was written."""
+    """The minimiser blew up (NaN/inf, runaway wall, energy explosion, a contact driven past
+    its law's range); nothing was written."""
+
+
+class UnstableStepError(DivergenceError, ValueError):
+    """FIRE parameters whose step exceeds the stability limit: refused before iteration 0.
+
+    A DivergenceError (that step diverges) and a ValueError (a bad parameter), so callers
+    catching either see it."""
 
 
 @dataclass
@@ -59,6 +67,27 @@ class FireParams:
     f_alpha: float = 0.99
     n_neg_max: int = 2000
     initial_delay: bool = True
+
+    def __post_init__(self):
+        # Checked at the door.  The semi-implicit Euler step is stable for dt omega < 2 and
+        # dt_max = dt_safety / omega_bound with omega_bound >= omega_max (Gershgorin), so
+        # dt_safety < 2 guarantees stability; above 2 it holds only where the bound is loose,
+        # i.e. by luck.  A value mutated after construction is not re-checked: the divergence
+        # detector in :func:`relax` is the second line.
+        if not (0.0 < self.dt_safety < 2.0):
+            raise UnstableStepError(
+                f"FireParams.dt_safety = {self.dt_safety!r} refused: the step dt = dt_safety / omega_max "
+                f"is stable only for dt_safety < 2 (stability limit of the semi-implicit Euler step); "
+                f"it would diverge from the first iteration.  Use a value in (0, 2), default 1.8")
+        checks = {"dt_start": 0.0 < self.dt_start <= 1.0, "dt_min": 0.0 < self.dt_min <= self.dt_start,
+                  "f_inc": self.f_inc >= 1.0, "f_dec": 0.0 < self.f_dec < 1.0,
+                  "alpha0": 0.0 < self.alpha0 < 1.0, "f_alpha": 0.0 < self.f_alpha <= 1.0,
+                  "n_delay": self.n_delay >= 0, "n_neg_max": self.n_neg_max >= 1}
+        bad = [f"{k} = {getattr(self, k)!r}" for k, ok in checks.items() if not ok]
+        if bad:
+            raise ValueError("invalid FireParams: " + ", ".join(bad) + " (need 0 < dt_min <= dt_start <= 1, "
+                             "f_inc >= 1, 0 < f_dec < 1, 0 < alpha0 < 1, 0 < f_alpha <= 1, "
+                             "n_delay >= 0, n_neg_max >= 1)")
 
 
 @dataclass
@@ -80,6 +109,7 @@ class Problem:
         self.wall_ref = quantise(self.wall_ref)
         self.rad = np.ascontiguousarray(self.rad, dtype=np.float64)
         n, dim = self.ref.shape
+        self._validate()
         if self.mass is None:
             self.mass = (np.pi * self.rad**2) if dim == 2 else (4.0 / 3.0 * np.pi * self.rad**3)
         if self.wall_mass is None:
@@ -88,6 +118,38 @@ class Problem:
             dmin = 2.0 * self.rad.min()
             layer = np.array([np.prod(np.delete(extent, k)) for k in range(dim)]) / dmin ** (dim - 1)
             self.wall_mass = np.repeat(np.maximum(layer, 1.0) * self.mass.mean(), 2)
+
+    def _validate(self):
+        """Refuse inputs the engine would turn into NaN or a silently wrong answer."""
+        n, dim = self.ref.shape
+        if self.rad.shape != (n,) or self.wall_ref.shape != (2 * dim,):
+            raise ValueError(f"shapes: ref {self.ref.shape}, rad {self.rad.shape}, wall_ref "
+                             f"{self.wall_ref.shape}; need (N, D), (N,), (2D,)")
+        for name, a in (("ref", self.ref), ("rad", self.rad), ("wall_ref", self.wall_ref)):
+            if not np.all(np.isfinite(a)):
+                raise ValueError(f"Problem.{name} contains NaN or inf (first at flat index "
+                                 f"{int(np.argmin(np.isfinite(a).ravel()))})")
+        if n and not np.all(self.rad > 0):
+            raise ValueError(f"grain {int(np.argmin(self.rad > 0))} has radius "
+                             f"{self.rad[np.argmin(self.rad > 0)]!r}; radii must be > 0")
+        if self.pressure is not None and not (np.isfinite(self.pressure) and self.pressure > 0):
+            raise ValueError(f"pressure must be a finite number > 0 (or None: fixed walls), got {self.pressure!r}")
+        lo, hi = self.wall_ref[0::2], self.wall_ref[1::2]
+        if np.any(hi <= lo):
+            k = int(np.argmax(hi <= lo))
+            raise ValueError(f"container axis {k}: upper wall {hi[k]!r} is not above the lower wall {lo[k]!r}")
+        # A grain centre on or beyond a wall plane: the geometric laws' wall force then shrinks
+        # with the overlap and turns attractive past h = -R (the grain is pulled out), Hertz's
+        # pushes with the overlap of the far side.  Refused, naming the grain.
+        h = np.minimum(self.ref - lo, hi - self.ref)
+        if n and not np.all(h > 0):
+            i, k = np.unravel_index(int(np.argmin(h)), h.shape)
+            side = "lower" if self.ref[i, k] - lo[k] <= hi[k] - self.ref[i, k] else "upper"
+            raise ValueError(
+                f"grain {i} lies outside the container or across a wall plane: its centre "
+                f"x[{k}] = {self.ref[i, k]:.12g} d, {side} wall of axis {k} at "
+                f"{(lo if side == 'lower' else hi)[k]:.12g} d (radius {self.rad[i]:.6g} d); "
+                f"every centre must lie strictly inside the box")
 
     @property
     def n(self):
@@ -122,7 +184,7 @@ class Evaluation:
     wall_load: np.ndarray    # (2D,) force of the grains on each wall
     wall_area: np.ndarray    # (2D,) wall length (2D) / area (3D)
     mean_force: float
-    residual: float          # max_i |F_i| / f-bar
+    residual: float          # max_i |F_i| / f-bar (mean wall-contact force if no grain contacts)
     stress_error: float      # max_k |sigma_k - p| / p  (0 for fixed walls)
     omega_max: float
 
@@ -139,6 +201,7 @@ class RelaxResult:
     wall_time: float
     n_rebuilds: int
     history: dict = field(default_factory=dict)
+    overlaps: dict = field(default_factory=dict)  # Minimiser.overlaps at the end
 
 
 STIFFNESS_EVERY = 16  # iterations between updates of the stable-step bound omega_max
@@ -167,7 +230,7 @@ class Minimiser:
         self.sqrt_inv_m = np.sqrt(self.inv_m)
         self.force = np.zeros(self.nd + 2 * dim)
         self.wall_area = np.zeros(2 * dim)
-        self.ev_raw = np.zeros(6)
+        self.ev_raw = np.zeros(7)
         self.n_rebuilds = 0
         self.q_build = None
         from .contact import max_stiffness
@@ -200,10 +263,47 @@ class Minimiser:
                 ff.ksum, ff.wall_f, ff.wall_load, self.wall_area, self.ev_raw)
 
     def _evaluation(self) -> Evaluation:
-        e, h, fbar, fmax, serr, omega = self.ev_raw
-        residual = fmax / fbar if fbar > 0 else (0.0 if fmax == 0 else np.inf)
+        e, h, fbar, fmax, serr, omega, fscale = self.ev_raw
+        residual = fmax / fscale if fscale > 0 else (0.0 if fmax == 0 else np.inf)
         return Evaluation(self.force, e, h, self.ff.wall_load.copy(), self.wall_area.copy(),
                           fbar, residual, serr, omega)
+
+    def overlaps(self, q) -> dict:
+        """Largest grain-grain and grain-wall overlaps at displacement ``q``, and the first
+        contact driven past its law's range (:func:`mechtemp.forces.overlap_extremes`).
+
+        Keys: ``max_overlap`` (length d), ``max_overlap_over_d`` (over the mean diameter
+        2 <R>), ``max_overlap_contact`` (e.g. "grains 3-17", "grain 5 - wall y hi"),
+        ``collapsed`` (a message, or "" if none).  Does not touch the minimiser's state."""
+        p = self.p
+        disp = q[: self.nd].reshape(p.n, p.dim)
+        if self.q_build is not None and not needs_rebuild(disp, self.q_build.reshape(-1, p.dim), p.skin):
+            offsets, neigh = self.offsets, self.neigh
+        else:  # the minimiser's list has expired (or none yet): a private one, no skin needed
+            offsets, neigh = build_verlet(self.positions(q), p.rad, 0.0)
+        o = np.empty(10)
+        overlap_extremes(p.ref, disp, p.rad, offsets, neigh, p.law, p.wall_ref, q[self.nd:], o)
+        pair, wall = o[0], o[3]
+        if pair >= wall and o[1] >= 0:
+            where = f"grains {int(o[1])}-{int(o[2])}"
+        elif o[4] >= 0:
+            where = f"grain {int(o[4])} - wall {WALL_NAMES[int(o[5])]}"
+        else:
+            where = ""
+        biggest = max(pair, wall)
+        collapsed = ""
+        if o[6] >= 0:
+            i, j = int(o[6]), int(o[7])
+            r = float(np.linalg.norm(self.positions(q)[j] - self.positions(q)[i]))
+            collapsed = (f"grains {i} and {j} (radii {p.rad[i]:.6g}, {p.rad[j]:.6g} d) are at centre "
+                         f"distance {r:.6g} d, overlap {p.rad[i] + p.rad[j] - r:.6g} d: one centre lies inside "
+                         f"the other grain, past the range of the contact law")
+        elif o[8] >= 0:
+            i, w = int(o[8]), int(o[9])
+            collapsed = (f"grain {i} (radius {p.rad[i]:.6g} d) has its centre on or beyond wall "
+                         f"{WALL_NAMES[w]} (the wall was pushed past the grain)")
+        return {"max_overlap": float(biggest), "max_overlap_over_d": float(biggest / (2.0 * p.rad.mean())),
+                "max_overlap_contact": where, "collapsed": collapsed}
 
     def evaluate(self, q) -> Evaluation:
         """Forces and diagnostics at displacement ``q`` (rebuilds the list if needed)."""
@@ -255,8 +355,12 @@ class Minimiser:
 @njit(cache=True)
 def _evaluate(q, ref, nd, rad, offsets, neigh, law, Es, wall_ref, pressure, fixed, mass,
               force, energy, fsum, nc, ksum, wall_f, wall_load, area, ev, mode=3):
-    """Generalised forces at ``q``; ev <- [U_el, H, f-bar, max|F_grain|, stress error, omega_max].
+    """Generalised forces at ``q``; ev <- [U_el, H, f-bar, max|F_grain|, stress error, omega_max,
+    force scale of the residual].
 
+    The force scale is f-bar, or, with no grain-grain contact at all (N = 1, or grains that
+    touch only walls), the mean grain-wall contact force: with f-bar = 0 the residual test
+    could never pass and a single grain in a box ran to max_iter.
     ``mode`` as in :func:`mechtemp.forces.compute_forces`: without bit 1 the energy entries
     are left unchanged, without bit 2 omega_max is."""
     n, dim = ref.shape
@@ -305,6 +409,16 @@ def _evaluate(q, ref, nd, rad, offsets, neigh, law, Es, wall_ref, pressure, fixe
         ev[0] = e
         ev[1] = h
     ev[2] = fs / ncount if ncount > 0 else 0.0
+    ev[6] = ev[2]
+    if ncount == 0:
+        fw = 0.0
+        nw = 0
+        for i in range(n):
+            for w in range(2 * dim):
+                if wall_f[i, w] > 0.0:
+                    fw += wall_f[i, w]
+                    nw += 1
+        ev[6] = fw / nw if nw > 0 else 0.0
     ev[3] = np.sqrt(fmax2)
     ev[4] = serr
     if mode & 2:
@@ -329,7 +443,7 @@ def _fire_chunk(q, v, inv_m, sqrt_inv_m, fst, ist, fpar, ipar, q_build, skin,
     status = 0
     ndof = q.shape[0]
     for _ in range(n_iter):
-        fbar = ev[2]
+        fbar = ev[6]  # f-bar, or the mean wall-contact force without grain-grain contacts
         if tol_energy >= 0.0 and ev[0] <= tol_energy:
             status = 1
             break
@@ -409,18 +523,28 @@ def relax(problem: Problem, *, tol_force: float = 1e-8, tol_stress: float = 1e-6
           max_iter: int = 1_000_000, params: FireParams | None = None, q0=None,
           log_every: int = 10_000, history_every: int = 100, state: FireState | None = None,
           callback=None, callback_every: int = 10_000, tol_energy: float | None = None,
-          history: dict | None = None) -> RelaxResult:
+          history: dict | None = None, overlap_warn: float | None = 0.1) -> RelaxResult:
     """Minimise the enthalpy of ``problem`` until static equilibrium (see module doc).
 
     ``q0`` starts from given displacements; ``state`` (and its ``history``) resumes a
     checkpointed run.  ``callback(state, evaluation, history)`` is called every
     ``callback_every`` iterations (e.g. to checkpoint).  ``tol_energy`` (fixed walls): also stop once the elastic energy is below
     it, i.e. once no overlap is left (the strain-free relaxation).  Raises
-    :class:`DivergenceError` on NaN/inf, a runaway wall or an energy explosion.  Returns a
+    :class:`DivergenceError` on NaN/inf, a runaway wall, an energy explosion or a contact
+    driven past its law's range (a wall pushed past a grain centre, two grains through each
+    other); ValueError if the start is already past it.  ``overlap_warn``: log a warning if
+    the final largest overlap exceeds this fraction of the mean diameter (Hertz and the
+    paper's geometric laws are small-strain laws: ~0.1 d is their validity limit); the
+    largest overlap and its contact are in ``RelaxResult.overlaps``.  Returns a
     :class:`RelaxResult` whose ``reason`` says why it stopped.
     """
     t0 = time.perf_counter()
     m = Minimiser(problem, params)
+    # before any force evaluation: a collapsed start (coincident grains: r = 0) divides by zero
+    q_start = state.q if state is not None else (np.zeros_like(m.force) if q0 is None else np.asarray(q0, float))
+    start = m.overlaps(q_start)
+    if start["collapsed"]:
+        raise ValueError(f"refused: at the start {start['collapsed']}")
     if state is None:
         state, ev = m.init(q0)
     else:
@@ -456,19 +580,31 @@ def relax(problem: Problem, *, tol_force: float = 1e-8, tol_stress: float = 1e-6
             reason = STATUS[status]
             break
         if log_every and state.it % log_every == 0:
-            log.info("FIRE it=%d residual=%.3e stress_err=%.3e H=%.12e dt=%.3e rebuilds=%d",
-                     state.it, ev.residual, ev.stress_error, ev.enthalpy, state.dt, m.n_rebuilds)
+            el = time.perf_counter() - t0
+            log.info("FIRE it=%d residual=%.3e (tol %.0e) stress_err=%.3e (tol %.0e) H=%.12e dt=%.3e "
+                     "rebuilds=%d elapsed=%.0fs (%.0f it/s)", state.it, ev.residual, tol_force,
+                     ev.stress_error, tol_stress, ev.enthalpy, state.dt, m.n_rebuilds, el, state.it / el)
         if callback is not None and state.it % callback_every == 0:
             callback(state, ev, hist)
     record()
+    overlaps = m.overlaps(state.q)
+    if overlap_warn is not None and overlaps["max_overlap_over_d"] > overlap_warn:
+        log.warning("largest overlap %.4g d (%s) exceeds %.3g d: beyond the small-strain validity "
+                    "of the contact law (overlaps of ~10-20 %% of d); forces there are not physical",
+                    overlaps["max_overlap_over_d"], overlaps["max_overlap_contact"], overlap_warn)
     wall = time.perf_counter() - t0
     log.info("FIRE stopped: %s after %d iterations, residual %.3e, stress error %.3e, %.1f s",
              reason, state.it, ev.residual, ev.stress_error, wall)
     return RelaxResult(state, ev, reason == "converged", reason, state.it, wall, m.n_rebuilds,
-                       {k: np.asarray(v) for k, v in hist.items()})
+                       {k: np.asarray(v) for k, v in hist.items()}, overlaps)
 
 
 def _check_divergence(m: Minimiser, s: FireState, ev: Evaluation, extent0, H0, scale_H):
+    if np.all(np.isfinite(s.q)):
+        # before the NaN test: a collapsed contact is the usual cause of the NaN, name it
+        collapsed = m.overlaps(s.q)["collapsed"]
+        if collapsed:
+            raise DivergenceError(f"contact driven past its law's range at iteration {s.it}: {collapsed}")
     if not np.all(np.isfinite(ev.force)) or not np.isfinite(ev.enthalpy):
         bad = np.nonzero(~np.isfinite(ev.force))[0]
         where = (f"grain {bad[0] // m.p.dim}" if len(bad) and bad[0] < m.nd

@@ -13,7 +13,7 @@ def reproduce_targets():
         "results/figures/fig1.png",
         "results/figures/fig2.png",
         "results/convergence/theory_error_vs_runtime.csv",
-    ]
+    ] + scene_targets(config.get("reproduce", []))
 
 
 def config_json(*keys):
@@ -65,3 +65,63 @@ def compactions_of(scene_name):
     sc = scene(scene_name)
     return [f"results/{scene_name}/compactions/{k}/p{pressure_label(p)}.nc"
             for k in sc["packings"] for p in sc["pressures"]]
+
+
+# ------------------------------------------------------------------ analysis (Figs. 3-9)
+# Which dimension each scene figure belongs to (None: either).
+FIGURE_DIM = {"3": 2, "4": 2, "5": 2, "6": None, "7": 3, "8": 3, "9": None}
+
+
+def scene_outputs(scene_name):
+    """The outputs a scene declares (config scenes.<name>.outputs)."""
+    return list(scene(scene_name).get("outputs", ["summary"]))
+
+
+def declared_figure(scene_name, fig):
+    """Check that `scene_name` declares fig{fig} and that its dimension fits; return the scene."""
+    sc = scene(scene_name)
+    if f"fig{fig}" not in scene_outputs(scene_name):
+        raise ValueError(f"scene {scene_name!r} does not declare fig{fig} in its outputs "
+                         f"{scene_outputs(scene_name)}: a scene builds only what it declares")
+    if FIGURE_DIM.get(str(fig)) not in (None, sc["dim"]):
+        raise ValueError(f"fig{fig} is a {FIGURE_DIM[str(fig)]}D figure; scene {scene_name!r} is {sc['dim']}D")
+    return sc
+
+
+def pooled_max_pressure(scene_name):
+    """Upper end of the invariant load range (config fit.pooled_max_pressure_{2,3}d), paper units."""
+    return config["fit"][f"pooled_max_pressure_{scene(scene_name)['dim']}d"]
+
+
+def paper_figure_scene(fig):
+    """The reproduce scene that makes results/figures/fig{fig}.* (exactly one must declare it)."""
+    owners = [s for s in config.get("reproduce", []) if f"fig{fig}" in scene_outputs(s)]
+    if len(owners) != 1:
+        raise ValueError(f"results/figures/fig{fig}: need exactly one scene in 'reproduce' declaring "
+                         f"fig{fig}, found {owners}")
+    return owners[0]
+
+
+def scene_targets(scene_names):
+    """Declared outputs of the given scenes, their paper-figure copies and, if both comparison
+    scenes are among them, results/comparison.{csv,md}."""
+    out = []
+    for s in scene_names:
+        for o in scene_outputs(s):
+            if o == "summary":
+                out += [f"results/{s}/summary.csv", f"results/{s}/kappa_fits.csv"]
+            else:
+                out += [f"results/{s}/figures/{o}.png", f"results/{s}/figures/{o}.pdf"]
+                out += [f"results/figures/{o}.png", f"results/figures/{o}.pdf"]
+    cmp = config["comparison"]
+    if scene_names and cmp["scene_2d"] in scene_names and cmp["scene_3d"] in scene_names:
+        out += ["results/comparison.csv", "results/comparison.md"]
+    return out
+
+
+def scene_meta(scene_name):
+    """Grain counts and packing count of a scene, for figure footers and the comparison."""
+    sc = scene(scene_name)
+    return {"n_grains": "/".join(str(p["n_grains"]) for p in sc["packings"].values()),
+            "n_packings": len(sc["packings"]), "dim": sc["dim"], "law": sc["law"],
+            "pooled_max": pooled_max_pressure(scene_name)}

@@ -52,6 +52,9 @@ properties:
       log_every: {type: integer, minimum: 1, default: 50000}
       history_every: {type: integer, minimum: 1, default: 1000}
       checkpoint_every: {type: integer, minimum: 1, default: 200000}
+      # no default here on purpose: a default would be written into engine, change every
+      # compaction's params and make Snakemake rerun finished compactions; CompactionParams has 0.1
+      overlap_warn: {type: number, exclusiveMinimum: 0, description: "warn if the largest overlap exceeds this [d] (default 0.1)"}
     default: {}
   deposition:
     type: object
@@ -82,6 +85,12 @@ properties:
       type: object
       additionalProperties: false
       properties:
+        outputs:
+          type: array
+          uniqueItems: true
+          items: {type: string, enum: [summary, fig3, fig4, fig5, fig6, fig7, fig8, fig9]}
+          default: [summary]
+          description: "figures/tables this scene builds (fig3-6, 9: 2D; fig7, 8: 3D)"
         dim: {type: integer, enum: [2, 3]}
         law: {type: string, enum: [paper2d, linear2d, paper3d, hertz3d]}
         polydispersity: {type: number, minimum: 0, exclusiveMaximum: 1}
@@ -103,4 +112,46 @@ properties:
               seed: {type: integer, minimum: 0}
             required: [n_grains, width, seed]
       required: [dim, law, polydispersity, pressures, packings]
+  fit:
+    type: object
+    additionalProperties: false
+    properties:
+      weighting: {type: string, enum: [poisson, pearson, none, log], default: poisson}
+      n_boot: {type: integer, minimum: 0, maximum: 100000, default: 200}
+      seed: {type: integer, minimum: 0, default: 2003}
+      ci_level: {type: number, exclusiveMinimum: 0, exclusiveMaximum: 1, default: 0.95}
+      kappa_bounds:
+        type: array
+        minItems: 2
+        maxItems: 2
+        items: {type: number, minimum: 1.0e-4, maximum: 1.0e+4}
+        default: [1.0e-3, 1.0e+3]
+      n_gl: {type: integer, minimum: 1, maximum: 64, default: 8}
+      primary: {type: string, enum: [mle, lsq], default: mle}
+      pooled_max_pressure_2d: {type: number, exclusiveMinimum: 0, default: 1.0, description: "[units]"}
+      pooled_max_pressure_3d: {type: number, exclusiveMinimum: 0, default: 1.0, description: "[GPa]"}
+    default: {}
+  figures:
+    type: object
+    additionalProperties: false
+    properties:
+      n_pictures: {type: integer, minimum: 2, maximum: 8, default: 3}
+      region_size_d: {type: number, exclusiveMinimum: 0, default: 30.0}
+      slab_thickness_d: {type: number, exclusiveMinimum: 0, default: 1.5}
+      network_linewidth: {type: number, exclusiveMinimum: 0, default: 1.0}
+    default: {}
+  comparison:
+    type: object
+    additionalProperties: false
+    properties:
+      scene_2d: {type: string, pattern: "^[A-Za-z][A-Za-z0-9_]*$", default: paper2d}
+      scene_3d: {type: string, pattern: "^[A-Za-z][A-Za-z0-9_]*$", default: paper3d}
+      n_table_rows: {type: integer, minimum: 0, default: 3}
+    default: {}
+  reproduce:
+    type: array
+    uniqueItems: true
+    items: {type: string, pattern: "^[A-Za-z][A-Za-z0-9_]*$"}
+    default: []
+    description: "scenes that `snakemake` (rule all) builds besides the theory targets"
 required: [material, theory]

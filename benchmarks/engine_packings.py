@@ -1,0 +1,134 @@
+"""Packings fed to the engine benchmark (benchmarks/benchmark_engine.py), cached as .npz.
+
+Two kinds, both written in the LAMMPS driver's .npz format (positions (N,D), radii (N,),
+box_lo (D,), box_hi (D,), k_normal, mass (N,)), so that the SAME file feeds both engines:
+
+* ``compressed(dim, n)`` -- a compressed, disordered, jammed configuration for the step and
+  neighbour-list timings.  The LAMMPS driver's ``make-packing --random`` puts the centres
+  uniformly at random in a box at a packing fraction a little above the paper's (2D: 0.85,
+  disks with diameters U[0.9, 1.1] (+-10 %); 3D: 0.65, monodisperse spheres), then a short
+  mechtemp FIRE in the fixed box (2D ``linear2d``, 3D ``hertz3d``; at most ``FIRE_ITERS``
+  iterations, or max|F|/f-bar < 1e-2) removes the huge random overlaps.  What is left is a
+  jammed packing with small overlaps (mean ~1e-2 d) that vibrates gently under NVE.
+* ``strain_free(n)`` -- a 2D strain-free packing made by ``mechtemp.deposition.make_packing``
+  (the project's protocol: gravity deposition + strain-free relaxation, paper2d law, +-10 %
+  polydispersity) for the compaction timings.  Minutes at N = 1e4: cached.
+
+Cache directory: ``$BENCH_CACHE`` or /tmp/bench_cache.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+HERE = Path(__file__).resolve().parent
+CACHE = Path(os.environ.get("BENCH_CACHE", "/tmp/bench_cache"))
+LAMMPS_PY = os.environ.get("LAMMPS_PY", "/tmp/venv-lammps/bin/python")
+DRIVER = HERE / "lammps" / "run_lammps_fire.py"
+ES = 0.5494505494505495          # E_* / E for nu = 0.3 (mechtemp.units.reduced_modulus(1, 0.3))
+K_LINEAR = 0.5 * np.pi * ES      # linear2d stiffness = LAMMPS hooke k_n
+PHI = {2: 0.85, 3: 0.65}         # random-centre start, a little above the paper's 0.84 / 0.64
+RADII = {2: (0.45, 0.55), 3: (0.5, 0.5)}
+FIRE_ITERS = 3000
+PAPER_WIDTH_PER_SQRT_N = 148.0 / np.sqrt(11112.0)   # the paper's 148 d x ~70 d container
+
+
+def run_driver(*args, timeout=None) -> dict:
+    """Run the LAMMPS driver with the LAMMPS venv's python; return its JSON line."""
+    cmd = [LAMMPS_PY, str(DRIVER), *map(str, args)]
+    p = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout)
+    if p.returncode != 0:
+        raise RuntimeError(f"{' '.join(cmd)} failed ({p.returncode}):\n{p.stderr[-3000:]}")
+    return json.loads(p.stdout.strip().splitlines()[-1])
+
+
+def load(path) -> dict:
+    with np.load(path) as z:
+        d = {k: np.asarray(z[k]) for k in z.files}
+    d["k_normal"] = float(d["k_normal"])
+    return d
+
+
+def compressed(dim: int, n: int, seed: int = 1, log=print) -> Path:
+    """Path of the cached compressed jammed packing (module doc); made if missing."""
+    from mechtemp.contact import HERTZ3D, LINEAR2D
+    from mechtemp.minimize import Problem, relax
+
+    out = CACHE / f"compressed_{dim}d_{n}.npz"
+    if out.exists():
+        return out
+    CACHE.mkdir(parents=True, exist_ok=True)
+    raw = CACHE / f"random_{dim}d_{n}.npz"
+    rmin, rmax = RADII[dim]
+    t0 = time.perf_counter()
+    run_driver("make-packing", "--dim", dim, "--n", n, "--random", "--phi", PHI[dim],
+               "--rmin", rmin, "--rmax", rmax, "--k", K_LINEAR, "--seed", seed, "-o", raw)
+    d = load(raw)
+    law = LINEAR2D if dim == 2 else HERTZ3D
+    walls = np.ravel(np.stack([d["box_lo"], d["box_hi"]], axis=1))
+    prob = Problem(ref=d["positions"], rad=d["radii"], wall_ref=walls, law=law, Es=ES,
+                   pressure=None, mass=d["mass"])
+    res = relax(prob, tol_force=1e-2, tol_stress=1.0, max_iter=FIRE_ITERS, log_every=0,
+                history_every=500)
+    x = prob.ref + res.state.q[: n * dim].reshape(n, dim)
+    lo, hi = d["box_lo"], d["box_hi"]
+    x = np.clip(x, lo + 1e-9, hi - 1e-9)  # centres inside the walls (the driver checks)
+    # 3D: LAMMPS hooke k chosen as the Hertz stiffness 2 E_* sqrt(R_* delta) at the mean overlap
+    from mechtemp.forces import contact_list
+
+    _, _, _, ov, _ = contact_list(x, d["radii"], law, ES)
+    k = K_LINEAR if dim == 2 else float(2.0 * ES * np.sqrt(0.25 * ov.mean()))
+    np.savez(out, positions=x, radii=d["radii"], box_lo=lo, box_hi=hi, k_normal=np.float64(k),
+             mass=d["mass"], phi_start=PHI[dim], fire_iterations=res.iterations,
+             fire_residual=res.evaluation.residual, n_contacts=len(ov), mean_overlap=ov.mean(),
+             max_overlap=ov.max())
+    log(f"  compressed {dim}D N={n}: FIRE {res.iterations} its, residual {res.evaluation.residual:.2e},"
+        f" {len(ov)} contacts, mean overlap {ov.mean():.2e}, {time.perf_counter() - t0:.0f} s")
+    return out
+
+
+def strain_free(n: int, seed: int = 7, log=print) -> Path:
+    """Path of the cached 2D strain-free packing from mechtemp.deposition.make_packing."""
+    from mechtemp.deposition import PackingParams, make_packing
+
+    out = CACHE / f"strainfree_2d_{n}_s{seed}.npz"
+    if out.exists():
+        return out
+    CACHE.mkdir(parents=True, exist_ok=True)
+    width = float(round(PAPER_WIDTH_PER_SQRT_N * np.sqrt(n)))
+    # deposition settings of config/config.yaml (phi_start_2d, gravity, restitution, drag, ...)
+    prm = PackingParams(dim=2, n_grains=n, width=(width,), polydispersity=0.1, phi_start=0.35,
+                        gravity=1e-4, restitution=0.2, drag=1e-3, ke_tol=1e-6, max_time=1e5,
+                        overlap_tol=1e-9, law="paper2d", Es=ES, seed=seed, dt_safety=0.15)
+    t0 = time.perf_counter()
+    pk = make_packing(prm)
+    mass = np.pi * pk.radii**2
+    tmp = out.with_suffix(".tmp.npz")
+    np.savez(tmp, positions=pk.positions, radii=pk.radii, box_lo=pk.box_lo, box_hi=pk.box_hi,
+             k_normal=np.float64(K_LINEAR), mass=mass, width=width, seed=seed,
+             packing_fraction=pk.packing_fraction, make_packing_s=time.perf_counter() - t0,
+             diagnostics=json.dumps({k: (v if isinstance(v, (str, bool)) else float(v))
+                                     for k, v in pk.diagnostics.items()}))
+    os.replace(tmp, out)
+    log(f"  strain-free 2D N={n} (width {width:g} d): phi {pk.packing_fraction:.4f},"
+        f" {time.perf_counter() - t0:.0f} s")
+    return out
+
+
+if __name__ == "__main__":  # make the cache: python engine_packings.py strain_free 1000 10000
+    import numba
+
+    numba.set_num_threads(1)
+    kind, *ns = sys.argv[1:]
+    for n in map(int, ns):
+        if kind == "strain_free":
+            strain_free(n)
+        else:
+            compressed(int(kind[0]), n)

@@ -1,0 +1,144 @@
+# Analysis (Figs. 3-9): kappa fits, scene summary with theta, figures, comparison with the paper.
+# Wiring only; the work is in mechtemp.fit / .summary / .figures / .comparison.
+# Changing any fit.* value reruns kappa_fit and what depends on it, never a compaction.
+
+
+rule kappa_fit:
+    """kappa by least squares on the histogram and by maximum likelihood on the forces, with
+    bootstrap intervals, per pressure and pooled over the invariant load range."""
+    input:
+        compactions=lambda wc: compactions_of(wc.scene),
+        histograms="results/{scene}/histograms.nc",
+    output:
+        report("results/{scene}/kappa_fits.csv", caption="../report/kappa_fits.rst", category="{scene}",
+               subcategory="tables"),
+    params:
+        fit=lambda wc: config["fit"],
+        dim=lambda wc: scene(wc.scene)["dim"],
+        pooled_max=lambda wc: pooled_max_pressure(wc.scene),
+    log:
+        "logs/kappa_fit/{scene}.log",
+    benchmark:
+        "benchmarks/kappa_fit/{scene}.tsv"
+    script:
+        "../scripts/analysis_kappa_fit.py"
+
+
+rule summary:
+    """One row per pressure (pooled over packings): Z, fbar, kappa, theta, phi, deformation,
+    crystallinity, convergence."""
+    input:
+        measurements="results/{scene}/measurements.csv",
+        fits="results/{scene}/kappa_fits.csv",
+    output:
+        report("results/{scene}/summary.csv", caption="../report/summary.rst", category="{scene}",
+               subcategory="tables"),
+    params:
+        dim=lambda wc: scene(wc.scene)["dim"],
+        law=lambda wc: scene(wc.scene)["law"],
+        material=config["material"],
+        prefactor_2d=config["theory"]["work_prefactor_2d"],
+        primary=config["fit"]["primary"],
+    log:
+        "logs/summary/{scene}.log",
+    benchmark:
+        "benchmarks/summary/{scene}.tsv"
+    script:
+        "../scripts/analysis_summary.py"
+
+
+def scene_figure_inputs(wc):
+    declared_figure(wc.scene, wc.fig)
+    if wc.fig in ("3", "7"):
+        return {"histograms": f"results/{wc.scene}/histograms.nc", "fits": f"results/{wc.scene}/kappa_fits.csv",
+                "summary": f"results/{wc.scene}/summary.csv", "paper": PAPER_VALUES}
+    if wc.fig in ("4", "5", "8"):
+        return {"summary": f"results/{wc.scene}/summary.csv", "compactions": compactions_of(wc.scene)}
+    return {"summary": f"results/{wc.scene}/summary.csv"}
+
+
+rule scene_figure:
+    """Figs. 3-9 of one scene (only those the scene declares in its outputs)."""
+    input:
+        unpack(scene_figure_inputs),
+    output:
+        png=report("results/{scene}/figures/fig{fig}.png", caption="../report/scene_figure.rst",
+                   category="{scene}", subcategory="figures"),
+        pdf="results/{scene}/figures/fig{fig}.pdf",
+    params:
+        meta=lambda wc: scene_meta(wc.scene),
+        figures=config["figures"],
+        primary=config["fit"]["primary"],
+        d_length_units=config["material"]["d_length_units"],
+        prefactor_2d=config["theory"]["work_prefactor_2d"],
+    wildcard_constraints:
+        fig="[3-9]",
+    log:
+        "logs/scene_figure/{scene}_fig{fig}.log",
+    benchmark:
+        "benchmarks/scene_figure/{scene}_fig{fig}.tsv"
+    script:
+        "../scripts/analysis_figure.py"
+
+
+rule paper_figure:
+    """results/figures/fig3-9: the copy from the reproduce scene that declares the figure."""
+    input:
+        lambda wc: f"results/{paper_figure_scene(wc.fig)}/figures/fig{wc.fig}.{wc.ext}",
+    output:
+        "results/figures/fig{fig}.{ext}",
+    wildcard_constraints:
+        fig="[3-9]",
+        ext="png|pdf",
+    log:
+        "logs/paper_figure/fig{fig}_{ext}.log",
+    shell:
+        "(cp {input} {output} && cp {input}.json {output}.json) > {log} 2>&1"
+
+
+def comparison_inputs(scene_2d, scene_3d):
+    return {"summary_2d": f"results/{scene_2d}/summary.csv", "fits_2d": f"results/{scene_2d}/kappa_fits.csv",
+            "summary_3d": f"results/{scene_3d}/summary.csv", "fits_3d": f"results/{scene_3d}/kappa_fits.csv",
+            "disagreements": "results/tables/table_disagreements.csv", "paper": PAPER_VALUES}
+
+
+rule comparison:
+    """The paper's numbers against ours for the configured scene pair (comparison.scene_2d/3d)."""
+    input:
+        **comparison_inputs(config["comparison"]["scene_2d"], config["comparison"]["scene_3d"]),
+    output:
+        csv=report("results/comparison.csv", caption="../report/comparison.rst", category="comparison"),
+        md=report("results/comparison.md", caption="../report/comparison.rst", category="comparison"),
+    params:
+        scenes=[config["comparison"]["scene_2d"], config["comparison"]["scene_3d"]],
+        meta=[scene_meta(config["comparison"]["scene_2d"]) if config["comparison"]["scene_2d"] in config["scenes"] else {},
+              scene_meta(config["comparison"]["scene_3d"]) if config["comparison"]["scene_3d"] in config["scenes"] else {}],
+        n_table_rows=config["comparison"]["n_table_rows"],
+    log:
+        "logs/comparison/comparison.log",
+    benchmark:
+        "benchmarks/comparison/comparison.tsv"
+    script:
+        "../scripts/analysis_comparison.py"
+
+
+rule comparison_pair:
+    """The same comparison for any 2D/3D scene pair, e.g. results/comparisons/smoke2d-vs-smoke3d.md."""
+    input:
+        unpack(lambda wc: comparison_inputs(wc.scene2d, wc.scene3d)),
+    output:
+        csv="results/comparisons/{scene2d}-vs-{scene3d}.csv",
+        md="results/comparisons/{scene2d}-vs-{scene3d}.md",
+    params:
+        scenes=lambda wc: [wc.scene2d, wc.scene3d],
+        meta=lambda wc: [scene_meta(wc.scene2d), scene_meta(wc.scene3d)],
+        n_table_rows=config["comparison"]["n_table_rows"],
+    wildcard_constraints:
+        scene2d="[A-Za-z][A-Za-z0-9_]*",
+        scene3d="[A-Za-z][A-Za-z0-9_]*",
+    log:
+        "logs/comparison/{scene2d}-vs-{scene3d}.log",
+    benchmark:
+        "benchmarks/comparison/{scene2d}-vs-{scene3d}.tsv"
+    script:
+        "../scripts/analysis_comparison.py"
