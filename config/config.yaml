@@ -99,6 +99,40 @@ scenes:
     pressures: [0.001, 0.01, 0.1, 1.0, 10.0]
     packings:
       cube: {n_grains: 5000, width: [16.0, 16.0], seed: 3003}  # reading "5x10^3" of the OCR's "§10°"
+  # The same packings under the "unload" protocol (not the paper's): each pressure starts from
+  # the converged state at the next higher pressure, so the low loads need no re-jamming.
+  # Far cheaper at 1e-4 units; compare with paper2d / paper3d for the protocol dependence.
+  paper2d_unload:
+    outputs: [summary, fig3, fig6, fig9]
+    protocol: unload
+    packings_from: paper2d
+    dim: 2
+    law: paper2d
+    polydispersity: 0.1
+    pressures: [1.0e-4, 1.0e-3, 0.01, 0.1, 1.0, 10.0]
+    packings:
+      w148: {n_grains: 11112, width: [148.0], seed: 2003}
+      w102: {n_grains: 10176, width: [102.0], seed: 2004}
+  paper3d_unload:
+    outputs: [summary, fig7]
+    protocol: unload
+    packings_from: paper3d
+    dim: 3
+    law: paper3d
+    polydispersity: 0.0
+    pressures: [0.001, 0.01, 0.1, 1.0, 10.0]
+    packings:
+      cube: {n_grains: 5000, width: [16.0, 16.0], seed: 3003}
+  smoke2d_unload:
+    outputs: [summary]
+    protocol: unload
+    packings_from: smoke2d
+    dim: 2
+    law: paper2d
+    polydispersity: 0.1
+    pressures: [0.01, 1.0, 10.0]
+    packings:
+      a: {n_grains: 300, width: [15.0], seed: 11}
 
 # ---------------------------------------------------------------- force histograms
 histogram:

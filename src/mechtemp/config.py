@@ -40,6 +40,17 @@ def config_errors(config: dict, schema_file: str | Path) -> list[str]:
                     and len(p["width"]) != dim - 1:
                 out.append(f"scenes.{name}.packings.{pk}.width: a {dim}D container needs {dim - 1} "
                            f"width(s), got {p['width']!r}")
+    scenes = config.get("scenes") or {}
+    for name, sc in scenes.items():
+        src = sc.get("packings_from") if isinstance(sc, dict) else None
+        if src is None:
+            continue
+        if src not in scenes:
+            out.append(f"scenes.{name}.packings_from: scene {src!r} is not defined under scenes")
+            continue
+        for key in ("dim", "law", "polydispersity", "packings"):
+            if sc.get(key) != scenes[src].get(key):
+                out.append(f"scenes.{name}.{key}: must equal scenes.{src}.{key} (packings_from: {src})")
     for name in config.get("reproduce", []) or []:
         if name not in (config.get("scenes") or {}):
             out.append(f"reproduce: scene {name!r} is not defined under scenes")

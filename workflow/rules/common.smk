@@ -56,9 +56,31 @@ def packing_params(wc):
 
 def compaction_params(wc):
     sc = scene(wc.scene)
-    return {"dim": sc["dim"], "law": sc["law"], "material": config["material"],
-            "pressure_unit_2d": config["pressure_unit_2d"], "engine": config["engine"],
-            "pressure": scene_pressure(wc.scene, wc.pressure)}
+    out = {"dim": sc["dim"], "law": sc["law"], "material": config["material"],
+           "pressure_unit_2d": config["pressure_unit_2d"], "engine": config["engine"],
+           "pressure": scene_pressure(wc.scene, wc.pressure)}
+    if sc.get("protocol", "fresh") != "fresh":  # (absent for 'fresh': its runs stay valid)
+        out["protocol"] = sc["protocol"]
+    return out
+
+
+def packing_file(scene_name, packing):
+    """A scene's packing file; `packings_from` reuses another scene's packings."""
+    return f"results/{scene(scene_name).get('packings_from', scene_name)}/packings/{packing}.nc"
+
+
+def compaction_inputs(wc):
+    """Start of a compaction: the strain-free packing ('fresh', the paper's protocol) or,
+    for protocol 'unload', the converged state at the scene's next higher pressure (the
+    highest pressure starts from the packing)."""
+    sc = scene(wc.scene)
+    out = {"packing": packing_file(wc.scene, wc.packing)}
+    if sc.get("protocol", "fresh") == "unload":
+        p = scene_pressure(wc.scene, wc.pressure)
+        higher = sorted(q for q in sc["pressures"] if q > p)
+        if higher:
+            out["start"] = f"results/{wc.scene}/compactions/{wc.packing}/p{pressure_label(higher[0])}.nc"
+    return out
 
 
 def compactions_of(scene_name):

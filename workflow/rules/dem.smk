@@ -21,7 +21,7 @@ rule packing:
 rule compaction:
     """Hydrostatic compaction of a packing at one pressure to static equilibrium."""
     input:
-        "results/{scene}/packings/{packing}.nc",
+        unpack(compaction_inputs),
     output:
         "results/{scene}/compactions/{packing}/p{pressure}.nc",
     params:

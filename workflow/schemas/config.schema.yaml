@@ -94,6 +94,13 @@ properties:
         dim: {type: integer, enum: [2, 3]}
         law: {type: string, enum: [paper2d, linear2d, paper3d, hertz3d]}
         polydispersity: {type: number, minimum: 0, exclusiveMaximum: 1}
+        protocol:
+          type: string
+          enum: [fresh, unload]
+          description: "fresh: every pressure from the strain-free packing (the paper's); unload: from the next higher pressure's state"
+        packings_from:
+          type: string
+          description: "use the packings of this other scene (same dim, law, polydispersity, packings)"
         pressures:
           type: array
           minItems: 1
