@@ -209,6 +209,7 @@ def part_steps(sizes, repeats, log_every=True):
     cases = [(dim, n) for dim in (2, 3) for n in sizes]
     packs = {c: P.compressed(*c, log=log) for c in cases}
     datas = {c: P.load(packs[c]) for c in cases}
+    sdatas = {c: PR.sorted_copy(datas[c]) for c in cases}
     # warm-up (compilation is cached on disk, but load it before timing)
     for dim in (2, 3):
         d = datas[(dim, sizes[0])]
@@ -226,6 +227,13 @@ def part_steps(sizes, repeats, log_every=True):
                     key = (dim, n, "mechtemp", law, t)
                     best[key] = max(best.get(key, 0.0), gs)
                     meta[key] = dict(nsteps=nsteps, rebuilds=nreb)
+            # the same packing with the grains renumbered in cell order (profiling: memory locality)
+            law = OUR_LAWS[dim][0]
+            nsteps = max(10, int(G / n))
+            gs, nreb = ours_steps(sdatas[(dim, n)], law, 1, nsteps)
+            key = (dim, n, "mechtemp", law + ", cell-sorted copy", 1)
+            best[key] = max(best.get(key, 0.0), gs)
+            meta[key] = dict(nsteps=nsteps, rebuilds=nreb)
             for pair, t in (("gran/hooke", 1), ("granular", 1), ("gran/hooke", 2)):
                 nsteps = max(10, int((G if t == 1 else G2) / n))
                 j = lammps_steps(path, d, pair, t, nsteps)
@@ -249,7 +257,7 @@ def part_steps(sizes, repeats, log_every=True):
                     f"{k[2]} {k[3]} {k[4]}t {best[k]:.3g}" for k in best if k[:2] == (dim, n)))
     for k, v in best.items():
         row("steps", k[0], k[1], k[2], k[3], k[4], "grain_steps_per_s", v, **meta[k])
-    return best, meta, datas, packs
+    return best, meta, datas, packs, sdatas
 
 
 def part_check(datas, packs):
@@ -262,7 +270,7 @@ def part_check(datas, packs):
     return checks
 
 
-def part_neigh(datas, packs, repeats):
+def part_neigh(datas, packs, sdatas, repeats):
     best: dict = {}
     meta: dict = {}
     for rep in range(repeats):
@@ -279,6 +287,16 @@ def part_neigh(datas, packs, repeats):
                 key = (dim, n, "mechtemp", "build_verlet (full list)", t)
                 best[key] = min(best.get(key, np.inf), b)
                 meta[key] = dict(neighbours_per_grain=len(nb) / n)
+            threads(1)
+            xs, rs = np.array(sdatas[(dim, n)]["positions"], float), sdatas[(dim, n)]["radii"]
+            b = np.inf
+            for _ in range(5 if n >= 100_000 else 20):
+                t0 = time.perf_counter()
+                build_verlet(xs, rs, 0.3)
+                b = min(b, time.perf_counter() - t0)
+            key = (dim, n, "mechtemp", "build_verlet, cell-sorted copy", 1)
+            best[key] = min(best.get(key, np.inf), b)
+            meta[key] = {}
             for t in (1, 2):
                 nsteps = max(10, int((1e6 if t == 1 else 2e5) / n))
                 j = P.run_driver("neigh", packs[(dim, n)], "--nsteps", nsteps, "--pair", "gran/hooke",
@@ -294,9 +312,28 @@ def part_neigh(datas, packs, repeats):
 
 
 def part_compaction(sizes, lammps_timeout):
+    """Repeated 3x at N <= 1e3 (interleaved: compaction, our fixed box, LAMMPS), once above;
+    the best wall time of each is kept."""
     out = {}
     threads(1)
     for n in sizes:
+        for rep in range(3 if n <= 1000 else 1):
+            one = _compaction_once(n, lammps_timeout)
+            if n not in out:
+                out[n] = one
+                continue
+            o = out[n]
+            if one["compact"][0] < o["compact"][0]:
+                o["compact"] = one["compact"]
+            if one["fixed_ours"][0] < o["fixed_ours"][0]:
+                o["fixed_ours"] = one["fixed_ours"]
+            if one["lammps"].get("loop_time_s", np.inf) < o["lammps"].get("loop_time_s", np.inf):
+                o["lammps"] = one["lammps"]
+    return out
+
+
+def _compaction_once(n, lammps_timeout):
+    if True:
         path = P.strain_free(n, log=log)
         d = P.load(path)
         # (a) our compaction: force-controlled walls at p
@@ -350,9 +387,8 @@ def part_compaction(sizes, lammps_timeout):
             log(f"  fixed-box LAMMPS N={n}: not converged within {lammps_timeout} s (killed)")
             row("fixed_box", 2, n, "LAMMPS", "fire gran/hooke walls external", 1, "wall_s",
                 float("nan"), timeout_s=lammps_timeout)
-        out[n] = dict(compact=(wall, rec), fixed_ours=(wall_f, rr, fmax_f), ftol=ftol, lammps=j,
-                      fixed_path=str(fixed), pack=path, phi=float(d["packing_fraction"]))
-    return out
+        return dict(compact=(wall, rec), fixed_ours=(wall_f, rr, fmax_f), ftol=ftol, lammps=j,
+                    fixed_path=str(fixed), pack=path, phi=float(d["packing_fraction"]))
 
 
 # ----------------------------------------------------------------------------- report
@@ -406,10 +442,13 @@ def render(args, sizes, steps, checks, neigh, comp, prof, info, t_total, loads):
     A("Fixed box, walls on all faces, started at rest from the compressed packing, "
       "dt = 0.05 sqrt(m_min/k), skin 0.3 d, list rebuilds included, setup (first list + forces) excluded. "
       "N x steps = 5e6 per timed run with 1 thread, 1e6 with 2 threads (NumPy: 1e6). Ratio columns: mechtemp 1 thread / LAMMPS "
-      "`gran/hooke` 1 thread (target >= 2), and mechtemp 2 threads / `gran/hooke/omp` 2 threads.\n")
+      "`gran/hooke` 1 thread (target >= 2), and mechtemp 2 threads / `gran/hooke/omp` 2 threads. "
+      "**The 2-thread columns are only meaningful on an idle machine**: with a load average above the core count "
+      "both engines' OpenMP threads spin and get descheduled, and 2 threads can be 10-40x slower than 1.\n")
     A("| dim | N | mechtemp law | mechtemp 1 thr | mechtemp 2 thr | LAMMPS gran/hooke 1 thr | LAMMPS granular 1 thr "
-      "| LAMMPS gran/hooke/omp 2 thr | NumPy ref | ours/gran-hooke (1 thr) | ours/omp (2 thr) | rebuilds ours / LAMMPS |")
-    A("|---|---|---|---|---|---|---|---|---|---|---|---|")
+      "| LAMMPS gran/hooke/omp 2 thr | NumPy ref | ours/gran-hooke (1 thr) | ours/omp (2 thr) | rebuilds ours / LAMMPS "
+      "| mechtemp 1 thr, cell-sorted copy (ratio to gran/hooke) |")
+    A("|---|---|---|---|---|---|---|---|---|---|---|---|---|")
     for dim in (2, 3):
         for n in sizes:
             for law in OUR_LAWS[dim]:
@@ -420,8 +459,10 @@ def render(args, sizes, steps, checks, neigh, comp, prof, info, t_total, loads):
                 l2 = best.get((dim, n, "LAMMPS", "gran/hooke/omp", 2))
                 npy = best.get((dim, n, "NumPy", law, 1))
                 rb = f"{meta[(dim, n, 'mechtemp', law, 1)]['rebuilds']} / {meta[(dim, n, 'LAMMPS', 'gran/hooke', 1)]['rebuilds']}"
+                so = best.get((dim, n, "mechtemp", law + ", cell-sorted copy", 1))
+                sc = f"{fmt(so)} ({so / l1:.2f})" if so else "—"
                 A(f"| {dim}D | {n:.0e} | {law} | {fmt(o1)} | {fmt(o2)} | {fmt(l1)} | {fmt(g1)} | {fmt(l2)} | {fmt(npy)} "
-                  f"| **{o1 / l1:.2f}** | {o2 / l2:.2f} | {rb} |")
+                  f"| **{o1 / l1:.2f}** | {o2 / l2:.2f} | {rb} | {sc} |")
     A("")
     A("LAMMPS time shares (gran/hooke, 1 thread): " + "; ".join(
         f"{k[0]}D N={k[1]:.0e}: Pair {m['pair_share']:.0%} Modify {m['modify_share']:.0%} Neigh {m['neigh_share']:.0%}"
@@ -473,16 +514,17 @@ def render(args, sizes, steps, checks, neigh, comp, prof, info, t_total, loads):
     A("mechtemp: `build_verlet(x, R, skin=0.3)` (cell list + FULL Verlet list, CSR, rows sorted), best of 20 "
       "(5 at 1e5). LAMMPS: driver `neigh` (`neighbor 0.3 bin`, rebuild forced every step, half list), "
       "Neigh time / builds.\n")
-    A("| dim | N | mechtemp 1 thr | mechtemp 2 thr | LAMMPS 1 thr | LAMMPS omp 2 thr | ours/LAMMPS (1 thr) "
-      "| neighbours/grain ours (full) / LAMMPS (half) |")
-    A("|---|---|---|---|---|---|---|---|")
+    A("| dim | N | mechtemp 1 thr | mechtemp 2 thr | mechtemp 1 thr, cell-sorted copy | LAMMPS 1 thr | LAMMPS omp 2 thr "
+      "| ours/LAMMPS (1 thr) | neighbours/grain ours (full) / LAMMPS (half) |")
+    A("|---|---|---|---|---|---|---|---|---|")
     for dim in (2, 3):
         for n in sizes:
             o1 = nb.get((dim, n, "mechtemp", "build_verlet (full list)", 1))
             o2 = nb.get((dim, n, "mechtemp", "build_verlet (full list)", 2))
             l1 = nb.get((dim, n, "LAMMPS", "neigh bin (half list)", 1))
             l2 = nb.get((dim, n, "LAMMPS", "neigh bin (half list) omp", 2))
-            A(f"| {dim}D | {n:.0e} | {o1 * 1e3:.3f} ms | {o2 * 1e3:.3f} ms | {l1 * 1e3:.3f} ms | {l2 * 1e3:.3f} ms "
+            os_ = nb.get((dim, n, "mechtemp", "build_verlet, cell-sorted copy", 1))
+            A(f"| {dim}D | {n:.0e} | {o1 * 1e3:.3f} ms | {o2 * 1e3:.3f} ms | {os_ * 1e3:.3f} ms | {l1 * 1e3:.3f} ms | {l2 * 1e3:.3f} ms "
               f"| {o1 / l1:.2f}x the time | {nm[(dim, n, 'mechtemp', 'build_verlet (full list)', 1)]['neighbours_per_grain']:.1f}"
               f" / {nm[(dim, n, 'LAMMPS', 'neigh bin (half list)', 1)]['neighbours_per_grain']:.1f} |")
     A("")
@@ -490,7 +532,7 @@ def render(args, sizes, steps, checks, neigh, comp, prof, info, t_total, loads):
     A("Strain-free 2D packings from `mechtemp.deposition.make_packing` (paper2d law, diameters U[0.9, 1.1], "
       "deposition settings of config/config.yaml, width 148 d x sqrt(N / 11112)), cached in /tmp/bench_cache. "
       "(a) `mechtemp.compaction.compact`, paper2d, p = 1 unit = 5e-3 E, tol_force 1e-8 (max per-grain |F| / f-bar), "
-      "tol_stress 1e-6, 1 thread. (b) The fixed-box problem, LAMMPS's nearest route (it cannot drive walls by "
+      "tol_stress 1e-6, 1 thread, end-to-end `compact()` time (includes building the contact lists it returns). (b) The fixed-box problem, LAMMPS's nearest route (it cannot drive walls by "
       "force): walls fixed at OUR final compacted box, grains started from the strain-free positions mapped "
       "affinely into that box (x' = lo' + (x - lo)(hi' - lo')/(hi - lo)), linear law f = (pi/2) E_* delta "
       "(= LAMMPS hooke k = pi E_*/2 = 0.8631), relaxed to max_i |F_i| < ftol = 1e-8 x f-bar of (a) in absolute "
@@ -498,7 +540,8 @@ def render(args, sizes, steps, checks, neigh, comp, prof, info, t_total, loads):
       "current f-bar < 1e-8; the final absolute max|F| is listed). LAMMPS: driver `fire --pair gran/hooke "
       "--walls external --ftol FTOL` = `min_style fire`, `min_modify norm max dmax 0.1 integrator eulerimplicit "
       "tmax 10 halfstepback yes`, `minimize 0.0 FTOL 2000000 20000000`, initial dt 0.05 sqrt(m_min/k), walls "
-      "by a `fix external` numpy callback (its cost is under Modify; 'minus Modify' removes it).\n")
+      "by a `fix external` numpy callback (its cost is under Modify; 'minus Modify' removes it). LAMMPS time = its Loop "
+      "time. Best of 3 interleaved repeats at N = 1e3, one run at 1e4.\n")
     A("| N | phi | our compaction: its / s | fixed box ftol | mechtemp fixed-box: its / s / final max\\|F\\| "
       "| LAMMPS FIRE: its / loop s / minus Modify s / final max\\|F\\| | LAMMPS fixed / our compaction "
       "| LAMMPS fixed / our fixed |")
@@ -563,7 +606,7 @@ def main():
     T0 = time.perf_counter()
     info = machine()
     log(f"benchmark start, load {loads0}, {info}")
-    best, meta, datas, packs = part_steps(sizes, args.repeats)
+    best, meta, datas, packs, sdatas = part_steps(sizes, args.repeats)
     checks = part_check(datas, packs)
     prof = {}
     for dim in (2, 3):
@@ -571,7 +614,7 @@ def main():
             for law in OUR_LAWS[dim]:
                 prof[(dim, n, law)] = profile_forces(datas[(dim, n)], law, 1)
     info["numba_threading_layer"] = numba.threading_layer()
-    neigh = part_neigh(datas, packs, 2 if not args.quick else 1)
+    neigh = part_neigh(datas, packs, sdatas, 2 if not args.quick else 1)
     comp = {} if args.skip_compaction else part_compaction(csizes, args.lammps_fire_timeout)
     loads1 = tuple(round(x, 2) for x in os.getloadavg())
     t_total = time.perf_counter() - T0

@@ -79,3 +79,22 @@ def half_list_forces(x, rad, off, nb, law, c, lo, hi, wall_idx, f):
                     continue
                 fw = c * delta if law == LINEAR else c * np.sqrt(Ri * delta) * delta
                 f[i, k] += fw if side == 0 else -fw
+
+
+def cell_order(x, cell=1.3):
+    """Permutation that puts grains in cell-major order (cells of side ``cell``), the spatial
+    sort LAMMPS does by default (atom_modify sort); neighbours then sit close in memory."""
+    c = np.floor((x - x.min(0)) / cell).astype(np.int64)
+    key = c[:, 0].copy()
+    for k in range(1, x.shape[1]):
+        key = key * (int(c[:, k].max()) + 1) + c[:, k]
+    return np.argsort(key, kind="stable")
+
+
+def sorted_copy(d):
+    """The packing dict with grains renumbered in cell order (same physics)."""
+    o = cell_order(np.asarray(d["positions"], float))
+    out = dict(d)
+    for k in ("positions", "radii", "mass"):
+        out[k] = np.asarray(d[k])[o]
+    return out

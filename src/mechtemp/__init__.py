@@ -9,11 +9,20 @@ Where to find things (one physics concept per module):
 - ``forces``      force/energy assembly over the contact list and the walls
 - ``minimize``    FIRE 2.0 static-equilibrium solver with force-controlled walls
 - ``integrate``   velocity-Verlet dynamics (deposition)
-- ``measure``     rattlers, Z, Love-Weber stress, crystallinity, histograms
-- ``fit``         kappa fits (least squares and maximum likelihood)
+- ``deposition``  packings: gravity deposition and strain-free relaxation (Sec. III A)
+- ``compaction``  hydrostatic compaction of a packing, checkpoint/resume
+- ``measure``     rattlers, Z, Love-Weber stress, packing fraction, psi6 / q6
+- ``histogram``   force histograms P(f / f-bar) as xarray Datasets
+- ``fit``         kappa fits (least squares on the histogram, maximum likelihood, bootstrap)
+- ``summary``     per-pressure summary table and theta (Eqs. 12-16)
+- ``figures``     Figs. 3-9
+- ``comparison``  the paper's numbers beside ours
+- ``stability``   stiff and extreme cases (results/stability/cases.csv)
 - ``units``       reduced units (length d, stress E) <-> the paper's units
+- ``config``      config validation naming every bad key
 - ``provenance``  config/code/software/input hashes recorded in every output
 - ``io``          atomic netCDF/CSV/figure writers and checked readers
+- ``runtime``     logging and thread count for the workflow scripts
 """
 
 __version__ = "0.1.0"

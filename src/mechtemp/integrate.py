@@ -87,10 +87,18 @@ class VelocityVerlet:
             done += k
             s.steps += k
             s.t += k * dt
+            # list expired (or the end): rebuild if needed, and evaluate the energy and
+            # stiffness at the current positions into scratch, so that ``f`` (and hence the
+            # trajectory) does not depend on where the chunks end
             if done < n_steps:
-                self._x_build = None  # list expired: the next force call rebuilds it
-                self.forces(s.x, f, s.v)
+                self._x_build = None
+            self.forces(s.x, self._scratch(f), s.v)
         return s, f, float(ff.energy.sum())
+
+    def _scratch(self, like):
+        if getattr(self, "_buf", None) is None or self._buf.shape != like.shape:
+            self._buf = np.empty_like(like)
+        return self._buf
 
     def stable_dt(self, safety: float = 0.1) -> float:
         """safety x sqrt(m_min / k_max) with the current contacts' stiffness bound."""
@@ -114,8 +122,9 @@ def _verlet_chunk(x, v, f, mass, rad, offsets, neigh, law, Es, walls, zero_w, g,
             for k in range(dim):
                 v[i, k] += 0.5 * dt * (f[i, k] / mass[i] - gamma * v[i, k])
                 x[i, k] += dt * v[i, k]
+        # forces only (mode 0): the energy and stiffness are evaluated once per chunk by run()
         compute_forces(x, zero, rad, offsets, neigh, law, Es, walls, zero_w, True,
-                       f, energy, fsum, nc, ksum, wall_f)
+                       f, energy, fsum, nc, ksum, wall_f, 0)
         if g != 0.0:
             for i in range(n):
                 f[i, dim - 1] -= mass[i] * g
