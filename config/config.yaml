@@ -93,6 +93,11 @@ scenes:
       w102: {n_grains: 10176, width: [102.0], seed: 2004}   # 102 d x ~93 d, same area fraction
   paper3d:
     outputs: [summary, fig7, fig8]   # what this scene builds (figures/tables)
+    # 5,000 frictionless monodisperse spheres under gravity never come fully to rest (the
+    # kinetic energy per grain keeps fluctuating between 3e-10 and 4e-9 up to t = 1.8e4 tau:
+    # slow rearrangement); stop once below 1e-4 m g d (that level is first reached at t ~ 5e3
+    # tau); the strain-free relaxation after gravity is switched off does the rest
+    deposition: {ke_tol: 1.0e-4, max_time: 3.0e+4}
     dim: 3
     law: paper3d
     polydispersity: 0.0

@@ -50,7 +50,8 @@ def packing_params(wc):
     if wc.packing not in sc["packings"]:
         raise ValueError(f"packing {wc.packing!r} is not defined in scene {wc.scene!r}")
     return {"dim": sc["dim"], "law": sc["law"], "polydispersity": sc["polydispersity"],
-            "material": config["material"], "deposition": config["deposition"],
+            "material": config["material"],
+            "deposition": {**config["deposition"], **sc.get("deposition", {})},
             **sc["packings"][wc.packing]}
 
 

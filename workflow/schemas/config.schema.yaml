@@ -98,6 +98,16 @@ properties:
           type: string
           enum: [fresh, unload]
           description: "fresh: every pressure from the strain-free packing (the paper's); unload: from the next higher pressure's state"
+        deposition:
+          type: object
+          description: "per-scene overrides of the top-level deposition block (same keys)"
+          additionalProperties: false
+          properties:
+            ke_tol: {type: number, exclusiveMinimum: 0}
+            max_time: {type: number, exclusiveMinimum: 0}
+            drag: {type: number, minimum: 0}
+            restitution: {type: number, exclusiveMinimum: 0, exclusiveMaximum: 1}
+            gravity: {type: number, exclusiveMinimum: 0}
         packings_from:
           type: string
           description: "use the packings of this other scene (same dim, law, polydispersity, packings)"
