@@ -84,3 +84,13 @@ def test_undefined_scene_is_named(tmp_path):
 def test_good_config_dry_runs(tmp_path):
     r = dry_run(tmp_path, None, "results/smoke2d/measurements.csv")
     assert r.returncode == 0, r.stdout + r.stderr
+
+
+@pytest.mark.parametrize("override,message", BAD)
+def test_each_bad_config_is_refused_by_snakemake(tmp_path, override, message):
+    """The same messages through `snakemake -n`, before any job is scheduled."""
+    r = dry_run(tmp_path, override, "results/smoke2d/measurements.csv")
+    assert r.returncode != 0
+    out = r.stdout + r.stderr
+    assert message in out, out[-2000:]
+    assert "Job stats" not in out  # refused before the DAG was built
