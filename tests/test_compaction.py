@@ -98,3 +98,24 @@ def test_datasets_describe_themselves(packing2d):
     for v in ds.data_vars.values():
         assert "units" in v.attrs and "long_name" in v.attrs
     assert ds.attrs["packing_fraction"] == pytest.approx(packing2d.packing_fraction)
+
+
+def test_same_seed_gives_identical_files(packing2d, tmp_path):
+    """Every data variable bit-identical; attributes identical except the creation time
+    (``history``) and the measured ``wall_time``."""
+    import xarray as xr
+
+    from mechtemp import io, provenance
+
+    again = make_packing(PackingParams(dim=2, n_grains=120, width=(8.0,), seed=5, law="paper2d", Es=ES))
+    files = []
+    for k, pk in enumerate((packing2d, again)):
+        f = tmp_path / f"p{k}.nc"
+        io.write_netcdf(packing_dataset(pk, law="paper2d", Es=ES), f,
+                        provenance.provenance_attrs({"seed": 5}, [], title="t"))
+        files.append(xr.load_dataset(f))
+    a, b = files
+    for v in a.variables:
+        assert np.array_equal(a[v].values, b[v].values), v
+    skip = {"history", "wall_time"}
+    assert {k: v for k, v in a.attrs.items() if k not in skip} == {k: v for k, v in b.attrs.items() if k not in skip}

@@ -109,3 +109,12 @@ def test_divergence_is_detected_and_named():
     prob = Problem(ref=x, rad=rad, wall_ref=walls, law=C.LINEAR2D, Es=ES, pressure=1e-2)
     with pytest.raises(DivergenceError, match="iteration"):
         relax(prob, params=FireParams(dt_safety=50.0, dt_start=1.0), max_iter=5000, log_every=0)
+
+
+def test_progress_bar_when_asked(capsys):
+    rng = np.random.default_rng(4)
+    x, rad, walls = jammed_gas(rng, 36, 2)
+    prob = Problem(ref=x, rad=rad, wall_ref=walls, law=C.PAPER2D, Es=ES, pressure=1e-3)
+    relax(prob, max_iter=400, history_every=100, progress=True)
+    err = capsys.readouterr().err
+    assert err.count("\r[") >= 3 and "residual" in err and err.endswith("\n")

@@ -29,6 +29,7 @@ force f-bar below ``tol_force`` AND the largest relative wall-stress error
 from __future__ import annotations
 
 import logging
+import sys
 import time
 from dataclasses import dataclass, field
 
@@ -523,7 +524,8 @@ def relax(problem: Problem, *, tol_force: float = 1e-8, tol_stress: float = 1e-6
           max_iter: int = 1_000_000, params: FireParams | None = None, q0=None,
           log_every: int = 10_000, history_every: int = 100, state: FireState | None = None,
           callback=None, callback_every: int = 10_000, tol_energy: float | None = None,
-          history: dict | None = None, overlap_warn: float | None = 0.1) -> RelaxResult:
+          history: dict | None = None, overlap_warn: float | None = 0.1,
+          progress: bool | None = None) -> RelaxResult:
     """Minimise the enthalpy of ``problem`` until static equilibrium (see module doc).
 
     ``q0`` starts from given displacements; ``state`` (and its ``history``) resumes a
@@ -536,9 +538,12 @@ def relax(problem: Problem, *, tol_force: float = 1e-8, tol_stress: float = 1e-6
     the final largest overlap exceeds this fraction of the mean diameter (Hertz and the
     paper's geometric laws are small-strain laws: ~0.1 d is their validity limit); the
     largest overlap and its contact are in ``RelaxResult.overlaps``.  Returns a
-    :class:`RelaxResult` whose ``reason`` says why it stopped.
+    :class:`RelaxResult` whose ``reason`` says why it stopped.  ``progress`` draws a
+    self-overwriting progress bar on stderr (default: only when stderr is a terminal).
     """
     t0 = time.perf_counter()
+    if progress is None:  # a progress bar only when a person is watching
+        progress = bool(log_every) and sys.stderr.isatty()
     m = Minimiser(problem, params)
     # before any force evaluation: a collapsed start (coincident grains: r = 0) divides by zero
     q_start = state.q if state is not None else (np.zeros_like(m.force) if q0 is None else np.asarray(q0, float))
@@ -584,8 +589,12 @@ def relax(problem: Problem, *, tol_force: float = 1e-8, tol_stress: float = 1e-6
             log.info("FIRE it=%d residual=%.3e (tol %.0e) stress_err=%.3e (tol %.0e) H=%.12e dt=%.3e "
                      "rebuilds=%d elapsed=%.0fs (%.0f it/s)", state.it, ev.residual, tol_force,
                      ev.stress_error, tol_stress, ev.enthalpy, state.dt, m.n_rebuilds, el, state.it / el)
+        if progress and state.it % history_every == 0:
+            _progress_bar(state.it, ev.residual, tol_force, ev.stress_error, tol_stress, t0)
         if callback is not None and state.it % callback_every == 0:
             callback(state, ev, hist)
+    if progress:
+        sys.stderr.write("\n")
     record()
     overlaps = m.overlaps(state.q)
     if overlap_warn is not None and overlaps["max_overlap_over_d"] > overlap_warn:
@@ -597,6 +606,21 @@ def relax(problem: Problem, *, tol_force: float = 1e-8, tol_stress: float = 1e-6
              reason, state.it, ev.residual, ev.stress_error, wall)
     return RelaxResult(state, ev, reason == "converged", reason, state.it, wall, m.n_rebuilds,
                        {k: np.asarray(v) for k, v in hist.items()}, overlaps)
+
+
+def _progress_bar(it, residual, tol_force, serr, tol_stress, t0, width=30):
+    """One self-overwriting terminal line; the bar is the fraction of the ten decades of
+    residual above the tolerance that are already gone."""
+    def frac(r, tol):
+        if not np.isfinite(r):
+            return 0.0
+        return 1.0 if r <= tol else float(np.clip(1.0 - np.log10(r / tol) / 10.0, 0.0, 1.0))
+
+    done = min(frac(residual, tol_force), frac(serr, tol_stress))
+    bar = "#" * int(round(done * width))
+    sys.stderr.write(f"\r[{bar:<{width}}] it {it:>9d}  residual {residual:.2e}/{tol_force:.0e}  "
+                     f"stress {serr:.2e}/{tol_stress:.0e}  {time.perf_counter() - t0:7.0f} s")
+    sys.stderr.flush()
 
 
 def _check_divergence(m: Minimiser, s: FireState, ev: Evaluation, extent0, H0, scale_H):
