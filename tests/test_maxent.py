@@ -7,7 +7,7 @@ import pytest
 from scipy import integrate
 from scipy.special import gamma
 
-from mechtemp import maxent
+from mechtemp import maxent, theory_report
 
 KAPPAS = np.logspace(-4, 4, 9)
 
@@ -156,11 +156,11 @@ def test_bad_kappa_rejected(bad):
 def test_disagreement_explanations():
     rows = [["6", "0.999713", "1.38253", "0.174389", "1.08319"],  # A transposed in print
             ["1", "0.843156", "0.638622", "0.816198", "1.34316"]]  # agrees everywhere
-    d = maxent.disagreements(rows, 2, "I")
+    d = theory_report.disagreements(rows, 2, "I")
     assert set(d["kappa"]) == {6.0}
     cat = dict(zip(d["quantity"], d["category"]))
     assert cat["A"] == "OCR/typesetting digit error"
     assert "f0" not in cat
     # a printed U above the kappa -> 0 bound is flagged as impossible
-    d = maxent.disagreements([["0.01", "-48.0365", "1.03028e10", "0.999823", "2.10601"]], 2)
+    d = theory_report.disagreements([["0.01", "-48.0365", "1.03028e10", "0.999823", "2.10601"]], 2)
     assert "bound" in d.set_index("quantity").loc["U", "explanation"]

@@ -2,7 +2,8 @@
 
 Where to find things (one physics concept per module):
 
-- ``maxent``      maximum-entropy force distributions, Tables I-II (Sec. II, Eqs. 5, 8, 11)
+- ``maxent``      maximum-entropy force distributions: the solver (Sec. II, Eqs. 5, 8, 11)
+- ``theory_report`` Tables I-II, disagreements with the print, solver convergence, Figs. 1-2
 - ``work``        work done by a Hertzian contact force W(f) (Eqs. 7, 10)
 - ``contact``     DEM contact laws: force and energy of one contact (Eqs. 6, 9, textbook Hertz)
 - ``neighbours``  cell list + Verlet list

@@ -5,12 +5,12 @@ import matplotlib
 
 matplotlib.use("Agg")
 
-from mechtemp import io, maxent, provenance  # noqa: E402
+from mechtemp import io, provenance, theory_report  # noqa: E402
 
 sm = snakemake  # noqa: F821
 logging.basicConfig(filename=sm.log[0], level=logging.INFO, format="%(asctime)s %(message)s")
 dim, theory = sm.params.dim, dict(sm.params.theory)
-fig = maxent.plot_distributions(theory["figure_kappas"], dim, theory["x_max"], theory.get("n_quad_3d"))
+fig = theory_report.plot_distributions(theory["figure_kappas"], dim, theory["x_max"], theory.get("n_quad_3d"))
 attrs = provenance.provenance_attrs({"theory": theory}, title=f"Ngan (2003) Fig. {sm.wildcards.fig}, {dim}D")
 io.save_figure(fig, [sm.output.png, sm.output.pdf], provenance=attrs)
 logging.info("wrote %s, %s", sm.output.png, sm.output.pdf)
