@@ -18,6 +18,7 @@ include: "workflow/rules/theory.smk"
 include: "workflow/rules/dem.smk"
 include: "workflow/rules/stability.smk"
 include: "workflow/rules/analysis.smk"
+include: "workflow/rules/convergence.smk"
 
 
 rule all:

@@ -60,6 +60,37 @@ deposition:
   overlap_tol: 1.0e-9      # strain-free: largest overlap left after relaxation [d]
   dt_safety: 0.15          # deposition dt = dt_safety * sqrt(m_min / k_max) [-]
 
+# ---------------------------------------------------------------- DEM error against run time
+# results/convergence/dem_error_vs_runtime.csv (rule convergence_dem, src/mechtemp/convergence.py):
+# kappa (MLE), Z (no rattlers), fbar against the FIRE tolerance and the system size, with run
+# time.  Packings of its own (square / cubic containers), never a scene's; ~4 min on 1 thread.
+convergence_dem:
+  # FIRE tolerances swept on every packing, loose to tight [-]; the engine's default pair
+  # (engine.tol_force / tol_stress) is added if absent.  Errors are relative to the tightest.
+  tol_force: [1.0e-2, 1.0e-3, 1.0e-4, 1.0e-5, 1.0e-6, 1.0e-8, 1.0e-10]
+  tol_stress_factor: 100.0   # tol_stress = min(tol_stress_factor * tol_force, tol_stress_max) [-]
+  tol_stress_max: 1.0e-2     # [-]
+  max_iter: 2000000          # FIRE iteration cap of one sweep (the study fails if the tightest is not reached)
+  n_boot: 100                # bootstrap replicates of the MLE kappa per packing, default tolerance
+  boot_seed: 2003            # bootstrap seed (plus the packing's seed)
+  systems:
+    2d:
+      law: paper2d
+      polydispersity: 0.1
+      pressure: 1.0            # [units] = 5e-3 E
+      n_grains: [100, 300, 1000, 3000]
+      seeds: [101, 102, 103]   # one deposition per seed and size
+      phi_estimate: 0.80       # settled packing fraction used to size the square container [-]
+      deposition: {}           # overrides of the top-level deposition block (none)
+    3d:
+      law: paper3d
+      polydispersity: 0.0
+      pressure: 1.0            # [GPa] = 5e-3 E
+      n_grains: [100, 300, 1000]
+      seeds: [201, 202, 203]
+      phi_estimate: 0.55       # sizes the cubic container [-]
+      deposition: {ke_tol: 1.0e-4, max_time: 3.0e+4}   # as scenes.paper3d (spheres never fully at rest)
+
 # ---------------------------------------------------------------- scenes
 # Each scene: dimension, contact law, grain-size spread, pressures (2D in the paper's
 # "units" = pressure_unit_2d x E; 3D in GPa with material.E_GPa), its packings (each an

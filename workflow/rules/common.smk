@@ -13,6 +13,7 @@ def reproduce_targets():
         "results/figures/fig1.png",
         "results/figures/fig2.png",
         "results/convergence/theory_error_vs_runtime.csv",
+        "results/convergence/dem_error_vs_runtime.csv",
     ] + scene_targets(config.get("reproduce", []))
 
 

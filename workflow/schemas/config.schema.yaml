@@ -77,6 +77,72 @@ properties:
       x_max: {type: number, exclusiveMinimum: 0, default: 6.0}
       n_bins: {type: integer, minimum: 1, default: 30}
     default: {}
+  convergence_dem:
+    type: object
+    additionalProperties: false
+    description: "DEM error against run time (rule convergence_dem)"
+    properties:
+      tol_force:
+        type: array
+        minItems: 2
+        uniqueItems: true
+        items: {type: number, exclusiveMinimum: 0, maximum: 1}
+        description: "FIRE force tolerances swept, relative to fbar"
+      tol_stress_factor: {type: number, exclusiveMinimum: 0, default: 100.0}
+      tol_stress_max: {type: number, exclusiveMinimum: 0, maximum: 1, default: 1.0e-2}
+      max_iter: {type: integer, minimum: 1, default: 2000000}
+      n_boot: {type: integer, minimum: 0, maximum: 100000, default: 100}
+      boot_seed: {type: integer, minimum: 0, default: 2003}
+      systems:
+        type: object
+        additionalProperties: false
+        minProperties: 1
+        properties:
+          2d:
+            type: object
+            additionalProperties: false
+            properties:
+              law: {type: string, enum: [paper2d, linear2d]}
+              polydispersity: {type: number, minimum: 0, exclusiveMaximum: 1}
+              pressure: {type: number, exclusiveMinimum: 0, description: "[units of pressure_unit_2d E]"}
+              n_grains: {type: array, minItems: 1, uniqueItems: true, items: {type: integer, minimum: 10, maximum: 100000}}
+              seeds: {type: array, minItems: 1, uniqueItems: true, items: {type: integer, minimum: 0}}
+              phi_estimate: {type: number, exclusiveMinimum: 0, exclusiveMaximum: 0.9069, description: "settled packing fraction sizing the container"}
+              deposition:
+                type: object
+                additionalProperties: false
+                description: "overrides of the top-level deposition block"
+                properties:
+                  ke_tol: {type: number, exclusiveMinimum: 0}
+                  max_time: {type: number, exclusiveMinimum: 0}
+                  drag: {type: number, minimum: 0}
+                  restitution: {type: number, exclusiveMinimum: 0, exclusiveMaximum: 1}
+                  gravity: {type: number, exclusiveMinimum: 0}
+                default: {}
+            required: [law, polydispersity, pressure, n_grains, seeds, phi_estimate]
+          3d:
+            type: object
+            additionalProperties: false
+            properties:
+              law: {type: string, enum: [paper3d, hertz3d]}
+              polydispersity: {type: number, minimum: 0, exclusiveMaximum: 1}
+              pressure: {type: number, exclusiveMinimum: 0, description: "[GPa]"}
+              n_grains: {type: array, minItems: 1, uniqueItems: true, items: {type: integer, minimum: 10, maximum: 100000}}
+              seeds: {type: array, minItems: 1, uniqueItems: true, items: {type: integer, minimum: 0}}
+              phi_estimate: {type: number, exclusiveMinimum: 0, exclusiveMaximum: 0.7405, description: "settled packing fraction sizing the container"}
+              deposition:
+                type: object
+                additionalProperties: false
+                description: "overrides of the top-level deposition block"
+                properties:
+                  ke_tol: {type: number, exclusiveMinimum: 0}
+                  max_time: {type: number, exclusiveMinimum: 0}
+                  drag: {type: number, minimum: 0}
+                  restitution: {type: number, exclusiveMinimum: 0, exclusiveMaximum: 1}
+                  gravity: {type: number, exclusiveMinimum: 0}
+                default: {}
+            required: [law, polydispersity, pressure, n_grains, seeds, phi_estimate]
+    required: [tol_force, systems]
   scenes:
     type: object
     minProperties: 1

@@ -1,0 +1,27 @@
+# DEM error against run time: kappa, Z, f-bar against the FIRE tolerance and the system size,
+# for one 2D and one 3D pressure (config convergence_dem).  Wiring only; the work is in
+# mechtemp.convergence.  Builds its own small packings; never touches a scene's results.
+
+
+rule convergence_dem:
+    """Tolerance sweep (errors against the tightest run on the same packing, with run time)
+    and size axis (seed spread at the default tolerance)."""
+    output:
+        csv="results/convergence/dem_error_vs_runtime.csv",
+        sizes="results/convergence/dem_size_summary.csv",
+        png="results/convergence/dem_error_vs_runtime.png",
+        pdf="results/convergence/dem_error_vs_runtime.pdf",
+    params:
+        study=lambda wc: config["convergence_dem"],
+        material=config["material"],
+        pressure_unit_2d=config["pressure_unit_2d"],
+        deposition=config["deposition"],
+        engine={k: config["engine"][k] for k in ("tol_force", "tol_stress", "skin")},
+        kappa_bounds=config["fit"]["kappa_bounds"],
+    threads: 1
+    log:
+        "logs/convergence_dem.log",
+    benchmark:
+        "benchmarks/convergence_dem.tsv"
+    script:
+        "../scripts/convergence_dem.py"
