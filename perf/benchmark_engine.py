@@ -1,11 +1,11 @@
 #!/usr/bin/env python3
 """Performance benchmark of the mechtemp DEM engine against LAMMPS and plain NumPy.
 
-    /tmp/venv0/bin/python benchmarks/benchmark_engine.py            # full run, ~15 min
-    /tmp/venv0/bin/python benchmarks/benchmark_engine.py --quick    # N = 1e3 only, 1 repeat
+    /tmp/venv0/bin/python perf/benchmark_engine.py            # full run, ~15 min
+    /tmp/venv0/bin/python perf/benchmark_engine.py --quick    # N = 1e3 only, 1 repeat
 
-Writes benchmarks/engine_benchmark.csv (one row per measurement) and
-benchmarks/engine_benchmark.md (the tables, the machine, the settings).  Timings are for
+Writes perf/engine_benchmark.csv (one row per measurement) and
+perf/engine_benchmark.md (the tables, the machine, the settings).  Timings are for
 comparison as RATIOS within one run: every measurement is repeated, repeats are
 interleaved across engines, and the best repeat is kept.  Never assert on these numbers.
 
@@ -17,7 +17,7 @@ What is measured (see engine_benchmark.md for the full statement):
    mechtemp ``VelocityVerlet.run`` (gravity 0, gamma 0) with 1 and 2 numba threads, law
    ``linear2d`` in 2D (= LAMMPS hooke with k = pi E_*/2) and ``hertz3d`` and ``paper3d`` in
    3D (mechtemp has no linear 3D law); LAMMPS ``gran/hooke`` and ``granular hooke`` (1
-   thread) and ``gran/hooke/omp`` (2 threads) through benchmarks/lammps/run_lammps_fire.py
+   thread) and ``gran/hooke/omp`` (2 threads) through perf/lammps/run_lammps_fire.py
    ``steps``; the NumPy reference (engine_numpy_reference.py) at N <= 1e4.
 2. One neighbour-list rebuild: ``mechtemp.neighbours.build_verlet`` vs the driver's ``neigh``.
 3. Compaction to tol_force 1e-8, tol_stress 1e-6 (2D, paper2d, p = 1 unit = 5e-3 E) of a
@@ -596,7 +596,7 @@ def main():
     ap.add_argument("--skip-compaction", action="store_true")
     ap.add_argument("--out", default=str(HERE / "engine_benchmark"))
     args = ap.parse_args()
-    args.command = "/tmp/venv0/bin/python benchmarks/benchmark_engine.py" + "".join(
+    args.command = "/tmp/venv0/bin/python perf/benchmark_engine.py" + "".join(
         " " + a for a in sys.argv[1:])
     if args.quick:
         args.repeats = 1

@@ -1,7 +1,7 @@
 """Write LAMMPS's forces on a packing to an .npz (for the benchmark's same-work check).
 
 Run with the LAMMPS venv's python:  engine_lammps_forces.py IN.npz OUT.npz PAIR
-It uses the driver's own set-up (benchmarks/lammps/run_lammps_fire.py, class ``Sim``):
+It uses the driver's own set-up (perf/lammps/run_lammps_fire.py, class ``Sim``):
 pair style PAIR (``gran/hooke`` or ``granular``), walls ``fix wall/gran granular hooke``,
 then ``run 0`` and gathers the per-atom forces in input order.
 """

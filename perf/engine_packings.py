@@ -1,4 +1,4 @@
-"""Packings fed to the engine benchmark (benchmarks/benchmark_engine.py), cached as .npz.
+"""Packings fed to the engine benchmark (perf/benchmark_engine.py), cached as .npz.
 
 Two kinds, both written in the LAMMPS driver's .npz format (positions (N,D), radii (N,),
 box_lo (D,), box_hi (D,), k_normal, mass (N,)), so that the SAME file feeds both engines:

@@ -1,8 +1,8 @@
 #!/usr/bin/env bash
 # Create (or reuse) a benchmark-only virtual environment with the LAMMPS PyPI wheel.
 #
-#   bash benchmarks/lammps/install_lammps_env.sh            # -> /tmp/venv-lammps
-#   LAMMPS_VENV=/some/where bash benchmarks/lammps/install_lammps_env.sh
+#   bash perf/lammps/install_lammps_env.sh            # -> /tmp/venv-lammps
+#   LAMMPS_VENV=/some/where bash perf/lammps/install_lammps_env.sh
 #
 # The venv is deliberately OUTSIDE the repository: LAMMPS is only the reference
 # for the performance comparison, never a dependency of the project itself.
@@ -48,4 +48,4 @@ print("min styles:", " ".join(sorted(lmp.available_styles("minimize"))))
 lmp.close()
 os.remove(log); os.rmdir(os.path.dirname(log))
 PYEOF
-echo "[install_lammps_env] done. Use: LD_LIBRARY_PATH=$VENV/lib $VENV/bin/python benchmarks/lammps/run_lammps_fire.py --help"
+echo "[install_lammps_env] done. Use: LD_LIBRARY_PATH=$VENV/lib $VENV/bin/python perf/lammps/run_lammps_fire.py --help"
