@@ -173,6 +173,12 @@ def make_packing(prm: PackingParams, progress=None) -> Packing:
     # container: side walls at 0 and width, floor at 0, no lid (far above the gas)
     walls = np.ravel([[0.0, w] for w in prm.width] + [[0.0, 10.0 * top[-1] + 10.0]])
     mass = np.pi * rad**2 if dim == 2 else 4.0 / 3.0 * np.pi * rad**3
+    # dashpot rate for the restitution coefficient e of a linear contact of stiffness k between
+    # the two lightest grains: damping ratio zeta = -ln e / sqrt(pi^2 + ln^2 e),
+    # gamma_n = 2 zeta omega_0.  k: the 2D laws' small-overlap stiffness pi E*/2; in 3D the
+    # paper3d stiffness 2^(5/2) E* sqrt(R* delta) at a typical impact overlap delta = 1e-2 d
+    # with R* = 1/4 (equal grains of diameter 1), i.e. 4 E* sqrt(0.25 * 1e-2) up to the factor
+    # 2^(1/2); e is therefore approximate in 3D (Hertzian contacts have no single restitution).
     k = 0.5 * np.pi * prm.Es if dim == 2 else 4.0 * prm.Es * np.sqrt(0.25 * 1e-2)
     meff = 0.5 * mass.min()
     lne = np.log(prm.restitution)
