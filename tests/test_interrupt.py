@@ -99,3 +99,11 @@ def test_killed_compaction_resumes_to_the_uninterrupted_result(tmp_path):
     assert np.array_equal(resumed.positions, fresh.positions)
     assert np.array_equal(resumed.contacts["force"], fresh.contacts["force"])
     assert np.array_equal(resumed.box_hi, fresh.box_hi)
+
+
+def test_outputs_get_ordinary_file_permissions(tmp_path):
+    f = tmp_path / "t.txt"
+    io.write_text("x", f)
+    umask = os.umask(0)
+    os.umask(umask)
+    assert (f.stat().st_mode & 0o777) == (0o666 & ~umask)
