@@ -30,6 +30,7 @@ from numba import njit
 
 from .integrate import MDState, VelocityVerlet
 from .minimize import FireParams, Problem, relax
+from .units import reduced_modulus
 
 log = logging.getLogger(__name__)
 
@@ -48,7 +49,7 @@ class PackingParams:
     max_time: float = 1e5           # [tau]
     overlap_tol: float = 1e-9       # strain-free: largest overlap left [d]
     law: str = "paper2d"
-    Es: float = 0.5494505494505495  # E_* / E for nu = 0.3
+    Es: float = reduced_modulus(1.0, 0.3)  # E_* / E (paper: nu = 0.3)
     seed: int = 0
     block_steps: int = 500          # steps between rest checks / progress lines
     dt_safety: float = 0.15         # dt = dt_safety * sqrt(m_min / k_max)

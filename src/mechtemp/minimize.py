@@ -371,14 +371,13 @@ def _evaluate(q, ref, nd, rad, offsets, neigh, law, Es, wall_ref, pressure, fixe
     compute_forces(ref, disp, rad, offsets, neigh, law, Es, wall_ref, wd, True,
                    fg, energy, fsum, nc, ksum, wall_f, mode)
     wall_loads(wall_f, wall_load)
-    vol = 1.0
-    ext = np.empty(dim)
+    vol = 1.0  # (no array allocated here: this runs every iteration)
     for k in range(dim):
-        ext[k] = (wall_ref[2 * k + 1] - wall_ref[2 * k]) + (wd[2 * k + 1] - wd[2 * k])
-        vol *= ext[k]
+        vol *= (wall_ref[2 * k + 1] - wall_ref[2 * k]) + (wd[2 * k + 1] - wd[2 * k])
     for k in range(dim):
-        area[2 * k] = vol / ext[k]
-        area[2 * k + 1] = vol / ext[k]
+        extent = (wall_ref[2 * k + 1] - wall_ref[2 * k]) + (wd[2 * k + 1] - wd[2 * k])
+        area[2 * k] = vol / extent
+        area[2 * k + 1] = vol / extent
     e = 0.0
     fs = 0.0
     ncount = 0

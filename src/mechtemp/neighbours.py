@@ -82,12 +82,11 @@ def _scan(pos, rad, skin, lo, ncell, cell_size, cell, start, order, offsets, nei
     n, dim = pos.shape
     st = _stencil(dim)
     for i in prange(n):
-        # cell coordinates of i
+        # cell coordinates of i (scalars: no allocation per grain)
         c = cell[i]
-        ci = np.empty(dim, dtype=np.int64)
-        for k in range(dim):
-            ci[k] = c % ncell[k]
-            c //= ncell[k]
+        c0 = c % ncell[0]
+        c1 = (c // ncell[0]) % ncell[1]
+        c2 = c // (ncell[0] * ncell[1]) if dim == 3 else 0
         count = 0
         w = offsets[i] if fill else 0
         for s in range(st.shape[0]):
@@ -95,7 +94,7 @@ def _scan(pos, rad, skin, lo, ncell, cell_size, cell, start, order, offsets, nei
             stride = 1
             ok = True
             for k in range(dim):
-                ck = ci[k] + st[s, k]
+                ck = (c0 if k == 0 else (c1 if k == 1 else c2)) + st[s, k]
                 if ck < 0 or ck >= ncell[k]:
                     ok = False
                     break
