@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import os
 import platform
 import socket
 import subprocess
@@ -81,6 +82,8 @@ def provenance_attrs(config: dict, inputs=(), *, title: str = "", extra: dict | 
         "inputs_sha256": json.dumps({str(p): sha256_file(p) for p in inputs}, sort_keys=True),
         "host": socket.gethostname(),
     }
+    if os.environ.get("SLURM_JOB_ID"):  # written by a SLURM job (profiles/slurm)
+        attrs["slurm_job_id"] = os.environ["SLURM_JOB_ID"]
     if extra:
         attrs.update({k: (v if isinstance(v, (str, int, float)) else json.dumps(v, default=_jsonable))
                       for k, v in extra.items()})

@@ -29,9 +29,16 @@ def setup(log_path=None, threads: int | None = None) -> logging.Logger:
 
     sys.excepthook = excepthook
     if threads:
+        # Size numba's pool to the job's threads before numba is first imported (the
+        # workflow scripts import it only after this call): on a cluster node the default
+        # would be every core of the node, each an OpenMP thread that spins while idle.
+        if "numba" not in sys.modules:
+            os.environ["NUMBA_NUM_THREADS"] = str(max(1, int(threads)))
         import numba
 
         numba.set_num_threads(max(1, min(int(threads), numba.config.NUMBA_NUM_THREADS)))
+        logger.info("numba threads: %d (rule threads %s, pool %d)", numba.get_num_threads(), threads,
+                    numba.config.NUMBA_NUM_THREADS)
     return logger
 
 

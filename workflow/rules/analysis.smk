@@ -16,6 +16,10 @@ rule kappa_fit:
         fit=lambda wc: config["fit"],
         dim=lambda wc: scene(wc.scene)["dim"],
         pooled_max=lambda wc: pooled_max_pressure(wc.scene),
+    threads: 1
+    resources:
+        mem_mb=scene_mem_mb,
+        runtime=10,
     log:
         "logs/kappa_fit/{scene}.log",
     benchmark:
@@ -39,6 +43,10 @@ rule summary:
         material=config["material"],
         prefactor_2d=config["theory"]["work_prefactor_2d"],
         primary=config["fit"]["primary"],
+    threads: 1
+    resources:
+        mem_mb=1000,
+        runtime=5,
     log:
         "logs/summary/{scene}.log",
     benchmark:
@@ -73,6 +81,10 @@ rule scene_figure:
         prefactor_2d=config["theory"]["work_prefactor_2d"],
     wildcard_constraints:
         fig="[3-9]",
+    threads: 1
+    resources:
+        mem_mb=scene_mem_mb,
+        runtime=5,
     log:
         "logs/scene_figure/{scene}_fig{fig}.log",
     benchmark:
@@ -90,6 +102,10 @@ rule paper_figure:
     wildcard_constraints:
         fig="[3-9]",
         ext="png|pdf",
+    threads: 1
+    resources:
+        mem_mb=100,
+        runtime=5,
     log:
         "logs/paper_figure/fig{fig}_{ext}.log",
     shell:
@@ -114,6 +130,10 @@ rule comparison:
         meta=[scene_meta(config["comparison"]["scene_2d"]) if config["comparison"]["scene_2d"] in config["scenes"] else {},
               scene_meta(config["comparison"]["scene_3d"]) if config["comparison"]["scene_3d"] in config["scenes"] else {}],
         n_table_rows=config["comparison"]["n_table_rows"],
+    threads: 1
+    resources:
+        mem_mb=1000,
+        runtime=5,
     log:
         "logs/comparison/comparison.log",
     benchmark:
@@ -136,6 +156,10 @@ rule comparison_pair:
     wildcard_constraints:
         scene2d="[A-Za-z][A-Za-z0-9_]*",
         scene3d="[A-Za-z][A-Za-z0-9_]*",
+    threads: 1
+    resources:
+        mem_mb=1000,
+        runtime=5,
     log:
         "logs/comparison/{scene2d}-vs-{scene3d}.log",
     benchmark:

@@ -149,3 +149,72 @@ def scene_meta(scene_name):
     return {"n_grains": "/".join(str(p["n_grains"]) for p in sc["packings"].values()),
             "n_packings": len(sc["packings"]), "dim": sc["dim"], "law": sc["law"],
             "pooled_max": pooled_max_pressure(scene_name)}
+
+
+# ------------------------------------------------------------------ cluster resources
+# What each job asks the scheduler for (threads, mem_mb, runtime in minutes), scaled from
+# the Snakemake benchmark records (benchmarks/<rule>/*.tsv: s = wall seconds, max_rss MB)
+# of one-thread runs on the project's shared 2-core machine, times SAFETY.  Measured:
+#   compaction  max_rss 219-264 MB for every size (300-11,112 grains; Python + numba + xarray
+#               dominate, the grains add < 0.3 kB each); wall s at paper size, 2D (11,112
+#               disks): 50, 74, 201, 746, 3189 at 10, 1, 0.1, 0.01, 1e-3 units; 3D (5,000
+#               spheres): 10, 20, 81, 167, 450 at 10, 1, 0.1, 0.01, 1e-3 GPa; 300 grains: 1-3 s.
+#   packing     2D 10,176 / 11,112 disks 692 / 1,029 s, 3D 5,000 spheres 148 s, 300 grains 5-8 s;
+#               max_rss 180-222 MB.
+#   analysis    measurements, histograms, summary, figures, comparison, theory: <= 7 s and
+#               <= 246 MB each; kappa_fit <= 23 s; stability 57 s; convergence_dem 281 s, 251 MB.
+# Models (upper envelopes of those records):
+#   compaction wall s = 30 + T_dim * (N / N_dim)^1.5 * (p_E / 5e-3)^-beta_dim, p_E = p / E,
+#       2D: T = 74 s, N = 11,112, beta = 0.55; 3D: T = 29 s, N = 5,000, beta = 0.45.  The cost at
+#       fixed p grows as N^1.5 between 300 and 11,112 grains; FIRE iterations grow as p^-1/2 and
+#       faster below 1e-3 units (README "Cost at low load"), which SAFETY covers one decade down.
+#   packing wall s = 30 + T_dim * (N / 1e4)^1.5, 2D: T = 880 s, 3D: T = 420 s.
+#   memory MB = SAFETY_MEM * (260 + 1e-3 * N) (1 kB a grain, 3x what was measured).
+# runtime is rounded up to whole minutes with a floor of RUNTIME_MIN_MIN.
+SAFETY = 3.0
+SAFETY_MEM = 2.0
+RUNTIME_MIN_MIN = 5
+COMPACTION_COST = {2: (74.0, 11112, 0.55), 3: (29.0, 5000, 0.45)}
+PACKING_COST = {2: 880.0, 3: 420.0}
+
+
+def _minutes(seconds):
+    import math
+
+    return max(RUNTIME_MIN_MIN, int(math.ceil(SAFETY * seconds / 60.0)))
+
+
+def _n_grains(wc):
+    return scene(wc.scene)["packings"][wc.packing]["n_grains"]
+
+
+def pressure_over_E(scene_name, p):
+    """A scene's pressure (paper units) in units of E."""
+    if scene(scene_name)["dim"] == 2:
+        return p * config["pressure_unit_2d"]
+    return p / config["material"]["E_GPa"]
+
+
+def compaction_runtime(wc):
+    T, n_ref, beta = COMPACTION_COST[scene(wc.scene)["dim"]]
+    p_E = pressure_over_E(wc.scene, scene_pressure(wc.scene, wc.pressure))
+    return _minutes(30.0 + T * (_n_grains(wc) / n_ref) ** 1.5 * (p_E / 5e-3) ** -beta)
+
+
+def packing_runtime(wc):
+    return _minutes(30.0 + PACKING_COST[scene(wc.scene)["dim"]] * (_n_grains(wc) / 1e4) ** 1.5)
+
+
+def dem_mem_mb(wc):
+    import math
+
+    return int(math.ceil(SAFETY_MEM * (260 + 1e-3 * _n_grains(wc))))
+
+
+def scene_mem_mb(wc):
+    """Analysis of a whole scene: every packing's contacts are loaded at once."""
+    import math
+
+    sc = scene(wc.scene)
+    n = sum(p["n_grains"] for p in sc["packings"].values()) * len(sc["pressures"])
+    return int(math.ceil(SAFETY_MEM * (260 + 1e-3 * n)))

@@ -19,6 +19,9 @@ rule convergence_dem:
         engine={k: config["engine"][k] for k in ("tol_force", "tol_stress", "skin")},
         kappa_bounds=config["fit"]["kappa_bounds"],
     threads: 1
+    resources:
+        mem_mb=1000,
+        runtime=15,
     log:
         "logs/convergence_dem.log",
     benchmark:

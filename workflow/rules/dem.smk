@@ -10,6 +10,9 @@ rule packing:
     params:
         packing=packing_params,
     threads: 1
+    resources:
+        mem_mb=dem_mem_mb,
+        runtime=packing_runtime,
     log:
         "logs/packing/{scene}_{packing}.log",
     benchmark:
@@ -28,6 +31,9 @@ rule compaction:
         compaction=compaction_params,
         checkpoint=lambda wc: f"results/{wc.scene}/compactions/{wc.packing}/.p{wc.pressure}.checkpoint.npz",
     threads: 1
+    resources:
+        mem_mb=dem_mem_mb,
+        runtime=compaction_runtime,
     log:
         "logs/compaction/{scene}_{packing}_p{pressure}.log",
     benchmark:
@@ -45,6 +51,10 @@ rule measurements:
         "results/{scene}/measurements.csv",
     params:
         scene=lambda wc: scene(wc.scene),
+    threads: 1
+    resources:
+        mem_mb=scene_mem_mb,
+        runtime=10,
     log:
         "logs/measurements/{scene}.log",
     benchmark:
@@ -62,6 +72,10 @@ rule histograms:
     params:
         scene=lambda wc: scene(wc.scene),
         bins=config["histogram"],
+    threads: 1
+    resources:
+        mem_mb=scene_mem_mb,
+        runtime=10,
     log:
         "logs/histograms/{scene}.log",
     benchmark:

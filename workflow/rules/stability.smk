@@ -12,6 +12,9 @@ rule stability:
         scale="table",
         config=lambda wc: {k: config[k] for k in ("material", "pressure_unit_2d")},
     threads: 1
+    resources:
+        mem_mb=1000,
+        runtime=5,
     log:
         "logs/stability/cases.log",
     benchmark:

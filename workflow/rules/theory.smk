@@ -18,6 +18,10 @@ rule theory_table:
         theory=lambda wc: config["theory"],
     wildcard_constraints:
         table="1|2",
+    threads: 1
+    resources:
+        mem_mb=1000,
+        runtime=5,
     log:
         "logs/theory_table_{table}.log",
     benchmark:
@@ -35,6 +39,10 @@ rule theory_disagreements:
         csv="results/tables/table_disagreements.csv",
     params:
         theory=config["theory"],
+    threads: 1
+    resources:
+        mem_mb=1000,
+        runtime=5,
     log:
         "logs/theory_disagreements.log",
     benchmark:
@@ -53,6 +61,10 @@ rule theory_figure:
         theory=config["theory"],
     wildcard_constraints:
         fig="1|2",
+    threads: 1
+    resources:
+        mem_mb=1000,
+        runtime=5,
     log:
         "logs/theory_figure_{fig}.log",
     benchmark:
@@ -68,6 +80,10 @@ rule theory_convergence:
         png="results/convergence/theory_error_vs_runtime.png",
     params:
         theory=config["theory"],
+    threads: 1
+    resources:
+        mem_mb=1000,
+        runtime=5,
     log:
         "logs/theory_convergence.log",
     benchmark:
