@@ -28,3 +28,7 @@ Where to find things (one physics concept per module):
 
 __version__ = "0.1.0"
 REFERENCE = "A. H. W. Ngan, Phys. Rev. E 68, 011301 (2003), doi:10.1103/PhysRevE.68.011301"
+
+from .runtime import pin_numba_pool as _pin_numba_pool  # noqa: E402
+
+_pin_numba_pool()  # in a Snakemake script job: numba's pool = the rule's threads (before numba loads)

@@ -7,6 +7,21 @@ import os
 import sys
 
 
+def pin_numba_pool() -> None:
+    """Inside a Snakemake ``script:`` job, size numba's thread pool to the rule's ``threads``.
+
+    Called when ``mechtemp`` is first imported, which the workflow scripts do before anything
+    imports numba: the pool size (NUMBA_NUM_THREADS) is read once, at numba's import, and
+    otherwise defaults to every core of the node, each an OpenMP thread that spins while idle.
+    A no-op outside a Snakemake script or once numba is loaded.
+    """
+    if "numba" in sys.modules:
+        return
+    threads = getattr(getattr(sys.modules.get("__main__"), "snakemake", None), "threads", None)
+    if isinstance(threads, int) and threads > 0:
+        os.environ["NUMBA_NUM_THREADS"] = str(threads)
+
+
 def setup(log_path=None, threads: int | None = None) -> logging.Logger:
     """Log to ``log_path`` (and stderr when interactive) and pin numba's thread count.
 
@@ -29,10 +44,7 @@ def setup(log_path=None, threads: int | None = None) -> logging.Logger:
 
     sys.excepthook = excepthook
     if threads:
-        # Size numba's pool to the job's threads before numba is first imported (the
-        # workflow scripts import it only after this call): on a cluster node the default
-        # would be every core of the node, each an OpenMP thread that spins while idle.
-        if "numba" not in sys.modules:
+        if "numba" not in sys.modules:  # (see pin_numba_pool)
             os.environ["NUMBA_NUM_THREADS"] = str(max(1, int(threads)))
         import numba
 
