@@ -7,7 +7,7 @@ import pytest
 from conftest import jammed_gas
 
 from mechtemp import contact as C
-from mechtemp.forces import ForceField, quantise
+from mechtemp.forces import ForceField, forces_gather, forces_scatter, quantise
 from mechtemp.neighbours import brute_force_pairs, build_verlet
 
 ES = 0.55
@@ -86,6 +86,35 @@ def test_same_result_with_one_and_two_threads(law, dim):
     finally:
         numba.set_num_threads(before)
     assert np.array_equal(F1, F2) and E1 == E2 and np.array_equal(L1, L2)
+
+
+@pytest.mark.parametrize("mode", [0, 1, 2, 3])
+@pytest.mark.parametrize("law,dim", LAWS)
+def test_scatter_and_gather_kernels_agree_bit_for_bit(law, dim, mode):
+    """The one-thread half-list scatter and the parallel full-list gather give the same bits
+    for every output, on a polydisperse packing with a nonzero displacement split and grains
+    pressed into the walls (the thread-count independence rests on this)."""
+    rng = np.random.default_rng(40 + dim + mode)
+    x, rad, walls = jammed_gas(rng, 400, dim)
+    ref = quantise(x + rng.uniform(-0.05, 0.05, x.shape))
+    disp = x - ref
+    wall_ref = quantise(walls)
+    wall_disp = rng.uniform(-0.02, 0.02, walls.shape)  # pushes some grains into the walls
+    off, nb = build_verlet(x, rad, 0.3)
+    out = []
+    for kernel in (forces_scatter, forces_gather):
+        n = len(rad)
+        arrays = (np.full((n, dim), np.nan), np.full(n, np.nan), np.full(n, np.nan),
+                  np.full(n, -7, dtype=np.int64), np.full(n, np.nan), np.full((n, 2 * dim), np.nan))
+        kernel(ref, disp, rad, off, nb, law, ES, wall_ref, wall_disp, True, *arrays, mode)
+        out.append(arrays)
+    names = ("force", "energy", "fsum", "nc", "ksum", "wall_f")
+    for name, a, b in zip(names, *out):
+        assert np.array_equal(a, b), name
+    assert np.abs(out[0][0]).max() > 0 and out[0][3].sum() > len(rad)  # not a trivial state
+    assert (out[0][5] > 0).any()
+    assert (mode & 1) == 0 or out[0][1].sum() > 0
+    assert (mode & 2) == 0 or out[0][4].max() > 0
 
 
 def test_displacement_split_resolves_tiny_overlaps_far_from_origin():

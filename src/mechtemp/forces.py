@@ -10,18 +10,33 @@ Walls: the container is axis-aligned; wall ``2k`` is the plane x_k = lo[k] (inne
 wall ``2k+1`` the plane x_k = hi[k] (inner normal -e_k).  Each wall position is likewise
 ``wall_ref + wall_disp``.
 
-All kernels gather per grain (no scatter), so results are bit-identical for any thread count.
+Two kernels compute the same forces, bit for bit: with several threads a per-grain *gather*
+over the full Verlet list (no write races; each pair is evaluated from both sides), with one
+thread a *scatter* over the upper half of the same list (each pair's distance once, Newton's
+third law).  The scatter adds the contributions to each grain in ascending neighbour order,
+the gather's order, and evaluates the law as f(r, R_i, R_j) for i and f(r, R_j, R_i) for j, as
+the gather does, so the two agree to the last bit (tests/test_forces.py): results do not
+depend on the thread count.
 """
 
 from __future__ import annotations
 
 import numpy as np
+import numba
 from numba import njit, prange
 
 from .contact import pair_force, pair_force_energy, pair_stiffness, wall_force_energy, wall_stiffness
 
 QUANTUM = 2.0 ** -40
+SCATTER = 4  # mode bit of compute_forces: use the serial half-list scatter (see kernel_mode)
 WALL_NAMES = ("x lo", "x hi", "y lo", "y hi", "z lo", "z hi")  # wall 2k: lower, 2k+1: upper of axis k
+
+
+def kernel_mode(mode: int = 3) -> int:
+    """``mode`` plus the :data:`SCATTER` bit when numba runs on one thread: the half-list
+    scatter is then the faster kernel (each pair once); with more threads the parallel gather.
+    Either gives the same bits.  Decided in Python (numba's thread query is not cacheable)."""
+    return mode | (SCATTER if numba.get_num_threads() == 1 else 0)
 
 
 def quantise(x):
@@ -29,14 +44,16 @@ def quantise(x):
     return np.round(np.asarray(x, dtype=np.float64) / QUANTUM) * QUANTUM
 
 
-@njit(parallel=True, cache=True)
+@njit(cache=True)
 def compute_forces(ref, disp, rad, offsets, neighbours, law, Es, wall_ref, wall_disp, use_walls,
                    force, energy, fsum, nc, ksum, wall_f, mode=3):
-    """All contact forces on every grain, gathered per grain (no write races).
+    """All contact forces on every grain: the serial half-list scatter if ``mode`` has the
+    :data:`SCATTER` bit (:func:`kernel_mode` sets it on one thread), else the parallel
+    full-list gather; both give identical results.
 
     Inputs: ``ref``/``disp`` (N, D) reference positions and displacements, ``rad`` (N,),
-    the full Verlet list (``offsets``, ``neighbours``), contact law id and E_*, the wall
-    reference positions and displacements (2D,), ``use_walls``.
+    the full Verlet list (``offsets``, ``neighbours``; rows sorted), contact law id and E_*,
+    the wall reference positions and displacements (2D,), ``use_walls``.
     Outputs (overwritten): ``force`` (N, D) total contact force on each grain,
     ``energy`` (N,) its wall contacts' energy plus half its grain contacts' energy (so
     energy.sum() is the total elastic energy), ``fsum`` (N,) sum of its grain-contact force
@@ -45,6 +62,117 @@ def compute_forces(ref, disp, rad, offsets, neighbours, law, Es, wall_ref, wall_
     ``mode`` bit 1: compute ``energy`` (else it is left at 0); bit 2: compute ``ksum``
     (else left at 0).  The minimiser needs neither on most iterations.
     """
+    if mode & SCATTER:
+        forces_scatter(ref, disp, rad, offsets, neighbours, law, Es, wall_ref, wall_disp, use_walls,
+                       force, energy, fsum, nc, ksum, wall_f, mode)
+    else:
+        forces_gather(ref, disp, rad, offsets, neighbours, law, Es, wall_ref, wall_disp, use_walls,
+                      force, energy, fsum, nc, ksum, wall_f, mode)
+
+
+@njit(cache=True)
+def forces_scatter(ref, disp, rad, offsets, neighbours, law, Es, wall_ref, wall_disp, use_walls,
+                   force, energy, fsum, nc, ksum, wall_f, mode=3):
+    """:func:`compute_forces` by a serial scatter over the pairs j > i of each sorted row.
+
+    Grain k receives the pairs (i, k), i < k, while rows i < k are processed (ascending i),
+    then its own pairs (k, j), j > k, ascending: the gather's order.  Separations are
+    evaluated once per pair (x_i - x_j is exactly -(x_j - x_i) in floating point); the law
+    is evaluated with the radii in each grain's own order, as the gather does."""
+    with_energy = (mode & 1) != 0
+    with_stiffness = (mode & 2) != 0
+    n, dim = ref.shape
+    for i in range(n):
+        for k in range(dim):
+            force[i, k] = 0.0
+        energy[i] = 0.0
+        fsum[i] = 0.0
+        nc[i] = 0
+        ksum[i] = 0.0
+    for i in range(n):
+        Ri = rad[i]
+        m = offsets[i]
+        end = offsets[i + 1]
+        while m < end and neighbours[m] < i:
+            m += 1
+        # grain i's sums so far (pairs with rows < i), continued in registers: its own row
+        # writes only to j > i, never to i
+        fx = force[i, 0]
+        fy = force[i, 1]
+        fz = force[i, 2] if dim == 3 else 0.0
+        e = energy[i]
+        fs = fsum[i]
+        ks = ksum[i]
+        c = nc[i]
+        for m in range(m, end):
+            j = neighbours[m]
+            dx = (ref[j, 0] - ref[i, 0]) + (disp[j, 0] - disp[i, 0])
+            dy = (ref[j, 1] - ref[i, 1]) + (disp[j, 1] - disp[i, 1])
+            dz = 0.0
+            if dim == 3:
+                dz = (ref[j, 2] - ref[i, 2]) + (disp[j, 2] - disp[i, 2])
+            r2 = dx * dx + dy * dy + dz * dz
+            Rj = rad[j]
+            Rsum = Ri + Rj
+            if r2 >= Rsum * Rsum:
+                continue
+            r = np.sqrt(r2)
+            if with_energy:
+                fi, wi = pair_force_energy(law, r, Ri, Rj, Es)
+                fj, wj = pair_force_energy(law, r, Rj, Ri, Es)
+                e += 0.5 * wi
+                energy[j] += 0.5 * wj
+            else:
+                fi = pair_force(law, r, Ri, Rj, Es)
+                fj = pair_force(law, r, Rj, Ri, Es)
+            si = fi / r
+            sj = fj / r
+            fx -= si * dx  # repulsion pushes i away from j ...
+            fy -= si * dy
+            force[j, 0] += sj * dx  # ... and j away from i
+            force[j, 1] += sj * dy
+            if dim == 3:
+                fz -= si * dz
+                force[j, 2] += sj * dz
+            fs += fi
+            fsum[j] += fj
+            if with_stiffness:
+                ks += pair_stiffness(law, r, Ri, Rj, Es)
+                ksum[j] += pair_stiffness(law, r, Rj, Ri, Es)
+            c += 1
+            nc[j] += 1
+        force[i, 0] = fx
+        force[i, 1] = fy
+        if dim == 3:
+            force[i, 2] = fz
+        energy[i] = e
+        fsum[i] = fs
+        ksum[i] = ks
+        nc[i] = c
+    if use_walls:
+        for i in range(n):
+            Ri = rad[i]
+            for k in range(dim):
+                h_lo = (ref[i, k] - wall_ref[2 * k]) + (disp[i, k] - wall_disp[2 * k])
+                h_hi = (wall_ref[2 * k + 1] - ref[i, k]) + (wall_disp[2 * k + 1] - disp[i, k])
+                f_lo, w_lo = wall_force_energy(law, h_lo, Ri, Es)
+                f_hi, w_hi = wall_force_energy(law, h_hi, Ri, Es)
+                wall_f[i, 2 * k] = f_lo
+                wall_f[i, 2 * k + 1] = f_hi
+                if with_stiffness:
+                    if f_lo > 0.0:
+                        ksum[i] += wall_stiffness(law, h_lo, Ri, Es)
+                    if f_hi > 0.0:
+                        ksum[i] += wall_stiffness(law, h_hi, Ri, Es)
+                if with_energy:
+                    energy[i] += w_lo + w_hi
+                force[i, k] += f_lo - f_hi
+
+
+@njit(parallel=True, cache=True)
+def forces_gather(ref, disp, rad, offsets, neighbours, law, Es, wall_ref, wall_disp, use_walls,
+                  force, energy, fsum, nc, ksum, wall_f, mode=3):
+    """:func:`compute_forces` gathered per grain over the full list (no write races)."""
     with_energy = (mode & 1) != 0
     with_stiffness = (mode & 2) != 0
     n, dim = ref.shape
@@ -175,7 +303,7 @@ class ForceField:
             self.wall_load = np.zeros(2 * dim)
         compute_forces(ref, disp, self.rad, offsets, neighbours, self.law, self.Es,
                        wall_ref, wall_disp, self.walls, force, self.energy, self.fsum,
-                       self.nc, self.ksum, self.wall_f)
+                       self.nc, self.ksum, self.wall_f, kernel_mode(3))
         wall_loads(self.wall_f, self.wall_load)
         return float(self.energy.sum()), self.wall_load.copy()
 

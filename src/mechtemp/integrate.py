@@ -19,7 +19,7 @@ import numpy as np
 
 from numba import njit
 
-from .forces import ForceField, compute_forces, contact_damping, quantise
+from .forces import ForceField, compute_forces, contact_damping, kernel_mode, quantise
 from .neighbours import build_verlet, needs_rebuild
 
 
@@ -83,7 +83,7 @@ class VelocityVerlet:
             k = _verlet_chunk(s.x, s.v, f, self.mass, self.rad, self.offsets, self.neigh, ff.law, ff.Es,
                               self.walls, self.zero_w, self.g, self.gamma, self.gamma_n, dt,
                               n_steps - done, self._x_build, self.skin,
-                              ff.energy, ff.fsum, ff.nc, ff.ksum, ff.wall_f)
+                              ff.energy, ff.fsum, ff.nc, ff.ksum, ff.wall_f, kernel_mode(0))
             done += k
             s.steps += k
             s.t += k * dt
@@ -111,7 +111,7 @@ class VelocityVerlet:
 
 @njit(cache=True)
 def _verlet_chunk(x, v, f, mass, rad, offsets, neigh, law, Es, walls, zero_w, g, gamma, gamma_n,
-                  dt, n_steps, x_build, skin, energy, fsum, nc, ksum, wall_f):
+                  dt, n_steps, x_build, skin, energy, fsum, nc, ksum, wall_f, kmode):
     """Up to n_steps velocity-Verlet steps; stops early (returning the steps done) once
     the Verlet list could expire during the next step."""
     n, dim = x.shape
@@ -122,9 +122,10 @@ def _verlet_chunk(x, v, f, mass, rad, offsets, neigh, law, Es, walls, zero_w, g,
             for k in range(dim):
                 v[i, k] += 0.5 * dt * (f[i, k] / mass[i] - gamma * v[i, k])
                 x[i, k] += dt * v[i, k]
-        # forces only (mode 0): the energy and stiffness are evaluated once per chunk by run()
+        # forces only (kmode: mode 0 +- the scatter bit): the energy and stiffness are
+        # evaluated once per chunk by run()
         compute_forces(x, zero, rad, offsets, neigh, law, Es, walls, zero_w, True,
-                       f, energy, fsum, nc, ksum, wall_f, 0)
+                       f, energy, fsum, nc, ksum, wall_f, kmode)
         if g != 0.0:
             for i in range(n):
                 f[i, dim - 1] -= mass[i] * g

@@ -36,7 +36,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from numba import njit
 
-from .forces import WALL_NAMES, ForceField, compute_forces, overlap_extremes, quantise, wall_loads
+from .forces import WALL_NAMES, ForceField, compute_forces, kernel_mode, overlap_extremes, quantise, wall_loads
 from .neighbours import build_verlet, needs_rebuild
 
 log = logging.getLogger(__name__)
@@ -243,7 +243,7 @@ class Minimiser:
         P = self.params
         self.fpar = np.array([P.dt_safety, P.dt_min, P.f_inc, P.f_dec, P.alpha0, P.f_alpha,
                               self.omega_floor])
-        self.ipar = np.array([P.n_delay, int(P.initial_delay), P.n_neg_max], dtype=np.int64)
+        self.ipar = np.array([P.n_delay, int(P.initial_delay), P.n_neg_max, 0], dtype=np.int64)
 
     # ------------------------------------------------------------------ helpers
     def positions(self, q):
@@ -311,7 +311,7 @@ class Minimiser:
         if self.q_build is None or needs_rebuild(q[: self.nd].reshape(-1, self.p.dim),
                                                  self.q_build.reshape(-1, self.p.dim), self.p.skin):
             self._rebuild(q)
-        _evaluate(q, *self._args())
+        _evaluate(q, *self._args(), kernel_mode(3))
         return self._evaluation()
 
     def init(self, q=None) -> tuple[FireState, Evaluation]:
@@ -328,13 +328,14 @@ class Minimiser:
         fst = np.array([s.dt, s.alpha, s.omega])
         ist = np.array([s.n_pos, s.n_neg, s.it], dtype=np.int64)
         target = s.it + n
+        self.ipar[3] = kernel_mode(0)  # the force kernel for this thread count (same bits)
         while True:
             status = _fire_chunk(s.q, s.v, self.inv_m, self.sqrt_inv_m, fst, ist, self.fpar, self.ipar,
                                  self.q_build, self.p.skin, tol_force, tol_stress, tol_energy,
                                  target - ist[2], *self._args())
             if status == 2:  # Verlet list expired: rebuild, re-evaluate, carry on
                 self._rebuild(s.q)
-                _evaluate(s.q, *self._args(), 2 if ist[2] % STIFFNESS_EVERY == 0 else 0)
+                _evaluate(s.q, *self._args(), kernel_mode(2 if ist[2] % STIFFNESS_EVERY == 0 else 0))
                 if ist[2] % STIFFNESS_EVERY == 0:
                     fst[2] = self.ev_raw[5]
                 if ist[2] < target:
@@ -344,7 +345,7 @@ class Minimiser:
         s.dt, s.alpha, s.omega = float(fst[0]), float(fst[1]), float(fst[2])
         s.n_pos, s.n_neg, s.it = int(ist[0]), int(ist[1]), int(ist[2])
         # energy and enthalpy at the end of the chunk (diagnostics; same forces, no state change)
-        _evaluate(s.q, *self._args(), 1)
+        _evaluate(s.q, *self._args(), kernel_mode(1))
         return s, self._evaluation(), int(status)
 
     def step(self, s: FireState, ev: Evaluation | None = None) -> tuple[FireState, Evaluation]:
@@ -437,7 +438,7 @@ def _fire_chunk(q, v, inv_m, sqrt_inv_m, fst, ist, fpar, ipar, q_build, skin,
     ``STIFFNESS_EVERY`` iterations, the stiffness bound omega_max is evaluated."""
     dt_safety, dt_min, f_inc, f_dec, alpha0, f_alpha, omega_floor = (
         fpar[0], fpar[1], fpar[2], fpar[3], fpar[4], fpar[5], fpar[6])
-    n_delay, initial_delay, n_neg_max = ipar[0], ipar[1], ipar[2]
+    n_delay, initial_delay, n_neg_max, kbits = ipar[0], ipar[1], ipar[2], ipar[3]
     dt, alpha, omega = fst[0], fst[1], fst[2]
     n_pos, n_neg, it = ist[0], ist[1], ist[2]
     status = 0
@@ -504,7 +505,7 @@ def _fire_chunk(q, v, inv_m, sqrt_inv_m, fst, ist, fpar, ipar, q_build, skin,
             break
         stiff = it % STIFFNESS_EVERY == 0
         _evaluate(q, ref, nd, rad, offsets, neigh, law, Es, wall_ref, pressure, fixed, mass,
-                  force, energy, fsum, nc, ksum, wall_f, wall_load, area, ev, 2 if stiff else 0)
+                  force, energy, fsum, nc, ksum, wall_f, wall_load, area, ev, (2 if stiff else 0) | kbits)
         if stiff:
             omega = ev[5]
         if not (np.isfinite(ev[3]) and np.isfinite(ev[4])):
