@@ -19,6 +19,7 @@ include: "workflow/rules/dem.smk"
 include: "workflow/rules/stability.smk"
 include: "workflow/rules/analysis.smk"
 include: "workflow/rules/convergence.smk"
+include: "workflow/rules/sweep.smk"
 
 
 rule all:

@@ -170,6 +170,28 @@ scenes:
     packings:
       a: {n_grains: 300, width: [15.0], seed: 11}
 
+# ---------------------------------------------------------------- sweeps (cluster-size studies)
+# A sweep multiplies seeds x pressures x sizes: sweep <name> stands for one scene per size,
+# <name>_<size>, whose packings s<seed> are independent depositions, each compacted at every
+# pressure and analysed like any scene (measurements, histograms, kappa_fit, summary pooled
+# over its seeds); results/sweeps/<name>/pooled.csv puts every size's summary in one table with
+# the seed mean and spread of kappa.  Never built by `snakemake` alone (not in `reproduce`):
+#     snakemake --profile profiles/slurm results/sweeps/sweep2d/pooled.csv
+# sweep2d: 3 sizes x 20 seeds x 5 pressures = 300 compactions, 373 jobs; at most ~13 CPU-hours
+# by the runtime model of workflow/rules/common.smk (an upper envelope), most of it the 4,800-disk
+# compactions at 1e-3 units.
+sweeps:
+  sweep2d:
+    dim: 2
+    law: paper2d
+    polydispersity: 0.1
+    pressures: [1.0e-3, 0.01, 0.1, 1.0, 10.0]   # [units] = pressure_unit_2d E
+    seeds: {first: 5000, count: 20}              # seeds 5000 ... 5019, one packing per seed and size
+    sizes:                                        # container width [d] ~ aspect 1.3 of smoke2d
+      n300: {n_grains: 300, width: [15.0]}
+      n1200: {n_grains: 1200, width: [30.0]}
+      n4800: {n_grains: 4800, width: [60.0]}
+
 # ---------------------------------------------------------------- force histograms
 histogram:
   x_max: 6.0               # upper edge of the last bin of x = f / fbar [-] (Fig. 3 axis)

@@ -51,6 +51,20 @@ def config_errors(config: dict, schema_file: str | Path) -> list[str]:
         for key in ("dim", "law", "polydispersity", "packings"):
             if sc.get(key) != scenes[src].get(key):
                 out.append(f"scenes.{name}.{key}: must equal scenes.{src}.{key} (packings_from: {src})")
+    for name, sw in (config.get("sweeps") or {}).items():
+        if not isinstance(sw, dict):
+            continue
+        dim, law = sw.get("dim"), sw.get("law")
+        if law in LAW_DIM and dim in (2, 3) and LAW_DIM[law] != dim:
+            out.append(f"sweeps.{name}.law: {law!r} is a {LAW_DIM[law]}D contact law but sweeps.{name}.dim is {dim}")
+        for size, sz in (sw.get("sizes") or {}).items():
+            if isinstance(sz, dict) and dim in (2, 3) and isinstance(sz.get("width"), list) \
+                    and len(sz["width"]) != dim - 1:
+                out.append(f"sweeps.{name}.sizes.{size}.width: a {dim}D container needs {dim - 1} "
+                           f"width(s), got {sz['width']!r}")
+            if f"{name}_{size}" in scenes:
+                out.append(f"sweeps.{name}.sizes.{size}: its scene name {name}_{size!s} is already "
+                           f"defined under scenes")
     for name in config.get("reproduce", []) or []:
         if name not in (config.get("scenes") or {}):
             out.append(f"reproduce: scene {name!r} is not defined under scenes")
@@ -63,3 +77,21 @@ def check_config(config: dict, schema_file: str | Path,
     errors = config_errors(config, schema_file)
     if errors:
         raise ConfigError(f"invalid configuration ({source}):\n  " + "\n  ".join(errors))
+
+
+def sweep_scenes(config: dict) -> dict:
+    """The scenes a sweep stands for (config ``sweeps:``): one per size, named
+    ``<sweep>_<size>``, whose packings ``s<seed>`` are every seed of the sweep at that size,
+    each compacted at every pressure of the sweep.  Seeds x pressures x sizes jobs."""
+    out = {}
+    for name, sw in (config.get("sweeps") or {}).items():
+        seeds = range(sw["seeds"]["first"], sw["seeds"]["first"] + sw["seeds"]["count"])
+        for size, sz in sw["sizes"].items():
+            sc = {"outputs": ["summary"], "dim": sw["dim"], "law": sw["law"],
+                  "polydispersity": sw["polydispersity"], "pressures": list(sw["pressures"]),
+                  "packings": {f"s{s}": {"n_grains": sz["n_grains"], "width": list(sz["width"]), "seed": s}
+                               for s in seeds}}
+            if sw.get("deposition"):
+                sc["deposition"] = dict(sw["deposition"])
+            out[f"{name}_{size}"] = sc
+    return out

@@ -218,3 +218,19 @@ def scene_mem_mb(wc):
     sc = scene(wc.scene)
     n = sum(p["n_grains"] for p in sc["packings"].values()) * len(sc["pressures"])
     return int(math.ceil(SAFETY_MEM * (260 + 1e-3 * n)))
+
+
+# ------------------------------------------------------------------ sweeps
+# config `sweeps:` (checked by mechtemp.config) stands for one ordinary scene per size,
+# <sweep>_<size>; rule sweep_pool (workflow/rules/sweep.smk) puts their summaries together.
+from mechtemp.config import sweep_scenes
+
+config["scenes"].update(sweep_scenes(config))
+
+
+def sweep_size_scenes(name):
+    """The scene of each size of sweep `name`, in the config's order: {size: scene name}."""
+    if name not in (config.get("sweeps") or {}):
+        raise ValueError(f"sweep {name!r} is not defined under 'sweeps:' in the config "
+                         f"(defined: {sorted(config.get('sweeps') or {})})")
+    return {size: f"{name}_{size}" for size in config["sweeps"][name]["sizes"]}

@@ -231,6 +231,54 @@ properties:
       scene_3d: {type: string, pattern: "^[A-Za-z][A-Za-z0-9_]*$", default: paper3d}
       n_table_rows: {type: integer, minimum: 0, default: 3}
     default: {}
+  sweeps:
+    type: object
+    description: "seeds x pressures x sizes: one scene <sweep>_<size> per size (packings s<seed>), pooled in results/sweeps/<sweep>/pooled.csv"
+    propertyNames: {pattern: "^[A-Za-z][A-Za-z0-9]*$"}
+    additionalProperties:
+      type: object
+      additionalProperties: false
+      properties:
+        dim: {type: integer, enum: [2, 3]}
+        law: {type: string, enum: [paper2d, linear2d, paper3d, hertz3d]}
+        polydispersity: {type: number, minimum: 0, exclusiveMaximum: 1}
+        pressures:
+          type: array
+          minItems: 1
+          uniqueItems: true
+          items: {type: number, exclusiveMinimum: 0}
+          description: "2D: units of pressure_unit_2d E; 3D: GPa"
+        seeds:
+          type: object
+          additionalProperties: false
+          properties:
+            first: {type: integer, minimum: 0}
+            count: {type: integer, minimum: 1, maximum: 100000}
+          required: [first, count]
+          description: "deposition seeds first, first + 1, ..., first + count - 1 (one packing each, every size)"
+        sizes:
+          type: object
+          minProperties: 1
+          propertyNames: {pattern: "^[A-Za-z0-9]+$"}
+          additionalProperties:
+            type: object
+            additionalProperties: false
+            properties:
+              n_grains: {type: integer, minimum: 1}
+              width: {type: array, minItems: 1, maxItems: 2, items: {type: number, exclusiveMinimum: 0}}
+            required: [n_grains, width]
+        deposition:
+          type: object
+          description: "overrides of the top-level deposition block (same keys as a scene's)"
+          additionalProperties: false
+          properties:
+            ke_tol: {type: number, exclusiveMinimum: 0}
+            max_time: {type: number, exclusiveMinimum: 0}
+            drag: {type: number, minimum: 0}
+            restitution: {type: number, exclusiveMinimum: 0, exclusiveMaximum: 1}
+            gravity: {type: number, exclusiveMinimum: 0}
+      required: [dim, law, polydispersity, pressures, seeds, sizes]
+    default: {}
   reproduce:
     type: array
     uniqueItems: true

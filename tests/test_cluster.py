@@ -1,0 +1,222 @@
+"""Cluster plumbing (issue 7) without a cluster: profiles parse, every job's resource request
+covers what the benchmark records measured, numba's pool follows the rule's threads, and the
+seeds x pressures x sizes sweep builds its DAG with the expected job count.  The run on a
+real SLURM is tests/test_slurm.py."""
+
+import re
+import shutil
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+import yaml
+
+from mechtemp.config import config_errors, sweep_scenes
+
+ROOT = Path(__file__).resolve().parents[1]
+SCHEMA = ROOT / "workflow/schemas/config.schema.yaml"
+
+
+def copy_workflow(dst: Path) -> Path:
+    dst.mkdir(parents=True, exist_ok=True)
+    shutil.copy2(ROOT / "Snakefile", dst)
+    for sub in ("config", "workflow", "profiles"):
+        shutil.copytree(ROOT / sub, dst / sub, ignore=shutil.ignore_patterns("__pycache__"))
+    return dst
+
+
+def dry_run(workdir: Path, targets, *args, override=None):
+    cmd = [sys.executable, "-m", "snakemake", *targets, "-n", *args]
+    if override is not None:  # last: --configfile takes several values
+        f = workdir / "override.yaml"
+        f.write_text(yaml.safe_dump(override))
+        cmd += ["--configfile", str(f)]
+    t0 = time.time()
+    r = subprocess.run(cmd, capture_output=True, text=True, cwd=workdir, timeout=300)
+    return r, time.time() - t0
+
+
+def job_stats(out: str) -> dict:
+    block = out.split("Job stats:")[1].split("\n\n")[0]
+    return {m.group(1): int(m.group(2)) for m in re.finditer(r"^(\w+)\s+(\d+)$", block, re.M)}
+
+
+def job_resources(out: str):
+    """(rule, wildcards, resources) of every job in a dry run's listing."""
+    jobs, cur = [], None
+    for line in out.splitlines():
+        if m := re.match(r"\s*(?:local)?rule (\w+):", line):
+            cur = {"rule": m.group(1), "wildcards": {}}
+            jobs.append(cur)
+        elif cur is not None and (m := re.match(r"\s*wildcards: (.*)", line)):
+            cur["wildcards"] = dict(re.findall(r"(\w+)=([^,\s]+)", m.group(1)))
+        elif cur is not None and (m := re.match(r"\s*resources: (.*)", line)):
+            cur.update({k: v for k, v in re.findall(r"(\w+)=([^,]+)", m.group(1))})
+    return jobs
+
+
+@pytest.fixture(scope="module")
+def workflow_copy(tmp_path_factory):
+    return copy_workflow(tmp_path_factory.mktemp("wf"))
+
+
+# ------------------------------------------------------------------ profiles
+@pytest.mark.parametrize("profile", ["slurm", "local"])
+def test_profile_parses_and_dry_runs(workflow_copy, profile):
+    conf = yaml.safe_load((ROOT / "profiles" / profile / "config.yaml").read_text())
+    assert conf["default-resources"]["mem_mb"] > 0 and conf["default-resources"]["runtime"] > 0
+    if profile == "slurm":
+        assert conf["executor"] == "slurm" and conf["jobs"] > 1 and conf["latency-wait"] > 0
+    r, _ = dry_run(workflow_copy, ["results/smoke2d/measurements.csv"], "--profile", f"profiles/{profile}")
+    assert r.returncode == 0, (r.stdout + r.stderr)[-3000:]
+    assert job_stats(r.stdout)["total"] == 5
+
+
+# ------------------------------------------------------------------ resources
+# Benchmark records (Snakemake benchmark: tsv, one thread on the shared 2-core machine):
+# (scene, packing, pressure or None for the packing) -> (wall s, max_rss MB)
+MEASURED = {
+    ("paper2d", "w148", "0.001"): (3188.84, 225.32), ("paper2d", "w148", "0.01"): (577.50, 224.46),
+    ("paper2d", "w148", "0.1"): (201.27, 224.27), ("paper2d", "w148", "1"): (73.98, 224.26),
+    ("paper2d", "w148", "10"): (49.54, 224.41), ("paper2d", "w102", "0.001"): (2275.69, 223.85),
+    ("paper2d", "w102", "0.01"): (746.40, 261.59), ("paper2d", "w102", "0.1"): (126.04, 223.58),
+    ("paper2d", "w102", "1"): (25.26, 223.57), ("paper2d", "w102", "10"): (16.66, 223.77),
+    ("paper3d", "cube", "0.001"): (449.92, 223.12), ("paper3d", "cube", "0.01"): (166.67, 228.66),
+    ("paper3d", "cube", "0.1"): (81.24, 263.38), ("paper3d", "cube", "1"): (19.91, 222.66),
+    ("paper3d", "cube", "10"): (9.94, 226.98),
+    ("smoke2d", "a", "0.01"): (3.15, 221.58), ("smoke3d", "a", "0.01"): (1.32, 219.04),
+    ("paper2d", "w148", None): (1029.06, 194.29), ("paper2d", "w102", None): (691.67, 209.89),
+    ("paper3d", "cube", None): (148.27, 180.79), ("smoke2d", "a", None): (5.03, 207.75),
+    ("smoke3d", "a", None): (8.26, 222.46),
+}
+
+
+def test_requests_cover_the_benchmark_records_with_margin(workflow_copy):
+    """runtime >= 2x and mem_mb >= 1.5x what each measured job took (the model's SAFETY is 3
+    and 2 over an upper envelope of the same records)."""
+    r, _ = dry_run(workflow_copy, ["results/paper2d/measurements.csv", "results/paper3d/measurements.csv",
+                                   "results/smoke2d/measurements.csv", "results/smoke3d/measurements.csv",
+                                   "results/smoke2d/summary.csv", "results/tables/table1.csv"])
+    assert r.returncode == 0, r.stderr[-3000:]
+    jobs = job_resources(r.stdout)
+    checked = 0
+    for j in jobs:
+        assert int(j["runtime"]) > 0 and int(j["mem_mb"]) > 0, j  # every rule declares both
+        if j["rule"] not in ("packing", "compaction"):
+            continue
+        w = j["wildcards"]
+        key = (w["scene"], w["packing"], w.get("pressure"))
+        if key in MEASURED:
+            wall, rss = MEASURED[key]
+            assert int(j["runtime"]) * 60 >= 2 * wall, (key, j["runtime"], wall)
+            assert int(j["mem_mb"]) >= 1.5 * rss, (key, j["mem_mb"], rss)
+            checked += 1
+    assert checked == len(MEASURED)
+    # the 1e-4-unit paper compactions (not yet measured: hours) ask for the longest time
+    long = [j for j in jobs if j["rule"] == "compaction" and j["wildcards"]["pressure"] == "0.0001"]
+    assert long and min(int(j["runtime"]) for j in long) > 4 * 60
+
+
+def test_numba_pool_follows_the_snakemake_jobs_threads():
+    code = ("import __main__\n"
+            "class S: threads = {t}\n"
+            "{assign}"
+            "import mechtemp.compaction, numba\n"
+            "print(numba.config.NUMBA_NUM_THREADS, numba.get_num_threads())\n")
+    env_free = {k: v for k, v in __import__("os").environ.items() if k != "NUMBA_NUM_THREADS"}
+    run = lambda src: subprocess.run([sys.executable, "-c", src], capture_output=True, text=True,  # noqa: E731
+                                     env=env_free, timeout=120)
+    r = run(code.format(t=3, assign="__main__.snakemake = S()\n"))
+    assert r.returncode == 0, r.stderr
+    assert r.stdout.split() == ["3", "3"]  # more than this machine's 2 cores: the job's value, not the default
+    r = run(code.format(t=3, assign=""))  # not a Snakemake job: numba's own default
+    import numba
+
+    assert r.stdout.split()[0] == str(numba.config.NUMBA_DEFAULT_NUM_THREADS)
+
+
+# ------------------------------------------------------------------ sweeps
+def base():
+    return yaml.safe_load((ROOT / "config/config.yaml").read_text())
+
+
+def test_sweep_scenes_multiply_seeds_and_sizes():
+    cfg = base()
+    sw = cfg["sweeps"]["sweep2d"]
+    scenes = sweep_scenes(cfg)
+    assert sorted(scenes) == sorted(f"sweep2d_{s}" for s in sw["sizes"])
+    for size, sz in sw["sizes"].items():
+        sc = scenes[f"sweep2d_{size}"]
+        assert len(sc["packings"]) == sw["seeds"]["count"]
+        assert {p["seed"] for p in sc["packings"].values()} == set(
+            range(sw["seeds"]["first"], sw["seeds"]["first"] + sw["seeds"]["count"]))
+        assert {p["n_grains"] for p in sc["packings"].values()} == {sz["n_grains"]}
+        assert sc["pressures"] == sw["pressures"] and sc["dim"] == sw["dim"]
+    # every generated scene passes the scene schema and the cross-field checks
+    plain = {k: v for k, v in cfg.items() if k != "sweeps"}
+    plain["scenes"] = {**cfg["scenes"], **scenes}
+    assert config_errors(plain, SCHEMA) == []
+
+
+def test_thousand_job_sweep_dag_builds_fast(workflow_copy):
+    """3 sizes x 60 seeds x 5 pressures: 180 packings, 900 compactions, 4 analysis jobs per
+    size and the pooled table = 1,093 jobs.  (The dry run's wall time is printed, not asserted.)"""
+    override = {"sweeps": {"sweep2d": {"seeds": {"first": 5000, "count": 60}}}}
+    r, t = dry_run(workflow_copy, ["results/sweeps/sweep2d/pooled.csv"], override=override)
+    assert r.returncode == 0, r.stderr[-3000:]
+    stats = job_stats(r.stdout)
+    assert stats == {"packing": 180, "compaction": 900, "measurements": 3, "histograms": 3, "kappa_fit": 3,
+                     "summary": 3, "sweep_pool": 1, "total": 1093}
+    print(f"\nsnakemake -n for the 1,093-job sweep: {t:.1f} s")
+
+
+SWEEP_BAD = [
+    ({"sweeps": {"sweep2d": {"bogus": 1}}}, "sweeps.sweep2d: Additional properties are not allowed ('bogus'"),
+    ({"sweeps": {"sweep2d": {"sizes": {"n300": {"n_grains": 300, "width": [15.0], "seed": 3}}}}},
+     "sweeps.sweep2d.sizes.n300: Additional properties are not allowed ('seed'"),
+    ({"sweeps": {"sweep2d": {"seeds": {"first": 1, "count": 0}}}},
+     "sweeps.sweep2d.seeds.count: 0 is less than the minimum of 1"),
+    ({"sweeps": {"sweep2d": {"pressures": [-1.0]}}}, "sweeps.sweep2d.pressures.0: -1.0 is less than or equal"),
+    ({"sweeps": {"sweep2d": {"law": "paper3d"}}}, "sweeps.sweep2d.law: 'paper3d' is a 3D contact law"),
+    ({"sweeps": {"sweep2d": {"sizes": {"n300": {"n_grains": 300, "width": [15.0, 15.0]}}}}},
+     "sweeps.sweep2d.sizes.n300.width: a 2D container needs 1 width(s)"),
+    ({"sweeps": {"smoke2d": {"dim": 2, "law": "paper2d", "polydispersity": 0.1, "pressures": [1.0],
+                             "seeds": {"first": 1, "count": 1}, "sizes": {"unload": {"n_grains": 10, "width": [3.0]}}}}},
+     "sweeps.smoke2d.sizes.unload: its scene name smoke2d_unload is already defined under scenes"),
+]
+
+
+def merged(override):
+    cfg = base()
+
+    def deep(a, b):
+        for k, v in b.items():
+            if isinstance(v, dict) and isinstance(a.get(k), dict):
+                deep(a[k], v)
+            else:
+                a[k] = v
+    deep(cfg, override)
+    return cfg
+
+
+@pytest.mark.parametrize("override,message", SWEEP_BAD)
+def test_bad_sweep_key_is_named(override, message):
+    errors = config_errors(merged(override), SCHEMA)
+    assert any(message in e for e in errors), errors
+
+
+def test_snakemake_refuses_a_bad_sweep_before_the_dag(workflow_copy):
+    r, _ = dry_run(workflow_copy, ["results/sweeps/sweep2d/pooled.csv"],
+                   override={"sweeps": {"sweep2d": {"seeds": {"first": 1, "count": 2, "step": 3}}}})
+    assert r.returncode != 0
+    out = r.stdout + r.stderr
+    assert "sweeps.sweep2d.seeds: Additional properties are not allowed ('step'" in out, out[-2000:]
+    assert "Job stats" not in out
+
+
+def test_undefined_sweep_is_named(workflow_copy):
+    r, _ = dry_run(workflow_copy, ["results/sweeps/nosuch/pooled.csv"])
+    assert r.returncode != 0
+    assert "sweep 'nosuch' is not defined" in r.stdout + r.stderr
