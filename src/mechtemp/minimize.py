@@ -384,15 +384,19 @@ def _evaluate(q, ref, nd, rad, offsets, neigh, law, Es, wall_ref, pressure, fixe
     ncount = 0
     fmax2 = 0.0
     lam = 0.0
+    with_energy = (mode & 1) != 0
+    with_stiffness = (mode & 2) != 0
     for i in range(n):
-        e += energy[i]
+        if with_energy:
+            e += energy[i]
         fs += fsum[i]
         ncount += nc[i]
         f2 = 0.0
         for k in range(dim):
             f2 += fg[i, k] * fg[i, k]
         fmax2 = max(fmax2, f2)
-        lam = max(lam, 2.0 * ksum[i] / mass[i])
+        if with_stiffness:
+            lam = max(lam, 2.0 * ksum[i] / mass[i])
     serr = 0.0
     if fixed:
         for w in range(2 * dim):
@@ -484,22 +488,27 @@ def _fire_chunk(q, v, inv_m, sqrt_inv_m, fst, ist, fpar, ipar, q_build, skin,
             ft = force[i] * sqrt_inv_m[i]
             vv += vt * vt
             ff += ft * ft
-        if ff > 0.0 and alpha > 0.0:
-            scale = alpha * np.sqrt(vv / ff)
-            for i in range(ndof):
-                v[i] = (1.0 - alpha) * v[i] + scale * force[i] * inv_m[i]
-        for i in range(ndof):
-            q[i] += dt * v[i]
-        it += 1
-        # Verlet list still valid?  (twice the largest displacement since the build < skin)
+        mix = ff > 0.0 and alpha > 0.0
+        scale = alpha * np.sqrt(vv / ff) if mix else 0.0
+        # one pass: mixing, position update and the largest grain displacement since the
+        # Verlet list was built (the list stays valid while twice it is below the skin)
         dmax2 = 0.0
         dim = ref.shape[1]
-        for i in range(nd // dim):
+        for g in range(nd // dim):
             d2 = 0.0
             for k in range(dim):
-                d = q[i * dim + k] - q_build[i * dim + k]
+                i = g * dim + k
+                if mix:
+                    v[i] = (1.0 - alpha) * v[i] + scale * force[i] * inv_m[i]
+                q[i] += dt * v[i]
+                d = q[i] - q_build[i]
                 d2 += d * d
             dmax2 = max(dmax2, d2)
+        for i in range(nd, ndof):  # the walls
+            if mix:
+                v[i] = (1.0 - alpha) * v[i] + scale * force[i] * inv_m[i]
+            q[i] += dt * v[i]
+        it += 1
         if 4.0 * dmax2 > skin * skin:
             status = 2
             break
