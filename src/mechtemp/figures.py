@@ -138,7 +138,12 @@ def _contact_numbers(c):
 def _panel_grid(n):
     import matplotlib.pyplot as plt
 
-    fig, axes = plt.subplots(1, n, figsize=(3.3 * n, 3.6), squeeze=False)
+    fig, axes = plt.subplots(1, n, figsize=(3.3 * n, 3.0), squeeze=False)
+    # panels without tick labels need no bottom margin; equal-aspect panels sit on their slot's
+    # bottom, so the footer follows them closely (the empty top is cropped by bbox "tight")
+    fig.subplots_adjust(bottom=0.02, top=0.86, left=0.02, right=0.98)
+    for ax in axes[0]:
+        ax.set_anchor("S")
     return fig, axes[0]
 
 
@@ -178,7 +183,7 @@ def plot_packings(compactions, *, region_size: float, scene: str, n_packings: in
         ax.add_collection(col)
         _view(ax, x, sel)
         ax.set_title(f"p = {c['pressure']:g} {pressure_unit}\nZ = {z:.2f}", fontsize=9)
-    cb = fig.colorbar(col, ax=list(axes), shrink=0.8, ticks=range(max_contacts + 1), pad=0.02)
+    cb = fig.colorbar(col, ax=list(axes), shrink=0.8, ticks=range(max_contacts + 1), pad=0.02, panchor=False)
     cb.set_label("contacts per grain (rattlers: 0)", fontsize=8)
     footer(fig, scene, len(c0["radii"]), n_packings,
            f"central {region_size:g} d square of one packing, same grains at every pressure")
@@ -249,14 +254,16 @@ def plot_mean_force(summary, *, dim: int, scene: str, n_grains, pooled_max: floa
         c = float(np.exp(np.mean(np.log(fbar[low] / pE[low]))))
         a2.loglog(p, c * pE, "k-", lw=1, label=rf"$\bar f = {c:.3f}\,{dd}\,p$ (fit, p $\leq$ {pooled_max:g})")
         drop = 1 - fbar[-1] / (c * pE[-1])
+        # the text in the empty lower-right corner (the data run from lower left to upper right)
         a2.annotate(f"{abs(drop):.0%} {'below' if drop >= 0 else 'above'} the line\nat p = {p[-1]:g}",
-                    (p[-1], fbar[-1]), xytext=(-95, -35),
-                    textcoords="offset points", fontsize=7, arrowprops={"arrowstyle": "->", "lw": 0.6})
+                    (p[-1], fbar[-1]), xytext=(0.97, 0.1), textcoords="axes fraction", ha="right",
+                    fontsize=7, arrowprops={"arrowstyle": "->", "lw": 0.6})
     a2.set_xlabel(f"hydrostatic pressure p [{unit}]")
     a2.set_ylabel(rf"mean contact force $\bar f$ [E {dd}]")
     a2.legend(fontsize=7)
     for zz, pp, ff in zip(z, p, fbar):
         a2.annotate(f"Z={zz:.2f}", (pp, ff), xytext=(4, -10), textcoords="offset points", fontsize=6)
+    a2.set_ylim(fbar.min() / 4, fbar.max() * 3)  # room for the labels under the lowest point
     footer(fig, scene, n_grains, int(s["n_packings"].max()),
            f"reduced units (d = mean diameter = {d_length_units:g} paper length units)")
     fig.tight_layout()
