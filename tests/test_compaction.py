@@ -119,3 +119,30 @@ def test_same_seed_gives_identical_files(packing2d, tmp_path):
         assert np.array_equal(a[v].values, b[v].values), v
     skip = {"history", "wall_time"}
     assert {k: v for k, v in a.attrs.items() if k not in skip} == {k: v for k, v in b.attrs.items() if k not in skip}
+
+
+def test_cell_sorted_compaction_returns_the_input_numbering(lattice):
+    """With the grains renumbered in cell order inside the engine (``sort_above``), the result
+    comes back in the input's numbering: a shuffled square lattice under pressure reaches the
+    analytic state grain by grain, exactly as the unsorted run does."""
+    from mechtemp.neighbours import cell_order
+
+    n, f = 6, 2e-3
+    x, L, p = lattice(2, n, C.PAPER2D, f, ES)
+    rng = np.random.default_rng(3)
+    shuffle = rng.permutation(len(x))
+    x, x0 = x[shuffle], (x * 1.01 + rng.normal(0, 0.004, x.shape))[shuffle]
+    order = cell_order(x0)
+    assert sorted(order) == list(range(len(x))) and not np.array_equal(order, np.arange(len(x)))
+    rad = np.full(len(x), 0.5)
+    out = {}
+    for sort_above in (1, 10**9):
+        prm = CompactionParams(tol_force=1e-10, tol_stress=1e-10, log_every=0, sort_above=sort_above)
+        r = compact(x0, rad, np.zeros(2), np.full(2, 1.01 * L), pressure=p, law=C.PAPER2D, Es=ES, params=prm)
+        assert r.record["converged"]
+        np.testing.assert_allclose(r.positions - r.box_lo, x, atol=1e-9 * L)  # grain k is input grain k
+        np.testing.assert_allclose(r.contacts["force"], f, rtol=1e-8)
+        out[r.record["grain_order"]] = r
+    a, b = out["cell-sorted"], out["input"]
+    assert np.array_equal(a.contacts["i"], b.contacts["i"]) and np.array_equal(a.contacts["j"], b.contacts["j"])
+    assert np.array_equal(a.wall_contacts["grain"], b.wall_contacts["grain"])

@@ -81,3 +81,17 @@ def test_rows_are_sorted_so_force_sums_do_not_depend_on_build_time():
     for i in range(len(rad)):
         row = nb[off[i]:off[i + 1]]
         assert np.all(np.diff(row) > 0)
+
+
+def test_cell_order_groups_grains_by_cell():
+    from mechtemp.neighbours import cell_order
+
+    rng = np.random.default_rng(4)
+    for dim in (2, 3):
+        x = rng.uniform(0, 10, (500, dim))
+        o = cell_order(x, cell=1.3)
+        assert np.array_equal(np.sort(o), np.arange(500))
+        c = np.floor((x[o] - x.min(axis=0)) / 1.3).astype(int)
+        keys = [tuple(row) for row in c]
+        assert keys == sorted(keys)  # cell-major (x, then y, then z) order
+        assert np.array_equal(cell_order(x), o)  # deterministic

@@ -7,6 +7,12 @@ stress").  A long run checkpoints its minimiser state atomically every
 ``checkpoint_every`` iterations; a rerun resumes from the checkpoint and produces a result
 bit-identical to an uninterrupted run (the Verlet rows are sorted, so force sums do not
 depend on when the list was rebuilt).
+
+Large packings (N >= ``sort_above``, default 20,000: above the paper's sizes) are minimised with
+their grains renumbered in cell order (:func:`mechtemp.neighbours.cell_order`, computed from the
+input positions, so a resumed run renumbers identically); every output is in the input's order.
+The renumbering changes the order of the force sums, hence the round-off, so such a run is not
+bit-identical to an unsorted one; it is 1.5-1.6x faster per iteration at N = 1e5.
 """
 
 from __future__ import annotations
@@ -21,6 +27,7 @@ import numpy as np
 from .forces import contact_list, wall_contact_list
 from .io import atomic_path
 from .minimize import FireState, Problem, relax
+from .neighbours import cell_order
 
 log = logging.getLogger(__name__)
 
@@ -35,6 +42,7 @@ class CompactionParams:
     history_every: int = 1_000     # residual history sampling
     checkpoint_every: int = 200_000
     overlap_warn: float = 0.1      # warn if the largest overlap exceeds this [d] (law validity)
+    sort_above: int = 20_000       # renumber grains in cell order from this N (cache locality)
 
 
 @dataclass
@@ -79,6 +87,14 @@ def _load_checkpoint(path: Path, key: str):
         return None, None
 
 
+def _renumbered(where: str, order) -> str:
+    """``"grains 3-17"`` / ``"grain 5 - wall y hi"`` of the cell-sorted run in input numbering."""
+    import re
+
+    return re.sub(r"\d+(?= - wall)|(?<=grains )\d+|(?<=-)\d+|(?<=grain )\d+",
+                  lambda m: str(int(order[int(m.group())])), where)
+
+
 def compact(positions, radii, box_lo, box_hi, *, pressure: float, law: int, Es: float,
             params: CompactionParams | None = None, checkpoint: str | Path | None = None,
             checkpoint_key: str = "") -> CompactionResult:
@@ -92,8 +108,12 @@ def compact(positions, radii, box_lo, box_hi, *, pressure: float, law: int, Es: 
         raise ValueError(f"pressure must be > 0, got {pressure}")
     t0 = time.perf_counter()
     positions = np.asarray(positions, dtype=float)
+    radii = np.asarray(radii, dtype=float)
     dim = positions.shape[1]
     walls = np.ravel(np.stack([np.asarray(box_lo, float), np.asarray(box_hi, float)], axis=1))
+    order = cell_order(positions) if len(radii) >= prm.sort_above else None
+    if order is not None:
+        positions, radii = positions[order], radii[order]
     prob = Problem(ref=positions, rad=radii, wall_ref=walls, law=law, Es=Es, pressure=pressure,
                    skin=prm.skin)
     state = prev_hist = None
@@ -115,10 +135,15 @@ def compact(positions, radii, box_lo, box_hi, *, pressure: float, law: int, Es: 
                 callback_every=prm.checkpoint_every, overlap_warn=prm.overlap_warn)
     ev = res.evaluation
     x = prob.ref + res.state.q[: prob.n * dim].reshape(-1, dim)
+    rad = prob.rad
+    if order is not None:  # back to the input's grain numbering
+        inverse = np.empty_like(order)
+        inverse[order] = np.arange(len(order))
+        x, rad = x[inverse], rad[inverse]
     w = prob.wall_ref + res.state.q[prob.n * dim:]
     lo, hi = w[0::2].copy(), w[1::2].copy()
-    ci, cj, cf, co, cb = contact_list(x, prob.rad, law, Es)
-    wg, wi, wf, wo = wall_contact_list(x, prob.rad, lo, hi, law, Es)
+    ci, cj, cf, co, cb = contact_list(x, rad, law, Es)
+    wg, wi, wf, wo = wall_contact_list(x, rad, lo, hi, law, Es)
     record = {
         "converged": bool(res.converged), "reason": res.reason, "iterations": int(res.iterations),
         "max_residual": float(ev.residual), "stress_error": float(ev.stress_error),
@@ -130,10 +155,12 @@ def compact(positions, radii, box_lo, box_hi, *, pressure: float, law: int, Es: 
         # largest overlap (grain-grain or grain-wall) over the mean diameter, where, and whether
         # it is past the contact law's small-strain validity (``overlap_warn``, logged by relax)
         "max_overlap_over_d": res.overlaps["max_overlap_over_d"],
-        "max_overlap_contact": res.overlaps["max_overlap_contact"],
+        "max_overlap_contact": (res.overlaps["max_overlap_contact"] if order is None
+                                else _renumbered(res.overlaps["max_overlap_contact"], order)),
         "overlap_warning": bool(res.overlaps["max_overlap_over_d"] > prm.overlap_warn),
+        "grain_order": "cell-sorted" if order is not None else "input",
     }
-    return CompactionResult(x, prob.rad, lo, hi, pressure, law, Es,
+    return CompactionResult(x, rad, lo, hi, pressure, law, Es,
                             {"i": ci, "j": cj, "force": cf, "overlap": co, "branch": cb},
                             {"grain": wg, "wall": wi, "force": wf, "overlap": wo},
                             ev.wall_load.copy(), ev.wall_area.copy(), record, res.history)

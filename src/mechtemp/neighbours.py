@@ -195,3 +195,12 @@ def max_displacement(x, x_at_build):
 def needs_rebuild(x, x_at_build, skin: float) -> bool:
     """True once two grains may have closed the skin: 2 * max displacement > skin."""
     return 2.0 * max_displacement(x, x_at_build) > skin
+
+
+def cell_order(x, cell: float = 1.3):
+    """Permutation putting grains in cell-major order (cells of side ``cell`` d): neighbours
+    then sit close in memory, so a force evaluation misses the cache less (LAMMPS sorts its
+    atoms the same way).  A pure function of the positions (stable sort)."""
+    x = np.asarray(x, dtype=float)
+    c = np.floor((x - x.min(axis=0)) / cell).astype(np.int64)
+    return np.lexsort(tuple(c[:, k] for k in range(x.shape[1] - 1, -1, -1)))
