@@ -48,7 +48,7 @@ import engine_packings as P  # noqa: E402
 from engine_numpy_reference import NumpyDEM  # noqa: E402
 from mechtemp import contact as C  # noqa: E402
 from mechtemp.compaction import CompactionParams, compact  # noqa: E402
-from mechtemp.forces import compute_forces, quantise  # noqa: E402
+from mechtemp.forces import compute_forces, forces_gather, forces_scatter, quantise  # noqa: E402
 import engine_prototypes as PR  # noqa: E402
 from mechtemp.integrate import MDState, VelocityVerlet  # noqa: E402
 from mechtemp.minimize import Problem, relax  # noqa: E402
@@ -158,8 +158,10 @@ def force_check(path, d):
 
 # ----------------------------------------------------------------------------- profiling
 def profile_forces(d, law, t, reps=20):
-    """Per-call time of compute_forces as _verlet_chunk calls it (mode 3: energy + stiffness
-    every step) and with mode 0, with and without walls; seconds per call, best of reps."""
+    """Per-call time of the two force kernels: the full-list gather (parallel; what more
+    than one thread runs) and the half-list scatter (what one thread runs, as _verlet_chunk
+    and the FIRE loop call it: mode 0), with and without walls, and the scatter with energy and
+    stiffness (mode 3); seconds per call, best of reps."""
     threads(t)
     x = np.array(d["positions"], float)
     rad = np.ascontiguousarray(d["radii"], float)
@@ -172,11 +174,15 @@ def profile_forces(d, law, t, reps=20):
     nc = np.zeros(n, np.int64)
     wf = np.zeros((n, 2 * dim))
     res = {}
-    for name, mode, uw in (("mode3_walls", 3, True), ("mode0_walls", 0, True), ("mode0_nowalls", 0, False)):
+    for name, kernel, mode, uw in (("gather_walls", forces_gather, 0, True),
+                                   ("scatter_walls", forces_scatter, 0, True),
+                                   ("scatter_nowalls", forces_scatter, 0, False),
+                                   ("scatter_mode3_walls", forces_scatter, 3, True)):
         best = np.inf
+        kernel(x, z, rad, off, nb, C.LAWS[law], ES, walls, zw, uw, f, e, fs, nc, ks, wf, mode)
         for _ in range(reps):
             t0 = time.perf_counter()
-            compute_forces(x, z, rad, off, nb, C.LAWS[law], ES, walls, zw, uw, f, e, fs, nc, ks, wf, mode)
+            kernel(x, z, rad, off, nb, C.LAWS[law], ES, walls, zw, uw, f, e, fs, nc, ks, wf, mode)
             best = min(best, time.perf_counter() - t0)
         res[name] = best
     res["full_list_entries_per_grain"] = len(nb) / n
@@ -494,17 +500,20 @@ def render(args, sizes, steps, checks, neigh, comp, prof, info, t_total, loads):
     A("")
     if prof:
         A("### Where our step time goes (compute_forces per call, 1 thread, best of 20)\n")
-        A("`_verlet_chunk` calls `compute_forces` with the default mode 3 (energy + stiffness on every step).\n")
-        A("Prototype = engine_prototypes.half_list_forces: half list + Newton's 3rd law scatter, walls only for grains "
-          "within R + skin of a wall, no energy/stiffness (serial; benchmark-side, not in src/).\n")
-        A("| dim | N | law | full-list entries/grain | mode 3 + walls (as called) | mode 0 + walls | mode 0, no walls "
-          "| prototype (max rel diff) | whole step (1 thr) | LAMMPS gran/hooke whole step |")
-        A("|---|---|---|---|---|---|---|---|---|---|")
+        A("One thread runs `forces_scatter` (half of each sorted row, Newton's third law, bit-identical to the "
+          "gather); more threads run `forces_gather` (full list, per-grain gather). `_verlet_chunk` and the FIRE "
+          "loop call mode 0 (forces only). Prototype = engine_prototypes.half_list_forces: a stripped half-list "
+          "scatter (walls only for grains within R + skin of a wall, no per-grain sums, no energy/stiffness; "
+          "benchmark-side, not in src/).\n")
+        A("| dim | N | law | full-list entries/grain | gather, walls | scatter, walls (as called) | scatter, no walls "
+          "| scatter + energy + stiffness | prototype (max rel diff) | whole step (1 thr) | LAMMPS gran/hooke whole step |")
+        A("|---|---|---|---|---|---|---|---|---|---|---|")
         for (dim, n, law), p in prof.items():
             step = n / best[(dim, n, "mechtemp", law, 1)]
             lst = n / best[(dim, n, "LAMMPS", "gran/hooke", 1)]
-            A(f"| {dim}D | {n:.0e} | {law} | {p['full_list_entries_per_grain']:.1f} | {p['mode3_walls'] * 1e3:.3f} ms "
-              f"| {p['mode0_walls'] * 1e3:.3f} ms | {p['mode0_nowalls'] * 1e3:.3f} ms | "
+            A(f"| {dim}D | {n:.0e} | {law} | {p['full_list_entries_per_grain']:.1f} | {p['gather_walls'] * 1e3:.3f} ms "
+              f"| {p['scatter_walls'] * 1e3:.3f} ms | {p['scatter_nowalls'] * 1e3:.3f} ms "
+              f"| {p['scatter_mode3_walls'] * 1e3:.3f} ms | "
               + (f"{p['prototype_half_list'] * 1e3:.3f} ms ({p['prototype_max_rel_diff']:.0e})" if "prototype_half_list" in p else "—")
               + f" | {step * 1e3:.3f} ms | {lst * 1e3:.3f} ms |")
         A("")
