@@ -1,5 +1,29 @@
+from pathlib import Path
+
 import numpy as np
 import pytest
+import yaml
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def base_config() -> dict:
+    """config/config.yaml as loaded (no schema defaults)."""
+    return yaml.safe_load((ROOT / "config/config.yaml").read_text())
+
+
+def merged_config(override: dict) -> dict:
+    """The shipped config with ``override`` merged in, nested dicts key by key."""
+    cfg = base_config()
+
+    def deep(a, b):
+        for k, v in b.items():
+            if isinstance(v, dict) and isinstance(a.get(k), dict):
+                deep(a[k], v)
+            else:
+                a[k] = v
+    deep(cfg, override)
+    return cfg
 
 
 def square_lattice_state(dim, n, law, f, Es, R=0.5):

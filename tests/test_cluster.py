@@ -12,6 +12,7 @@ from pathlib import Path
 
 import pytest
 import yaml
+from conftest import base_config, merged_config
 
 from mechtemp.config import config_errors, sweep_scenes
 
@@ -138,12 +139,10 @@ def test_numba_pool_follows_the_snakemake_jobs_threads():
 
 
 # ------------------------------------------------------------------ sweeps
-def base():
-    return yaml.safe_load((ROOT / "config/config.yaml").read_text())
 
 
 def test_sweep_scenes_multiply_seeds_and_sizes():
-    cfg = base()
+    cfg = base_config()
     sw = cfg["sweeps"]["sweep2d"]
     scenes = sweep_scenes(cfg)
     assert sorted(scenes) == sorted(f"sweep2d_{s}" for s in sw["sizes"])
@@ -188,22 +187,11 @@ SWEEP_BAD = [
 ]
 
 
-def merged(override):
-    cfg = base()
-
-    def deep(a, b):
-        for k, v in b.items():
-            if isinstance(v, dict) and isinstance(a.get(k), dict):
-                deep(a[k], v)
-            else:
-                a[k] = v
-    deep(cfg, override)
-    return cfg
 
 
 @pytest.mark.parametrize("override,message", SWEEP_BAD)
 def test_bad_sweep_key_is_named(override, message):
-    errors = config_errors(merged(override), SCHEMA)
+    errors = config_errors(merged_config(override), SCHEMA)
     assert any(message in e for e in errors), errors
 
 

@@ -6,6 +6,7 @@ from pathlib import Path
 
 import pytest
 import yaml
+from conftest import base_config, merged_config
 
 from mechtemp.config import config_errors
 
@@ -13,8 +14,6 @@ ROOT = Path(__file__).resolve().parents[1]
 SCHEMA = ROOT / "workflow/schemas/config.schema.yaml"
 
 
-def base():
-    return yaml.safe_load((ROOT / "config/config.yaml").read_text())
 
 
 def dry_run(tmp_path, overrides: dict | None, *targets):
@@ -28,7 +27,7 @@ def dry_run(tmp_path, overrides: dict | None, *targets):
 
 
 def test_shipped_config_is_valid():
-    assert config_errors(base(), SCHEMA) == []
+    assert config_errors(base_config(), SCHEMA) == []
 
 
 BAD = [
@@ -46,22 +45,11 @@ BAD = [
 ]
 
 
-def merged(override):
-    cfg = base()
-
-    def deep(a, b):
-        for k, v in b.items():
-            if isinstance(v, dict) and isinstance(a.get(k), dict):
-                deep(a[k], v)
-            else:
-                a[k] = v
-    deep(cfg, override)
-    return cfg
 
 
 @pytest.mark.parametrize("override,message", BAD)
 def test_bad_value_is_named(override, message):
-    errors = config_errors(merged(override), SCHEMA)
+    errors = config_errors(merged_config(override), SCHEMA)
     assert any(message in e for e in errors), errors
 
 

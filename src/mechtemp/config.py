@@ -14,6 +14,21 @@ class ConfigError(ValueError):
     pass
 
 
+def _law_and_width_errors(where: str, block: dict, items_key: str) -> list[str]:
+    """A scene's / sweep's contact law must match its dim, and each of its packings / sizes
+    (``items_key``) needs dim - 1 container widths."""
+    out = []
+    dim, law = block.get("dim"), block.get("law")
+    if law in LAW_DIM and dim in (2, 3) and LAW_DIM[law] != dim:
+        out.append(f"{where}.law: {law!r} is a {LAW_DIM[law]}D contact law but {where}.dim is {dim}")
+    for key, item in (block.get(items_key) or {}).items():
+        if isinstance(item, dict) and dim in (2, 3) and isinstance(item.get("width"), list) \
+                and len(item["width"]) != dim - 1:
+            out.append(f"{where}.{items_key}.{key}.width: a {dim}D container needs {dim - 1} "
+                       f"width(s), got {item['width']!r}")
+    return out
+
+
 def _path(parts) -> str:
     return ".".join(str(p) for p in parts) or "<top level>"
 
@@ -30,16 +45,8 @@ def config_errors(config: dict, schema_file: str | Path) -> list[str]:
         out.append(f"{_path(e.absolute_path)}: {e.message}{bad}" if bad and repr(e.instance) not in e.message
                    else f"{_path(e.absolute_path)}: {e.message}")
     for name, sc in (config.get("scenes") or {}).items():
-        if not isinstance(sc, dict):
-            continue
-        dim, law = sc.get("dim"), sc.get("law")
-        if law in LAW_DIM and dim in (2, 3) and LAW_DIM[law] != dim:
-            out.append(f"scenes.{name}.law: {law!r} is a {LAW_DIM[law]}D contact law but scenes.{name}.dim is {dim}")
-        for pk, p in (sc.get("packings") or {}).items():
-            if isinstance(p, dict) and dim in (2, 3) and isinstance(p.get("width"), list) \
-                    and len(p["width"]) != dim - 1:
-                out.append(f"scenes.{name}.packings.{pk}.width: a {dim}D container needs {dim - 1} "
-                           f"width(s), got {p['width']!r}")
+        if isinstance(sc, dict):
+            out += _law_and_width_errors(f"scenes.{name}", sc, "packings")
     scenes = config.get("scenes") or {}
     for name, sc in scenes.items():
         src = sc.get("packings_from") if isinstance(sc, dict) else None
@@ -54,14 +61,8 @@ def config_errors(config: dict, schema_file: str | Path) -> list[str]:
     for name, sw in (config.get("sweeps") or {}).items():
         if not isinstance(sw, dict):
             continue
-        dim, law = sw.get("dim"), sw.get("law")
-        if law in LAW_DIM and dim in (2, 3) and LAW_DIM[law] != dim:
-            out.append(f"sweeps.{name}.law: {law!r} is a {LAW_DIM[law]}D contact law but sweeps.{name}.dim is {dim}")
-        for size, sz in (sw.get("sizes") or {}).items():
-            if isinstance(sz, dict) and dim in (2, 3) and isinstance(sz.get("width"), list) \
-                    and len(sz["width"]) != dim - 1:
-                out.append(f"sweeps.{name}.sizes.{size}.width: a {dim}D container needs {dim - 1} "
-                           f"width(s), got {sz['width']!r}")
+        out += _law_and_width_errors(f"sweeps.{name}", sw, "sizes")
+        for size in (sw.get("sizes") or {}):
             if f"{name}_{size}" in scenes:
                 out.append(f"sweeps.{name}.sizes.{size}: its scene name {name}_{size!s} is already "
                            f"defined under scenes")

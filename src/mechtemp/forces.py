@@ -45,6 +45,19 @@ def quantise(x):
 
 
 @njit(cache=True)
+def _wall_pair(ref, disp, wall_ref, wall_disp, i, k, Ri, law, Es, with_stiffness):
+    """Grain i against the two walls of axis k: (f_lo, f_hi, their energy, k_lo, k_hi), the
+    stiffnesses 0 where a wall does not touch (or when not asked for)."""
+    h_lo = (ref[i, k] - wall_ref[2 * k]) + (disp[i, k] - wall_disp[2 * k])
+    h_hi = (wall_ref[2 * k + 1] - ref[i, k]) + (wall_disp[2 * k + 1] - disp[i, k])
+    f_lo, w_lo = wall_force_energy(law, h_lo, Ri, Es)
+    f_hi, w_hi = wall_force_energy(law, h_hi, Ri, Es)
+    k_lo = wall_stiffness(law, h_lo, Ri, Es) if with_stiffness and f_lo > 0.0 else 0.0
+    k_hi = wall_stiffness(law, h_hi, Ri, Es) if with_stiffness and f_hi > 0.0 else 0.0
+    return f_lo, f_hi, w_lo + w_hi, k_lo, k_hi
+
+
+@njit(cache=True)
 def compute_forces(ref, disp, rad, offsets, neighbours, law, Es, wall_ref, wall_disp, use_walls,
                    force, energy, fsum, nc, ksum, wall_f, mode=3):
     """All contact forces on every grain: the serial half-list scatter if ``mode`` has the
@@ -151,21 +164,16 @@ def forces_scatter(ref, disp, rad, offsets, neighbours, law, Es, wall_ref, wall_
         nc[i] = c
     if use_walls:
         for i in range(n):
-            Ri = rad[i]
             for k in range(dim):
-                h_lo = (ref[i, k] - wall_ref[2 * k]) + (disp[i, k] - wall_disp[2 * k])
-                h_hi = (wall_ref[2 * k + 1] - ref[i, k]) + (wall_disp[2 * k + 1] - disp[i, k])
-                f_lo, w_lo = wall_force_energy(law, h_lo, Ri, Es)
-                f_hi, w_hi = wall_force_energy(law, h_hi, Ri, Es)
+                f_lo, f_hi, w, k_lo, k_hi = _wall_pair(ref, disp, wall_ref, wall_disp, i, k, rad[i], law, Es,
+                                                       with_stiffness)
                 wall_f[i, 2 * k] = f_lo
                 wall_f[i, 2 * k + 1] = f_hi
                 if with_stiffness:
-                    if f_lo > 0.0:
-                        ksum[i] += wall_stiffness(law, h_lo, Ri, Es)
-                    if f_hi > 0.0:
-                        ksum[i] += wall_stiffness(law, h_hi, Ri, Es)
+                    ksum[i] += k_lo
+                    ksum[i] += k_hi
                 if with_energy:
-                    energy[i] += w_lo + w_hi
+                    energy[i] += w
                 force[i, k] += f_lo - f_hi
 
 
@@ -212,19 +220,15 @@ def forces_gather(ref, disp, rad, offsets, neighbours, law, Es, wall_ref, wall_d
             c += 1
         if use_walls:
             for k in range(dim):
-                h_lo = (ref[i, k] - wall_ref[2 * k]) + (disp[i, k] - wall_disp[2 * k])
-                h_hi = (wall_ref[2 * k + 1] - ref[i, k]) + (wall_disp[2 * k + 1] - disp[i, k])
-                f_lo, w_lo = wall_force_energy(law, h_lo, Ri, Es)
-                f_hi, w_hi = wall_force_energy(law, h_hi, Ri, Es)
+                f_lo, f_hi, w, k_lo, k_hi = _wall_pair(ref, disp, wall_ref, wall_disp, i, k, Ri, law, Es,
+                                                       with_stiffness)
                 wall_f[i, 2 * k] = f_lo
                 wall_f[i, 2 * k + 1] = f_hi
                 if with_stiffness:
-                    if f_lo > 0.0:
-                        ks += wall_stiffness(law, h_lo, Ri, Es)
-                    if f_hi > 0.0:
-                        ks += wall_stiffness(law, h_hi, Ri, Es)
+                    ks += k_lo
+                    ks += k_hi
                 if with_energy:
-                    e += w_lo + w_hi
+                    e += w
                 if k == 0:
                     fx += f_lo - f_hi
                 elif k == 1:
