@@ -44,12 +44,19 @@ def quantise(x):
     return np.round(np.asarray(x, dtype=np.float64) / QUANTUM) * QUANTUM
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _wall_pair(ref, disp, wall_ref, wall_disp, i, k, Ri, law, Es, with_stiffness):
     """Grain i against the two walls of axis k: (f_lo, f_hi, their energy, k_lo, k_hi), the
-    stiffnesses 0 where a wall does not touch (or when not asked for)."""
+    stiffnesses 0 where a wall does not touch (or when not asked for).
+
+    Inlined into the kernels, with an early exit for the grains that touch neither wall (all
+    but a few per cent): without both, this pass cost as much as all grain-grain contacts at
+    N = 1e5 (14 vs 1.7 ms CPU).  The exit returns exactly the zeros the laws would (delta =
+    R - h <= 0 iff h >= R in floating point), so the bits are unchanged."""
     h_lo = (ref[i, k] - wall_ref[2 * k]) + (disp[i, k] - wall_disp[2 * k])
     h_hi = (wall_ref[2 * k + 1] - ref[i, k]) + (wall_disp[2 * k + 1] - disp[i, k])
+    if h_lo >= Ri and h_hi >= Ri:
+        return 0.0, 0.0, 0.0, 0.0, 0.0
     f_lo, w_lo = wall_force_energy(law, h_lo, Ri, Es)
     f_hi, w_hi = wall_force_energy(law, h_hi, Ri, Es)
     k_lo = wall_stiffness(law, h_lo, Ri, Es) if with_stiffness and f_lo > 0.0 else 0.0
