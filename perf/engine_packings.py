@@ -4,9 +4,11 @@ Two kinds, both written in the LAMMPS driver's .npz format (positions (N,D), rad
 box_lo (D,), box_hi (D,), k_normal, mass (N,)), so that the SAME file feeds both engines:
 
 * ``compressed(dim, n)`` -- a compressed, disordered, jammed configuration for the step and
-  neighbour-list timings.  The LAMMPS driver's ``make-packing --random`` puts the centres
-  uniformly at random in a box at a packing fraction a little above the paper's (2D: 0.85,
-  disks with diameters U[0.9, 1.1] (+-10 %); 3D: 0.65, monodisperse spheres), then a short
+  neighbour-list timings.  The LAMMPS driver's ``make-packing --random`` sets the box and
+  radii at a packing fraction a little above the paper's (2D: 0.85, disks with diameters
+  U[0.9, 1.1] (+-10 %); 3D: 0.65, monodisperse spheres); the centres are placed in it by
+  random sequential addition of grains shrunk to 0.6 of their radius (so no centre lies
+  inside another grain, which the minimiser refuses), then a short
   mechtemp FIRE in the fixed box (2D ``linear2d``, 3D ``hertz3d``; at most ``FIRE_ITERS``
   iterations, or max|F|/f-bar < 1e-2) removes the huge random overlaps.  What is left is a
   jammed packing with small overlaps (mean ~1e-2 d) that vibrates gently under NVE.
@@ -37,6 +39,7 @@ K_LINEAR = 0.5 * np.pi * ES      # linear2d stiffness = LAMMPS hooke k_n
 PHI = {2: 0.85, 3: 0.65}         # random-centre start, a little above the paper's 0.84 / 0.64
 RADII = {2: (0.45, 0.55), 3: (0.5, 0.5)}
 FIRE_ITERS = 3000
+RSA_SHRINK = 0.6                 # random start: centres by RSA of grains shrunk to 0.6 R (see compressed)
 PAPER_WIDTH_PER_SQRT_N = 148.0 / np.sqrt(11112.0)   # the paper's 148 d x ~70 d container
 
 
@@ -59,6 +62,7 @@ def load(path) -> dict:
 def compressed(dim: int, n: int, seed: int = 1, log=print) -> Path:
     """Path of the cached compressed jammed packing (module doc); made if missing."""
     from mechtemp.contact import HERTZ3D, LINEAR2D
+    from mechtemp.deposition import _rsa
     from mechtemp.minimize import Problem, relax
 
     out = CACHE / f"compressed_{dim}d_{n}.npz"
@@ -71,6 +75,16 @@ def compressed(dim: int, n: int, seed: int = 1, log=print) -> Path:
     run_driver("make-packing", "--dim", dim, "--n", n, "--random", "--phi", PHI[dim],
                "--rmin", rmin, "--rmax", rmax, "--k", K_LINEAR, "--seed", seed, "-o", raw)
     d = load(raw)
+    # The driver's uniform random centres include near-coincident pairs (one centre inside
+    # the other grain), which relax() refuses since the stability work (ab8c2be).  Redraw
+    # them in the same box by random sequential addition of grains shrunk to RSA_SHRINK of
+    # their radii: at full size every pair is then at r >= RSA_SHRINK (R_i + R_j) > max R.
+    rng = np.random.default_rng(seed)
+    tries = 200 * n + 1000
+    pos, placed = _rsa(RSA_SHRINK * d["radii"], d["box_lo"], d["box_hi"], rng.random((tries, dim)), tries)
+    if placed < n:
+        raise RuntimeError(f"RSA placed only {placed} of {n} shrunken grains")
+    d["positions"] = pos
     law = LINEAR2D if dim == 2 else HERTZ3D
     walls = np.ravel(np.stack([d["box_lo"], d["box_hi"]], axis=1))
     prob = Problem(ref=d["positions"], rad=d["radii"], wall_ref=walls, law=law, Es=ES,
