@@ -195,6 +195,14 @@ def pressure_over_E(scene_name, p):
     return p / config["material"]["E_GPa"]
 
 
+# Job order on a few cores (Snakemake's `priority`, highest first): packings before anything
+# else, then compactions longest first (priority = the runtime request in minutes).  Without
+# this the scheduler prefers jobs with the largest input files, i.e. compactions, so a
+# packing (no input) waited until every ready compaction had run: with -j2 the second paper2d
+# packing and its 90-min 1e-4-unit compaction started last and set the wall time.
+PACKING_PRIORITY = 100_000
+
+
 def compaction_runtime(wc):
     T, n_ref, beta = COMPACTION_COST[scene(wc.scene)["dim"]]
     p_E = pressure_over_E(wc.scene, scene_pressure(wc.scene, wc.pressure))

@@ -10,6 +10,7 @@ rule packing:
     params:
         packing=packing_params,
     threads: 1
+    priority: PACKING_PRIORITY
     resources:
         mem_mb=dem_mem_mb,
         runtime=packing_runtime,
@@ -31,6 +32,7 @@ rule compaction:
         compaction=compaction_params,
         checkpoint=lambda wc: f"results/{wc.scene}/compactions/{wc.packing}/.p{wc.pressure}.checkpoint.npz",
     threads: 1
+    priority: compaction_runtime
     resources:
         mem_mb=dem_mem_mb,
         runtime=compaction_runtime,
