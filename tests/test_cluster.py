@@ -45,7 +45,7 @@ def job_stats(out: str) -> dict:
 
 
 def job_resources(out: str):
-    """(rule, wildcards, resources) of every job in a dry run's listing."""
+    """(rule, wildcards, priority, resources) of every job in a dry run's listing."""
     jobs, cur = [], None
     for line in out.splitlines():
         if m := re.match(r"\s*(?:local)?rule (\w+):", line):
@@ -53,6 +53,8 @@ def job_resources(out: str):
             jobs.append(cur)
         elif cur is not None and (m := re.match(r"\s*wildcards: (.*)", line)):
             cur["wildcards"] = dict(re.findall(r"(\w+)=([^,\s]+)", m.group(1)))
+        elif cur is not None and (m := re.match(r"\s*priority: (\S+)", line)):
+            cur["priority"] = m.group(1)
         elif cur is not None and (m := re.match(r"\s*resources: (.*)", line)):
             cur.update({k: v for k, v in re.findall(r"(\w+)=([^,]+)", m.group(1))})
     return jobs
@@ -208,3 +210,23 @@ def test_undefined_sweep_is_named(workflow_copy):
     r, _ = dry_run(workflow_copy, ["results/sweeps/nosuch/pooled.csv"])
     assert r.returncode != 0
     assert "sweep 'nosuch' is not defined" in r.stdout + r.stderr
+
+
+
+def test_packings_first_then_compactions_longest_first(workflow_copy):
+    """On a few cores the job order sets the wall time.  Snakemake ranks ready jobs by priority,
+    then by input size, so without priorities a packing (no input) waited until every ready
+    compaction had run and the second paper2d packing with its 90-min 1e-4-unit compaction came
+    last.  Every packing must outrank every compaction, and a compaction's priority is its
+    runtime request (longest first)."""
+    r, _ = dry_run(workflow_copy, ["results/paper2d/measurements.csv", "results/paper3d/measurements.csv"])
+    assert r.returncode == 0, r.stderr[-3000:]
+    jobs = [j for j in job_resources(r.stdout) if j["rule"] in ("packing", "compaction")]
+    pri = {id(j): int(j["priority"]) for j in jobs}
+    packs = [j for j in jobs if j["rule"] == "packing"]
+    comps = [j for j in jobs if j["rule"] == "compaction"]
+    assert len(packs) == 3 and len(comps) == 17
+    assert min(pri[id(j)] for j in packs) > max(pri[id(j)] for j in comps)
+    assert all(pri[id(j)] == int(j["runtime"]) for j in comps)
+    top = max(comps, key=lambda j: pri[id(j)])
+    assert (top["wildcards"]["scene"], top["wildcards"]["pressure"]) == ("paper2d", "0.0001")
