@@ -94,6 +94,14 @@ MEASURED = {
     ("paper3d", "cube", None): (148.27, 180.79), ("smoke2d", "a", None): (5.03, 207.75),
     ("smoke3d", "a", None): (8.26, 222.46),
 }
+# The same jobs on a 3.2x slower host (2026-12-16, fresh clones; paper3d from a -j2 run of that
+# scene alone, the w148 jobs beside two other jobs on the 2 cores).
+MEASURED_SLOW_HOST = {
+    ("paper3d", "cube", None): (232.84, 291.28), ("paper3d", "cube", "0.001"): (434.20, 224.56),
+    ("paper3d", "cube", "0.01"): (198.87, 224.50), ("paper3d", "cube", "0.1"): (82.85, 224.53),
+    ("paper3d", "cube", "1"): (29.51, 224.64), ("paper3d", "cube", "10"): (14.27, 228.44),
+    ("paper2d", "w148", None): (1474.43, 263.26), ("paper2d", "w148", "1"): (81.23, 225.78),
+}
 
 
 def test_requests_cover_the_benchmark_records_with_margin(workflow_copy):
@@ -111,12 +119,13 @@ def test_requests_cover_the_benchmark_records_with_margin(workflow_copy):
             continue
         w = j["wildcards"]
         key = (w["scene"], w["packing"], w.get("pressure"))
-        if key in MEASURED:
-            wall, rss = MEASURED[key]
-            assert int(j["runtime"]) * 60 >= 2 * wall, (key, j["runtime"], wall)
-            assert int(j["mem_mb"]) >= 1.5 * rss, (key, j["mem_mb"], rss)
-            checked += 1
-    assert checked == len(MEASURED)
+        for records in (MEASURED, MEASURED_SLOW_HOST):
+            if key in records:
+                wall, rss = records[key]
+                assert int(j["runtime"]) * 60 >= 2 * wall, (key, j["runtime"], wall)
+                assert int(j["mem_mb"]) >= 1.5 * rss, (key, j["mem_mb"], rss)
+                checked += 1
+    assert checked == len(MEASURED) + len(MEASURED_SLOW_HOST)
     # the 1e-4-unit paper compactions (not yet measured: hours) ask for the longest time
     long = [j for j in jobs if j["rule"] == "compaction" and j["wildcards"]["pressure"] == "0.0001"]
     assert long and min(int(j["runtime"]) for j in long) > 4 * 60

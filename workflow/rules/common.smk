@@ -160,7 +160,8 @@ def scene_meta(scene_name):
 #               disks): 50, 74, 201, 746, 3189 at 10, 1, 0.1, 0.01, 1e-3 units; 3D (5,000
 #               spheres): 10, 20, 81, 167, 450 at 10, 1, 0.1, 0.01, 1e-3 GPa; 300 grains: 1-3 s.
 #   packing     2D 10,176 / 11,112 disks 692 / 1,029 s, 3D 5,000 spheres 148 s, 300 grains 5-8 s;
-#               max_rss 180-222 MB.
+#               max_rss 180-222 MB.  On a 3.2x slower host (2026-12-16): 11,112 disks 1,474 s
+#               (beside two other jobs), 5,000 spheres 233 s; its paper3d compactions 14-434 s.
 #   analysis    measurements, histograms, summary, figures, comparison, theory: <= 7 s and
 #               <= 246 MB each; kappa_fit <= 23 s; stability 57 s; convergence_dem 281 s, 251 MB.
 # Models (upper envelopes of those records):
@@ -168,14 +169,15 @@ def scene_meta(scene_name):
 #       2D: T = 74 s, N = 11,112, beta = 0.55; 3D: T = 29 s, N = 5,000, beta = 0.45.  The cost at
 #       fixed p grows as N^1.5 between 300 and 11,112 grains; FIRE iterations grow as p^-1/2 and
 #       faster below 1e-3 units (README "Cost at low load"), which SAFETY covers one decade down.
-#   packing wall s = 30 + T_dim * (N / 1e4)^1.5, 2D: T = 880 s, 3D: T = 420 s.
+#   packing wall s = 30 + T_dim * (N / 1e4)^1.5, 2D: T = 1250 s, 3D: T = 600 s (the slower
+#       host's records; the first host's alone gave 880 s / 420 s).
 #   memory MB = SAFETY_MEM * (260 + 1e-3 * N) (1 kB a grain, 3x what was measured).
 # runtime is rounded up to whole minutes with a floor of RUNTIME_MIN_MIN.
 SAFETY = 3.0
 SAFETY_MEM = 2.0
 RUNTIME_MIN_MIN = 5
 COMPACTION_COST = {2: (74.0, 11112, 0.55), 3: (29.0, 5000, 0.45)}
-PACKING_COST = {2: 880.0, 3: 420.0}
+PACKING_COST = {2: 1250.0, 3: 600.0}
 
 
 def _minutes(seconds):
