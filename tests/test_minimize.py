@@ -118,3 +118,33 @@ def test_progress_bar_when_asked(capsys):
     relax(prob, max_iter=400, history_every=100, progress=True)
     err = capsys.readouterr().err
     assert err.count("\r[") >= 3 and "residual" in err and err.endswith("\n")
+
+
+@pytest.mark.parametrize("law,dim", [(C.PAPER2D, 2), (C.HERTZ3D, 3)])
+@pytest.mark.parametrize("wall_factor", [1.0, 0.05])
+def test_step_bound_covers_every_mode_walls_included(law, dim, wall_factor):
+    """omega_max (dt_max = dt_safety / omega_max) bounds the highest frequency of the
+    mass-weighted Hessian of the enthalpy, the walls' own modes included: with walls lighter
+    than their layer of grains the walls' frequency exceeds the grains' bound, and a step set
+    by the grains alone was beyond the walls' stability limit (FIRE stalled).  The Hessian is
+    taken by central differences of the generalised forces of a compressed 2D / 3D packing."""
+    rng = np.random.default_rng(5)
+    x, rad, walls = jammed_gas(rng, 16 if dim == 2 else 27, dim)
+    base = Problem(ref=x, rad=rad, wall_ref=walls, law=law, Es=ES, pressure=1e-3)
+    prob = Problem(ref=x, rad=rad, wall_ref=walls, law=law, Es=ES, pressure=1e-3,
+                   wall_mass=base.wall_mass * wall_factor)
+    q = relax(prob, max_iter=300, log_every=0, tol_force=0, tol_stress=0).state.q  # contacts settled
+    m = Minimiser(prob)
+    omega_max = m.evaluate(q).omega_max
+    ndof, h = len(q), 1e-7
+    H = np.empty((ndof, ndof))
+    for a in range(ndof):
+        dq = np.zeros(ndof)
+        dq[a] = h
+        fp = m.evaluate(q + dq).force.copy()
+        fm = m.evaluate(q - dq).force.copy()
+        H[:, a] = -(fp - fm) / (2 * h)
+    H = 0.5 * (H + H.T)
+    inv_sqrt_m = np.sqrt(m.inv_m)
+    w2 = np.linalg.eigvalsh(inv_sqrt_m[:, None] * H * inv_sqrt_m[None, :]).max()
+    assert np.sqrt(w2) <= omega_max * (1 + 1e-6), (np.sqrt(w2), omega_max)

@@ -36,6 +36,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from numba import njit
 
+from .contact import wall_stiffness
 from .forces import WALL_NAMES, ForceField, compute_forces, kernel_mode, overlap_extremes, quantise, wall_loads
 from .neighbours import build_verlet, needs_rebuild
 
@@ -229,6 +230,7 @@ class Minimiser:
         if self.fixed:
             self.inv_m[self.nd:] = 0.0  # fixed walls: infinite mass
         self.sqrt_inv_m = np.sqrt(self.inv_m)
+        self.mass_all = np.concatenate([problem.mass, problem.wall_mass])  # grains, then walls
         self.force = np.zeros(self.nd + 2 * dim)
         self.wall_area = np.zeros(2 * dim)
         self.ev_raw = np.zeros(7)
@@ -260,7 +262,7 @@ class Minimiser:
     def _args(self):
         p, ff = self.p, self.ff
         return (p.ref, self.nd, p.rad, self.offsets, self.neigh, p.law, p.Es, p.wall_ref,
-                p.pressure or 0.0, self.fixed, p.mass, self.force, ff.energy, ff.fsum, ff.nc,
+                p.pressure or 0.0, self.fixed, self.mass_all, self.force, ff.energy, ff.fsum, ff.nc,
                 ff.ksum, ff.wall_f, ff.wall_load, self.wall_area, self.ev_raw)
 
     def _evaluation(self) -> Evaluation:
@@ -358,7 +360,8 @@ class Minimiser:
 def _evaluate(q, ref, nd, rad, offsets, neigh, law, Es, wall_ref, pressure, fixed, mass,
               force, energy, fsum, nc, ksum, wall_f, wall_load, area, ev, mode=3):
     """Generalised forces at ``q``; ev <- [U_el, H, f-bar, max|F_grain|, stress error, omega_max,
-    force scale of the residual].
+    force scale of the residual].  ``mass`` holds the N grain masses followed by the 2D wall
+    masses.
 
     The force scale is f-bar, or, with no grain-grain contact at all (N = 1, or grains that
     touch only walls), the mean grain-wall contact force: with f-bar = 0 the residual test
@@ -397,6 +400,26 @@ def _evaluate(q, ref, nd, rad, offsets, neigh, law, Es, wall_ref, pressure, fixe
         fmax2 = max(fmax2, f2)
         if with_stiffness:
             lam = max(lam, 2.0 * ksum[i] / mass[i])
+    if with_stiffness and not fixed:
+        # The walls' own rows of the mass-weighted Hessian (Gershgorin): k_w / M_w +
+        # sum_i k_iw / sqrt(M_w m_i).  Far below the grains' bound at the default wall mass (one
+        # layer of grains), so it changes nothing there; a light wall would otherwise get a step
+        # beyond its own stability limit and FIRE would stall (tests/test_minimize.py).
+        for w in range(2 * dim):
+            k = w // 2
+            mw = mass[n + w]
+            kw = 0.0
+            off = 0.0
+            for i in range(n):
+                if wall_f[i, w] > 0.0:
+                    if w % 2 == 0:
+                        h = (ref[i, k] - wall_ref[w]) + (disp[i, k] - wd[w])
+                    else:
+                        h = (wall_ref[w] - ref[i, k]) + (wd[w] - disp[i, k])
+                    kiw = wall_stiffness(law, h, rad[i], Es)
+                    kw += kiw
+                    off += kiw / np.sqrt(mw * mass[i])
+            lam = max(lam, kw / mw + off)
     serr = 0.0
     if fixed:
         for w in range(2 * dim):
