@@ -127,7 +127,8 @@ def test_step_bound_covers_every_mode_walls_included(law, dim, wall_factor):
     mass-weighted Hessian of the enthalpy, the walls' own modes included: with walls lighter
     than their layer of grains the walls' frequency exceeds the grains' bound, and a step set
     by the grains alone was beyond the walls' stability limit (FIRE stalled).  The Hessian is
-    taken by central differences of the generalised forces of a compressed 2D / 3D packing."""
+    taken by central differences of the generalised forces of a compressed 2D / 3D packing.
+    Fails without the walls' rows for the light walls; at the default mass they are inactive."""
     rng = np.random.default_rng(5)
     x, rad, walls = jammed_gas(rng, 16 if dim == 2 else 27, dim)
     base = Problem(ref=x, rad=rad, wall_ref=walls, law=law, Es=ES, pressure=1e-3)

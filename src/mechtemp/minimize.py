@@ -401,25 +401,23 @@ def _evaluate(q, ref, nd, rad, offsets, neigh, law, Es, wall_ref, pressure, fixe
         if with_stiffness:
             lam = max(lam, 2.0 * ksum[i] / mass[i])
     if with_stiffness and not fixed:
-        # The walls' own rows of the mass-weighted Hessian (Gershgorin): k_w / M_w +
-        # sum_i k_iw / sqrt(M_w m_i).  Far below the grains' bound at the default wall mass (one
-        # layer of grains), so it changes nothing there; a light wall would otherwise get a step
-        # beyond its own stability limit and FIRE would stall (tests/test_minimize.py).
+        # Gershgorin on the rows of M^-1 H (same eigenvalues as the mass-weighted Hessian):
+        # a grain's row is 2 k_i / m_i above (k_i = ksum, its wall contacts included), a
+        # wall's row 2 k_w / M_w with k_w the sum of its contact stiffnesses.  At the default
+        # wall mass (one layer of grains, each touching the wall at most once) the walls' rows
+        # are below the grains' (Z > 2 contacts each), so nothing changes there; a lighter
+        # wall would otherwise be stepped past its own stability limit and FIRE stalled.
         for w in range(2 * dim):
             k = w // 2
-            mw = mass[n + w]
             kw = 0.0
-            off = 0.0
             for i in range(n):
                 if wall_f[i, w] > 0.0:
                     if w % 2 == 0:
                         h = (ref[i, k] - wall_ref[w]) + (disp[i, k] - wd[w])
                     else:
                         h = (wall_ref[w] - ref[i, k]) + (wd[w] - disp[i, k])
-                    kiw = wall_stiffness(law, h, rad[i], Es)
-                    kw += kiw
-                    off += kiw / np.sqrt(mw * mass[i])
-            lam = max(lam, kw / mw + off)
+                    kw += wall_stiffness(law, h, rad[i], Es)
+            lam = max(lam, 2.0 * kw / mass[n + w])
     serr = 0.0
     if fixed:
         for w in range(2 * dim):
