@@ -149,3 +149,8 @@ def test_step_bound_covers_every_mode_walls_included(law, dim, wall_factor):
     inv_sqrt_m = np.sqrt(m.inv_m)
     w2 = np.linalg.eigvalsh(inv_sqrt_m[:, None] * H * inv_sqrt_m[None, :]).max()
     assert np.sqrt(w2) <= omega_max * (1 + 1e-6), (np.sqrt(w2), omega_max)
+    grains = np.sqrt(np.max(2.0 * m.ff.ksum / prob.mass))  # the grains' rows alone
+    if wall_factor == 1.0:  # default wall mass: the walls' rows never set the step (same bits)
+        assert omega_max == grains
+    else:
+        assert omega_max > grains

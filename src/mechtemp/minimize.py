@@ -36,8 +36,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from numba import njit
 
-from .contact import wall_stiffness
-from .forces import WALL_NAMES, ForceField, compute_forces, kernel_mode, overlap_extremes, quantise, wall_loads
+from .forces import WALL_NAMES, ForceField, _wall_pair, compute_forces, kernel_mode, overlap_extremes, quantise, wall_loads
 from .neighbours import build_verlet, needs_rebuild
 
 log = logging.getLogger(__name__)
@@ -408,15 +407,11 @@ def _evaluate(q, ref, nd, rad, offsets, neigh, law, Es, wall_ref, pressure, fixe
         # are below the grains' (Z > 2 contacts each), so nothing changes there; a lighter
         # wall would otherwise be stepped past its own stability limit and FIRE stalled.
         for w in range(2 * dim):
-            k = w // 2
             kw = 0.0
             for i in range(n):
                 if wall_f[i, w] > 0.0:
-                    if w % 2 == 0:
-                        h = (ref[i, k] - wall_ref[w]) + (disp[i, k] - wd[w])
-                    else:
-                        h = (wall_ref[w] - ref[i, k]) + (wd[w] - disp[i, k])
-                    kw += wall_stiffness(law, h, rad[i], Es)
+                    _, _, _, k_lo, k_hi = _wall_pair(ref, disp, wall_ref, wd, i, w // 2, rad[i], law, Es, True)
+                    kw += k_hi if w % 2 else k_lo
             lam = max(lam, 2.0 * kw / mass[n + w])
     serr = 0.0
     if fixed:
