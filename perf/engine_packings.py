@@ -15,6 +15,14 @@ box_lo (D,), box_hi (D,), k_normal, mass (N,)), so that the SAME file feeds both
 * ``strain_free(n)`` -- a 2D strain-free packing made by ``mechtemp.deposition.make_packing``
   (the project's protocol: gravity deposition + strain-free relaxation, paper2d law, +-10 %
   polydispersity) for the compaction timings.  Minutes at N = 1e4: cached.
+* ``touching(dim, n)`` -- the ``compressed`` packing with every radius scaled by the same
+  factor s < 1, the largest that leaves no grain-grain overlap: s = (1 - 1e-6) min_pairs
+  r_ij / (R_i + R_j), and the walls moved out to touch the outermost grains (box =
+  [min(x - sR), max(x + sR)] - / + 1e-6 d per axis).  A strain-free, force-free, disordered
+  start below jamming (2D phi 0.80-0.82, 3D 0.53-0.60; listed in the tables), for the
+  compaction timings at every size and in both dimensions: it costs seconds where a
+  deposition of 1e5 grains would cost hours on this machine.  Masses follow the new radii
+  (density 1).
 
 Cache directory: ``$BENCH_CACHE`` or /tmp/bench_cache.
 """
@@ -108,6 +116,32 @@ def compressed(dim: int, n: int, seed: int = 1, log=print) -> Path:
     return out
 
 
+def touching(dim: int, n: int, log=print) -> Path:
+    """Path of the cached strain-free start made by shrinking ``compressed(dim, n)`` (module doc)."""
+    out = CACHE / f"touching_{dim}d_{n}.npz"
+    if out.exists():
+        return out
+    from mechtemp.neighbours import build_verlet
+
+    d = load(compressed(dim, n, log=log))
+    x, R = d["positions"], d["radii"]
+    off, nb = build_verlet(x, R, 0.0)
+    i = np.repeat(np.arange(n), np.diff(off))
+    ratio = np.linalg.norm(x[nb] - x[i], axis=1) / (R[i] + R[nb])
+    s = (1.0 - 1e-6) * (float(ratio.min()) if len(ratio) else 1.0)
+    rad = s * R
+    lo = (x - rad[:, None]).min(axis=0) - 1e-6
+    hi = (x + rad[:, None]).max(axis=0) + 1e-6
+    vol = np.pi * rad**2 if dim == 2 else 4.0 / 3.0 * np.pi * rad**3
+    phi = float(vol.sum() / np.prod(hi - lo))
+    tmp = out.with_suffix(".tmp.npz")
+    np.savez(tmp, positions=x, radii=rad, box_lo=lo, box_hi=hi,
+             k_normal=np.float64(d["k_normal"]), mass=vol, shrink=s, packing_fraction=phi)
+    os.replace(tmp, out)
+    log(f"  touching {dim}D N={n}: radii x {s:.6f}, phi {phi:.4f}")
+    return out
+
+
 def strain_free(n: int, seed: int = 7, log=print) -> Path:
     """Path of the cached 2D strain-free packing from mechtemp.deposition.make_packing."""
     from mechtemp.deposition import PackingParams, make_packing
@@ -144,5 +178,7 @@ if __name__ == "__main__":  # make the cache: python engine_packings.py strain_f
     for n in map(int, ns):
         if kind == "strain_free":
             strain_free(n)
+        elif kind.startswith("touching"):
+            touching(int(kind[-2]), n)
         else:
             compressed(int(kind[0]), n)

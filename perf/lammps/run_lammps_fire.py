@@ -1,10 +1,11 @@
 #!/usr/bin/env python3
 """LAMMPS reference runs for the DEM-engine performance benchmark.
 
-Frictionless, normal-only, linear-spring (Hookean) grains -- force on a contact
-F = k_normal * overlap, overlap = R_i + R_j - r (grain-grain) or R_i - d (grain to a
-planar wall at distance d) -- in a fixed box whose faces are walls, in 2D (disks) or
-3D (spheres).  Run it with the python of the LAMMPS venv made by
+Frictionless, normal-only grains in a fixed box whose faces are walls, in 2D (disks) or
+3D (spheres).  Contact law (``--law``): ``hooke`` (default), F = k_normal * overlap, or
+``hertz``, F = k_normal * sqrt(R_eff * overlap) * overlap (k_normal = 4/3 E_*, R_eff =
+R_i R_j / (R_i + R_j), a wall counting as a grain of infinite radius: R_eff = R_i), with
+overlap = R_i + R_j - r (grain-grain) or R_i - d (grain to a planar wall at distance d).  Run it with the python of the LAMMPS venv made by
 install_lammps_env.sh (default /tmp/venv-lammps); it preloads the venv's libmpi, so no
 LD_LIBRARY_PATH is needed (it re-executes itself with it set if the preload fails).
 
@@ -166,27 +167,41 @@ def _pairs(pos, radii, chunk=2048):
     return i, j, rij, np.linalg.norm(rij, axis=1)
 
 
-def reference_forces(d, walls=True):
+def _law_factor(law, ov, reff):
+    """Force per unit k_normal of a contact with overlap ``ov``: ov (hooke) or sqrt(R_eff ov) ov."""
+    return ov if law == "hooke" else np.sqrt(reff * ov) * ov
+
+
+def reference_forces(d, walls=True, law="hooke"):
     pos, radii, k = d["positions"], d["radii"], d["k_normal"]
     f = np.zeros_like(pos)
     i, j, rij, r = _pairs(pos, radii)
     ov = radii[i] + radii[j] - r
-    fij = (k * ov / r)[:, None] * rij  # on i, pointing away from j
+    reff = radii[i] * radii[j] / (radii[i] + radii[j])
+    fij = (k * _law_factor(law, ov, reff) / r)[:, None] * rij  # on i, pointing away from j
     np.add.at(f, i, fij)
     np.add.at(f, j, -fij)
     stats = {"n_contacts": int(len(i)), "max_overlap": float(ov.max()) if len(ov) else 0.0,
              "mean_overlap": float(ov.mean()) if len(ov) else 0.0}
     if walls:
         lo = pos - d["box_lo"]; hi = d["box_hi"] - pos
-        f += k * np.clip(radii[:, None] - lo, 0, None)
-        f -= k * np.clip(radii[:, None] - hi, 0, None)
+        R = radii[:, None]
+        f += k * _law_factor(law, np.clip(R - lo, 0, None), R)
+        f -= k * _law_factor(law, np.clip(R - hi, 0, None), R)
         stats["n_wall_contacts"] = int((radii[:, None] > lo).sum() + (radii[:, None] > hi).sum())
     return f, stats
 
 
 # --------------------------------------------------------------------------- LAMMPS setup
-def normal_model(k, pair):
-    """Model strings.  granular: F_n = k_n*delta exactly (hooke), zero damping & tangential."""
+def normal_model(k, pair, law="hooke"):
+    """Model strings.  granular: F_n = k_n*delta exactly (hooke) or k_n*sqrt(R_eff delta)*delta
+    (hertz: LAMMPS's F = k_N a delta with a = sqrt(R_eff delta)), zero damping & tangential."""
+    if law == "hertz":
+        if pair != "granular":
+            raise SystemExit("--law hertz needs --pair granular (gran/hooke is Hookean only)")
+        m = f"hertz {_g(k)} 0.0 damping mass_velocity tangential linear_nohistory 0.0 0.0"
+        return {"pair_style": "pair_style granular", "pair_coeff": f"pair_coeff * * {m}",
+                "wall_model": f"granular {m}"}
     if pair == "granular":
         m = f"hooke {_g(k)} 0.0 damping mass_velocity tangential linear_nohistory 0.0 0.0"
         return {"pair_style": "pair_style granular", "pair_coeff": f"pair_coeff * * {m}",
@@ -253,7 +268,8 @@ class Sim:
         self.commands.append(f"# create_atoms via python API: {n} atoms; radius, rmass set per atom from npz")
         self._scatter("radius", d["radii"])
         self._scatter("rmass", d["mass"])
-        self.model = normal_model(k, self.pair)
+        self.law = getattr(self.args, "law", "hooke")
+        self.model = normal_model(k, self.pair, self.law)
         self.cmd(self.model["pair_style"])
         self.cmd(self.model["pair_coeff"])
         self.cmd(f"neighbor {_g(self.args.skin)} bin")
@@ -262,6 +278,8 @@ class Sim:
             for a in range(dim):
                 self.cmd(f"fix wall{AXES[a]} all wall/gran {self.model['wall_model']} "
                          f"{AXES[a]}plane {_g(lo[a])} {_g(hi[a])}")
+        elif self.walls == "addforce" and self.law != "hooke":
+            raise SystemExit("--walls addforce implements the hooke law only; use --walls external")
         elif self.walls == "addforce":
             # same k*overlap law, as atom-style variables (works during minimisation,
             # where fix wall/gran is NOT applied: it has no min_post_force hook)
@@ -285,7 +303,8 @@ class Sim:
             self._hi_col = np.asarray(hi, dtype=float)[:, None]
             self.cmd("fix walls all external pf/callback 1 1")
             self.lmp.set_fix_external_callback("walls", self._wall_callback, None)
-            self.commands.append("# fix walls: python callback f = k*(max(R-(x-lo),0) - max(x+R-hi,0)) per axis")
+            self.commands.append("# fix walls: python callback f = k*(g(max(R-(x-lo),0)) - g(max(x+R-hi,0))) per"
+                                 " axis, g(o) = o (hooke) or sqrt(R o) o (hertz)")
         elif self.walls != "none":
             raise ValueError(self.walls)
         if dim == 2:
@@ -306,6 +325,9 @@ class Sim:
         xx += r
         xx -= self._hi_col
         np.maximum(xx, 0.0, out=xx)
+        if self.law == "hertz":  # F = k sqrt(R o) o for a wall (R_eff = R)
+            a *= np.sqrt(r * a)
+            xx *= np.sqrt(r * xx)
         a -= xx
         a *= self.d["k_normal"]
         f[:nlocal, :d] = a.T
@@ -340,7 +362,7 @@ class Sim:
         return {"lammps_version": head.strip() or str(self.version), "lammps_version_int": self.version,
                 "pair_style": self.model["pair_style"], "pair_coeff": self.model["pair_coeff"],
                 "walls": self.walls, "suffix": self.suffix, "threads": self.threads, "mpi_ranks": 1,
-                "N": self.n, "dim": self.dim, "k_normal": self.d["k_normal"],
+                "N": self.n, "dim": self.dim, "k_normal": self.d["k_normal"], "law": self.law,
                 "log": self.logfile if getattr(self.args, "keep_log", False) else None,
                 "input_commands": self.commands}
 
@@ -472,7 +494,7 @@ def mode_fire(a):
         out["loop_minus_modify_s"] = log["loop_time_s"] - br["modify"]
     if a.check_final and s.n <= 20000:
         dd = dict(d); dd["positions"] = s.positions()
-        fref, st = reference_forces(dd)
+        fref, st = reference_forces(dd, law=s.law)
         out["final_check_max_abs_diff"] = float(np.abs(fref - f).max())
         out["final_fmax_reference"] = max_force_norm(fref)
         out["final_contacts"] = st
@@ -508,7 +530,7 @@ def mode_neigh(a):
 
 def mode_check(a):
     d = load_packing(a.input)
-    fref, st = reference_forces(d, walls=(a.walls != "none"))
+    fref, st = reference_forces(d, walls=(a.walls != "none"), law=a.law)
     s = Sim(d, a, walls=a.walls)
     s.cmd("run 0")
     f = s.forces()
@@ -625,6 +647,8 @@ def build_parser():
                         help="gran: fix wall/gran granular hooke (NOT applied during minimisation);"
                              " external: fix external + numpy callback; addforce: fix addforce with"
                              " atom-style k*overlap variables (both also work in minimisation)")
+        sp.add_argument("--law", choices=("hooke", "hertz"), default="hooke",
+                        help="hooke: F = k delta; hertz: F = k sqrt(R_eff delta) delta (pair granular only)")
         sp.add_argument("--skin", type=float, default=0.3, help="neighbour skin (LAMMPS lj default 0.3)")
         sp.add_argument("--keep-log", action="store_true", help="keep the LAMMPS log (path in the JSON)")
 
