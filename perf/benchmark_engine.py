@@ -52,7 +52,7 @@ from mechtemp.forces import compute_forces, forces_gather, forces_scatter, quant
 import engine_prototypes as PR  # noqa: E402
 from mechtemp.integrate import MDState, VelocityVerlet  # noqa: E402
 from mechtemp.minimize import Problem, relax  # noqa: E402
-from mechtemp.neighbours import build_verlet  # noqa: E402
+from mechtemp.neighbours import build_verlet, half_starts  # noqa: E402
 
 ES = P.ES
 OUR_LAWS = {2: ["linear2d"], 3: ["hertz3d", "paper3d"]}
@@ -167,6 +167,7 @@ def profile_forces(d, law, t, reps=20):
     rad = np.ascontiguousarray(d["radii"], float)
     n, dim = x.shape
     off, nb = build_verlet(x, rad, 0.3)
+    hs = half_starts(off, nb)
     walls = walls_of(d)
     z, zw = np.zeros_like(x), np.zeros_like(walls)
     f = np.zeros_like(x)
@@ -179,10 +180,10 @@ def profile_forces(d, law, t, reps=20):
                                    ("scatter_nowalls", forces_scatter, 0, False),
                                    ("scatter_mode3_walls", forces_scatter, 3, True)):
         best = np.inf
-        kernel(x, z, rad, off, nb, C.LAWS[law], ES, walls, zw, uw, f, e, fs, nc, ks, wf, mode)
+        kernel(x, z, rad, off, nb, hs, C.LAWS[law], ES, walls, zw, uw, f, e, fs, nc, ks, wf, mode)
         for _ in range(reps):
             t0 = time.perf_counter()
-            kernel(x, z, rad, off, nb, C.LAWS[law], ES, walls, zw, uw, f, e, fs, nc, ks, wf, mode)
+            kernel(x, z, rad, off, nb, hs, C.LAWS[law], ES, walls, zw, uw, f, e, fs, nc, ks, wf, mode)
             best = min(best, time.perf_counter() - t0)
         res[name] = best
     res["full_list_entries_per_grain"] = len(nb) / n
@@ -199,7 +200,7 @@ def profile_forces(d, law, t, reps=20):
             t0 = time.perf_counter()
             PR.half_list_forces(x, rad, hoff, hnb, lw, c, qlo, qhi, widx, fp)
             best = min(best, time.perf_counter() - t0)
-        compute_forces(x, z, rad, off, nb, C.LAWS[law], ES, quantise(walls), zw, True, f, e, fs, nc, ks, wf, 0)
+        compute_forces(x, z, rad, off, nb, hs, C.LAWS[law], ES, quantise(walls), zw, True, f, e, fs, nc, ks, wf, 0)
         res["prototype_half_list"] = best
         res["prototype_max_rel_diff"] = float(np.abs(fp - f).max() / np.abs(f).max())
     return res

@@ -8,7 +8,7 @@ from conftest import jammed_gas
 
 from mechtemp import contact as C
 from mechtemp.forces import ForceField, forces_gather, forces_scatter, quantise
-from mechtemp.neighbours import brute_force_pairs, build_verlet
+from mechtemp.neighbours import brute_force_pairs, build_verlet, half_starts
 
 ES = 0.55
 LAWS = [(C.PAPER2D, 2), (C.LINEAR2D, 2), (C.PAPER3D, 3), (C.HERTZ3D, 3)]
@@ -101,12 +101,13 @@ def test_scatter_and_gather_kernels_agree_bit_for_bit(law, dim, mode):
     wall_ref = quantise(walls)
     wall_disp = rng.uniform(-0.02, 0.02, walls.shape)  # pushes some grains into the walls
     off, nb = build_verlet(x, rad, 0.3)
+    half = half_starts(off, nb)
     out = []
     for kernel in (forces_scatter, forces_gather):
         n = len(rad)
         arrays = (np.full((n, dim), np.nan), np.full(n, np.nan), np.full(n, np.nan),
                   np.full(n, -7, dtype=np.int64), np.full(n, np.nan), np.full((n, 2 * dim), np.nan))
-        kernel(ref, disp, rad, off, nb, law, ES, wall_ref, wall_disp, True, *arrays, mode)
+        kernel(ref, disp, rad, off, nb, half, law, ES, wall_ref, wall_disp, True, *arrays, mode)
         out.append(arrays)
     names = ("force", "energy", "fsum", "nc", "ksum", "wall_f")
     for name, a, b in zip(names, *out):

@@ -4,7 +4,7 @@ into walls and box corners, and across rebuilds after displacements."""
 import numpy as np
 import pytest
 
-from mechtemp.neighbours import brute_force_pairs, build_verlet, needs_rebuild, pairs_of
+from mechtemp.neighbours import brute_force_pairs, build_verlet, half_starts, needs_rebuild, pairs_of
 
 
 def random_config(rng, n, dim, L, polydispersity=0.1):
@@ -24,6 +24,12 @@ def test_verlet_equals_brute_force_random(dim, skin):
         # a full list: every pair twice, no self pairs
         assert len(nb) == 2 * len(brute_force_pairs(pos, rad, skin))
         assert all(i not in nb[off[i]:off[i + 1]] for i in range(n))
+        # the upper half of each row (what the one-thread force kernel visits): every pair
+        # exactly once, from its lower grain
+        half = half_starts(off, nb)
+        upper = {(i, int(j)) for i in range(n) for j in nb[half[i]:off[i + 1]]}
+        assert upper == brute_force_pairs(pos, rad, skin)
+        assert all((nb[off[i]:half[i]] < i).all() and (nb[half[i]:off[i + 1]] > i).all() for i in range(n))
 
 
 @pytest.mark.parametrize("dim", [2, 3])

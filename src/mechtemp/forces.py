@@ -26,6 +26,7 @@ import numba
 from numba import njit, prange
 
 from .contact import pair_force, pair_force_energy, pair_stiffness, wall_force_energy, wall_stiffness
+from .neighbours import half_starts
 
 QUANTUM = 2.0 ** -40
 SCATTER = 4  # mode bit of compute_forces: use the serial half-list scatter (see kernel_mode)
@@ -65,14 +66,16 @@ def _wall_pair(ref, disp, wall_ref, wall_disp, i, k, Ri, law, Es, with_stiffness
 
 
 @njit(cache=True)
-def compute_forces(ref, disp, rad, offsets, neighbours, law, Es, wall_ref, wall_disp, use_walls,
+def compute_forces(ref, disp, rad, offsets, neighbours, half, law, Es, wall_ref, wall_disp, use_walls,
                    force, energy, fsum, nc, ksum, wall_f, mode=3):
     """All contact forces on every grain: the serial half-list scatter if ``mode`` has the
     :data:`SCATTER` bit (:func:`kernel_mode` sets it on one thread), else the parallel
     full-list gather; both give identical results.
 
     Inputs: ``ref``/``disp`` (N, D) reference positions and displacements, ``rad`` (N,),
-    the full Verlet list (``offsets``, ``neighbours``; rows sorted), contact law id and E_*,
+    the full Verlet list (``offsets``, ``neighbours``; rows sorted) and ``half`` (N,), where
+    each row's neighbours j > i begin (:func:`mechtemp.neighbours.half_starts`; the scatter
+    reads only those, the gather ignores it), contact law id and E_*,
     the wall reference positions and displacements (2D,), ``use_walls``.
     Outputs (overwritten): ``force`` (N, D) total contact force on each grain,
     ``energy`` (N,) its wall contacts' energy plus half its grain contacts' energy (so
@@ -83,15 +86,15 @@ def compute_forces(ref, disp, rad, offsets, neighbours, law, Es, wall_ref, wall_
     (else left at 0).  The minimiser needs neither on most iterations.
     """
     if mode & SCATTER:
-        forces_scatter(ref, disp, rad, offsets, neighbours, law, Es, wall_ref, wall_disp, use_walls,
+        forces_scatter(ref, disp, rad, offsets, neighbours, half, law, Es, wall_ref, wall_disp, use_walls,
                        force, energy, fsum, nc, ksum, wall_f, mode)
     else:
-        forces_gather(ref, disp, rad, offsets, neighbours, law, Es, wall_ref, wall_disp, use_walls,
+        forces_gather(ref, disp, rad, offsets, neighbours, half, law, Es, wall_ref, wall_disp, use_walls,
                       force, energy, fsum, nc, ksum, wall_f, mode)
 
 
 @njit(cache=True)
-def forces_scatter(ref, disp, rad, offsets, neighbours, law, Es, wall_ref, wall_disp, use_walls,
+def forces_scatter(ref, disp, rad, offsets, neighbours, half, law, Es, wall_ref, wall_disp, use_walls,
                    force, energy, fsum, nc, ksum, wall_f, mode=3):
     """:func:`compute_forces` by a serial scatter over the pairs j > i of each sorted row.
 
@@ -111,10 +114,7 @@ def forces_scatter(ref, disp, rad, offsets, neighbours, law, Es, wall_ref, wall_
         ksum[i] = 0.0
     for i in range(n):
         Ri = rad[i]
-        m = offsets[i]
         end = offsets[i + 1]
-        while m < end and neighbours[m] < i:
-            m += 1
         # grain i's sums so far (pairs with rows < i), continued in registers: its own row
         # writes only to j > i, never to i
         fx = force[i, 0]
@@ -124,7 +124,7 @@ def forces_scatter(ref, disp, rad, offsets, neighbours, law, Es, wall_ref, wall_
         fs = fsum[i]
         ks = ksum[i]
         c = nc[i]
-        for m in range(m, end):
+        for m in range(half[i], end):
             j = neighbours[m]
             dx = (ref[j, 0] - ref[i, 0]) + (disp[j, 0] - disp[i, 0])
             dy = (ref[j, 1] - ref[i, 1]) + (disp[j, 1] - disp[i, 1])
@@ -185,7 +185,7 @@ def forces_scatter(ref, disp, rad, offsets, neighbours, law, Es, wall_ref, wall_
 
 
 @njit(parallel=True, cache=True)
-def forces_gather(ref, disp, rad, offsets, neighbours, law, Es, wall_ref, wall_disp, use_walls,
+def forces_gather(ref, disp, rad, offsets, neighbours, half, law, Es, wall_ref, wall_disp, use_walls,
                   force, energy, fsum, nc, ksum, wall_f, mode=3):
     """:func:`compute_forces` gathered per grain over the full list (no write races)."""
     with_energy = (mode & 1) != 0
@@ -306,13 +306,16 @@ class ForceField:
         self.wall_f = np.zeros((n, 2 * (dim or 3)))
         self.wall_load = np.zeros(2 * (dim or 3))
 
-    def compute(self, ref, disp, offsets, neighbours, wall_ref, wall_disp, force):
-        """Fill ``force`` (N, D); return (total elastic energy, wall loads (2D,))."""
+    def compute(self, ref, disp, offsets, neighbours, wall_ref, wall_disp, force, half=None):
+        """Fill ``force`` (N, D); return (total elastic energy, wall loads (2D,)).  ``half``:
+        the list's :func:`~mechtemp.neighbours.half_starts` (computed here when not given)."""
+        if half is None:
+            half = half_starts(offsets, neighbours)
         dim = ref.shape[1]
         if self.wall_f.shape[1] != 2 * dim:
             self.wall_f = np.zeros((len(self.rad), 2 * dim))
             self.wall_load = np.zeros(2 * dim)
-        compute_forces(ref, disp, self.rad, offsets, neighbours, self.law, self.Es,
+        compute_forces(ref, disp, self.rad, offsets, neighbours, half, self.law, self.Es,
                        wall_ref, wall_disp, self.walls, force, self.energy, self.fsum,
                        self.nc, self.ksum, self.wall_f, kernel_mode(3))
         wall_loads(self.wall_f, self.wall_load)

@@ -20,7 +20,7 @@ import numpy as np
 from numba import njit
 
 from .forces import ForceField, compute_forces, contact_damping, kernel_mode, quantise
-from .neighbours import build_verlet, needs_rebuild
+from .neighbours import build_verlet, half_starts, needs_rebuild
 
 
 @dataclass
@@ -52,11 +52,12 @@ class VelocityVerlet:
         """Contact + gravity force on every grain into ``out``; returns elastic energy."""
         if self._x_build is None or needs_rebuild(x, self._x_build, self.skin):
             self.offsets, self.neigh = build_verlet(x, self.rad, self.skin)
+            self.half = half_starts(self.offsets, self.neigh)
             self._x_build = x.copy()
             self.n_rebuilds += 1
         zero = np.zeros_like(x)
         energy, self.wall_load = self.ff.compute(x, zero, self.offsets, self.neigh,
-                                                 self.walls, self.zero_w, out)
+                                                 self.walls, self.zero_w, out, self.half)
         if self.g:
             out[:, -1] -= self.mass * self.g
         if self.gamma_n and v is not None:
@@ -80,7 +81,8 @@ class VelocityVerlet:
         done = 0
         ff = self.ff
         while done < n_steps:
-            k = _verlet_chunk(s.x, s.v, f, self.mass, self.rad, self.offsets, self.neigh, ff.law, ff.Es,
+            k = _verlet_chunk(s.x, s.v, f, self.mass, self.rad, self.offsets, self.neigh, self.half,
+                              ff.law, ff.Es,
                               self.walls, self.zero_w, self.g, self.gamma, self.gamma_n, dt,
                               n_steps - done, self._x_build, self.skin,
                               ff.energy, ff.fsum, ff.nc, ff.ksum, ff.wall_f, kernel_mode(0))
@@ -110,7 +112,7 @@ class VelocityVerlet:
 
 
 @njit(cache=True)
-def _verlet_chunk(x, v, f, mass, rad, offsets, neigh, law, Es, walls, zero_w, g, gamma, gamma_n,
+def _verlet_chunk(x, v, f, mass, rad, offsets, neigh, half, law, Es, walls, zero_w, g, gamma, gamma_n,
                   dt, n_steps, x_build, skin, energy, fsum, nc, ksum, wall_f, kmode):
     """Up to n_steps velocity-Verlet steps; stops early (returning the steps done) once
     the Verlet list could expire during the next step."""
@@ -124,7 +126,7 @@ def _verlet_chunk(x, v, f, mass, rad, offsets, neigh, law, Es, walls, zero_w, g,
                 x[i, k] += dt * v[i, k]
         # forces only (kmode: mode 0 +- the scatter bit): the energy and stiffness are
         # evaluated once per chunk by run()
-        compute_forces(x, zero, rad, offsets, neigh, law, Es, walls, zero_w, True,
+        compute_forces(x, zero, rad, offsets, neigh, half, law, Es, walls, zero_w, True,
                        f, energy, fsum, nc, ksum, wall_f, kmode)
         if g != 0.0:
             for i in range(n):

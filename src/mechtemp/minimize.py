@@ -37,7 +37,7 @@ import numpy as np
 from numba import njit
 
 from .forces import WALL_NAMES, ForceField, _wall_pair, compute_forces, kernel_mode, overlap_extremes, quantise, wall_loads
-from .neighbours import build_verlet, needs_rebuild
+from .neighbours import build_verlet, half_starts, needs_rebuild
 
 log = logging.getLogger(__name__)
 
@@ -255,12 +255,13 @@ class Minimiser:
 
     def _rebuild(self, q):
         self.offsets, self.neigh = build_verlet(self.positions(q), self.p.rad, self.p.skin)
+        self.half = half_starts(self.offsets, self.neigh)
         self.q_build = q[: self.nd].copy()
         self.n_rebuilds += 1
 
     def _args(self):
         p, ff = self.p, self.ff
-        return (p.ref, self.nd, p.rad, self.offsets, self.neigh, p.law, p.Es, p.wall_ref,
+        return (p.ref, self.nd, p.rad, self.offsets, self.neigh, self.half, p.law, p.Es, p.wall_ref,
                 p.pressure or 0.0, self.fixed, self.mass_all, self.force, ff.energy, ff.fsum, ff.nc,
                 ff.ksum, ff.wall_f, ff.wall_load, self.wall_area, self.ev_raw)
 
@@ -356,7 +357,7 @@ class Minimiser:
 
 
 @njit(cache=True)
-def _evaluate(q, ref, nd, rad, offsets, neigh, law, Es, wall_ref, pressure, fixed, mass,
+def _evaluate(q, ref, nd, rad, offsets, neigh, half, law, Es, wall_ref, pressure, fixed, mass,
               force, energy, fsum, nc, ksum, wall_f, wall_load, area, ev, mode=3):
     """Generalised forces at ``q``; ev <- [U_el, H, f-bar, max|F_grain|, stress error, omega_max,
     force scale of the residual].  ``mass`` holds the N grain masses followed by the 2D wall
@@ -371,7 +372,7 @@ def _evaluate(q, ref, nd, rad, offsets, neigh, law, Es, wall_ref, pressure, fixe
     disp = q[:nd].reshape((n, dim))
     fg = force[:nd].reshape((n, dim))
     wd = q[nd:]
-    compute_forces(ref, disp, rad, offsets, neigh, law, Es, wall_ref, wd, True,
+    compute_forces(ref, disp, rad, offsets, neigh, half, law, Es, wall_ref, wd, True,
                    fg, energy, fsum, nc, ksum, wall_f, mode)
     wall_loads(wall_f, wall_load)
     vol = 1.0  # (no array allocated here: this runs every iteration)
@@ -449,7 +450,7 @@ def _evaluate(q, ref, nd, rad, offsets, neigh, law, Es, wall_ref, pressure, fixe
 @njit(cache=True)
 def _fire_chunk(q, v, inv_m, sqrt_inv_m, fst, ist, fpar, ipar, q_build, skin,
                 tol_force, tol_stress, tol_energy, n_iter,
-                ref, nd, rad, offsets, neigh, law, Es, wall_ref, pressure, fixed, mass,
+                ref, nd, rad, offsets, neigh, half, law, Es, wall_ref, pressure, fixed, mass,
                 force, energy, fsum, nc, ksum, wall_f, wall_load, area, ev):
     """Up to n_iter FIRE 2.0 iterations; returns 0 done, 1 converged, 2 rebuild needed,
     3 stalled, 4 non-finite.  fst = [dt, alpha, omega_max], ist = [n_pos, n_neg, it].
@@ -529,7 +530,7 @@ def _fire_chunk(q, v, inv_m, sqrt_inv_m, fst, ist, fpar, ipar, q_build, skin,
             status = 2
             break
         stiff = it % STIFFNESS_EVERY == 0
-        _evaluate(q, ref, nd, rad, offsets, neigh, law, Es, wall_ref, pressure, fixed, mass,
+        _evaluate(q, ref, nd, rad, offsets, neigh, half, law, Es, wall_ref, pressure, fixed, mass,
                   force, energy, fsum, nc, ksum, wall_f, wall_load, area, ev, (2 if stiff else 0) | kbits)
         if stiff:
             omega = ev[5]

@@ -160,6 +160,22 @@ def build_verlet(pos: np.ndarray, rad: np.ndarray, skin: float):
     return offsets, neighbours
 
 
+@njit(cache=True)
+def half_starts(offsets, neighbours):
+    """For every row i of a full, row-sorted list, the index of its first neighbour j > i:
+    row i's upper half is ``neighbours[half[i]:offsets[i + 1]]``.  Computed once per rebuild
+    for the one-thread force kernel, which visits each pair from its lower grain only."""
+    n = offsets.shape[0] - 1
+    half = np.empty(n, dtype=np.int64)
+    for i in range(n):
+        m = offsets[i]
+        end = offsets[i + 1]
+        while m < end and neighbours[m] < i:
+            m += 1
+        half[i] = m
+    return half
+
+
 def brute_force_pairs(pos: np.ndarray, rad: np.ndarray, skin: float) -> set:
     """Reference O(N^2) set of pairs (i, j), i < j, closer than R_i + R_j + skin."""
     d = np.linalg.norm(pos[:, None, :] - pos[None, :, :], axis=-1)
