@@ -148,7 +148,7 @@ def lammps_fixed(dim, n, path, ftol, dt, timeout):
     return j
 
 
-def one(dim, n, lammps_timeout, skip_fixed_ours):
+def one(dim, n, lammps_timeout, skip_fixed_ours, skip_lammps):
     path = P.touching(dim, n, log=log)
     d = P.load(path)
     phi0 = float(d["packing_fraction"])
@@ -164,7 +164,7 @@ def one(dim, n, lammps_timeout, skip_fixed_ours):
         k = float(2.0 * ES * np.sqrt(rs * ov.mean()))
     dt = 0.05 * float(np.sqrt(np.min(d["mass"]) / k))
     fo = ours_fixed(dim, n, fixed, ftol) if not skip_fixed_ours else None
-    lj = lammps_fixed(dim, n, fixed, ftol, dt, lammps_timeout)
+    lj = {"skipped": True} if skip_lammps else lammps_fixed(dim, n, fixed, ftol, dt, lammps_timeout)
     return dict(phi0=phi0, phi=phi, compact=(wall_c, r.record), ftol=ftol, fixed_ours=fo, lammps=lj, dt=dt)
 
 
@@ -196,8 +196,11 @@ def render(args, res, info, t_total, loads):
         lj = o["lammps"]
         lt = lj.get("loop_time_s", float("nan"))
         fo_s = f"{fo[0].iterations} / {fo[1]:.3g} / {fo[2]:.3g}" if fo else "not run"
-        lj_s = (f"{lj.get('iterations')} / {lt:.3g} / {lj.get('loop_minus_modify_s', float('nan')):.3g} / "
-                f"{lj['fmax_final']:.3g}" if "loop_time_s" in lj else f"killed after {lj.get('timeout')} s")
+        if "loop_time_s" in lj:
+            lj_s = (f"{lj.get('iterations')} / {lt:.3g} / {lj.get('loop_minus_modify_s', float('nan')):.3g} / "
+                    f"{lj['fmax_final']:.3g}")
+        else:
+            lj_s = "not run (--lammps-max-n)" if lj.get("skipped") else f"killed after {lj.get('timeout')} s"
         r1 = f"**{lt / wc:.2f}**" if np.isfinite(lt) else "—"
         r2 = f"{lt / fo[1]:.2f}" if fo and np.isfinite(lt) else "—"
         L.append(f"| {n:.0e} | {o['phi0']:.4f} / {o['phi']:.4f} | {rec['iterations']} / {wc:.3g} | {o['ftol']:.3g} "
@@ -216,6 +219,8 @@ def main():
     ap.add_argument("--lammps-timeout", type=float, default=7200.0)
     ap.add_argument("--skip-fixed-ours-above", type=int, default=10**9,
                     help="skip mechtemp's fixed-box run above this N (it is the secondary comparison)")
+    ap.add_argument("--lammps-max-n", type=int, default=10**9,
+                    help="run LAMMPS only up to this N (its 3D runs at 1e5 take hours on a slow host)")
     ap.add_argument("--out", default=None)
     args = ap.parse_args()
     args.command = "/tmp/venv0/bin/python perf/benchmark_compaction.py" + "".join(" " + a for a in sys.argv[1:])
@@ -230,7 +235,7 @@ def main():
     for n in args.sizes:
         best = None
         for _ in range(args.repeats if n <= 1000 else 1):
-            o = one(args.dim, n, args.lammps_timeout, n > args.skip_fixed_ours_above)
+            o = one(args.dim, n, args.lammps_timeout, n > args.skip_fixed_ours_above, n > args.lammps_max_n)
             if best is None:
                 best = o
                 continue

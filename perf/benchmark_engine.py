@@ -20,9 +20,8 @@ What is measured (see engine_benchmark.md for the full statement):
    thread) and ``gran/hooke/omp`` (2 threads) through perf/lammps/run_lammps_fire.py
    ``steps``; the NumPy reference (engine_numpy_reference.py) at N <= 1e4.
 2. One neighbour-list rebuild: ``mechtemp.neighbours.build_verlet`` vs the driver's ``neigh``.
-3. Compaction to tol_force 1e-8, tol_stress 1e-6 (2D, paper2d, p = 1 unit = 5e-3 E) of a
-   strain-free make_packing packing, and the fixed-box FIRE relaxation that is LAMMPS's
-   nearest route, run by both engines on the same problem (hooke / linear2d).
+3. Compactions: a separate script, perf/benchmark_compaction.py (one run per dimension, so
+   the two can run side by side).
 """
 
 from __future__ import annotations
@@ -47,11 +46,9 @@ import numba  # noqa: E402
 import engine_packings as P  # noqa: E402
 from engine_numpy_reference import NumpyDEM  # noqa: E402
 from mechtemp import contact as C  # noqa: E402
-from mechtemp.compaction import CompactionParams, compact  # noqa: E402
 from mechtemp.forces import compute_forces, forces_gather, forces_scatter, quantise  # noqa: E402
 import engine_prototypes as PR  # noqa: E402
 from mechtemp.integrate import MDState, VelocityVerlet  # noqa: E402
-from mechtemp.minimize import Problem, relax  # noqa: E402
 from mechtemp.neighbours import build_verlet, half_starts  # noqa: E402
 
 ES = P.ES
@@ -318,86 +315,6 @@ def part_neigh(datas, packs, sdatas, repeats):
     return best, meta
 
 
-def part_compaction(sizes, lammps_timeout):
-    """Repeated 3x at N <= 1e3 (interleaved: compaction, our fixed box, LAMMPS), once above;
-    the best wall time of each is kept."""
-    out = {}
-    threads(1)
-    for n in sizes:
-        for rep in range(3 if n <= 1000 else 1):
-            one = _compaction_once(n, lammps_timeout)
-            if n not in out:
-                out[n] = one
-                continue
-            o = out[n]
-            if one["compact"][0] < o["compact"][0]:
-                o["compact"] = one["compact"]
-            if one["fixed_ours"][0] < o["fixed_ours"][0]:
-                o["fixed_ours"] = one["fixed_ours"]
-            if one["lammps"].get("loop_time_s", np.inf) < o["lammps"].get("loop_time_s", np.inf):
-                o["lammps"] = one["lammps"]
-    return out
-
-
-def _compaction_once(n, lammps_timeout):
-    if True:
-        path = P.strain_free(n, log=log)
-        d = P.load(path)
-        # (a) our compaction: force-controlled walls at p
-        prm = CompactionParams(tol_force=1e-8, tol_stress=1e-6, log_every=0, history_every=1000,
-                               checkpoint_every=10**9)
-        t0 = time.perf_counter()
-        r = compact(d["positions"], d["radii"], d["box_lo"], d["box_hi"], pressure=P_COMPACT,
-                    law=C.PAPER2D, Es=ES, params=prm)
-        wall = time.perf_counter() - t0
-        rec = r.record
-        fbar = rec["mean_force"]
-        log(f"  compaction N={n}: {rec['iterations']} its, {wall:.2f} s, residual {rec['max_residual']:.2e},"
-            f" stress err {rec['stress_error']:.2e}, f-bar {fbar:.4e}, rebuilds {rec['n_rebuilds']}")
-        row("compaction", 2, n, "mechtemp", "compact paper2d p=5e-3E", 1, "wall_s", wall,
-            iterations=rec["iterations"], residual=rec["max_residual"], stress_error=rec["stress_error"],
-            mean_force=fbar, rebuilds=rec["n_rebuilds"], converged=rec["converged"])
-        # (b) the fixed-box problem: our final box, the strain-free positions mapped affinely into it
-        lo0, hi0 = d["box_lo"], d["box_hi"]
-        lo, hi = r.box_lo, r.box_hi
-        x0 = lo + (d["positions"] - lo0) * (hi - lo) / (hi0 - lo0)
-        fixed = P.CACHE / f"fixedbox_2d_{n}.npz"
-        np.savez(fixed, positions=x0, radii=d["radii"], box_lo=lo, box_hi=hi,
-                 k_normal=np.float64(P.K_LINEAR), mass=d["mass"])
-        ftol = 1e-8 * fbar
-        prob = Problem(ref=x0, rad=d["radii"], wall_ref=np.ravel(np.stack([lo, hi], 1)), law=C.LINEAR2D,
-                       Es=ES, pressure=None, mass=d["mass"])
-        t0 = time.perf_counter()
-        rr = relax(prob, tol_force=1e-8, tol_stress=1e-6, max_iter=5_000_000, log_every=0,
-                   history_every=1000)
-        wall_f = time.perf_counter() - t0
-        fmax_f = float(rr.evaluation.residual * rr.evaluation.mean_force)
-        log(f"  fixed-box mechtemp N={n}: {rr.iterations} its, {wall_f:.2f} s, max|F| {fmax_f:.3e}"
-            f" (ftol_abs {ftol:.3e}), f-bar {rr.evaluation.mean_force:.4e}, {rr.reason}")
-        row("fixed_box", 2, n, "mechtemp", "relax linear2d pressure=None", 1, "wall_s", wall_f,
-            iterations=rr.iterations, fmax_final=fmax_f, ftol_abs=ftol, converged=rr.converged,
-            mean_force=rr.evaluation.mean_force, rebuilds=rr.n_rebuilds)
-        # (c) LAMMPS FIRE on the same file to the same absolute tolerance
-        try:
-            j = P.run_driver("fire", fixed, "--ftol", ftol, "--maxiter", 2_000_000, "--pair", "gran/hooke",
-                             "--walls", "external", "--check-final", timeout=lammps_timeout)
-            log(f"  fixed-box LAMMPS N={n}: {j.get('iterations')} its, loop {j.get('loop_time_s'):.2f} s"
-                f" (minus Modify {j.get('loop_minus_modify_s', float('nan')):.2f} s), max|F| {j['fmax_final']:.3e},"
-                f" {j.get('stopping_criterion')}")
-            row("fixed_box", 2, n, "LAMMPS", "fire gran/hooke walls external", 1, "wall_s", j["loop_time_s"],
-                iterations=j.get("iterations"), force_evaluations=j.get("force_evaluations"),
-                fmax_final=j["fmax_final"], ftol_abs=ftol, converged=j["converged"],
-                loop_minus_modify_s=j.get("loop_minus_modify_s"), stopping=j.get("stopping_criterion"),
-                final_check=j.get("final_check_max_abs_diff"))
-        except subprocess.TimeoutExpired:
-            j = {"timeout": lammps_timeout}
-            log(f"  fixed-box LAMMPS N={n}: not converged within {lammps_timeout} s (killed)")
-            row("fixed_box", 2, n, "LAMMPS", "fire gran/hooke walls external", 1, "wall_s",
-                float("nan"), timeout_s=lammps_timeout)
-        return dict(compact=(wall, rec), fixed_ours=(wall_f, rr, fmax_f), ftol=ftol, lammps=j,
-                    fixed_path=str(fixed), pack=path, phi=float(d["packing_fraction"]))
-
-
 # ----------------------------------------------------------------------------- report
 def slope(ns, ys):
     ns, ys = np.asarray(ns, float), np.asarray(ys, float)
@@ -429,7 +346,7 @@ def fmt(v, p=3):
     return f"{v:.{p}g}"
 
 
-def render(args, sizes, steps, checks, neigh, comp, prof, info, t_total, loads):
+def render(args, sizes, steps, checks, neigh, prof, info, t_total, loads):
     best, meta = steps
     L = []
     A = L.append
@@ -538,39 +455,10 @@ def render(args, sizes, steps, checks, neigh, comp, prof, info, t_total, loads):
               f"| {o1 / l1:.2f}x the time | {nm[(dim, n, 'mechtemp', 'build_verlet (full list)', 1)]['neighbours_per_grain']:.1f}"
               f" / {nm[(dim, n, 'LAMMPS', 'neigh bin (half list)', 1)]['neighbours_per_grain']:.1f} |")
     A("")
-    A("## 3. Time to a converged compaction, and the fixed-box route\n")
-    A("Strain-free 2D packings from `mechtemp.deposition.make_packing` (paper2d law, diameters U[0.9, 1.1], "
-      "deposition settings of config/config.yaml, width 148 d x sqrt(N / 11112)), cached in /tmp/bench_cache. "
-      "(a) `mechtemp.compaction.compact`, paper2d, p = 1 unit = 5e-3 E, tol_force 1e-8 (max per-grain |F| / f-bar), "
-      "tol_stress 1e-6, 1 thread, end-to-end `compact()` time (includes building the contact lists it returns). (b) The fixed-box problem, LAMMPS's nearest route (it cannot drive walls by "
-      "force): walls fixed at OUR final compacted box, grains started from the strain-free positions mapped "
-      "affinely into that box (x' = lo' + (x - lo)(hi' - lo')/(hi - lo)), linear law f = (pi/2) E_* delta "
-      "(= LAMMPS hooke k = pi E_*/2 = 0.8631), relaxed to max_i |F_i| < ftol = 1e-8 x f-bar of (a) in absolute "
-      "units. mechtemp: `relax(Problem(..., pressure=None, law=linear2d), tol_force=1e-8)` (stops on max|F| / "
-      "current f-bar < 1e-8; the final absolute max|F| is listed). LAMMPS: driver `fire --pair gran/hooke "
-      "--walls external --ftol FTOL` = `min_style fire`, `min_modify norm max dmax 0.1 integrator eulerimplicit "
-      "tmax 10 halfstepback yes`, `minimize 0.0 FTOL 2000000 20000000`, initial dt 0.05 sqrt(m_min/k), walls "
-      "by a `fix external` numpy callback (its cost is under Modify; 'minus Modify' removes it). LAMMPS time = its Loop "
-      "time. Best of 3 interleaved repeats at N = 1e3, one run at 1e4.\n")
-    A("| N | phi | our compaction: its / s | fixed box ftol | mechtemp fixed-box: its / s / final max\\|F\\| "
-      "| LAMMPS FIRE: its / loop s / minus Modify s / final max\\|F\\| | LAMMPS fixed / our compaction "
-      "| LAMMPS fixed / our fixed |")
-    A("|---|---|---|---|---|---|---|---|")
-    for n, c in comp.items():
-        wall, rec = c["compact"]
-        wf, rr, fm = c["fixed_ours"]
-        j = c["lammps"]
-        if "loop_time_s" in j:
-            ls = j["loop_time_s"]
-            lam = (f"{j.get('iterations')} / {ls:.2f} / {fmt(j.get('loop_minus_modify_s'))} / {j['fmax_final']:.2e}"
-                   f"{'' if j['converged'] else ' (NOT converged)'}")
-            r1, r2 = f"**{ls / wall:.2f}**", f"{ls / wf:.2f}"
-        else:
-            lam, r1, r2 = f"not converged in {j.get('timeout')} s", f"> {j.get('timeout') / wall:.1f}", \
-                f"> {j.get('timeout') / wf:.1f}"
-        A(f"| {n:.0e} | {c['phi']:.4f} | {rec['iterations']} / {wall:.2f} | {c['ftol']:.2e} | {rr.iterations} / "
-          f"{wf:.2f} / {fm:.2e}{'' if rr.converged else ' (NOT converged)'} | {lam} | {r1} | {r2} |")
-    A("")
+    A("## 3. Time to a converged compaction\n")
+    A("Measured by `perf/benchmark_compaction.py` (2D and 3D, N = 1e3-1e5, mechtemp's compaction and the "
+      "fixed-box FIRE of LAMMPS and mechtemp on the same packing): `perf/engine_compaction_2d.md`, "
+      "`perf/engine_compaction_3d.md` (N = 1e5: `*_1e5.md`).\n")
     A("## Settings, verbatim\n")
     A("- LAMMPS pair styles: `pair_style gran/hooke K 0.0 0.0 0.0 0.0 0` + `pair_coeff * *`; "
       "`pair_style granular` + `pair_coeff * * hooke K 0.0 damping mass_velocity tangential linear_nohistory 0.0 0.0`; "
@@ -602,8 +490,6 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--quick", action="store_true", help="N = 1e3 only, 1 repeat (smoke test)")
     ap.add_argument("--repeats", type=int, default=3)
-    ap.add_argument("--lammps-fire-timeout", type=float, default=420.0)
-    ap.add_argument("--skip-compaction", action="store_true")
     ap.add_argument("--out", default=str(HERE / "engine_benchmark"))
     args = ap.parse_args()
     args.command = "/tmp/venv0/bin/python perf/benchmark_engine.py" + "".join(
@@ -611,7 +497,6 @@ def main():
     if args.quick:
         args.repeats = 1
     sizes = [1000] if args.quick else [1000, 10_000, 100_000]
-    csizes = [1000] if args.quick else [1000, 10_000]
     loads0 = tuple(round(x, 2) for x in os.getloadavg())
     T0 = time.perf_counter()
     info = machine()
@@ -625,7 +510,6 @@ def main():
                 prof[(dim, n, law)] = profile_forces(datas[(dim, n)], law, 1)
     info["numba_threading_layer"] = numba.threading_layer()
     neigh = part_neigh(datas, packs, sdatas, 2 if not args.quick else 1)
-    comp = {} if args.skip_compaction else part_compaction(csizes, args.lammps_fire_timeout)
     loads1 = tuple(round(x, 2) for x in os.getloadavg())
     t_total = time.perf_counter() - T0
     log(f"benchmark done in {t_total:.0f} s, load {loads1}")
@@ -634,7 +518,7 @@ def main():
         w = csv.DictWriter(fh, fieldnames=list(ROWS[0]))
         w.writeheader()
         w.writerows(ROWS)
-    out.with_suffix(".md").write_text(render(args, sizes, (best, meta), checks, neigh, comp, prof, info,
+    out.with_suffix(".md").write_text(render(args, sizes, (best, meta), checks, neigh, prof, info,
                                              t_total, (loads0, loads1)))
     log(f"wrote {out.with_suffix('.csv')} and {out.with_suffix('.md')}")
 

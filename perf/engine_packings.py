@@ -1,4 +1,4 @@
-"""Packings fed to the engine benchmark (perf/benchmark_engine.py), cached as .npz.
+"""Packings fed to the engine benchmarks (perf/benchmark_engine.py, perf/benchmark_compaction.py), cached as .npz.
 
 Two kinds, both written in the LAMMPS driver's .npz format (positions (N,D), radii (N,),
 box_lo (D,), box_hi (D,), k_normal, mass (N,)), so that the SAME file feeds both engines:
@@ -12,9 +12,6 @@ box_lo (D,), box_hi (D,), k_normal, mass (N,)), so that the SAME file feeds both
   mechtemp FIRE in the fixed box (2D ``linear2d``, 3D ``hertz3d``; at most ``FIRE_ITERS``
   iterations, or max|F|/f-bar < 1e-2) removes the huge random overlaps.  What is left is a
   jammed packing with small overlaps (mean ~1e-2 d) that vibrates gently under NVE.
-* ``strain_free(n)`` -- a 2D strain-free packing made by ``mechtemp.deposition.make_packing``
-  (the project's protocol: gravity deposition + strain-free relaxation, paper2d law, +-10 %
-  polydispersity) for the compaction timings.  Minutes at N = 1e4: cached.
 * ``touching(dim, n)`` -- the ``compressed`` packing with every radius scaled by the same
   factor s < 1, the largest that leaves no grain-grain overlap: s = (1 - 1e-6) min_pairs
   r_ij / (R_i + R_j), and the walls moved out to touch the outermost grains (box =
@@ -48,7 +45,6 @@ PHI = {2: 0.85, 3: 0.65}         # random-centre start, a little above the paper
 RADII = {2: (0.45, 0.55), 3: (0.5, 0.5)}
 FIRE_ITERS = 3000
 RSA_SHRINK = 0.6                 # random start: centres by RSA of grains shrunk to 0.6 R (see compressed)
-PAPER_WIDTH_PER_SQRT_N = 148.0 / np.sqrt(11112.0)   # the paper's 148 d x ~70 d container
 
 
 def run_driver(*args, timeout=None) -> dict:
@@ -142,43 +138,13 @@ def touching(dim: int, n: int, log=print) -> Path:
     return out
 
 
-def strain_free(n: int, seed: int = 7, log=print) -> Path:
-    """Path of the cached 2D strain-free packing from mechtemp.deposition.make_packing."""
-    from mechtemp.deposition import PackingParams, make_packing
-
-    out = CACHE / f"strainfree_2d_{n}_s{seed}.npz"
-    if out.exists():
-        return out
-    CACHE.mkdir(parents=True, exist_ok=True)
-    width = float(round(PAPER_WIDTH_PER_SQRT_N * np.sqrt(n)))
-    # deposition settings of config/config.yaml (phi_start_2d, gravity, restitution, drag, ...)
-    prm = PackingParams(dim=2, n_grains=n, width=(width,), polydispersity=0.1, phi_start=0.35,
-                        gravity=1e-4, restitution=0.2, drag=1e-3, ke_tol=1e-6, max_time=1e5,
-                        overlap_tol=1e-9, law="paper2d", Es=ES, seed=seed, dt_safety=0.15)
-    t0 = time.perf_counter()
-    pk = make_packing(prm)
-    mass = np.pi * pk.radii**2
-    tmp = out.with_suffix(".tmp.npz")
-    np.savez(tmp, positions=pk.positions, radii=pk.radii, box_lo=pk.box_lo, box_hi=pk.box_hi,
-             k_normal=np.float64(K_LINEAR), mass=mass, width=width, seed=seed,
-             packing_fraction=pk.packing_fraction, make_packing_s=time.perf_counter() - t0,
-             diagnostics=json.dumps({k: (v if isinstance(v, (str, bool)) else float(v))
-                                     for k, v in pk.diagnostics.items()}))
-    os.replace(tmp, out)
-    log(f"  strain-free 2D N={n} (width {width:g} d): phi {pk.packing_fraction:.4f},"
-        f" {time.perf_counter() - t0:.0f} s")
-    return out
-
-
-if __name__ == "__main__":  # make the cache: python engine_packings.py strain_free 1000 10000
+if __name__ == "__main__":  # make the cache: python engine_packings.py 2d|3d|touching2d|touching3d 1000 10000
     import numba
 
     numba.set_num_threads(1)
     kind, *ns = sys.argv[1:]
     for n in map(int, ns):
-        if kind == "strain_free":
-            strain_free(n)
-        elif kind.startswith("touching"):
+        if kind.startswith("touching"):
             touching(int(kind[-2]), n)
         else:
             compressed(int(kind[0]), n)

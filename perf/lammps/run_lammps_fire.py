@@ -626,6 +626,30 @@ def mode_selftest(a):
                 r["pass"] = bool(r["pass"] and r["elastic_pass"])
                 ok &= r["pass"]
                 results.append(r)
+    # Hertz (pair granular hertz + Hertz walls in the fix external callback), against the
+    # closed form: pair F = k sqrt(R_eff delta) delta, wall F = k sqrt(R delta) delta
+    for dim in (2, 3):
+        R1, R2, delta, L = 0.5, 0.4, 0.03, 10.0
+        pos = np.full((4, dim), 5.0)
+        pos[1, 0] += R1 + R2 - delta
+        pos[2] = 2.0; pos[2, 0] = 0.3 - 0.02          # 0.02 into the x-lo wall
+        pos[3] = 3.0; pos[3, 1] = L - (0.3 - 0.02)    # 0.02 into the y-hi wall
+        d = dict(positions=pos, radii=np.array([R1, R2, 0.3, 0.3]), box_lo=np.zeros(dim),
+                 box_hi=np.full(dim, L), k_normal=k, mass=np.ones(4))
+        s = Sim(d, argparse.Namespace(skin=0.3, threads=1, pair="granular", omp=False, law="hertz"),
+                walls="external", pair="granular")
+        s.cmd("run 0")
+        f = s.forces()
+        s.close()
+        f_pair = k * math.sqrt(R1 * R2 / (R1 + R2) * delta) * delta
+        f_wall = k * math.sqrt(0.3 * 0.02) * 0.02
+        err = max(abs(-f[0, 0] - f_pair), abs(f[1, 0] - f_pair), abs(f[2, 0] - f_wall), abs(-f[3, 1] - f_wall))
+        r = {"dim": dim, "pair": "granular", "law": "hertz", "walls": "external",
+             "F_pair_lammps": float(-f[0, 0]), "F_pair_expected": f_pair,
+             "F_wall_lammps": [float(f[2, 0]), float(-f[3, 1])], "F_wall_expected": f_wall,
+             "max_abs_err": float(err), "pass": bool(err < 1e-9 * k)}
+        ok &= r["pass"]
+        results.append(r)
     emit({"mode": "selftest", "pass": bool(ok), "results": results})
     if not ok:
         sys.exit(1)
