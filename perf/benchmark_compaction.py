@@ -148,24 +148,40 @@ def lammps_fixed(dim, n, path, ftol, dt, timeout):
     return j
 
 
-def one(dim, n, lammps_timeout, skip_fixed_ours, skip_lammps):
+def one(dim, n, lammps_timeout, skip_fixed_ours, skip_lammps, reuse=False):
     path = P.touching(dim, n, log=log)
     d = P.load(path)
     phi0 = float(d["packing_fraction"])
-    r, wall_c, phi = ours_compaction(dim, n, d)
-    fbar = r.record["mean_force"]
-    ftol = 1e-8 * fbar
-    fixed = fixed_box_file(dim, n, d, r)
+    # our compaction's outcome, kept in the cache so that a LAMMPS run cut short by the time
+    # budget can be repeated alone (--reuse-compaction) without the hour of our run at 1e5
+    saved = P.CACHE / f"compaction_touching_{dim}d_{n}.json"
+    if reuse and saved.exists():
+        s = json.loads(saved.read_text())
+        wall_c, rec, phi, mean_overlap = s["wall_s"], s["record"], s["phi"], s["mean_overlap"]
+        fixed = Path(s["fixed_box"])
+        log(f"  {dim}D N={n} compaction: reused from {saved}: {rec['iterations']} its, {wall_c:.1f} s"
+            f" (commit {s.get('git_commit', '?')})")
+        row(dim, n, "mechtemp", f"compact {LAW_NAME[PAPER_LAW[dim]]} p=5e-3E", wall_c, reused=str(saved), **rec)
+    else:
+        r, wall_c, phi = ours_compaction(dim, n, d)
+        rec = {k: r.record[k] for k in ("iterations", "max_residual", "stress_error", "mean_force",
+                                        "n_rebuilds", "converged")}
+        mean_overlap = float(np.mean(r.contacts["overlap"]))
+        fixed = fixed_box_file(dim, n, d, r)
+        tmp = saved.with_suffix(".tmp")
+        tmp.write_text(json.dumps({"wall_s": wall_c, "record": rec, "phi": phi, "mean_overlap": mean_overlap,
+                                   "fixed_box": str(fixed), "git_commit": machine().get("git_commit")}))
+        os.replace(tmp, saved)
+    ftol = 1e-8 * rec["mean_force"]
     if dim == 2:
         k = P.K_LINEAR
     else:  # the Hertz stiffness at the mean overlap of the compacted state
-        ov = np.asarray(r.contacts["overlap"])
         rs = 0.25 * (2 * float(np.mean(d["radii"])))  # R_* of two mean grains = R/2
-        k = float(2.0 * ES * np.sqrt(rs * ov.mean()))
+        k = float(2.0 * ES * np.sqrt(rs * mean_overlap))
     dt = 0.05 * float(np.sqrt(np.min(d["mass"]) / k))
     fo = ours_fixed(dim, n, fixed, ftol) if not skip_fixed_ours else None
     lj = {"skipped": True} if skip_lammps else lammps_fixed(dim, n, fixed, ftol, dt, lammps_timeout)
-    return dict(phi0=phi0, phi=phi, compact=(wall_c, r.record), ftol=ftol, fixed_ours=fo, lammps=lj, dt=dt)
+    return dict(phi0=phi0, phi=phi, compact=(wall_c, rec), ftol=ftol, fixed_ours=fo, lammps=lj, dt=dt)
 
 
 def render(args, res, info, t_total, loads):
@@ -221,6 +237,8 @@ def main():
                     help="skip mechtemp's fixed-box run above this N (it is the secondary comparison)")
     ap.add_argument("--lammps-max-n", type=int, default=10**9,
                     help="run LAMMPS only up to this N (its 3D runs at 1e5 take hours on a slow host)")
+    ap.add_argument("--reuse-compaction", action="store_true",
+                    help="take our compaction from the cache's record of an earlier run (LAMMPS side only)")
     ap.add_argument("--out", default=None)
     args = ap.parse_args()
     args.command = "/tmp/venv0/bin/python perf/benchmark_compaction.py" + "".join(" " + a for a in sys.argv[1:])
@@ -235,7 +253,8 @@ def main():
     for n in args.sizes:
         best = None
         for _ in range(args.repeats if n <= 1000 else 1):
-            o = one(args.dim, n, args.lammps_timeout, n > args.skip_fixed_ours_above, n > args.lammps_max_n)
+            o = one(args.dim, n, args.lammps_timeout, n > args.skip_fixed_ours_above, n > args.lammps_max_n,
+                    args.reuse_compaction)
             if best is None:
                 best = o
                 continue
