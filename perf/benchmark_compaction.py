@@ -85,7 +85,7 @@ def ours_compaction(dim, n, d):
                 law=PAPER_LAW[dim], Es=ES, params=prm)
     wall = time.perf_counter() - t0
     rec = r.record
-    ov = np.asarray(r.contacts["overlap"])
+    mean_overlap = float(np.mean(r.contacts["overlap"]))
     vol = np.pi * r.radii**2 if dim == 2 else 4.0 / 3.0 * np.pi * r.radii**3
     phi = float(vol.sum() / np.prod(r.box_hi - r.box_lo))
     log(f"  {dim}D N={n} compaction: {rec['iterations']} its, {wall:.1f} s, residual {rec['max_residual']:.2e},"
@@ -93,8 +93,8 @@ def ours_compaction(dim, n, d):
         f" phi {phi:.4f}")
     row(dim, n, "mechtemp", f"compact {LAW_NAME[PAPER_LAW[dim]]} p=5e-3E", wall, iterations=rec["iterations"], residual=rec["max_residual"],
         stress_error=rec["stress_error"], mean_force=rec["mean_force"], rebuilds=rec["n_rebuilds"],
-        converged=rec["converged"], packing_fraction=phi, mean_overlap=float(ov.mean()))
-    return r, wall, phi
+        converged=rec["converged"], packing_fraction=phi, mean_overlap=mean_overlap)
+    return r, wall, phi, mean_overlap
 
 
 def fixed_box_file(dim, n, d, r):
@@ -163,10 +163,9 @@ def one(dim, n, lammps_timeout, skip_fixed_ours, skip_lammps, reuse=False):
             f" (commit {s.get('git_commit', '?')})")
         row(dim, n, "mechtemp", f"compact {LAW_NAME[PAPER_LAW[dim]]} p=5e-3E", wall_c, reused=str(saved), **rec)
     else:
-        r, wall_c, phi = ours_compaction(dim, n, d)
+        r, wall_c, phi, mean_overlap = ours_compaction(dim, n, d)
         rec = {k: r.record[k] for k in ("iterations", "max_residual", "stress_error", "mean_force",
                                         "n_rebuilds", "converged")}
-        mean_overlap = float(np.mean(r.contacts["overlap"]))
         fixed = fixed_box_file(dim, n, d, r)
         tmp = saved.with_suffix(".tmp")
         tmp.write_text(json.dumps({"wall_s": wall_c, "record": rec, "phi": phi, "mean_overlap": mean_overlap,
@@ -176,7 +175,7 @@ def one(dim, n, lammps_timeout, skip_fixed_ours, skip_lammps, reuse=False):
     if dim == 2:
         k = P.K_LINEAR
     else:  # the Hertz stiffness at the mean overlap of the compacted state
-        rs = 0.25 * (2 * float(np.mean(d["radii"])))  # R_* of two mean grains = R/2
+        rs = 0.5 * float(np.mean(d["radii"]))  # R_* of two mean grains = R/2
         k = float(2.0 * ES * np.sqrt(rs * mean_overlap))
     dt = 0.05 * float(np.sqrt(np.min(d["mass"]) / k))
     fo = ours_fixed(dim, n, fixed, ftol) if not skip_fixed_ours else None
