@@ -59,6 +59,23 @@ deposition:
   max_time: 1.0e+5         # [tau]
   overlap_tol: 1.0e-9      # strain-free: largest overlap left after relaxation [d]
   dt_safety: 0.15          # deposition dt = dt_safety * sqrt(m_min / k_max) [-]
+  # Reading of "the contact forces due to gravity were subsequently relaxed away by switching
+  # off the gravity" (Sec. III A), src/mechtemp/deposition.py:
+  #   quasistatic: relaxed quasi-statically.  Gravity off, the deposit is pressed
+  #     hydrostatically at jam_pressure (a lid on the rough top, the side walls and floor too),
+  #     unloaded by decades to unload_pressure, and the remaining overlaps (~1e-7 d) are removed
+  #     by a uniform dilation: a strain-free packing at its own jamming point, flat on top.
+  #   dynamic: released dynamically (the elastic energy relaxed by FIRE with the top open):
+  #     the grains fly apart, the packing is left loose with a rough top and every compaction
+  #     must re-jam it: tens to hundreds of times the iterations at low loads.
+  strain_free: quasistatic
+  jam_pressure: 5.0e-5     # [E] stress of the press (0.01 units in 2D, 0.01 GPa in 3D): inside the
+                           # rigid-grain range, where the fresh compactions' Z, phi and kappa no
+                           # longer depend on the load (a press at 1 unit, unloaded, gives kappa
+                           # 0.08-0.16 instead of 0.21 at 1e-3 units: perf/strain_free_validation_2d.md)
+  unload_pressure: 5.0e-7  # [E] lowest stress of the unloading (1e-4 units), below every scene's
+  unload_tol: 1.0e-4       # FIRE tolerance (max force / fbar and wall stress) of each stage [-]
+  unload_max_iter: 2000000 # FIRE iteration cap of one stage
 
 # ---------------------------------------------------------------- DEM error against run time
 # results/convergence/dem_error_vs_runtime.csv (rule convergence_dem, src/mechtemp/convergence.py):
@@ -81,7 +98,9 @@ convergence_dem:
       n_grains: [100, 300, 1000, 3000]
       seeds: [101, 102, 103]   # one deposition per seed and size
       phi_estimate: 0.80       # settled packing fraction used to size the square container [-]
-      deposition: {}           # overrides of the top-level deposition block (none)
+      # overrides of the top-level deposition block: the dynamic strain-free release, whose
+      # re-jamming costs little at 1 unit (the study is about the FIRE tolerance, not the route)
+      deposition: {strain_free: dynamic, ke_tol: 1.0e-6}
     3d:
       law: paper3d
       polydispersity: 0.0
@@ -89,7 +108,7 @@ convergence_dem:
       n_grains: [100, 300, 1000]
       seeds: [201, 202, 203]
       phi_estimate: 0.55       # sizes the cubic container [-]
-      deposition: {ke_tol: 1.0e-4, max_time: 3.0e+4}   # as scenes.paper3d (spheres never fully at rest)
+      deposition: {ke_tol: 1.0e-4, max_time: 3.0e+4, strain_free: dynamic}   # as scenes.paper3d (spheres never fully at rest)
 
 # ---------------------------------------------------------------- scenes
 # Each scene: dimension, contact law, grain-size spread, pressures (2D in the paper's
@@ -107,6 +126,7 @@ scenes:
       a: {n_grains: 300, width: [15.0], seed: 11}
   smoke3d:
     outputs: [summary, fig7, fig8]   # what this scene builds (figures/tables)
+    deposition: {strain_free: dynamic, ke_tol: 1.0e-6}   # as paper3d: the dynamic release
     dim: 3
     law: paper3d
     polydispersity: 0.0
@@ -127,8 +147,11 @@ scenes:
     # 5,000 frictionless monodisperse spheres under gravity never come fully to rest (the
     # kinetic energy per grain keeps fluctuating between 3e-10 and 4e-9 up to t = 1.8e4 tau:
     # slow rearrangement); stop once below 1e-4 m g d (that level is first reached at t ~ 5e3
-    # tau); the strain-free relaxation after gravity is switched off does the rest
-    deposition: {ke_tol: 1.0e-4, max_time: 3.0e+4}
+    # tau); the strain-free relaxation after gravity is switched off does the rest.  The 3D
+    # packings keep the dynamic release: unloading a pressed Hertzian packing broadens P(f)
+    # (kappa 0.01 instead of 0.36 at 1e-3 GPa after a press at 1 GPa), and paper3d's low loads
+    # are cheap enough without it
+    deposition: {ke_tol: 1.0e-4, max_time: 3.0e+4, strain_free: dynamic}
     dim: 3
     law: paper3d
     polydispersity: 0.0

@@ -12,8 +12,21 @@ Protocol (:func:`make_packing`), all in reduced units (length d, stress E, densi
    ``restitution``) and a weak viscous drag, walls fixed, no top wall, until the kinetic
    energy per grain is below ``ke_tol`` x m g d.
 4. Gravity off; FIRE relaxation of the elastic energy with the top open until no overlap
-   exceeds ``overlap_tol`` d: the strain-free packing.  The top wall is then placed on the
-   highest grain.
+   exceeds ``overlap_tol`` d.  The top wall is then placed on the highest grain.  With
+   ``strain_free = "dynamic"`` this is the strain-free packing (the release is dynamic: the
+   stored elastic energy throws the grains apart, so the packing is left below jamming, with
+   gaps everywhere and a rough top, and every compaction must re-jam it).
+5. ``strain_free = "quasistatic"`` (default): the released deposit is pressed hydrostatically
+   at ``jam_pressure`` (all walls force-controlled, :func:`mechtemp.compaction.compact`), then
+   unloaded in decades down to ``unload_pressure``, each stage starting from the previous
+   one, and the overlaps left (of order the overlap at ``unload_pressure``) are removed by a
+   uniform dilation about the box centre (:func:`dilate_strain_free`).  The result is
+   strain-free (no overlap) and at its own jamming point: every contact of the unloaded
+   network is closed to within the dilation, the top is flat against the lid, and a
+   compaction from it at any pressure is the elastic loading of that network plus whatever
+   rearrangement the load itself causes (README, "Packing protocol").  The press must stay in
+   the rigid-grain range (default 5e-5 E, 0.01 units in 2D): a packing pressed harder and
+   unloaded remembers the load, with a broader P(f) at low loads (CHANGELOG.md, 2026-12-17).
 
 The packing is a pure function of (parameters, seed): numpy's PCG64 generator seeded with
 ``seed`` drives every random draw, and all kernels are deterministic.
@@ -53,6 +66,11 @@ class PackingParams:
     seed: int = 0
     block_steps: int = 500          # steps between rest checks / progress lines
     dt_safety: float = 0.15         # dt = dt_safety * sqrt(m_min / k_max)
+    strain_free: str = "quasistatic"  # "quasistatic" (module doc, step 5) or "dynamic" (step 4 only)
+    jam_pressure: float = 5e-5      # quasistatic: hydrostatic stress of the jamming press [E]
+    unload_pressure: float = 5e-7   # quasistatic: lowest stress of the unloading [E]
+    unload_tol: float = 1e-4        # quasistatic: FIRE tolerance (force and stress) of every stage [-]
+    unload_max_iter: int = 2_000_000  # quasistatic: FIRE iteration cap of one stage
 
 
 @dataclass
@@ -164,6 +182,10 @@ def make_packing(prm: PackingParams, progress=None) -> Packing:
     from .contact import law_id
 
     t0 = time.perf_counter()
+    if prm.strain_free not in ("quasistatic", "dynamic"):
+        raise ValueError(f"deposition.strain_free must be 'quasistatic' or 'dynamic', got {prm.strain_free!r}")
+    if prm.strain_free == "quasistatic":
+        unload_stages(prm.jam_pressure, prm.unload_pressure)  # refuses a bad pair before any compute
     rng = np.random.default_rng(prm.seed)
     dim = prm.dim
     if len(prm.width) != dim - 1:
@@ -204,6 +226,11 @@ def make_packing(prm: PackingParams, progress=None) -> Packing:
     settled = ke < ke_stop
     log.info("deposition: t=%.1f tau, %d steps, KE/grain=%.3e (%s)", s.t, s.steps, ke,
              "at rest" if settled else "max_time reached")
+    if not settled:
+        raise RuntimeError(
+            f"deposition did not come to rest within deposition.max_time = {prm.max_time:g} tau: kinetic "
+            f"energy per grain {ke:.3e} > deposition.ke_tol x m g d = {ke_stop:.3e}; raise deposition.max_time "
+            f"(or deposition.ke_tol); nothing was written")
     # gravity off: relax overlaps with the lid open
     prob = Problem(ref=s.x, rad=rad, wall_ref=walls, law=law, Es=prm.Es, pressure=None, mass=mass)
     from .contact import pair_force_energy
@@ -228,10 +255,81 @@ def make_packing(prm: PackingParams, progress=None) -> Packing:
         "max_overlap": max_ov, "n_overlaps": int((ov > prm.overlap_tol).sum()),
         "wall_time": time.perf_counter() - t0, "gamma_n": gamma_n,
     }
-    if max_ov > prm.overlap_tol:
-        log.warning("strain-free relaxation left a largest overlap of %.3e d > tolerance %.1e d",
-                    max_ov, prm.overlap_tol)
+    if prm.strain_free == "dynamic" and max_ov > prm.overlap_tol:
+        raise RuntimeError(
+            f"strain-free relaxation stalled ({res.reason} after {res.iterations} FIRE iterations) with a "
+            f"largest overlap of {max_ov:.3e} d > deposition.overlap_tol = {prm.overlap_tol:g} d; raise "
+            f"deposition.overlap_tol or use deposition.strain_free: quasistatic; nothing was written")
+    if prm.strain_free == "quasistatic":
+        x, lo, hi, qdiag = quasistatic_strain_free(x, rad, lo, hi, law=law, Es=prm.Es, prm=prm)
+        diag.update(qdiag)
+        diag["wall_time"] = time.perf_counter() - t0
     return Packing(x, rad, lo, hi, diag)
+
+
+def unload_stages(jam_pressure: float, unload_pressure: float) -> list:
+    """Stresses of the quasi-static route: the press, then one stage per decade down to
+    ``unload_pressure`` (the last stage may be less than a decade)."""
+    if not (0 < unload_pressure <= jam_pressure):
+        raise ValueError(f"need 0 < unload_pressure <= jam_pressure, got {unload_pressure!r}, {jam_pressure!r}")
+    stages = [float(jam_pressure)]
+    while stages[-1] > unload_pressure * (1 + 1e-9):
+        nxt = stages[-1] / 10.0
+        stages.append(nxt if nxt > unload_pressure * (1 + 1e-6) else float(unload_pressure))
+    return stages
+
+
+def dilate_strain_free(x, rad, lo, hi, *, law: int, Es: float, margin: float = 1e-3):
+    """Remove every overlap by one uniform dilation about the box centre c.
+
+    x -> c + (1 + eps)(x - c) (walls likewise) multiplies every centre distance r and every
+    centre-wall distance h by 1 + eps, so eps = (1 + margin) max(delta / r, delta_w / h) opens
+    every grain-grain and grain-wall contact.  Returns (x, lo, hi, eps).
+    """
+    from .forces import contact_list, wall_contact_list
+
+    _, _, _, ov, br = contact_list(x, rad, law, Es)
+    g, w, _, wov = wall_contact_list(x, rad, lo, hi, law, Es)
+    ratio = 0.0
+    if len(ov):
+        ratio = float(np.max(ov / np.linalg.norm(br, axis=1)))
+    if len(wov):
+        ratio = max(ratio, float(np.max(wov / (rad[g] - wov))))
+    eps = (1.0 + margin) * ratio
+    c = 0.5 * (np.asarray(lo, float) + np.asarray(hi, float))
+    return c + (1 + eps) * (x - c), c + (1 + eps) * (lo - c), c + (1 + eps) * (hi - c), eps
+
+
+def quasistatic_strain_free(x, rad, lo, hi, *, law: int, Es: float, prm: PackingParams):
+    """Step 5 of the module doc: press, unload by decades, dilate.  Returns (x, lo, hi, diagnostics)."""
+    from .compaction import CompactionParams, compact
+    from .forces import contact_list, wall_contact_list
+
+    cp = CompactionParams(tol_force=prm.unload_tol, tol_stress=prm.unload_tol,
+                          max_iter=prm.unload_max_iter, log_every=0, history_every=10_000,
+                          checkpoint_every=10**12)
+    its = []
+    for p in unload_stages(prm.jam_pressure, prm.unload_pressure):
+        r = compact(x, rad, lo, hi, pressure=p, law=law, Es=Es, params=cp)
+        if not r.record["converged"]:
+            raise RuntimeError(
+                f"quasi-static strain-free route: the stage at {p:.3g} E did not converge "
+                f"({r.record['reason']}) within {prm.unload_max_iter} FIRE iterations (residual "
+                f"{r.record['max_residual']:.3e}, stress error {r.record['stress_error']:.3e}); raise "
+                f"deposition.unload_max_iter or loosen deposition.unload_tol")
+        x, lo, hi = r.positions, r.box_lo, r.box_hi
+        its.append(int(r.record["iterations"]))
+        log.info("quasi-static route: %.3g E converged in %d FIRE iterations", p, its[-1])
+    x, lo, hi, eps = dilate_strain_free(x, rad, lo, hi, law=law, Es=Es)
+    _, _, _, ov, _ = contact_list(x, rad, law, Es)
+    _, _, _, wov = wall_contact_list(x, rad, lo, hi, law, Es)
+    max_ov = float(max(ov.max(initial=0.0), wov.max(initial=0.0)))
+    if max_ov > prm.overlap_tol:
+        raise RuntimeError(f"quasi-static strain-free route: the dilation by {eps:.3e} left an overlap "
+                           f"of {max_ov:.3e} d > deposition.overlap_tol = {prm.overlap_tol:g} d")
+    return x, lo, hi, {"strain_free": "quasistatic", "unload_iterations": its,
+                       "unload_iterations_total": int(sum(its)), "dilation": eps,
+                       "max_overlap": max_ov, "n_overlaps": int((ov > 0).sum())}
 
 
 def packing_dataset(pk: Packing, *, law: str, Es: float):

@@ -1,0 +1,112 @@
+"""The quasi-static strain-free packing (deposition step 5): pressed, unloaded by decades and
+dilated, it is strain-free AND at its own jamming point, so a compaction from it is the
+elastic loading of its network; the dynamic release (the old route) leaves it loose."""
+
+import numpy as np
+import pytest
+
+from mechtemp import contact as C
+from mechtemp.compaction import CompactionParams, compact
+from mechtemp.deposition import PackingParams, dilate_strain_free, make_packing, unload_stages
+from mechtemp.forces import contact_list, wall_contact_list
+
+ES = 0.5494505494505495
+UNIT = 5e-3  # 1 paper unit of 2D pressure, in E
+
+
+def _params(**kw):
+    return PackingParams(dim=2, n_grains=150, width=(9.0,), seed=21, law="paper2d", Es=ES, **kw)
+
+
+@pytest.fixture(scope="module")
+def routes():
+    return {"quasistatic": make_packing(_params()),
+            "dynamic": make_packing(_params(strain_free="dynamic", ke_tol=1e-6))}
+
+
+def _box_area(r):
+    return float(np.prod(r.box_hi - r.box_lo))
+
+
+def test_unload_stages_are_decades_ending_at_the_lowest_stress():
+    assert unload_stages(5e-3, 5e-7) == pytest.approx([5e-3, 5e-4, 5e-5, 5e-6, 5e-7], rel=1e-12)
+    assert unload_stages(5e-3, 5e-7)[-1] == 5e-7            # exactly, not 5.000000000000001e-07
+    assert unload_stages(5e-3, 2e-6) == pytest.approx([5e-3, 5e-4, 5e-5, 5e-6, 2e-6])
+    assert unload_stages(1e-3, 1e-3) == [1e-3]
+    with pytest.raises(ValueError, match="unload_pressure"):
+        unload_stages(1e-6, 1e-3)
+
+
+def test_dilation_opens_every_contact_and_only_just():
+    # a compressed square lattice: every contact overlaps by the same amount
+    n, R, s = 6, 0.5, 0.98
+    x = np.array([[R + s * i, R + s * j] for i in range(n) for j in range(n)], float)
+    rad = np.full(n * n, R)
+    lo, hi = np.zeros(2), np.full(2, 2 * R + s * (n - 1) - 0.005)  # the upper walls overlap by 0.005
+    x2, lo2, hi2, eps = dilate_strain_free(x, rad, lo, hi, law=C.PAPER2D, Es=ES)
+    # the grain-grain overlap 0.02 over r = 0.98 sets eps (the walls' 0.005 / 0.495 is smaller)
+    assert eps == pytest.approx(1.001 * max(0.02 / 0.98, 0.005 / 0.495), rel=1e-12)
+    _, _, _, ov, _ = contact_list(x2, rad, C.PAPER2D, ES)
+    _, _, _, wov = wall_contact_list(x2, rad, lo2, hi2, C.PAPER2D, ES)
+    assert len(ov) == 0 and len(wov) == 0
+    # centre distances scaled by exactly 1 + eps (a uniform dilation, no shear)
+    d0 = np.linalg.norm(x[1] - x[0])
+    assert np.linalg.norm(x2[1] - x2[0]) == pytest.approx((1 + eps) * d0, rel=1e-14)
+
+
+def test_quasistatic_packing_is_strain_free_and_flat_topped(routes):
+    pk = routes["quasistatic"]
+    d = pk.diagnostics
+    assert d["strain_free"] == "quasistatic" and d["max_overlap"] <= 1e-9 and d["n_overlaps"] == 0
+    assert 0 < d["dilation"] < 1e-5                  # the overlaps of the 5e-7 E stage, ~1e-6
+    assert len(d["unload_iterations"]) == 3              # 5e-5, 5e-6, 5e-7 E
+    # the lid was pressed onto the top: many grains touch it (to within the dilation gap)
+    top = pk.box_hi[-1] - (pk.positions[:, -1] + pk.radii)
+    assert np.sum(top < 1e-5) >= 4
+    dyn = routes["dynamic"]
+    top_dyn = dyn.box_hi[-1] - (dyn.positions[:, -1] + dyn.radii)
+    assert np.sum(top < 1e-5) > np.sum(top_dyn < 1e-5)
+
+
+def test_compaction_from_the_jamming_point_is_elastic(routes):
+    """From the quasi-static packing the walls barely move at low load (the network is already
+    closed); from the dynamic one they must first close the gaps of the loose packing."""
+    cp = CompactionParams(log_every=0)
+    area = {}
+    for route, pk in routes.items():
+        r = compact(pk.positions, pk.radii, pk.box_lo, pk.box_hi, pressure=1e-3 * UNIT, law=C.PAPER2D, Es=ES, params=cp)
+        assert r.record["converged"]
+        area[route] = _box_area(r) / float(np.prod(pk.box_hi - pk.box_lo)) - 1.0
+        if route == "quasistatic":
+            # every grain within 1e-3 d of its strain-free position: no rearrangement
+            assert np.max(np.abs(r.positions - pk.positions)) < 1e-3
+    # the box shrinks by ~ the elastic strain (p / E* ~ 1e-5) from the jamming point, by percents
+    # from the loose packing
+    assert -1e-4 < area["quasistatic"] < 0
+    assert area["dynamic"] < -3e-3
+
+
+def test_unloading_was_reversible_and_low_loads_are_cheap(routes):
+    """Reloading the quasi-static packing to the press stress returns the press's own state
+    (the unloading was elastic: no rearrangement), and a compaction at 1e-4 units costs a few
+    times the 1-unit one, not ~100x (as from the dynamic packing)."""
+    pk = routes["quasistatic"]
+    cp = CompactionParams(log_every=0)
+    prm = _params()
+    r1 = compact(pk.positions, pk.radii, pk.box_lo, pk.box_hi, pressure=prm.jam_pressure, law=C.PAPER2D, Es=ES, params=cp)
+    # the press itself, from the released deposit (same seed, same route up to step 5)
+    dyn = make_packing(_params(strain_free="dynamic"))
+    r0 = compact(dyn.positions, dyn.radii, dyn.box_lo, dyn.box_hi, pressure=prm.jam_pressure, law=C.PAPER2D, Es=ES,
+                 params=CompactionParams(log_every=0, tol_force=prm.unload_tol, tol_stress=prm.unload_tol))
+    assert len(r1.contacts["i"]) == len(r0.contacts["i"])
+    assert np.array_equal(r1.contacts["i"], r0.contacts["i"]) and np.array_equal(r1.contacts["j"], r0.contacts["j"])
+    assert r1.record["mean_force"] == pytest.approx(r0.record["mean_force"], rel=1e-3)
+    low = compact(pk.positions, pk.radii, pk.box_lo, pk.box_hi, pressure=1e-4 * UNIT, law=C.PAPER2D, Es=ES, params=cp)
+    assert low.record["converged"]
+    assert low.record["iterations"] < 10 * r1.record["iterations"]
+
+
+def test_bad_route_is_refused():
+    with pytest.raises(ValueError, match="strain_free"):
+        make_packing(PackingParams(dim=2, n_grains=20, width=(4.0,), seed=1, law="paper2d", Es=ES,
+                                   strain_free="gentle"))
