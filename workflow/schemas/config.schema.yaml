@@ -181,6 +181,11 @@ properties:
             drag: {type: number, minimum: 0}
             restitution: {type: number, exclusiveMinimum: 0, exclusiveMaximum: 1}
             gravity: {type: number, exclusiveMinimum: 0}
+            strain_free: {type: string, enum: [quasistatic, dynamic]}
+            jam_pressure: {type: number, exclusiveMinimum: 0, maximum: 0.05}
+            unload_pressure: {type: number, exclusiveMinimum: 0, maximum: 0.05}
+            unload_tol: {type: number, exclusiveMinimum: 0, exclusiveMaximum: 1}
+            unload_max_iter: {type: integer, minimum: 1}
         packings_from:
           type: string
           description: "use the packings of this other scene (same dim, law, polydispersity, packings)"
@@ -284,6 +289,11 @@ properties:
             drag: {type: number, minimum: 0}
             restitution: {type: number, exclusiveMinimum: 0, exclusiveMaximum: 1}
             gravity: {type: number, exclusiveMinimum: 0}
+            strain_free: {type: string, enum: [quasistatic, dynamic]}
+            jam_pressure: {type: number, exclusiveMinimum: 0, maximum: 0.05}
+            unload_pressure: {type: number, exclusiveMinimum: 0, maximum: 0.05}
+            unload_tol: {type: number, exclusiveMinimum: 0, exclusiveMaximum: 1}
+            unload_max_iter: {type: integer, minimum: 1}
       required: [dim, law, polydispersity, pressures, seeds, sizes]
     default: {}
   reproduce:
