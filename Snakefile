@@ -7,10 +7,32 @@ min_version("9.0")
 configfile: "config/config.yaml"
 
 
-from mechtemp.config import check_config
+from mechtemp.config import check_config, check_resources, machine_limits
 
 check_config(config, "workflow/schemas/config.schema.yaml")  # names every bad key, before any job
 validate(config, "workflow/schemas/config.schema.yaml")  # fills the schema's defaults
+
+
+# File-name parts: scene and packing names as the config schema allows them, pressure labels
+# as common.smk's pressure_label writes them (0.0001, 10, 1e-05).
+wildcard_constraints:
+    scene="[A-Za-z][A-Za-z0-9_]*",
+    packing="[A-Za-z][A-Za-z0-9_]*",
+    pressure="[0-9][0-9.e+-]*",
+
+
+# Quick rules (seconds, little memory): with an executor such as SLURM (profiles/slurm) they
+# run on the submitting node instead of waiting in the queue.
+localrules:
+    summary,
+    paper_figure,
+    comparison,
+    comparison_pair,
+    sweep_pool,
+    theory_table,
+    theory_disagreements,
+    theory_figure,
+    theory_convergence,
 
 
 include: "workflow/rules/common.smk"
@@ -20,6 +42,10 @@ include: "workflow/rules/stability.smk"
 include: "workflow/rules/analysis.smk"
 include: "workflow/rules/convergence.smk"
 include: "workflow/rules/sweep.smk"
+
+
+if workflow.is_main_process:  # sizes that cannot fit this machine or the limits: refused before the DAG
+    check_resources(config, job_estimate, machine_limits(workflow.global_resources))
 
 
 rule all:

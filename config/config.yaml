@@ -34,18 +34,18 @@ theory:
     repeats: 5          # timing: best of this many uncached solves
 
 # ---------------------------------------------------------------- DEM engine (Sec. III A)
+# The first three set the result: changing one reruns every compaction.  The rest is run
+# control: changing it reruns nothing, and an unfinished compaction resumes from its checkpoint.
 engine:
   tol_force: 1.0e-8        # converged when max per-grain |F| / fbar below this [-]
   tol_stress: 1.0e-6       # ... and max |sigma_wall - p| / p below this [-]
-  max_iter: 20000000       # FIRE iteration cap (a run that hits it is reported, not kept)
   skin: 0.3                # Verlet-list skin [d]
+  max_iter: 20000000       # FIRE iteration cap (a run that hits it fails, keeps its checkpoint; rerun with more)
   log_every: 50000         # progress line in the rule's log every this many iterations
   history_every: 1000      # residual-history sampling [iterations]
   checkpoint_every: 200000 # minimiser checkpoint interval [iterations]
-  # overlap_warn: 0.1      # warn (log + record overlap_warning) if the largest overlap exceeds this [d]:
-  #                        # the small-strain validity limit of Hertz / Eqs. 6, 9.  Default 0.1 in
-  #                        # CompactionParams; setting it here changes every compaction's params
-  #                        # (Snakemake then reruns finished compactions), hence commented out.
+  overlap_warn: 0.1        # warn (log + record overlap_warning) if the largest overlap exceeds this [d]:
+  #                        # the small-strain validity limit of Hertz / Eqs. 6, 9
 
 # Deposition protocol (src/mechtemp/deposition.py), reduced units: length d, stress E,
 # density rho = 1, time tau = d sqrt(rho / E).

@@ -4,44 +4,18 @@ seeds x pressures x sizes sweep builds its DAG with the expected job count.  The
 real SLURM is tests/test_slurm.py."""
 
 import re
-import shutil
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import pytest
 import yaml
-from conftest import base_config, merged_config
+from conftest import base_config, copy_workflow, dry_run, job_stats, merged_config
 
 from mechtemp.config import config_errors, sweep_scenes
 
 ROOT = Path(__file__).resolve().parents[1]
 SCHEMA = ROOT / "workflow/schemas/config.schema.yaml"
-
-
-def copy_workflow(dst: Path) -> Path:
-    dst.mkdir(parents=True, exist_ok=True)
-    shutil.copy2(ROOT / "Snakefile", dst)
-    for sub in ("config", "workflow", "profiles"):
-        shutil.copytree(ROOT / sub, dst / sub, ignore=shutil.ignore_patterns("__pycache__"))
-    return dst
-
-
-def dry_run(workdir: Path, targets, *args, override=None):
-    cmd = [sys.executable, "-m", "snakemake", *targets, "-n", *args]
-    if override is not None:  # last: --configfile takes several values
-        f = workdir / "override.yaml"
-        f.write_text(yaml.safe_dump(override))
-        cmd += ["--configfile", str(f)]
-    t0 = time.time()
-    r = subprocess.run(cmd, capture_output=True, text=True, cwd=workdir, timeout=300)
-    return r, time.time() - t0
-
-
-def job_stats(out: str) -> dict:
-    block = out.split("Job stats:")[1].split("\n\n")[0]
-    return {m.group(1): int(m.group(2)) for m in re.finditer(r"^(\w+)\s+(\d+)$", block, re.M)}
 
 
 def job_resources(out: str):

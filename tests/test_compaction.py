@@ -118,7 +118,9 @@ def test_same_seed_gives_identical_files(packing2d, tmp_path):
     for v in a.variables:
         assert np.array_equal(a[v].values, b[v].values), v
     skip = {"history", "wall_time"}
-    assert {k: v for k, v in a.attrs.items() if k not in skip} == {k: v for k, v in b.attrs.items() if k not in skip}
+    assert set(a.attrs) == set(b.attrs)
+    for k in set(a.attrs) - skip:  # some attributes are arrays (e.g. unload_iterations)
+        assert np.array_equal(np.asarray(a.attrs[k]), np.asarray(b.attrs[k])), k
 
 
 def test_cell_sorted_compaction_returns_the_input_numbering(lattice):

@@ -3,8 +3,10 @@
 `snakemake --profile profiles/slurm`; every job must go through sbatch and give the same
 outputs as a local run (`--profile profiles/local`) of the same targets.
 
-Installs slurmctld, slurmd, slurm-client and munge with apt-get when they are missing and
-skips only where that cannot be done (not root, no apt-get, apt-get fails).  The cluster
+Runs only when asked, since it changes the machine: with CI=true (set by CI systems and by
+.ci/run) or MECHTEMP_TEST_SLURM=1; a plain `pytest` skips it.  Then it installs slurmctld,
+slurmd, slurm-client and munge with apt-get when they are missing and skips only where that
+cannot be done (not root, no apt-get, apt-get fails).  The cluster
 lives in a temporary directory (state, spool, logs, munge socket and key, free ports); only
 /etc/slurm/slurm.conf must be at its default place (the executor plugin's job step drops
 SLURM_CONF before calling srun), so an existing one is put back afterwards.  No accounting
@@ -34,7 +36,12 @@ import pandas as pd
 import pytest
 import xarray as xr
 
-pytestmark = pytest.mark.slurm
+ASKED = (os.environ.get("CI", "").lower() in ("true", "1")
+         or os.environ.get("MECHTEMP_TEST_SLURM", "").lower() in ("true", "1"))
+pytestmark = [pytest.mark.slurm,
+              pytest.mark.skipif(not ASKED, reason="real-SLURM test: installs packages and writes "
+                                                   "/etc/slurm/slurm.conf, so it runs only with CI=true or "
+                                                   "MECHTEMP_TEST_SLURM=1")]
 
 ROOT = Path(__file__).resolve().parents[1]
 PACKAGES = ["slurmctld", "slurmd", "slurm-client", "munge"]

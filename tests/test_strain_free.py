@@ -95,7 +95,7 @@ def test_unloading_was_reversible_and_low_loads_are_cheap(routes):
     prm = _params()
     r1 = compact(pk.positions, pk.radii, pk.box_lo, pk.box_hi, pressure=prm.jam_pressure, law=C.PAPER2D, Es=ES, params=cp)
     # the press itself, from the released deposit (same seed, same route up to step 5)
-    dyn = make_packing(_params(strain_free="dynamic"))
+    dyn = routes["dynamic"]
     r0 = compact(dyn.positions, dyn.radii, dyn.box_lo, dyn.box_hi, pressure=prm.jam_pressure, law=C.PAPER2D, Es=ES,
                  params=CompactionParams(log_every=0, tol_force=prm.unload_tol, tol_stress=prm.unload_tol))
     assert len(r1.contacts["i"]) == len(r0.contacts["i"])

@@ -4,9 +4,13 @@ until static equilibrium (:mod:`mechtemp.minimize`), then every contact is recor
 Protocol: every pressure of a scene starts from the same strain-free packing (the paper's
 "compaction was performed by uniformly pressing the four sides ... by a given hydrostatic
 stress").  A long run checkpoints its minimiser state atomically every
-``checkpoint_every`` iterations; a rerun resumes from the checkpoint and produces a result
-bit-identical to an uninterrupted run (the Verlet rows are sorted, so force sums do not
-depend on when the list was rebuilt).
+``checkpoint_every`` iterations and when it stops at ``max_iter``; a rerun resumes from the
+checkpoint and produces a result bit-identical to an uninterrupted run (the Verlet rows are
+sorted, so force sums do not depend on when the list was rebuilt).  A checkpoint is used only
+by the same trajectory (:func:`trajectory_key`): the same start, law, pressure, E*, tolerances,
+skin, FIRE parameters, engine code and numerical libraries.  The run-control settings
+(:data:`RUN_CONTROL`: ``max_iter``, the log, history and checkpoint intervals, the overlap
+warning) are not part of it, so a run stopped at ``max_iter`` resumes with a larger one.
 
 Large packings (N >= ``sort_above``, default 20,000: above the paper's sizes) are minimised with
 their grains renumbered in cell order (:func:`mechtemp.neighbours.cell_order`, computed from the
@@ -17,32 +21,46 @@ bit-identical to an unsorted one; it is 1.5-1.6x faster per iteration at N = 1e5
 
 from __future__ import annotations
 
+import hashlib
+import json
 import logging
 import time
-from dataclasses import dataclass, field
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
 import numpy as np
 
 from .forces import contact_list, wall_contact_list
 from .io import atomic_path
-from .minimize import FireState, Problem, relax
+from .minimize import FireParams, FireState, Problem, relax
 from .neighbours import cell_order
+from .provenance import code_hash, software_versions
 
 log = logging.getLogger(__name__)
 
 
 @dataclass
 class CompactionParams:
+    """Engine settings of a compaction.  The defaults are the config schema's (``engine:`` in
+    workflow/schemas/config.schema.yaml; tests/test_reruns.py checks that they agree);
+    ``sort_above`` is not a config key."""
+
     tol_force: float = 1e-8        # max per-grain force imbalance / f-bar
     tol_stress: float = 1e-6       # max |sigma_wall - p| / p
-    max_iter: int = 5_000_000
+    max_iter: int = 20_000_000     # FIRE iteration cap
     skin: float = 0.3              # Verlet skin [d]
-    log_every: int = 20_000        # progress line every this many iterations
+    log_every: int = 50_000        # progress line every this many iterations
     history_every: int = 1_000     # residual history sampling
     checkpoint_every: int = 200_000
     overlap_warn: float = 0.1      # warn if the largest overlap exceeds this [d] (law validity)
     sort_above: int = 20_000       # renumber grains in cell order from this N (cache locality)
+
+
+# How a run stops and reports itself, not where it goes: no part of the checkpoint key, and in
+# the workflow no rerun trigger (workflow/rules/common.smk passes the other engine keys as params).
+RUN_CONTROL = ("max_iter", "log_every", "history_every", "checkpoint_every", "overlap_warn")
+# The numerical libraries whose versions can change a trajectory's bits.
+ENGINE_LIBRARIES = ("numpy", "numba", "llvmlite")
 
 
 @dataclass
@@ -62,29 +80,52 @@ class CompactionResult:
     history: dict = field(default_factory=dict)
 
 
-def _save_checkpoint(path: Path, state: FireState, history: dict, key: str):
+def _save_checkpoint(path: Path, state: FireState, history: dict, key: str, n_rebuilds: int = 0):
     with atomic_path(path, suffix=".npz") as tmp:
         with open(tmp, "wb") as fh:
             np.savez(fh, q=state.q, v=state.v, dt=state.dt, alpha=state.alpha, omega=state.omega,
                      n_pos=state.n_pos,
-                     n_neg=state.n_neg, it=state.it, key=key,
+                     n_neg=state.n_neg, it=state.it, key=key, n_rebuilds=n_rebuilds,
                      **{f"history_{k}": np.asarray(v) for k, v in history.items()})
 
 
+def trajectory_key(positions, radii, box_lo, box_hi, *, pressure: float, law: int, Es: float,
+                   params: CompactionParams, extra: str = "") -> str:
+    """SHA-256 of exactly what determines a compaction's trajectory: the start (positions,
+    radii, walls), law, pressure (units of E), E*, tolerances, skin, grain order, the FIRE
+    parameters, the engine's code (:func:`mechtemp.provenance.code_hash` of this module and what
+    it imports) and the versions of :data:`ENGINE_LIBRARIES`; ``extra`` is the caller's.  Not in
+    it: :data:`RUN_CONTROL`."""
+    h = hashlib.sha256()
+    for a in (positions, radii, box_lo, box_hi):
+        h.update(np.ascontiguousarray(a, dtype=np.float64).tobytes())
+    versions = software_versions()
+    what = {"pressure": float(pressure), "law": int(law), "Es": float(Es),
+            "tol_force": params.tol_force, "tol_stress": params.tol_stress, "skin": params.skin,
+            "cell_sorted": len(radii) >= params.sort_above, "fire": asdict(FireParams()),
+            "engine_code": code_hash(__name__), "libraries": {k: versions[k] for k in ENGINE_LIBRARIES},
+            "extra": extra}
+    h.update(json.dumps(what, sort_keys=True).encode())
+    return h.hexdigest()
+
+
 def _load_checkpoint(path: Path, key: str):
+    """(state, history, Verlet rebuilds before the checkpoint), or (None, None, 0)."""
     try:
         with np.load(path) as z:
             if str(z["key"]) != key:
-                log.warning("checkpoint %s belongs to other inputs; ignoring it", path)
-                return None, None
+                log.warning("checkpoint %s was made by another trajectory (start, physics parameters, "
+                            "engine code or library versions differ); ignoring it", path)
+                return None, None, 0
             state = FireState(q=z["q"].copy(), v=z["v"].copy(), dt=float(z["dt"]), alpha=float(z["alpha"]),
                               omega=float(z["omega"]),
                               n_pos=int(z["n_pos"]), n_neg=int(z["n_neg"]), it=int(z["it"]))
             hist = {k[len("history_"):]: list(z[k]) for k in z.files if k.startswith("history_")}
-        return state, hist
+            rebuilds = int(z["n_rebuilds"]) if "n_rebuilds" in z.files else 0
+        return state, hist, rebuilds
     except Exception as exc:  # a damaged checkpoint is never fatal: start again
         log.warning("cannot read checkpoint %s (%s); starting from the packing", path, exc)
-        return None, None
+        return None, None, 0
 
 
 def _renumbered(where: str, order) -> str:
@@ -100,8 +141,13 @@ def compact(positions, radii, box_lo, box_hi, *, pressure: float, law: int, Es: 
             checkpoint_key: str = "") -> CompactionResult:
     """Press the packing with hydrostatic stress ``pressure`` (units of E) to equilibrium.
 
-    Raises ValueError if the result is not converged (nothing is returned as if it were a
-    result); the caller decides whether to keep the checkpoint.
+    Returns the result whether or not it converged: ``record["converged"]`` and
+    ``record["reason"]`` say which (the workflow refuses to write an unconverged one).  With
+    ``checkpoint``, resumes from that file if it holds this trajectory (:func:`trajectory_key`;
+    ``checkpoint_key`` is folded into the key) and checkpoints every ``checkpoint_every``
+    iterations and on stopping at ``max_iter``; the caller deletes the file once the result is
+    kept.  Raises ValueError for a bad pressure or start and
+    :class:`mechtemp.minimize.DivergenceError` if the minimiser blows up.
     """
     prm = params or CompactionParams()
     if not pressure > 0:
@@ -111,28 +157,35 @@ def compact(positions, radii, box_lo, box_hi, *, pressure: float, law: int, Es: 
     radii = np.asarray(radii, dtype=float)
     dim = positions.shape[1]
     walls = np.ravel(np.stack([np.asarray(box_lo, float), np.asarray(box_hi, float)], axis=1))
+    ckpt = Path(checkpoint) if checkpoint else None
+    key = trajectory_key(positions, radii, box_lo, box_hi, pressure=pressure, law=law, Es=Es, params=prm,
+                         extra=checkpoint_key) if ckpt is not None else ""
     order = cell_order(positions) if len(radii) >= prm.sort_above else None
     if order is not None:
         positions, radii = positions[order], radii[order]
     prob = Problem(ref=positions, rad=radii, wall_ref=walls, law=law, Es=Es, pressure=pressure,
                    skin=prm.skin)
     state = prev_hist = None
-    ckpt = Path(checkpoint) if checkpoint else None
+    prev_rebuilds = 0  # Verlet rebuilds before the checkpoint resumed from: n_rebuilds is cumulative
     if ckpt is not None and ckpt.exists():
-        state, prev_hist = _load_checkpoint(ckpt, checkpoint_key)
+        state, prev_hist, prev_rebuilds = _load_checkpoint(ckpt, key)
         if state is not None:
             log.info("resuming from checkpoint %s at iteration %d", ckpt, state.it)
     resumed_from = state.it if state is not None else 0
 
-    def on_checkpoint(s, ev, hist):
-        if ckpt is not None:
-            _save_checkpoint(ckpt, s, hist, checkpoint_key)
-            log.info("checkpoint written at iteration %d", s.it)
+    def on_checkpoint(s, ev, hist, n_rebuilds):
+        _save_checkpoint(ckpt, s, hist, key, prev_rebuilds + n_rebuilds)
+        log.info("checkpoint written at iteration %d", s.it)
 
     res = relax(prob, tol_force=prm.tol_force, tol_stress=prm.tol_stress, max_iter=prm.max_iter,
                 log_every=prm.log_every, history_every=prm.history_every, state=state,
                 history=prev_hist, callback=on_checkpoint if ckpt else None,
                 callback_every=prm.checkpoint_every, overlap_warn=prm.overlap_warn)
+    if ckpt is not None and res.reason == "max_iter":
+        # so that a rerun with a larger max_iter goes on from here; relax appends one record
+        # after its loop, which an uninterrupted run does not have at this iteration
+        on_checkpoint(res.state, res.evaluation, {k: list(v[:-1]) for k, v in res.history.items()},
+                      res.n_rebuilds)
     ev = res.evaluation
     x = prob.ref + res.state.q[: prob.n * dim].reshape(-1, dim)
     rad = prob.rad
@@ -149,7 +202,7 @@ def compact(positions, radii, box_lo, box_hi, *, pressure: float, law: int, Es: 
         "max_residual": float(ev.residual), "stress_error": float(ev.stress_error),
         "stress_error_signed": float(np.mean(ev.wall_load / ev.wall_area) / pressure - 1.0),
         "mean_force": float(ev.mean_force), "enthalpy": float(ev.enthalpy),
-        "elastic_energy": float(ev.energy), "n_rebuilds": int(res.n_rebuilds),
+        "elastic_energy": float(ev.energy), "n_rebuilds": prev_rebuilds + int(res.n_rebuilds),
         "wall_time": time.perf_counter() - t0,
         "resumed_from_iteration": int(resumed_from),
         # largest overlap (grain-grain or grain-wall) over the mean diameter, where, and whether
@@ -158,12 +211,32 @@ def compact(positions, radii, box_lo, box_hi, *, pressure: float, law: int, Es: 
         "max_overlap_contact": (res.overlaps["max_overlap_contact"] if order is None
                                 else _renumbered(res.overlaps["max_overlap_contact"], order)),
         "overlap_warning": bool(res.overlaps["max_overlap_over_d"] > prm.overlap_warn),
+        "overlap_warn": float(prm.overlap_warn),
         "grain_order": "cell-sorted" if order is not None else "input",
     }
     return CompactionResult(x, rad, lo, hi, pressure, law, Es,
                             {"i": ci, "j": cj, "force": cf, "overlap": co, "branch": cb},
                             {"grain": wg, "wall": wi, "force": wf, "overlap": wo},
                             ev.wall_load.copy(), ev.wall_area.copy(), record, res.history)
+
+
+def result_errors(r: CompactionResult, params: CompactionParams) -> list[str]:
+    """Why a converged compaction is still no result ([] if none), each naming the config key
+    to change: a wall stress off the applied pressure by more than ``tol_stress``, or no
+    load-bearing network (every grain a rattler: the walls press nothing jammed)."""
+    from .measure import find_rattlers
+
+    out = []
+    err = r.record["stress_error"]
+    if not err <= params.tol_stress:
+        out.append(f"the wall stress is off the applied pressure by {err:.3g} (relative), more than "
+                   f"engine.tol_stress = {params.tol_stress:g}; tighten engine.tol_stress")
+    dim, n = r.positions.shape[1], len(r.radii)
+    if find_rattlers(n, r.contacts["i"], r.contacts["j"], dim, wall_grain=r.wall_contacts["grain"]).all():
+        out.append(f"no load-bearing network: all {n} grains are rattlers (fewer than {dim + 1} contacts; "
+                   f"{len(r.contacts['i'])} grain-grain contacts in all); tighten engine.tol_force and "
+                   f"engine.tol_stress so that the walls jam the packing")
+    return out
 
 
 def compaction_dataset(r: CompactionResult, *, pressure_paper: float, pressure_unit: str):

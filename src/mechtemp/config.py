@@ -1,75 +1,280 @@
-"""Config validation at the door: every error names its key path and the bad value,
-before Snakemake builds the DAG (so before any compute starts)."""
+"""Config validation at the door: every error names its key path and the bad value and says
+what to change, before Snakemake builds the DAG (so before any compute starts).
+
+Two passes.  :func:`config_errors` checks the structure first (the JSON schema, plus: every
+number finite); only a config of the right shape goes on to the physical checks (ranges that
+depend on other keys, combinations that cannot be built).  :func:`resource_errors` (called
+by the Snakefile once the rules' resource model is loaded) refuses sizes whose memory or
+run-time estimate does not fit this machine or the per-job limits.
+"""
 
 from __future__ import annotations
 
+import copy
+import math
 from pathlib import Path
 
 import yaml
 
 LAW_DIM = {"paper2d": 2, "linear2d": 2, "paper3d": 3, "hertz3d": 3}
+# figures only one dimension can make (the others, summary, fig6 and fig9, work in both)
+FIGURE_DIM = {"fig3": 2, "fig4": 2, "fig5": 2, "fig7": 3, "fig8": 3}
+# a container side must hold the measurements' bulk region (grains farther than 2 d from every
+# wall, mechtemp.measure.bulk_mask) and one largest grain in it
+BULK_MARGIN_D = 2.0
+# lowest box packing fraction of a settled frictionless packing (tests/test_compaction.py sees
+# 0.70-0.86 in 2D, 0.45-0.66 in 3D): bounds the settled height from above
+LOOSEST = {2: 0.70, 3: 0.45}
+GRAIN_VOLUME = {2: math.pi / 4, 3: math.pi / 6}   # of a grain of the mean diameter d = 1
+# validity of the contact laws: a contact carrying the mean force ~ p d^(D-1) at a wall must
+# overlap by less than a quarter diameter (the laws are small-strain laws, ~0.1 d; the paper's
+# highest loads reach 0.06 d (2D, 10 units) and 0.12 d (3D, 10 GPa) at the mean force)
+MAX_MEAN_OVERLAP_D = 0.25
+MAX_JOB_MINUTES = 7 * 24 * 60           # longest job accepted unless --resources runtime=... says
 
 
 class ConfigError(ValueError):
     pass
 
 
-def _law_and_width_errors(where: str, block: dict, items_key: str) -> list[str]:
-    """A scene's / sweep's contact law must match its dim, and each of its packings / sizes
-    (``items_key``) needs dim - 1 container widths."""
-    out = []
-    dim, law = block.get("dim"), block.get("law")
-    if law in LAW_DIM and dim in (2, 3) and LAW_DIM[law] != dim:
-        out.append(f"{where}.law: {law!r} is a {LAW_DIM[law]}D contact law but {where}.dim is {dim}")
-    for key, item in (block.get(items_key) or {}).items():
-        if isinstance(item, dict) and dim in (2, 3) and isinstance(item.get("width"), list) \
-                and len(item["width"]) != dim - 1:
-            out.append(f"{where}.{items_key}.{key}.width: a {dim}D container needs {dim - 1} "
-                       f"width(s), got {item['width']!r}")
-    return out
-
-
 def _path(parts) -> str:
     return ".".join(str(p) for p in parts) or "<top level>"
 
 
-def config_errors(config: dict, schema_file: str | Path) -> list[str]:
-    """All schema violations plus the cross-field rules, one line each."""
+def _walk(node, path=()):
+    """(path, value) of every leaf of a nested dict / list."""
+    if isinstance(node, dict):
+        for k, v in node.items():
+            yield from _walk(v, (*path, k))
+    elif isinstance(node, list):
+        for i, v in enumerate(node):
+            yield from _walk(v, (*path, i))
+    else:
+        yield path, node
+
+
+def _is_number(x) -> bool:
+    return isinstance(x, (int, float)) and not isinstance(x, bool)
+
+
+# ------------------------------------------------------------------ pass 1: structure
+def _schema_errors(config: dict, schema: dict) -> list[str]:
     import jsonschema
 
-    schema = yaml.safe_load(Path(schema_file).read_text())
     validator = jsonschema.Draft202012Validator(schema)
     out = []
     for e in sorted(validator.iter_errors(config), key=lambda e: list(map(str, e.absolute_path))):
         bad = "" if e.validator in ("required", "additionalProperties") else f" (got {e.instance!r})"
         out.append(f"{_path(e.absolute_path)}: {e.message}{bad}" if bad and repr(e.instance) not in e.message
                    else f"{_path(e.absolute_path)}: {e.message}")
-    for name, sc in (config.get("scenes") or {}).items():
-        if isinstance(sc, dict):
-            out += _law_and_width_errors(f"scenes.{name}", sc, "packings")
-    scenes = config.get("scenes") or {}
+    return out
+
+
+def _nonfinite_errors(config: dict) -> list[str]:
+    """NaN and infinity pass every schema bound (nan < 0 and nan > 0 are both false)."""
+    return [f"{_path(p)}: {v!r} is not a finite number; give a finite value"
+            for p, v in _walk(config) if isinstance(v, float) and not math.isfinite(v)]
+
+
+def _with_defaults(config: dict, schema: dict) -> dict:
+    """A copy of ``config`` with the schema's defaults filled in (as Snakemake's validate)."""
+    import jsonschema
+
+    base = jsonschema.Draft202012Validator
+
+    def properties(validator, props, instance, sch):
+        if isinstance(instance, dict):
+            for k, sub in props.items():
+                if "default" in sub:
+                    instance.setdefault(k, copy.deepcopy(sub["default"]))
+        yield from base.VALIDATORS["properties"](validator, props, instance, sch)
+
+    out = copy.deepcopy(config)
+    jsonschema.validators.extend(base, {"properties": properties})(schema).validate(out)
+    return out
+
+
+# ------------------------------------------------------------------ pass 2: physics, combinations
+def _tolerance_errors(config: dict) -> list[str]:
+    """Every relative tolerance (a key ending in ``_tol``, wherever it is) lies in (0, 1)."""
+    return [f"{_path(p)}: {v!r} is not a tolerance in (0, 1); give a value between 0 and 1"
+            for p, v in _walk(config) if p and str(p[-1]).endswith("_tol") and _is_number(v)
+            and not 0 < v < 1]
+
+
+def _law_and_width_errors(where: str, block: dict, items_key: str) -> list[str]:
+    """A scene's / sweep's contact law must match its dim, and each of its packings / sizes
+    (``items_key``) needs dim - 1 container widths."""
+    out = []
+    dim, law = block["dim"], block["law"]
+    if LAW_DIM[law] != dim:
+        out.append(f"{where}.law: {law!r} is a {LAW_DIM[law]}D contact law but {where}.dim is {dim}")
+    for key, item in block[items_key].items():
+        if len(item["width"]) != dim - 1:
+            out.append(f"{where}.{items_key}.{key}.width: a {dim}D container needs {dim - 1} "
+                       f"width(s), got {item['width']!r}")
+    return out
+
+
+def pressure_over_E(config: dict, dim: int, p: float) -> float:
+    """A pressure in the paper's units (2D: units of pressure_unit_2d E, 3D: GPa) over E."""
+    return p * config["pressure_unit_2d"] if dim == 2 else p / config["material"]["E_GPa"]
+
+
+def max_valid_pressure(config: dict, dim: int, law: str) -> float:
+    """Largest pressure (paper units) within the contact law's validity: a grain of the mean
+    diameter at a wall, loaded by the mean force p d^(D-1), overlaps by MAX_MEAN_OVERLAP_D."""
+    from .contact import LAWS, wall_force_energy
+    from .units import reduced_modulus
+
+    R = 0.5
+    Es = reduced_modulus(1.0, config["material"]["nu"])
+    f = float(wall_force_energy.py_func(LAWS[law], R - MAX_MEAN_OVERLAP_D, R, Es)[0])
+    return f / pressure_over_E(config, dim, 1.0)
+
+
+def _pressure_errors(config: dict, where: str, block: dict) -> list[str]:
+    """Pressures within the contact law's validity, each with its own file name p<label>."""
+    out = []
+    dim, law = block["dim"], block["law"]
+    if LAW_DIM[law] != dim:
+        return out  # named by _law_and_width_errors
+    unit = "GPa" if dim == 3 else f"units ({config['pressure_unit_2d']:g} E)"
+    p_max = max_valid_pressure(config, dim, law)
+    labels = {}
+    for i, p in enumerate(block["pressures"]):
+        if p > p_max:
+            out.append(f"{where}.pressures.{i}: {p!r} {unit} is beyond the validity of the contact law "
+                       f"{law!r}: a contact carrying the mean force would overlap a wall by more than "
+                       f"{MAX_MEAN_OVERLAP_D:g} d (the law is a small-strain law); give at most "
+                       f"{p_max:.3g} {unit}")
+        labels.setdefault(f"{p:g}", []).append(p)
+    for label, ps in labels.items():
+        if len(ps) > 1:
+            out.append(f"{where}.pressures: {' and '.join(map(repr, ps))} map to the same file name "
+                       f"p{label}.nc (pressures are labelled f'{{p:g}}', 6 significant digits); make them "
+                       f"differ within 6 digits or drop one")
+    return out
+
+
+def _packing_errors(config: dict, where: str, block: dict, item: dict, dep_where: str) -> list[str]:
+    """Can this container settle into a packing the measurements can use?  ``where`` is the
+    packing's / size's key path; ``dep_where`` the block holding its deposition overrides."""
+    out = []
+    dim, n, width = block["dim"], item["n_grains"], item["width"]
+    if len(width) != dim - 1:
+        return out  # named by _law_and_width_errors
+    d_max = 1.0 + block["polydispersity"]
+    extent = 2 * BULK_MARGIN_D + d_max
+    for k, w in enumerate(width):
+        if w < extent:
+            out.append(f"{where}.width.{k}: {w!r} d holds too few grains: the container must be at least "
+                       f"{extent:g} d wide (the measurements' bulk region, farther than {BULK_MARGIN_D:g} d "
+                       f"from every wall, must hold a grain of diameter {d_max:g} d); widen it")
+    if out:
+        return out
+    area = math.prod(width)
+    volume = n * GRAIN_VOLUME[dim]
+    h_settled = volume / (LOOSEST[dim] * area)  # the settled column is at most this high
+    if h_settled < extent:
+        n_min = math.ceil(extent * LOOSEST[dim] * area / GRAIN_VOLUME[dim])
+        out.append(f"{where}.n_grains: {n} grains in a container {width} d wide settle at most "
+                   f"{h_settled:.3g} d high, under the {extent:g} d the measurements need; raise n_grains "
+                   f"to at least {n_min} or narrow {where}.width")
+        return out
+    dep = {**config["deposition"], **block.get("deposition", {})}
+    phi0, g, drag, t_max = (dep.get(k) for k in (f"phi_start_{dim}d", "gravity", "drag", "max_time"))
+    if None in (phi0, g, t_max):  # deposition keys renamed: nothing to estimate from
+        return out
+    fall = max(volume / (phi0 * area) - h_settled, 0.0)  # the top of the initial gas falls at least this far
+    t_fall = max(math.sqrt(2 * fall / g), (drag or 0.0) * fall / g)  # free fall, drag-limited fall
+    if t_max < t_fall:
+        key = f"{dep_where}.deposition.max_time" if "max_time" in block.get("deposition", {}) \
+            else "deposition.max_time"
+        out.append(f"{key}: {t_max!r} tau is too short for {where} ({n} grains, width {width} d) to settle: "
+                   f"the top of its initial gas falls {fall:.3g} d under gravity {g:g}, which takes at "
+                   f"least {t_fall:.4g} tau; raise max_time well above that (or gravity)")
+    return out
+
+
+def _scene_errors(config: dict) -> list[str]:
+    out = []
+    scenes = config["scenes"]
     for name, sc in scenes.items():
-        src = sc.get("packings_from") if isinstance(sc, dict) else None
-        if src is None:
+        where = f"scenes.{name}"
+        out += _law_and_width_errors(where, sc, "packings")
+        out += _pressure_errors(config, where, sc)
+        for i, o in enumerate(sc["outputs"]):
+            if FIGURE_DIM.get(o, sc["dim"]) != sc["dim"]:
+                out.append(f"{where}.outputs.{i}: {o} is a {FIGURE_DIM[o]}D figure but {where}.dim is "
+                           f"{sc['dim']}; remove it from the outputs")
+        if "packings_from" not in sc:
+            for key, item in sc["packings"].items():
+                out += _packing_errors(config, f"{where}.packings.{key}", sc, item, where)
             continue
+        src = sc["packings_from"]
         if src not in scenes:
-            out.append(f"scenes.{name}.packings_from: scene {src!r} is not defined under scenes")
+            out.append(f"{where}.packings_from: scene {src!r} is not defined under scenes")
             continue
         for key in ("dim", "law", "polydispersity", "packings"):
             if sc.get(key) != scenes[src].get(key):
-                out.append(f"scenes.{name}.{key}: must equal scenes.{src}.{key} (packings_from: {src})")
-    for name, sw in (config.get("sweeps") or {}).items():
-        if not isinstance(sw, dict):
-            continue
-        out += _law_and_width_errors(f"sweeps.{name}", sw, "sizes")
-        for size in (sw.get("sizes") or {}):
-            if f"{name}_{size}" in scenes:
-                out.append(f"sweeps.{name}.sizes.{size}: its scene name {name}_{size!s} is already "
-                           f"defined under scenes")
-    for name in config.get("reproduce", []) or []:
-        if name not in (config.get("scenes") or {}):
-            out.append(f"reproduce: scene {name!r} is not defined under scenes")
+                out.append(f"{where}.{key}: must equal scenes.{src}.{key} (packings_from: {src})")
     return out
+
+
+def _sweep_errors(config: dict) -> list[str]:
+    out = []
+    for name, sw in config["sweeps"].items():
+        where = f"sweeps.{name}"
+        out += _law_and_width_errors(where, sw, "sizes")
+        out += _pressure_errors(config, where, sw)
+        for size, item in sw["sizes"].items():
+            out += _packing_errors(config, f"{where}.sizes.{size}", sw, item, where)
+            if f"{name}_{size}" in config["scenes"]:
+                out.append(f"{where}.sizes.{size}: its scene name {name}_{size!s} is already "
+                           f"defined under scenes")
+    return out
+
+
+def _other_errors(config: dict) -> list[str]:
+    out = []
+    scenes = config["scenes"]
+    owners = {}
+    for name in config["reproduce"]:
+        if name not in scenes:
+            out.append(f"reproduce: scene {name!r} is not defined under scenes")
+            continue
+        for o in scenes[name]["outputs"]:
+            owners.setdefault(o, []).append(name)
+    for o, names in owners.items():
+        if o != "summary" and len(names) > 1:
+            out.append(f"reproduce: {o} is declared by scenes {names}, but results/figures/{o}.png has one "
+                       f"owner; remove {o} from all but one of their outputs")
+    cmp = config["comparison"]
+    for key, dim in (("scene_2d", 2), ("scene_3d", 3)):
+        if cmp[key] in scenes and scenes[cmp[key]]["dim"] != dim:
+            out.append(f"comparison.{key}: scene {cmp[key]!r} is {scenes[cmp[key]]['dim']}D; name a {dim}D scene")
+    lo, hi = config["fit"]["kappa_bounds"]
+    if not lo < hi:
+        out.append(f"fit.kappa_bounds: {[lo, hi]!r} is not an interval [low, high] with low < high")
+    for dim, sys in config.get("convergence_dem", {}).get("systems", {}).items():
+        if LAW_DIM[sys["law"]] == int(dim[0]):
+            p_max = max_valid_pressure(config, int(dim[0]), sys["law"])
+            if sys["pressure"] > p_max:
+                out.append(f"convergence_dem.systems.{dim}.pressure: {sys['pressure']!r} is beyond the validity "
+                           f"of the contact law {sys['law']!r}; give at most {p_max:.3g}")
+    return out
+
+
+def config_errors(config: dict, schema_file: str | Path) -> list[str]:
+    """Every problem of the config, one line each naming its key path; [] if none."""
+    schema = yaml.safe_load(Path(schema_file).read_text())
+    errors = _schema_errors(config, schema) + _nonfinite_errors(config)
+    if errors:  # the checks below need every block of the right type
+        return errors
+    cfg = _with_defaults(config, schema)
+    cfg.setdefault("scenes", {})
+    return (_tolerance_errors(cfg) + _scene_errors(cfg) + _sweep_errors(cfg) + _other_errors(cfg))
 
 
 def check_config(config: dict, schema_file: str | Path,
@@ -78,6 +283,73 @@ def check_config(config: dict, schema_file: str | Path,
     errors = config_errors(config, schema_file)
     if errors:
         raise ConfigError(f"invalid configuration ({source}):\n  " + "\n  ".join(errors))
+
+
+# ------------------------------------------------------------------ pass 3: resources
+def machine_limits(global_resources: dict | None = None) -> dict:
+    """Per-job limits: {resource: (limit, what sets it)}.  ``--resources mem_mb=... runtime=...``
+    (command line or a profile's ``resources:``) wins; else this machine's memory and
+    :data:`MAX_JOB_MINUTES`."""
+    import os
+
+    given = {k: getattr(v, "value", v) for k, v in (global_resources or {}).items()}
+    mem = os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES") / 2**20
+    limits = {"mem_mb": (int(mem), "this machine's memory"),
+              "runtime": (MAX_JOB_MINUTES, "the 7-day cap on one job (--resources runtime=<minutes> sets another)")}
+    for k, how in (("mem_mb", "--resources mem_mb"), ("runtime", "--resources runtime")):
+        if isinstance(given.get(k), (int, float)):
+            limits[k] = (given[k], how)
+    return limits
+
+
+def resource_errors(config: dict, estimate, limits: dict) -> list[str]:
+    """Jobs whose estimate exceeds a limit, each naming the key to change.
+
+    ``estimate(job, scene, packing=None, pressure=None)`` -> {"mem_mb": ..., "runtime": ...}
+    for job "packing", "compaction" or "scene" (the analysis of a whole scene), from the
+    resource model of workflow/rules/common.smk; ``limits`` as :func:`machine_limits`."""
+    origin = {f"{n}_{s}": (f"sweeps.{n}.sizes.{s}", f"sweeps.{n}") for n, sw in config["sweeps"].items()
+              for s in sw["sizes"]}
+    out = []
+
+    def first_over(res, jobs):
+        """The message of the first job in ``jobs`` over the ``res`` limit, or None."""
+        limit, how = limits[res]
+        unit = "MB" if res == "mem_mb" else "min"
+        for key, what, change, job, kw in jobs:
+            value = estimate(job, **kw)[res]
+            if value > limit:
+                return (f"{key}: {what}: the {job} job needs ~{value:,} {unit} by the resource model "
+                        f"(workflow/rules/common.smk), over {how}, {limit:,} {unit}, by {value / limit:.3g}x; "
+                        f"{change}")
+        return None
+
+    for name, sc in config["scenes"].items():
+        n_where, p_where = origin.get(name, (None, f"scenes.{name}"))
+        for key, pk in sc["packings"].items():
+            n_key = f"{n_where or f'scenes.{name}.packings.{key}'}.n_grains"
+            what = f"{pk['n_grains']} grains"
+            jobs = [] if "packings_from" in sc else [(n_key, what, "lower n_grains", "packing",
+                                                      {"scene": name, "packing": key})]
+            jobs += [(f"{n_key} / {p_where}.pressures.{i}", f"{what} at pressure {p!r}",
+                      "lower n_grains or raise the pressure", "compaction",
+                      {"scene": name, "packing": key, "pressure": p}) for i, p in enumerate(sc["pressures"])]
+            out += [m for m in (first_over("mem_mb", jobs), first_over("runtime", jobs)) if m]
+            if n_where:
+                break  # a sweep's packings of one size are alike: one message per size
+        n_total = sum(p["n_grains"] for p in sc["packings"].values())
+        msg = first_over("mem_mb", [(n_where or f"scenes.{name}", f"{n_total} grains x {len(sc['pressures'])} "
+                                     f"pressures", "fewer or smaller packings or pressures", "scene", {"scene": name})])
+        out += [msg] if msg else []
+    return out
+
+
+def check_resources(config: dict, estimate, limits: dict):
+    """Raise :class:`ConfigError` for jobs that cannot fit (see :func:`resource_errors`)."""
+    errors = resource_errors(config, estimate, limits)
+    if errors:
+        raise ConfigError("these sizes do not fit (config/config.yaml with any overrides):\n  "
+                          + "\n  ".join(errors))
 
 
 def sweep_scenes(config: dict) -> dict:

@@ -306,7 +306,7 @@ def quasistatic_strain_free(x, rad, lo, hi, *, law: int, Es: float, prm: Packing
     from .forces import contact_list, wall_contact_list
 
     cp = CompactionParams(tol_force=prm.unload_tol, tol_stress=prm.unload_tol,
-                          max_iter=prm.unload_max_iter, log_every=0, history_every=10_000,
+                          max_iter=prm.unload_max_iter, log_every=50_000, history_every=10_000,
                           checkpoint_every=10**12)
     its = []
     for p in unload_stages(prm.jam_pressure, prm.unload_pressure):

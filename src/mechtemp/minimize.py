@@ -555,8 +555,8 @@ def relax(problem: Problem, *, tol_force: float = 1e-8, tol_stress: float = 1e-6
     """Minimise the enthalpy of ``problem`` until static equilibrium (see module doc).
 
     ``q0`` starts from given displacements; ``state`` (and its ``history``) resumes a
-    checkpointed run.  ``callback(state, evaluation, history)`` is called every
-    ``callback_every`` iterations (e.g. to checkpoint).  ``tol_energy`` (fixed walls): also stop once the elastic energy is below
+    checkpointed run.  ``callback(state, evaluation, history, n_rebuilds)`` is called every
+    ``callback_every`` iterations (e.g. to checkpoint; ``n_rebuilds``: Verlet rebuilds so far).  ``tol_energy`` (fixed walls): also stop once the elastic energy is below
     it, i.e. once no overlap is left (the strain-free relaxation).  Raises
     :class:`DivergenceError` on NaN/inf, a runaway wall, an energy explosion or a contact
     driven past its law's range (a wall pushed past a grain centre, two grains through each
@@ -618,7 +618,7 @@ def relax(problem: Problem, *, tol_force: float = 1e-8, tol_stress: float = 1e-6
         if progress and state.it % history_every == 0:
             _progress_bar(state.it, ev.residual, tol_force, ev.stress_error, tol_stress, t0)
         if callback is not None and state.it % callback_every == 0:
-            callback(state, ev, hist)
+            callback(state, ev, hist, m.n_rebuilds)
     if progress:
         sys.stderr.write("\n")
     record()

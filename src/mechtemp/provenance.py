@@ -1,11 +1,15 @@
 """What made a result: config values, code version, package versions, input hashes.
 
 Every output file of the workflow carries :func:`provenance_attrs` (netCDF global
-attributes, or a JSON sidecar for figures and CSV tables).
+attributes, or a JSON sidecar for figures and CSV tables).  :func:`code_hash` is the version
+of the code a result depends on (the workflow's rerun trigger for code, and part of a
+compaction's checkpoint key).
 """
 
 from __future__ import annotations
 
+import ast
+import functools
 import hashlib
 import json
 import os
@@ -48,6 +52,83 @@ def code_version(root: str | Path | None = None) -> dict:
         return {"commit": commit, "dirty": bool(status.strip())}
     except (OSError, subprocess.CalledProcessError):
         return {"commit": "unknown", "dirty": None}
+
+
+# Modules that read, write, log and describe results but compute none of them: no part of any
+# code version, so editing them reruns nothing.
+PLUMBING = frozenset({"mechtemp", "mechtemp.config", "mechtemp.io", "mechtemp.provenance", "mechtemp.runtime"})
+PACKAGE_DIR = Path(__file__).resolve().parent
+
+
+def _module_file(module: str) -> Path | None:
+    """Source file of a ``mechtemp`` module (this installation's), or None if there is none."""
+    parts = module.split(".")
+    if parts[0] != "mechtemp":
+        return None
+    f = PACKAGE_DIR.joinpath(*parts[1:]).with_suffix(".py") if len(parts) > 1 else PACKAGE_DIR / "__init__.py"
+    return f if f.is_file() else None
+
+
+def _imported_modules(tree: ast.AST, module: str | None) -> set[str]:
+    """The ``mechtemp`` modules a parsed file imports, anywhere in it (also inside functions).
+    ``module`` is the file's own module name (for relative imports), None for a script."""
+    out = set()
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Import):
+            out.update(a.name for a in node.names)
+        elif isinstance(node, ast.ImportFrom):
+            if node.level:  # from . import x / from .x import y, inside the package
+                base = module.rsplit(".", node.level)[0]
+                target = f"{base}.{node.module}" if node.module else base
+            else:
+                target = node.module or ""
+            out.add(target)
+            out.update(f"{target}.{a.name}" for a in node.names)  # from mechtemp import fit
+    return {m for m in out if _module_file(m) is not None}
+
+
+def _normalised_source(path: Path) -> str:
+    """The file's syntax tree without docstrings: editing a comment, a docstring or the layout
+    leaves it unchanged; any change to what the code does changes it."""
+    tree = ast.parse(path.read_text(), filename=str(path))
+    for node in ast.walk(tree):
+        if isinstance(node, (ast.Module, ast.ClassDef, ast.FunctionDef, ast.AsyncFunctionDef)):
+            body = node.body
+            if body and isinstance(body[0], ast.Expr) and isinstance(body[0].value, ast.Constant) \
+                    and isinstance(body[0].value.value, str):
+                node.body = body[1:] or [ast.Pass()]
+    return ast.dump(tree)
+
+
+@functools.lru_cache(maxsize=None)
+def module_closure(*roots: str) -> tuple[str, ...]:
+    """``roots`` and every ``mechtemp`` module they import, directly or through each other,
+    less :data:`PLUMBING`; sorted.  A root may be a module name or the path of a script."""
+    seen, todo = set(), []
+    for r in roots:
+        if r.endswith(".py"):  # a workflow script: start from what it imports
+            todo += sorted(_imported_modules(ast.parse(Path(r).read_text()), None))
+        else:
+            todo.append(r)
+    while todo:
+        m = todo.pop()
+        if m in seen or _module_file(m) is None:
+            continue
+        seen.add(m)
+        todo += sorted(_imported_modules(ast.parse(_module_file(m).read_text()), m))
+    return tuple(sorted(seen - PLUMBING))
+
+
+@functools.lru_cache(maxsize=None)
+def code_hash(*roots: str) -> str:
+    """Version of the code behind ``roots`` (see :func:`module_closure`): SHA-256 over each
+    module's name and docstring-free syntax tree.  Changes exactly when the code that computes
+    a result changes, whatever the git state; comments, docstrings, layout and the plumbing
+    modules do not count.  (The syntax tree's printed form may change with the Python version.)"""
+    h = hashlib.sha256()
+    for m in module_closure(*roots):
+        h.update(f"{m}\n{_normalised_source(_module_file(m))}\n".encode())
+    return h.hexdigest()
 
 
 def software_versions() -> dict:

@@ -1,6 +1,7 @@
 # Analysis (Figs. 3-9): kappa fits, scene summary with theta, figures, comparison with the paper.
 # Wiring only; the work is in mechtemp.fit / .summary / .figures / .comparison.
 # Changing any fit.* value reruns kappa_fit and what depends on it, never a compaction.
+# Every CSV and figure has its provenance beside it (<file>.json), declared as an output.
 
 
 rule kappa_fit:
@@ -10,12 +11,14 @@ rule kappa_fit:
         compactions=lambda wc: compactions_of(wc.scene),
         histograms="results/{scene}/histograms.nc",
     output:
-        report("results/{scene}/kappa_fits.csv", caption="../report/kappa_fits.rst", category="{scene}",
-               subcategory="tables"),
+        csv=report("results/{scene}/kappa_fits.csv", caption="../report/kappa_fits.rst", category="{scene}",
+                   subcategory="tables"),
+        provenance="results/{scene}/kappa_fits.csv.json",
     params:
         fit=lambda wc: config["fit"],
         dim=lambda wc: scene(wc.scene)["dim"],
         pooled_max=lambda wc: pooled_max_pressure(wc.scene),
+        code=code_version("analysis_kappa_fit.py"),
     threads: 1
     resources:
         mem_mb=scene_mem_mb,
@@ -35,14 +38,16 @@ rule summary:
         measurements="results/{scene}/measurements.csv",
         fits="results/{scene}/kappa_fits.csv",
     output:
-        report("results/{scene}/summary.csv", caption="../report/summary.rst", category="{scene}",
-               subcategory="tables"),
+        csv=report("results/{scene}/summary.csv", caption="../report/summary.rst", category="{scene}",
+                   subcategory="tables"),
+        provenance="results/{scene}/summary.csv.json",
     params:
         dim=lambda wc: scene(wc.scene)["dim"],
         law=lambda wc: scene(wc.scene)["law"],
-        material=config["material"],
+        material={"nu": config["material"]["nu"]},
         prefactor_2d=config["theory"]["work_prefactor_2d"],
         primary=config["fit"]["primary"],
+        code=code_version("analysis_summary.py"),
     threads: 1
     resources:
         mem_mb=1000,
@@ -55,16 +60,6 @@ rule summary:
         "../scripts/analysis_summary.py"
 
 
-def scene_figure_inputs(wc):
-    declared_figure(wc.scene, wc.fig)
-    if wc.fig in ("3", "7"):
-        return {"histograms": f"results/{wc.scene}/histograms.nc", "fits": f"results/{wc.scene}/kappa_fits.csv",
-                "summary": f"results/{wc.scene}/summary.csv", "paper": PAPER_VALUES}
-    if wc.fig in ("4", "5", "8"):
-        return {"summary": f"results/{wc.scene}/summary.csv", "compactions": compactions_of(wc.scene)}
-    return {"summary": f"results/{wc.scene}/summary.csv"}
-
-
 rule scene_figure:
     """Figs. 3-9 of one scene (only those the scene declares in its outputs)."""
     input:
@@ -73,12 +68,15 @@ rule scene_figure:
         png=report("results/{scene}/figures/fig{fig}.png", caption="../report/scene_figure.rst",
                    category="{scene}", subcategory="figures"),
         pdf="results/{scene}/figures/fig{fig}.pdf",
+        png_provenance="results/{scene}/figures/fig{fig}.png.json",
+        pdf_provenance="results/{scene}/figures/fig{fig}.pdf.json",
     params:
         meta=lambda wc: scene_meta(wc.scene),
         figures=config["figures"],
         primary=config["fit"]["primary"],
         d_length_units=config["material"]["d_length_units"],
         prefactor_2d=config["theory"]["work_prefactor_2d"],
+        code=code_version("analysis_figure.py"),
     wildcard_constraints:
         fig="[3-9]",
     threads: 1
@@ -96,9 +94,11 @@ rule scene_figure:
 rule paper_figure:
     """results/figures/fig3-9: the copy from the reproduce scene that declares the figure."""
     input:
-        lambda wc: f"results/{paper_figure_scene(wc.fig)}/figures/fig{wc.fig}.{wc.ext}",
+        figure=lambda wc: f"results/{paper_figure_scene(wc.fig)}/figures/fig{wc.fig}.{wc.ext}",
+        provenance=lambda wc: f"results/{paper_figure_scene(wc.fig)}/figures/fig{wc.fig}.{wc.ext}.json",
     output:
-        "results/figures/fig{fig}.{ext}",
+        figure="results/figures/fig{fig}.{ext}",
+        provenance="results/figures/fig{fig}.{ext}.json",
     wildcard_constraints:
         fig="[3-9]",
         ext="png|pdf",
@@ -109,13 +109,7 @@ rule paper_figure:
     log:
         "logs/paper_figure/fig{fig}_{ext}.log",
     shell:
-        "(cp {input} {output} && cp {input}.json {output}.json) > {log} 2>&1"
-
-
-def comparison_inputs(scene_2d, scene_3d):
-    return {"summary_2d": f"results/{scene_2d}/summary.csv", "fits_2d": f"results/{scene_2d}/kappa_fits.csv",
-            "summary_3d": f"results/{scene_3d}/summary.csv", "fits_3d": f"results/{scene_3d}/kappa_fits.csv",
-            "disagreements": "results/tables/table_disagreements.csv", "paper": PAPER_VALUES}
+        "(cp {input.figure} {output.figure} && cp {input.provenance} {output.provenance}) > {log} 2>&1"
 
 
 rule comparison:
@@ -125,11 +119,14 @@ rule comparison:
     output:
         csv=report("results/comparison.csv", caption="../report/comparison.rst", category="comparison"),
         md=report("results/comparison.md", caption="../report/comparison.rst", category="comparison"),
+        csv_provenance="results/comparison.csv.json",
+        md_provenance="results/comparison.md.json",
     params:
         scenes=[config["comparison"]["scene_2d"], config["comparison"]["scene_3d"]],
         meta=[scene_meta(config["comparison"]["scene_2d"]) if config["comparison"]["scene_2d"] in config["scenes"] else {},
               scene_meta(config["comparison"]["scene_3d"]) if config["comparison"]["scene_3d"] in config["scenes"] else {}],
         n_table_rows=config["comparison"]["n_table_rows"],
+        code=code_version("analysis_comparison.py"),
     threads: 1
     resources:
         mem_mb=1000,
@@ -149,10 +146,13 @@ rule comparison_pair:
     output:
         csv="results/comparisons/{scene2d}-vs-{scene3d}.csv",
         md="results/comparisons/{scene2d}-vs-{scene3d}.md",
+        csv_provenance="results/comparisons/{scene2d}-vs-{scene3d}.csv.json",
+        md_provenance="results/comparisons/{scene2d}-vs-{scene3d}.md.json",
     params:
         scenes=lambda wc: [wc.scene2d, wc.scene3d],
         meta=lambda wc: [scene_meta(wc.scene2d), scene_meta(wc.scene3d)],
         n_table_rows=config["comparison"]["n_table_rows"],
+        code=code_version("analysis_comparison.py"),
     wildcard_constraints:
         scene2d="[A-Za-z][A-Za-z0-9_]*",
         scene3d="[A-Za-z][A-Za-z0-9_]*",

@@ -1,7 +1,29 @@
 # Helpers shared by the rules: no physics here.
+#
+# What reruns a job (Snakemake's rerun triggers; README "What reruns what"):
+# - its params: exactly the config values that change its output (helpers below), and
+# - its `code` param: code_version(<script>), the version of the mechtemp modules its script
+#   imports, directly or through each other (mechtemp.provenance.code_hash: comments,
+#   docstrings and the plumbing modules io, provenance, runtime, config do not count), so an
+#   edit of the physics reruns exactly the jobs whose results it can change, and
+# - Snakemake's own code trigger: the script itself newer than the job's outputs.
+# Settings that change how a job runs but not its result (engine.max_iter and the log,
+# history and checkpoint intervals, mechtemp.compaction.RUN_CONTROL) are no params: the
+# compaction script reads them from the config (snakemake.config), which triggers nothing.
 import json
+from pathlib import Path
+from types import SimpleNamespace
+
+from mechtemp import provenance, units
+from mechtemp.compaction import RUN_CONTROL
 
 PAPER_VALUES = "config/paper/paper_values.yaml"
+SCRIPTS = Path(workflow.basedir) / "workflow" / "scripts"
+
+
+def code_version(script):
+    """Version of the code behind workflow/scripts/<script> (a params value: see above)."""
+    return provenance.code_hash(str(SCRIPTS / script))
 
 
 def reproduce_targets():
@@ -18,8 +40,8 @@ def reproduce_targets():
 
 
 def config_json(*keys):
-    """The resolved config subset under `keys`, as a JSON string (a rule param, so a change
-    of any of these values reruns the rule)."""
+    """The resolved config subset under `keys`, as a JSON string (as a params value, a change
+    of any of these values reruns the job)."""
     return json.dumps({k: config[k] for k in keys}, sort_keys=True)
 
 
@@ -46,21 +68,26 @@ def scene_pressure(scene_name, label):
 
 
 def packing_params(wc):
-    """Everything a packing depends on (a rule param: changing any value reruns it)."""
+    """Everything a packing depends on (as params, changing any value reruns it)."""
     sc = scene(wc.scene)
     if wc.packing not in sc["packings"]:
         raise ValueError(f"packing {wc.packing!r} is not defined in scene {wc.scene!r}")
     return {"dim": sc["dim"], "law": sc["law"], "polydispersity": sc["polydispersity"],
-            "material": config["material"],
+            "material": {"nu": config["material"]["nu"]},
             "deposition": {**config["deposition"], **sc.get("deposition", {})},
             **sc["packings"][wc.packing]}
 
 
 def compaction_params(wc):
+    """Everything a compaction's result depends on besides its input files: the law, the
+    pressure (in units of E: E_GPa and pressure_unit_2d count only through it), nu (E*) and the
+    engine keys other than RUN_CONTROL (tol_force, tol_stress, skin)."""
     sc = scene(wc.scene)
-    out = {"dim": sc["dim"], "law": sc["law"], "material": config["material"],
-           "pressure_unit_2d": config["pressure_unit_2d"], "engine": config["engine"],
-           "pressure": scene_pressure(wc.scene, wc.pressure)}
+    p = scene_pressure(wc.scene, wc.pressure)
+    out = {"dim": sc["dim"], "law": sc["law"], "pressure": p,
+           "pressure_unit": units.pressure_unit_name(sc["dim"], config["pressure_unit_2d"]),
+           "pressure_over_E": pressure_over_E(wc.scene, p), "nu": config["material"]["nu"],
+           "engine": {k: v for k, v in config["engine"].items() if k not in RUN_CONTROL}}
     if sc.get("protocol", "fresh") != "fresh":  # (absent for 'fresh': its runs stay valid)
         out["protocol"] = sc["protocol"]
     return out
@@ -146,9 +173,26 @@ def scene_targets(scene_names):
 def scene_meta(scene_name):
     """Grain counts and packing count of a scene, for figure footers and the comparison."""
     sc = scene(scene_name)
-    return {"n_grains": "/".join(str(p["n_grains"]) for p in sc["packings"].values()),
-            "n_packings": len(sc["packings"]), "dim": sc["dim"], "law": sc["law"],
+    counts = [str(p["n_grains"]) for p in sc["packings"].values()]
+    n_grains = "/".join(counts)
+    return {"n_grains": n_grains, "n_packings": len(sc["packings"]), "dim": sc["dim"], "law": sc["law"],
             "pooled_max": pooled_max_pressure(scene_name)}
+
+
+def scene_figure_inputs(wc):
+    declared_figure(wc.scene, wc.fig)
+    if wc.fig in ("3", "7"):
+        return {"histograms": f"results/{wc.scene}/histograms.nc", "fits": f"results/{wc.scene}/kappa_fits.csv",
+                "summary": f"results/{wc.scene}/summary.csv", "paper": PAPER_VALUES}
+    if wc.fig in ("4", "5", "8"):
+        return {"summary": f"results/{wc.scene}/summary.csv", "compactions": compactions_of(wc.scene)}
+    return {"summary": f"results/{wc.scene}/summary.csv"}
+
+
+def comparison_inputs(scene_2d, scene_3d):
+    return {"summary_2d": f"results/{scene_2d}/summary.csv", "fits_2d": f"results/{scene_2d}/kappa_fits.csv",
+            "summary_3d": f"results/{scene_3d}/summary.csv", "fits_3d": f"results/{scene_3d}/kappa_fits.csv",
+            "disagreements": "results/tables/table_disagreements.csv", "paper": PAPER_VALUES}
 
 
 # ------------------------------------------------------------------ cluster resources
@@ -192,9 +236,8 @@ def _n_grains(wc):
 
 def pressure_over_E(scene_name, p):
     """A scene's pressure (paper units) in units of E."""
-    if scene(scene_name)["dim"] == 2:
-        return p * config["pressure_unit_2d"]
-    return p / config["material"]["E_GPa"]
+    return units.pressure_to_reduced(p, scene(scene_name)["dim"], E_GPa=config["material"]["E_GPa"],
+                                     pressure_unit_2d=config["pressure_unit_2d"])
 
 
 # Job order on a few cores (Snakemake's `priority`, highest first): packings before anything
@@ -244,3 +287,12 @@ def sweep_size_scenes(name):
         raise ValueError(f"sweep {name!r} is not defined under 'sweeps:' in the config "
                          f"(defined: {sorted(config.get('sweeps') or {})})")
     return {size: f"{name}_{size}" for size in config["sweeps"][name]["sizes"]}
+
+
+def job_estimate(job, scene, packing=None, pressure=None):
+    """mem_mb and runtime [min] of one job by the resource model of workflow/rules/common.smk."""
+    wc = SimpleNamespace(scene=scene, packing=packing,
+                         pressure=None if pressure is None else pressure_label(pressure))
+    if job == "scene":
+        return {"mem_mb": scene_mem_mb(wc), "runtime": 0}
+    return {"mem_mb": dem_mem_mb(wc), "runtime": (packing_runtime if job == "packing" else compaction_runtime)(wc)}

@@ -11,13 +11,18 @@ rule convergence_dem:
         sizes="results/convergence/dem_size_summary.csv",
         png="results/convergence/dem_error_vs_runtime.png",
         pdf="results/convergence/dem_error_vs_runtime.pdf",
+        csv_provenance="results/convergence/dem_error_vs_runtime.csv.json",
+        sizes_provenance="results/convergence/dem_size_summary.csv.json",
+        png_provenance="results/convergence/dem_error_vs_runtime.png.json",
+        pdf_provenance="results/convergence/dem_error_vs_runtime.pdf.json",
     params:
         study=lambda wc: config["convergence_dem"],
-        material=config["material"],
+        material={k: config["material"][k] for k in ("nu", "E_GPa")},
         pressure_unit_2d=config["pressure_unit_2d"],
         deposition=config["deposition"],
         engine={k: config["engine"][k] for k in ("tol_force", "tol_stress", "skin")},
         kappa_bounds=config["fit"]["kappa_bounds"],
+        code=code_version("convergence_dem.py"),
     threads: 1
     resources:
         mem_mb=1000,

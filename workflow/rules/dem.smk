@@ -9,6 +9,7 @@ rule packing:
         "results/{scene}/packings/{packing}.nc",
     params:
         packing=packing_params,
+        code=code_version("packing.py"),
     threads: 1
     priority: PACKING_PRIORITY
     resources:
@@ -23,13 +24,16 @@ rule packing:
 
 
 rule compaction:
-    """Hydrostatic compaction of a packing at one pressure to static equilibrium."""
+    """Hydrostatic compaction of a packing at one pressure to static equilibrium.  The
+    checkpoint (.p{pressure}.checkpoint.npz) is the one file a rule writes without declaring
+    it: it must outlive a failed job, whose declared outputs Snakemake deletes."""
     input:
         unpack(compaction_inputs),
     output:
         "results/{scene}/compactions/{packing}/p{pressure}.nc",
     params:
         compaction=compaction_params,
+        code=code_version("compaction.py"),
         checkpoint=lambda wc: f"results/{wc.scene}/compactions/{wc.packing}/.p{wc.pressure}.checkpoint.npz",
     threads: 1
     priority: compaction_runtime
@@ -50,9 +54,10 @@ rule measurements:
     input:
         lambda wc: compactions_of(wc.scene),
     output:
-        "results/{scene}/measurements.csv",
+        csv="results/{scene}/measurements.csv",
+        provenance="results/{scene}/measurements.csv.json",
     params:
-        scene=lambda wc: scene(wc.scene),
+        code=code_version("measurements.py"),
     threads: 1
     resources:
         mem_mb=scene_mem_mb,
@@ -72,8 +77,10 @@ rule histograms:
     output:
         "results/{scene}/histograms.nc",
     params:
-        scene=lambda wc: scene(wc.scene),
+        dim=lambda wc: scene(wc.scene)["dim"],
+        packings=lambda wc: list(scene(wc.scene)["packings"]),
         bins=config["histogram"],
+        code=code_version("histograms.py"),
     threads: 1
     resources:
         mem_mb=scene_mem_mb,

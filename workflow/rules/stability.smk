@@ -8,9 +8,12 @@ rule stability:
     stress error, largest overlap and where, enthalpy trend, the case's analytic check."""
     output:
         csv="results/stability/cases.csv",
+        provenance="results/stability/cases.csv.json",
     params:
         scale="table",
-        config=lambda wc: {k: config[k] for k in ("material", "pressure_unit_2d")},
+        config=lambda wc: {"material": {k: config["material"][k] for k in ("nu", "E_GPa")},
+                           "pressure_unit_2d": config["pressure_unit_2d"]},
+        code=code_version("stability_cases.py"),
     threads: 1
     resources:
         mem_mb=1000,

@@ -2,9 +2,6 @@
 # <sweep>_<size> (packings -> compactions -> measurements, histograms, kappa_fit, summary,
 # pooled over its seeds); this rule pools the sizes.  Wiring only.
 
-localrules:
-    sweep_pool,
-
 
 rule sweep_pool:
     """Every size's summary (pooled over seeds, per pressure) in one table, with the seed mean
@@ -13,10 +10,12 @@ rule sweep_pool:
         summaries=lambda wc: [f"results/{s}/summary.csv" for s in sweep_size_scenes(wc.sweep).values()],
         fits=lambda wc: [f"results/{s}/kappa_fits.csv" for s in sweep_size_scenes(wc.sweep).values()],
     output:
-        "results/sweeps/{sweep}/pooled.csv",
+        csv="results/sweeps/{sweep}/pooled.csv",
+        provenance="results/sweeps/{sweep}/pooled.csv.json",
     params:
         sweep=lambda wc: config["sweeps"][wc.sweep],
         scenes=lambda wc: sweep_size_scenes(wc.sweep),
+        code=code_version("sweep_pool.py"),
     wildcard_constraints:
         sweep="[A-Za-z][A-Za-z0-9]*",
     threads: 1

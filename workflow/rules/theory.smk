@@ -13,9 +13,11 @@ rule theory_table:
     output:
         csv="results/tables/table{table}.csv",
         nc="results/tables/table{table}.nc",
+        provenance="results/tables/table{table}.csv.json",
     params:
         dim=lambda wc: TABLE_DIM[wc.table],
         theory=lambda wc: config["theory"],
+        code=code_version("theory_tables.py"),
     wildcard_constraints:
         table="1|2",
     threads: 1
@@ -37,8 +39,10 @@ rule theory_disagreements:
     output:
         md="results/tables/table_disagreements.md",
         csv="results/tables/table_disagreements.csv",
+        provenance="results/tables/table_disagreements.csv.json",
     params:
         theory=config["theory"],
+        code=code_version("theory_disagreements.py"),
     threads: 1
     resources:
         mem_mb=1000,
@@ -56,9 +60,12 @@ rule theory_figure:
     output:
         png="results/figures/fig{fig}.png",
         pdf="results/figures/fig{fig}.pdf",
+        png_provenance="results/figures/fig{fig}.png.json",
+        pdf_provenance="results/figures/fig{fig}.pdf.json",
     params:
         dim=lambda wc: FIGURE_DIM[wc.fig],
         theory=config["theory"],
+        code=code_version("theory_figures.py"),
     wildcard_constraints:
         fig="1|2",
     threads: 1
@@ -78,8 +85,11 @@ rule theory_convergence:
     output:
         csv="results/convergence/theory_error_vs_runtime.csv",
         png="results/convergence/theory_error_vs_runtime.png",
+        csv_provenance="results/convergence/theory_error_vs_runtime.csv.json",
+        png_provenance="results/convergence/theory_error_vs_runtime.png.json",
     params:
         theory=config["theory"],
+        code=code_version("theory_convergence.py"),
     threads: 1
     resources:
         mem_mb=1000,

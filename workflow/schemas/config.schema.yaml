@@ -45,16 +45,16 @@ properties:
     type: object
     additionalProperties: false
     properties:
-      tol_force: {type: number, exclusiveMinimum: 0, default: 1.0e-8}
-      tol_stress: {type: number, exclusiveMinimum: 0, default: 1.0e-6}
+      tol_force: {type: number, exclusiveMinimum: 0, exclusiveMaximum: 1, default: 1.0e-8, description: "relative to the mean force, in (0, 1)"}
+      tol_stress: {type: number, exclusiveMinimum: 0, exclusiveMaximum: 1, default: 1.0e-6, description: "relative to p, in (0, 1)"}
       max_iter: {type: integer, minimum: 1, default: 20000000}
-      skin: {type: number, exclusiveMinimum: 0, default: 0.3}
+      skin: {type: number, exclusiveMinimum: 0, maximum: 2, default: 0.3, description: "Verlet skin [d]; a larger one lists far more pairs than touch"}
       log_every: {type: integer, minimum: 1, default: 50000}
       history_every: {type: integer, minimum: 1, default: 1000}
       checkpoint_every: {type: integer, minimum: 1, default: 200000}
-      # no default here on purpose: a default would be written into engine, change every
-      # compaction's params and make Snakemake rerun finished compactions; CompactionParams has 0.1
-      overlap_warn: {type: number, exclusiveMinimum: 0, description: "warn if the largest overlap exceeds this [d] (default 0.1)"}
+      overlap_warn: {type: number, exclusiveMinimum: 0, exclusiveMaximum: 1, default: 0.1, description: "warn if the largest overlap exceeds this [d]"}
+      # defaults: those of mechtemp.compaction.CompactionParams (tests/test_reruns.py checks it);
+      # max_iter, the three intervals and overlap_warn are run control, no rerun trigger
     default: {}
   deposition:
     type: object
@@ -91,10 +91,10 @@ properties:
         type: array
         minItems: 2
         uniqueItems: true
-        items: {type: number, exclusiveMinimum: 0, maximum: 1}
+        items: {type: number, exclusiveMinimum: 0, exclusiveMaximum: 1}
         description: "FIRE force tolerances swept, relative to fbar"
       tol_stress_factor: {type: number, exclusiveMinimum: 0, default: 100.0}
-      tol_stress_max: {type: number, exclusiveMinimum: 0, maximum: 1, default: 1.0e-2}
+      tol_stress_max: {type: number, exclusiveMinimum: 0, exclusiveMaximum: 1, default: 1.0e-2}
       max_iter: {type: integer, minimum: 1, default: 2000000}
       n_boot: {type: integer, minimum: 0, maximum: 100000, default: 100}
       boot_seed: {type: integer, minimum: 0, default: 2003}

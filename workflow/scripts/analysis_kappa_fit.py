@@ -16,7 +16,7 @@ table = kappa_fit_table(sets, sm.params.dim, edges, dict(sm.params.fit), sm.para
 for r in table.itertuples():
     log.info("%s: kappa_MLE = %.4f [%.4f, %.4f], kappa_LSQ = %.4f [%.4f, %.4f], %d forces", r.label, r.kappa_mle,
              r.kappa_mle_lo, r.kappa_mle_hi, r.kappa_lsq, r.kappa_lsq_lo, r.kappa_lsq_hi, r.n_forces)
-io.write_csv(table, sm.output[0], sidecar=provenance.provenance_attrs(
+io.write_csv(table, sm.output.csv, sidecar=provenance.provenance_attrs(
     {"fit": dict(sm.params.fit), "dim": sm.params.dim, "pooled_max_pressure": sm.params.pooled_max},
     list(sm.input), title=f"kappa fits {sm.wildcards.scene}",
     extra={"bootstrap": "contacts resampled with replacement per packing x pressure, each resample "

@@ -1,42 +1,46 @@
 """Rule compaction: packing x pressure -> static equilibrium under hydrostatic stress p."""
-import hashlib
-import json
 import os
 
 from mechtemp import io, provenance, runtime, units
-from mechtemp.compaction import CompactionParams, compact, compaction_dataset
+from mechtemp.compaction import RUN_CONTROL, CompactionParams, compact, compaction_dataset, result_errors
 from mechtemp.contact import law_id
 
 sm = snakemake  # noqa: F821
 log = runtime.snakemake_job(sm)
-cfg = dict(sm.params.compaction)
+cfg = dict(sm.params.compaction)  # what the result depends on: a change reruns the job
+# how the run stops and reports itself (max_iter, log / history / checkpoint intervals, the
+# overlap warning): read from the config, not params, so a change reruns nothing and an
+# unfinished run resumes from its checkpoint
+run_control = {k: sm.config["engine"][k] for k in RUN_CONTROL if k in sm.config["engine"]}
 dim = cfg["dim"]
 ds = io.read_netcdf(sm.input.packing, required_vars=("positions", "radii", "box_lo", "box_hi"))
 if "start" in sm.input.keys():  # protocol 'unload': start from the next higher pressure's state
     ds = io.read_netcdf(sm.input.start, required_vars=("positions", "radii", "box_lo", "box_hi"))
     log.info("protocol %s: starting from %s", cfg.get("protocol"), sm.input.start)
-p_paper = cfg["pressure"]
-p = units.pressure_to_reduced(p_paper, dim, E_GPa=cfg["material"]["E_GPa"],
-                              pressure_unit_2d=cfg["pressure_unit_2d"])
-Es = units.reduced_modulus(1.0, cfg["material"]["nu"])
-prm = CompactionParams(**cfg["engine"])
-key = hashlib.sha256(("".join(provenance.sha256_file(f) for f in sm.input)
-                      + json.dumps(cfg, sort_keys=True)).encode()).hexdigest()
-log.info("compaction %s: p = %g %s = %.6g E, %d grains, %s", sm.output[0], p_paper,
-         units.pressure_unit_name(dim, cfg["pressure_unit_2d"]), p, ds.sizes["grain"], prm)
+p_paper, p = cfg["pressure"], cfg["pressure_over_E"]
+Es = units.reduced_modulus(1.0, cfg["nu"])
+prm = CompactionParams(**cfg["engine"], **run_control)
+log.info("compaction %s: p = %g %s = %.6g E, %d grains, %s", sm.output[0], p_paper, cfg["pressure_unit"], p,
+         ds.sizes["grain"], prm)
+# the checkpoint is keyed on the trajectory (mechtemp.compaction.trajectory_key), not on the config
 res = compact(ds["positions"].values, ds["radii"].values, ds["box_lo"].values, ds["box_hi"].values,
-              pressure=p, law=law_id(cfg["law"], dim), Es=Es, params=prm,
-              checkpoint=sm.params.checkpoint, checkpoint_key=key)
+              pressure=p, law=law_id(cfg["law"], dim), Es=Es, params=prm, checkpoint=sm.params.checkpoint)
 rec = res.record
 if not rec["converged"]:
+    kept = (f"the checkpoint {sm.params.checkpoint} is kept, so a rerun with a larger engine.max_iter resumes"
+            if os.path.exists(sm.params.checkpoint) else
+            "no checkpoint was written, so a rerun with a larger engine.max_iter starts again")
     raise RuntimeError(f"compaction {sm.output[0]} did not converge ({rec['reason']}) after "
                        f"{rec['iterations']} iterations: residual {rec['max_residual']:.3e}, stress error "
-                       f"{rec['stress_error']:.3e}; the checkpoint {sm.params.checkpoint} is kept, so a rerun "
-                       f"with a larger engine.max_iter resumes")
-out = compaction_dataset(res, pressure_paper=p_paper, pressure_unit=units.pressure_unit_name(dim, cfg["pressure_unit_2d"]))
+                       f"{rec['stress_error']:.3e}; {kept}")
+failures = result_errors(res, prm)
+if failures:
+    raise RuntimeError(f"compaction {sm.output[0]} is no result, nothing written: " + "; ".join(failures))
+out = compaction_dataset(res, pressure_paper=p_paper, pressure_unit=cfg["pressure_unit"])
 attrs = provenance.provenance_attrs(cfg, list(sm.input), title=f"hydrostatic compaction at p = {p_paper:g}",
                                     extra={"protocol": cfg.get("protocol", "fresh"),
-                                           "started_from": sm.input.get("start", sm.input.packing)})
+                                           "started_from": sm.input.get("start", sm.input.packing),
+                                           "run_control": run_control, "code_hash": sm.params.code})
 io.write_netcdf(out, sm.output[0], attrs)
 if os.path.exists(sm.params.checkpoint):
     os.unlink(sm.params.checkpoint)

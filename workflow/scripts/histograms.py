@@ -4,7 +4,6 @@ from mechtemp.histogram import histogram_dataset
 
 sm = snakemake  # noqa: F821
 log = runtime.snakemake_job(sm)
-sc = sm.params.scene
 by_pressure = {}
 unit = None
 for path in sm.input:
@@ -13,9 +12,11 @@ for path in sm.input:
     unit = ds.attrs["pressure_unit"]
 pressures = sorted(by_pressure)
 out = histogram_dataset([by_pressure[p] for p in pressures], pressures, x_max=sm.params.bins["x_max"],
-                        n_bins=sm.params.bins["n_bins"], dim=sc["dim"], pressure_units=unit)
-out = out.assign_coords(packing=list(sc["packings"])) if "packing" in out.dims else out
-attrs = provenance.provenance_attrs({"scene": sc, "histogram": sm.params.bins}, list(sm.input),
+                        n_bins=sm.params.bins["n_bins"], dim=sm.params.dim, pressure_units=unit)
+out = out.assign_coords(packing=list(sm.params.packings)) if "packing" in out.dims else out
+attrs = provenance.provenance_attrs({"scene": sm.wildcards.scene, "dim": sm.params.dim,
+                                     "packings": list(sm.params.packings), "histogram": sm.params.bins},
+                                    list(sm.input),
                                     title=f"contact-force histograms {sm.wildcards.scene}")
 io.write_netcdf(out, sm.output[0], attrs)
 log.info("wrote %s: %d pressures", sm.output[0], len(pressures))

@@ -25,6 +25,6 @@ for path in sm.input:
     log.info("%s: Z=%.3f fbar=%.4e p_LW_bulk/p=%.5f", path, m["Z"], m["mean_force"],
              row["p_love_weber_bulk_over_p"])
 frame = pd.DataFrame(rows).sort_values(["packing", "pressure"])
-io.write_csv(frame, sm.output[0],
-             sidecar=provenance.provenance_attrs({"scene": sm.params.scene}, list(sm.input),
+io.write_csv(frame, sm.output.csv,
+             sidecar=provenance.provenance_attrs({"scene": sm.wildcards.scene}, list(sm.input),
                                                  title=f"measurements {sm.wildcards.scene}"))

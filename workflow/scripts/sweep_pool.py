@@ -22,7 +22,7 @@ for (size, scene_name), summary, fits in zip(dict(sm.params.scenes).items(), sm.
     s.insert(2, "n_grains_per_packing", sweep["sizes"][size]["n_grains"])
     rows.append(s)
 out = pd.concat(rows, ignore_index=True)
-io.write_csv(out, sm.output[0], sidecar=provenance.provenance_attrs(
+io.write_csv(out, sm.output.csv, sidecar=provenance.provenance_attrs(
     {"sweep": sm.wildcards.sweep, **sweep}, list(sm.input), title=f"sweep {sm.wildcards.sweep}, pooled",
     extra={"kappa_mle_seed_sd": "sample SD over seeds of the per-packing MLE kappa (ddof 1)"}))
 log.info("wrote %s (%d sizes, %d rows)", sm.output[0], len(rows), len(out))
