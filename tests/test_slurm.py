@@ -270,8 +270,10 @@ def _compare_nc(a: Path, b: Path):
             else:
                 assert np.array_equal(xa, ya), f"{a.name}: {v} differs"
             assert x[v].attrs == y[v].attrs, f"{a.name}: attributes of {v} differ"
-        keep = lambda attrs: {k: v for k, v in attrs.items() if k not in RUN_SPECIFIC}  # noqa: E731
-        assert keep(x.attrs) == keep(y.attrs), f"{a.name}: global attributes differ"
+        kx, ky = (set(attrs) - set(RUN_SPECIFIC) for attrs in (x.attrs, y.attrs))
+        assert kx == ky, f"{a.name}: global attributes differ"
+        for k in kx:  # some attributes are arrays (a packing's unload_iterations)
+            assert np.array_equal(np.asarray(x.attrs[k]), np.asarray(y.attrs[k])), f"{a.name}: attribute {k} differs"
         assert json.loads(x.attrs["inputs_sha256"]).keys() == json.loads(y.attrs["inputs_sha256"]).keys()
         assert x.attrs["host"] and y.attrs["host"]
         return dict(x.attrs), dict(y.attrs)
