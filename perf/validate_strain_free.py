@@ -29,7 +29,7 @@ from mechtemp.compaction import CompactionParams, compact
 from mechtemp.contact import law_id
 from mechtemp.deposition import PackingParams, make_packing, quasistatic_strain_free
 from mechtemp.fit import fit_mle
-from mechtemp.measure import coordination_summary, normalised_forces
+from mechtemp.measure import box_volume, coordination_summary, grain_volumes, normalised_forces
 from mechtemp.units import reduced_modulus
 
 HERE = Path(__file__).resolve().parent
@@ -48,9 +48,8 @@ def measure(r, dim):
                              wall_grain=r.wall_contacts["grain"])
     f = r.contacts["force"]
     x = normalised_forces(f)
-    vol = np.pi * r.radii**2 if dim == 2 else 4 / 3 * np.pi * r.radii**3
     return {"Z": c["Z"], "Z_raw": c["Z_raw"], "rattler_fraction": c["rattler_fraction"],
-            "phi": float(vol.sum() / np.prod(r.box_hi - r.box_lo)), "fbar_over_p": float(f.mean() / r.pressure),
+            "phi": float(grain_volumes(r.radii, dim).sum() / box_volume(r.box_lo, r.box_hi)), "fbar_over_p": float(f.mean() / r.pressure),
             "kappa_mle": fit_mle(x, dim).kappa, "iterations": int(r.record["iterations"]),
             "converged": bool(r.record["converged"]), "seconds": float(r.record["wall_time"])}, x
 
