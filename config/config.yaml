@@ -72,7 +72,8 @@ deposition:
   jam_pressure: 5.0e-5     # [E] stress of the press (0.01 units in 2D, 0.01 GPa in 3D): inside the
                            # rigid-grain range, where the fresh compactions' Z, phi and kappa no
                            # longer depend on the load (a press at 1 unit, unloaded, gives kappa
-                           # 0.08-0.16 instead of 0.21 at 1e-3 units: perf/strain_free_validation_2d.md)
+                           # 0.08-0.16 instead of 0.21 at 1e-3 units: CHANGELOG.md; the 0.01-unit press
+                           # against the dynamic route: perf/strain_free_validation_2d.md)
   unload_pressure: 5.0e-7  # [E] lowest stress of the unloading (1e-4 units), below every scene's
   unload_tol: 1.0e-4       # FIRE tolerance (max force / fbar and wall stress) of each stage [-]
   unload_max_iter: 2000000 # FIRE iteration cap of one stage

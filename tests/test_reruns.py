@@ -223,7 +223,7 @@ def test_compaction_stopped_at_max_iter_resumes_with_a_larger_one(tmp_path):
 
 
 def test_lint_reports_only_the_documented_exception(tmp_path):
-    """No conda environment or container per rule is a choice (README "Dependencies")."""
+    """No conda environment or container per rule is a choice (docs/dependencies.md)."""
     wd = copy_workflow(tmp_path / "wf")
     r, _ = run_snakemake(wd, [], "--lint")
     lints = re.findall(r"^    \* (.+?):?$", r.stderr + r.stdout, re.M)

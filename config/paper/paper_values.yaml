@@ -1,6 +1,6 @@
 # The paper's printed numbers: A. H. W. Ngan, Phys. Rev. E 68, 011301 (2003).
 # Used ONLY for comparison columns; nothing in src/ reads this file to produce a result.
-# Transcribed from the OCR text ../shared/seed/000_b0cf8b7ed52dc4be.txt (see README "Readings").
+# Transcribed from the OCR text ../shared/seed/000_b0cf8b7ed52dc4be.txt (see docs/readings.md).
 reference: "A. H. W. Ngan, Phys. Rev. E 68, 011301 (2003), doi:10.1103/PhysRevE.68.011301"
 
 # Table I: 2D, P(x) = A exp[-kappa (x - f0)^2]; U in units of 2 fbar^2 / (3 pi E*).

@@ -24,7 +24,7 @@ Protocol (:func:`make_packing`), all in reduced units (length d, stress E, densi
    strain-free (no overlap) and at its own jamming point: every contact of the unloaded
    network is closed to within the dilation, the top is flat against the lid, and a
    compaction from it at any pressure is the elastic loading of that network plus whatever
-   rearrangement the load itself causes (README, "Packing protocol").  The press must stay in
+   rearrangement the load itself causes (docs/engine.md, docs/readings.md).  The press must stay in
    the rigid-grain range (default 5e-5 E, 0.01 units in 2D): a packing pressed harder and
    unloaded remembers the load, with a broader P(f) at low loads (CHANGELOG.md, 2026-12-17).
 

@@ -1,6 +1,6 @@
 # Helpers shared by the rules: no physics here.
 #
-# What reruns a job (Snakemake's rerun triggers; README "What reruns what"):
+# What reruns a job (Snakemake's rerun triggers; docs/workflow.md, "What reruns what"):
 # - its params: exactly the config values that change its output (helpers below), and
 # - its `code` param: code_version(<script>), the version of the mechtemp modules its script
 #   imports, directly or through each other (mechtemp.provenance.code_hash: comments,
@@ -212,7 +212,7 @@ def comparison_inputs(scene_2d, scene_3d):
 #   compaction wall s = 30 + T_dim * (N / N_dim)^1.5 * (p_E / 5e-3)^-beta_dim, p_E = p / E,
 #       2D: T = 74 s, N = 11,112, beta = 0.55; 3D: T = 29 s, N = 5,000, beta = 0.45.  The cost at
 #       fixed p grows as N^1.5 between 300 and 11,112 grains; FIRE iterations grow as p^-1/2 and
-#       faster below 1e-3 units (README "Cost at low load"), which SAFETY covers one decade down.
+#       faster below 1e-3 units (docs/engine.md, "Cost at low load"), which SAFETY covers one decade down.
 #   packing wall s = 30 + T_dim * (N / 1e4)^1.5, 2D: T = 1250 s, 3D: T = 600 s (the slower
 #       host's records; the first host's alone gave 880 s / 420 s).
 #   memory MB = SAFETY_MEM * (260 + 1e-3 * N) (1 kB a grain, 3x what was measured).
