@@ -55,7 +55,10 @@ deposition:
   gravity: 1.0e-4          # g [E / (rho d)]: bottom pressure ~ rho g H ~ 1e-2 E at H = 70 d
   restitution: 0.2         # normal restitution coefficient of the contact dashpot [-]
   drag: 1.0e-3             # viscous drag rate [1 / tau]
-  ke_tol: 1.0e-6           # at rest when kinetic energy per grain < ke_tol * m g d [-]
+  ke_tol: 1.0e-3           # at rest when kinetic energy per grain < ke_tol * m g d [-]: a grain with
+                           # that energy rises 1e-3 d; the quasi-static route below presses and
+                           # relaxes the deposit anyway (1e-6: 2.3x the MD steps, same Z, phi, kappa
+                           # within the packing-to-packing intervals: perf/protocol_fast_packing.md)
   max_time: 1.0e+5         # [tau]
   overlap_tol: 1.0e-9      # strain-free: largest overlap left after relaxation [d]
   dt_safety: 0.15          # deposition dt = dt_safety * sqrt(m_min / k_max) [-]
@@ -67,7 +70,8 @@ deposition:
   #     by a uniform dilation: a strain-free packing at its own jamming point, flat on top.
   #   dynamic: released dynamically (the elastic energy relaxed by FIRE with the top open):
   #     the grains fly apart, the packing is left loose with a rough top and every compaction
-  #     must re-jam it: tens to hundreds of times the iterations at low loads.
+  #     must re-jam it: tens to hundreds of times the iterations at low loads.  The earlier
+  #     default (with ke_tol 1e-6).
   strain_free: quasistatic
   jam_pressure: 5.0e-5     # [E] stress of the press (0.01 units in 2D, 0.01 GPa in 3D): inside the
                            # rigid-grain range, where the fresh compactions' Z, phi and kappa no
@@ -75,7 +79,9 @@ deposition:
                            # 0.08-0.16 instead of 0.21 at 1e-3 units: CHANGELOG.md; the 0.01-unit press
                            # against the dynamic route: perf/strain_free_validation_2d.md)
   unload_pressure: 5.0e-7  # [E] lowest stress of the unloading (1e-4 units), below every scene's
-  unload_tol: 1.0e-4       # FIRE tolerance (max force / fbar and wall stress) of each stage [-]
+  unload_tol: 1.0e-6       # FIRE tolerance (max force / fbar and wall stress) of each stage [-]: tight,
+                           # so that a slow rearrangement left at a looser tolerance (1e-4) is not
+                           # resumed, and paid again, by every compaction below the press
   unload_max_iter: 2000000 # FIRE iteration cap of one stage
 
 # ---------------------------------------------------------------- DEM error against run time

@@ -35,7 +35,7 @@ from mechtemp.units import reduced_modulus
 HERE = Path(__file__).resolve().parent
 SYSTEMS = {  # one ~1,000-grain container per dimension, the paper's laws and spreads
     2: dict(law="paper2d", polydispersity=0.1, n_grains=1000, width=(30.0,), unit=5e-3, unit_name="units",
-            seeds=range(7001, 7011), dep={"ke_tol": 1e-6}, new_dep={}),
+            seeds=range(7001, 7011), dep={"ke_tol": 1e-6, "unload_tol": 1e-4}, new_dep={}),  # as measured
     3: dict(law="paper3d", polydispersity=0.0, n_grains=1000, width=(9.0, 9.0), unit=1 / 200.0, unit_name="GPa",
             seeds=range(8001, 8006), dep={"ke_tol": 1e-4, "max_time": 3e4, "phi_start": 0.2}, new_dep={}),
 }

@@ -134,3 +134,25 @@ def test_displacement_split_resolves_tiny_overlaps_far_from_origin():
     F_abs = np.zeros((2, 2))
     ff.compute(ref + disp, np.zeros_like(disp), off, nb, np.zeros(4), np.zeros(4), F_abs)
     assert abs(F_abs[1, 0] / exact - 1) > 1e-6  # the floor the split removes
+
+
+@pytest.mark.parametrize("dim", [2, 3])
+def test_damping_scatter_and_gather_agree_bit_for_bit(dim):
+    """The deposition's normal dashpot: the one-thread half-list scatter adds the same bits as
+    the parallel gather, on top of a nonzero force field (so the order of the sums matters),
+    and conserves momentum (each pair's two terms are exact negatives)."""
+    from mechtemp.forces import contact_damping, contact_damping_scatter
+
+    rng = np.random.default_rng(70 + dim)
+    x, rad, _ = jammed_gas(rng, 400, dim)
+    v = rng.normal(size=x.shape)
+    mass = rad**dim
+    off, nb = build_verlet(x, rad, 0.3)
+    half = half_starts(off, nb)
+    base = rng.normal(size=x.shape)
+    a, b = base.copy(), base.copy()
+    contact_damping(x, v, rad, mass, off, nb, 1.3, a)
+    contact_damping_scatter(x, v, rad, mass, off, nb, half, 1.3, b)
+    assert np.array_equal(a, b)
+    assert np.abs(a - base).max() > 1e-3  # contacts were damped
+    np.testing.assert_allclose((a - base).sum(axis=0), 0.0, atol=1e-12)

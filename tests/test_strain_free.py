@@ -21,7 +21,7 @@ def _params(**kw):
 @pytest.fixture(scope="module")
 def routes():
     return {"quasistatic": make_packing(_params()),
-            "dynamic": make_packing(_params(strain_free="dynamic", ke_tol=1e-6))}
+            "dynamic": make_packing(_params(strain_free="dynamic"))}  # the same deposit, released
 
 
 def _box_area(r):
@@ -98,9 +98,17 @@ def test_unloading_was_reversible_and_low_loads_are_cheap(routes):
     dyn = routes["dynamic"]
     r0 = compact(dyn.positions, dyn.radii, dyn.box_lo, dyn.box_hi, pressure=prm.jam_pressure, law=C.PAPER2D, Es=ES,
                  params=CompactionParams(log_every=0, tol_force=prm.unload_tol, tol_stress=prm.unload_tol))
-    assert len(r1.contacts["i"]) == len(r0.contacts["i"])
-    assert np.array_equal(r1.contacts["i"], r0.contacts["i"]) and np.array_equal(r1.contacts["j"], r0.contacts["j"])
-    assert r1.record["mean_force"] == pytest.approx(r0.record["mean_force"], rel=1e-3)
+    # the same load-bearing network: contacts whose force is resolved (above 1e-6 f-bar, the
+    # unloading tolerance) are the same pairs with the same mean force; a contact closed to
+    # within the tolerance (force ~1e-8 f-bar) may be counted in one state and not the other
+    def bearing(r):
+        c = r.contacts
+        keep = c["force"] > 1e-6 * c["force"].mean()
+        return set(zip(c["i"][keep].tolist(), c["j"][keep].tolist())), c["force"][keep].mean()
+
+    (s1, f1), (s0, f0) = bearing(r1), bearing(r0)
+    assert s1 == s0 and len(s1) > 200
+    assert f1 == pytest.approx(f0, rel=1e-3)
     low = compact(pk.positions, pk.radii, pk.box_lo, pk.box_hi, pressure=1e-4 * UNIT, law=C.PAPER2D, Es=ES, params=cp)
     assert low.record["converged"]
     assert low.record["iterations"] < 10 * r1.record["iterations"]

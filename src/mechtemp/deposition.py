@@ -58,7 +58,7 @@ class PackingParams:
     gravity: float = 1e-4           # [E / (rho d)]
     restitution: float = 0.2        # normal restitution coefficient of the dashpot [-]
     drag: float = 1e-3              # viscous drag rate [1/tau], tau = d sqrt(rho / E)
-    ke_tol: float = 1e-6            # stop when KE per grain < ke_tol * m g d
+    ke_tol: float = 1e-3            # stop when KE per grain < ke_tol * m g d
     max_time: float = 1e5           # [tau]
     overlap_tol: float = 1e-9       # strain-free: largest overlap left [d]
     law: str = "paper2d"
@@ -69,7 +69,7 @@ class PackingParams:
     strain_free: str = "quasistatic"  # "quasistatic" (module doc, step 5) or "dynamic" (step 4 only)
     jam_pressure: float = 5e-5      # quasistatic: hydrostatic stress of the jamming press [E]
     unload_pressure: float = 5e-7   # quasistatic: lowest stress of the unloading [E]
-    unload_tol: float = 1e-4        # quasistatic: FIRE tolerance (force and stress) of every stage [-]
+    unload_tol: float = 1e-6        # quasistatic: FIRE tolerance (force and stress) of every stage [-]
     unload_max_iter: int = 2_000_000  # quasistatic: FIRE iteration cap of one stage
 
 
@@ -224,6 +224,7 @@ def make_packing(prm: PackingParams, progress=None) -> Packing:
         if ke < ke_stop:
             break
     settled = ke < ke_stop
+    t_fall = time.perf_counter() - t0
     log.info("deposition: t=%.1f tau, %d steps, KE/grain=%.3e (%s)", s.t, s.steps, ke,
              "at rest" if settled else "max_time reached")
     if not settled:
@@ -249,7 +250,7 @@ def make_packing(prm: PackingParams, progress=None) -> Packing:
     _, _, _, wov = wall_contact_list(x, rad, lo, hi, law, prm.Es)
     max_ov = float(max(ov.max(initial=0.0), wov.max(initial=0.0)))
     diag = {
-        "deposition_time": s.t, "deposition_steps": s.steps, "deposition_dt": dt,
+        "deposition_time": s.t, "deposition_steps": s.steps, "deposition_dt": dt, "deposition_seconds": t_fall,
         "kinetic_energy_per_grain_at_stop": ke, "settled": bool(settled),
         "relax_iterations": res.iterations, "relax_reason": res.reason,
         "max_overlap": max_ov, "n_overlaps": int((ov > prm.overlap_tol).sum()),

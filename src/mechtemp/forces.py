@@ -261,6 +261,35 @@ def wall_loads(wall_f, out):
             out[w] += wall_f[i, w]
 
 
+@njit(cache=True)
+def contact_damping_scatter(x, v, rad, mass, offsets, neighbours, half, gamma_n, force):
+    """:func:`contact_damping` by a serial scatter over the pairs j > i of each sorted row
+    (``half``: :func:`mechtemp.neighbours.half_starts`): each pair's distance, normal velocity
+    and dashpot force once, added to i and, negated, to j.  The pair's terms are the same
+    floating-point operations from either side (products of negated differences), and each
+    grain receives its pairs in ascending neighbour order, the gather's: the same bits."""
+    n, dim = x.shape
+    for i in range(n):
+        for m in range(half[i], offsets[i + 1]):
+            j = neighbours[m]
+            r2 = 0.0
+            for k in range(dim):
+                d = x[j, k] - x[i, k]
+                r2 += d * d
+            Rsum = rad[i] + rad[j]
+            if r2 >= Rsum * Rsum:
+                continue
+            r = np.sqrt(r2)
+            vn = 0.0
+            for k in range(dim):
+                vn += (v[j, k] - v[i, k]) * (x[j, k] - x[i, k]) / r
+            meff = mass[i] * mass[j] / (mass[i] + mass[j])
+            for k in range(dim):
+                fk = gamma_n * meff * vn * (x[j, k] - x[i, k]) / r
+                force[i, k] += fk
+                force[j, k] -= fk
+
+
 @njit(parallel=True, cache=True)
 def contact_damping(x, v, rad, mass, offsets, neighbours, gamma_n, force):
     """Add a normal dashpot -gamma_n m_eff (v_rel . n) n to every overlapping pair

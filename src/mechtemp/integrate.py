@@ -19,7 +19,8 @@ import numpy as np
 
 from numba import njit
 
-from .forces import ForceField, compute_forces, contact_damping, kernel_mode, quantise
+from .forces import (SCATTER, ForceField, compute_forces, contact_damping, contact_damping_scatter, kernel_mode,
+                     quantise)
 from .neighbours import build_verlet, half_starts, needs_rebuild
 
 
@@ -61,7 +62,11 @@ class VelocityVerlet:
         if self.g:
             out[:, -1] -= self.mass * self.g
         if self.gamma_n and v is not None:
-            contact_damping(x, v, self.rad, self.mass, self.offsets, self.neigh, self.gamma_n, out)
+            if kernel_mode(0) & SCATTER:
+                contact_damping_scatter(x, v, self.rad, self.mass, self.offsets, self.neigh, self.half,
+                                        self.gamma_n, out)
+            else:
+                contact_damping(x, v, self.rad, self.mass, self.offsets, self.neigh, self.gamma_n, out)
         return energy
 
     def energy(self, s: MDState, elastic: float) -> dict:
@@ -132,7 +137,10 @@ def _verlet_chunk(x, v, f, mass, rad, offsets, neigh, half, law, Es, walls, zero
             for i in range(n):
                 f[i, dim - 1] -= mass[i] * g
         if gamma_n != 0.0:
-            contact_damping(x, v, rad, mass, offsets, neigh, gamma_n, f)
+            if kmode & SCATTER:  # one thread: each pair once; the same bits as the gather
+                contact_damping_scatter(x, v, rad, mass, offsets, neigh, half, gamma_n, f)
+            else:
+                contact_damping(x, v, rad, mass, offsets, neigh, gamma_n, f)
         dmax2 = 0.0
         vmax2 = 0.0
         for i in range(n):

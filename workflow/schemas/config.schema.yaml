@@ -65,14 +65,14 @@ properties:
       gravity: {type: number, exclusiveMinimum: 0, default: 1.0e-4}
       restitution: {type: number, exclusiveMinimum: 0, exclusiveMaximum: 1, default: 0.2}
       drag: {type: number, minimum: 0, default: 1.0e-3}
-      ke_tol: {type: number, exclusiveMinimum: 0, default: 1.0e-6}
+      ke_tol: {type: number, exclusiveMinimum: 0, default: 1.0e-3}
       max_time: {type: number, exclusiveMinimum: 0, default: 1.0e+5}
       overlap_tol: {type: number, exclusiveMinimum: 0, default: 1.0e-9}
       dt_safety: {type: number, exclusiveMinimum: 0, maximum: 0.5, default: 0.15}
       strain_free: {type: string, enum: [quasistatic, dynamic], default: quasistatic}
       jam_pressure: {type: number, exclusiveMinimum: 0, maximum: 0.05, default: 5.0e-5}
       unload_pressure: {type: number, exclusiveMinimum: 0, maximum: 0.05, default: 5.0e-7}
-      unload_tol: {type: number, exclusiveMinimum: 0, exclusiveMaximum: 1, default: 1.0e-4}
+      unload_tol: {type: number, exclusiveMinimum: 0, exclusiveMaximum: 1, default: 1.0e-6}
       unload_max_iter: {type: integer, minimum: 1, default: 2000000}
     default: {}
   histogram:
