@@ -156,7 +156,7 @@ def main():
                                             seed=seed, **dep))
             d = pk.diagnostics
             info = {"deposition_steps": d["deposition_steps"], "packing_seconds": time.perf_counter() - t0,
-                    "deposition_seconds": d.get("deposition_seconds", float("nan")),
+                    "deposition_seconds": d.get("deposition_wall_time", float("nan")),
                     "packing_iterations": d["relax_iterations"] + d.get("unload_iterations_total", 0)}
             for p in pressures:
                 r = compact(pk.positions, pk.radii, pk.box_lo, pk.box_hi, pressure=p * sysd["unit"], law=law,

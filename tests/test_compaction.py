@@ -69,18 +69,19 @@ def test_compaction_is_in_static_equilibrium_at_the_applied_stress(which, law, r
 def test_resume_from_checkpoint_is_bit_identical(packing2d, tmp_path):
     pk = packing2d
     kw = dict(pressure=5e-4, law=C.PAPER2D, Es=ES)
-    prm = CompactionParams(checkpoint_every=500, history_every=100, log_every=0)
+    prm = CompactionParams(checkpoint_every=100, history_every=50, log_every=0)
     full = compact(pk.positions, pk.radii, pk.box_lo, pk.box_hi, params=prm, **kw)
-    assert full.record["converged"] and full.record["iterations"] > 1500
+    n_cut = 100 * (full.record["iterations"] // 200)  # a checkpoint about half way
+    assert full.record["converged"] and n_cut >= 300
     ck = tmp_path / "ck.npz"
-    # "killed" after 1000 iterations: the checkpoint holds the state at iteration 1000
-    cut = CompactionParams(checkpoint_every=500, history_every=100, log_every=0, max_iter=1000)
+    # "killed" after n_cut iterations: the checkpoint holds the state at iteration n_cut
+    cut = CompactionParams(checkpoint_every=100, history_every=50, log_every=0, max_iter=n_cut)
     first = compact(pk.positions, pk.radii, pk.box_lo, pk.box_hi, params=cut, checkpoint=ck,
                     checkpoint_key="k", **kw)
     assert not first.record["converged"] and ck.exists()
     resumed = compact(pk.positions, pk.radii, pk.box_lo, pk.box_hi, params=prm, checkpoint=ck,
                       checkpoint_key="k", **kw)
-    assert resumed.record["resumed_from_iteration"] == 1000
+    assert resumed.record["resumed_from_iteration"] == n_cut
     assert resumed.record["iterations"] == full.record["iterations"]
     assert np.array_equal(resumed.positions, full.positions)
     assert np.array_equal(resumed.box_hi, full.box_hi)
@@ -102,7 +103,7 @@ def test_datasets_describe_themselves(packing2d):
 
 def test_same_seed_gives_identical_files(packing2d, tmp_path):
     """Every data variable bit-identical; attributes identical except the creation time
-    (``history``) and the measured ``wall_time``."""
+    (``history``) and the measured wall times (``wall_time``, ``deposition_wall_time``)."""
     import xarray as xr
 
     from mechtemp import io, provenance
@@ -117,7 +118,7 @@ def test_same_seed_gives_identical_files(packing2d, tmp_path):
     a, b = files
     for v in a.variables:
         assert np.array_equal(a[v].values, b[v].values), v
-    skip = {"history", "wall_time"}
+    skip = {"history"} | {k for k in a.attrs if k.endswith("wall_time")}
     assert set(a.attrs) == set(b.attrs)
     for k in set(a.attrs) - skip:  # some attributes are arrays (e.g. unload_iterations)
         assert np.array_equal(np.asarray(a.attrs[k]), np.asarray(b.attrs[k])), k

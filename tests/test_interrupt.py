@@ -69,7 +69,10 @@ RUN = textwrap.dedent("""
 
 
 def test_killed_compaction_resumes_to_the_uninterrupted_result(tmp_path):
-    pk = make_packing(PackingParams(dim=2, n_grains=120, width=(8.0,), seed=5, law="paper2d", Es=ES))
+    # the dynamic strain-free packing: its compaction must re-jam it, thousands of iterations,
+    # long enough to be killed after its first checkpoint (from the quasi-static one it ends in ~10^2)
+    pk = make_packing(PackingParams(dim=2, n_grains=120, width=(8.0,), seed=5, law="paper2d", Es=ES,
+                                    strain_free="dynamic", ke_tol=1e-6))
     pfile = tmp_path / "packing.nc"
     io.write_netcdf(packing_dataset(pk, law="paper2d", Es=ES), pfile)
     ck = tmp_path / "ck.npz"

@@ -53,7 +53,7 @@ TARGETS = ["results/smoke2d/measurements.csv", "results/smoke2d/histograms.nc"]
 N_JOBS = 6  # packing, 3 compactions, measurements, histograms
 # attributes that differ between any two runs of the same job (creation time, timings, the
 # machine and job, hashes of inputs that carry their own creation time, the tree's dirty flag)
-RUN_SPECIFIC = {"history", "wall_time", "host", "inputs_sha256", "code_version", "git_dirty", "slurm_job_id"}
+RUN_SPECIFIC = {"history", "wall_time", "deposition_wall_time", "host", "inputs_sha256", "code_version", "git_dirty", "slurm_job_id"}
 RUN_SPECIFIC_COLUMNS = {"wall_time", "wall_time_s"}
 
 

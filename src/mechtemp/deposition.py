@@ -250,7 +250,7 @@ def make_packing(prm: PackingParams, progress=None) -> Packing:
     _, _, _, wov = wall_contact_list(x, rad, lo, hi, law, prm.Es)
     max_ov = float(max(ov.max(initial=0.0), wov.max(initial=0.0)))
     diag = {
-        "deposition_time": s.t, "deposition_steps": s.steps, "deposition_dt": dt, "deposition_seconds": t_fall,
+        "deposition_time": s.t, "deposition_steps": s.steps, "deposition_dt": dt, "deposition_wall_time": t_fall,
         "kinetic_energy_per_grain_at_stop": ke, "settled": bool(settled),
         "relax_iterations": res.iterations, "relax_reason": res.reason,
         "max_overlap": max_ov, "n_overlaps": int((ov > prm.overlap_tol).sum()),
