@@ -1,0 +1,91 @@
+"""What a finished `snakemake -j2` cost and found: per-rule job times from the benchmark records,
+the packings' fall / press / unloading, and the paper-size rows (docs/results.md, CHANGELOG.md).
+
+    .venv/bin/python perf/run_report.py RUN_DIR [--compare OTHER_RUN_DIR]
+
+RUN_DIR is the repository root of the run (it holds benchmarks/, logs/ and results/).
+--compare lists the iteration counts and kappa of both runs side by side (a second fresh clone
+must reproduce them exactly).
+"""
+from __future__ import annotations
+
+import argparse
+import re
+from pathlib import Path
+
+import pandas as pd
+import xarray as xr
+
+
+def job_times(run: Path) -> pd.DataFrame:
+    rows = []
+    for f in sorted((run / "benchmarks").glob("*/*.tsv")):
+        b = pd.read_csv(f, sep="\t")
+        rows.append({"rule": f.parent.name, "job": f.stem, "s": float(b["s"].iloc[-1]),
+                     "cpu_s": float(b["cpu_time"].iloc[-1]), "max_rss_MB": float(b["max_rss"].iloc[-1])})
+    return pd.DataFrame(rows)
+
+
+def packings(run: Path) -> pd.DataFrame:
+    rows = []
+    for f in sorted((run / "results").glob("*/packings/*.nc")):
+        a = xr.open_dataset(f).attrs
+        rows.append({"packing": f"{f.parent.parent.name}/{f.stem}", "n_grains": a.get("n_grains"),
+                     "fall_steps": a.get("deposition_steps"), "fall_s": a.get("deposition_wall_time"),
+                     "release_its": a.get("relax_iterations"), "press_unload_its": a.get("unload_iterations"),
+                     "packing_s": a.get("wall_time"), "phi": a.get("packing_fraction")})
+    return pd.DataFrame(rows)
+
+
+def compactions(run: Path) -> pd.DataFrame:
+    frames = []
+    for f in sorted((run / "results").glob("*/measurements.csv")):
+        m = pd.read_csv(f)
+        m.insert(0, "scene", f.parent.name)
+        k = pd.read_csv(f.parent / "kappa_fits.csv")
+        per = {}
+        for _, r in k.iterrows():
+            for col in k.columns:
+                if col.startswith("kappa_mle_") and col[len("kappa_mle_"):] in set(m["packing"]):
+                    per[(col[len("kappa_mle_"):], r["pressure"])] = r[col]
+        m["kappa_mle"] = [per.get((p, q)) for p, q in zip(m["packing"], m["pressure"])]
+        frames.append(m)
+    return pd.concat(frames) if frames else pd.DataFrame()
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("run", type=Path)
+    ap.add_argument("--compare", type=Path, default=None)
+    a = ap.parse_args()
+    jt = job_times(a.run)
+    print(f"## Job times ({a.run})\n")
+    print(f"sum of job wall times {jt['s'].sum() / 60:.1f} min, CPU {jt['cpu_s'].sum() / 60:.1f} min, "
+          f"{len(jt)} jobs\n")
+    by_rule = jt.groupby("rule")["s"].agg(["count", "sum", "max"]).sort_values("sum", ascending=False)
+    print(by_rule.round(1).to_markdown(), "\n")
+    print(jt.sort_values("s", ascending=False).head(20).round(1).to_markdown(index=False), "\n")
+    log = a.run / "run.log"
+    if log.exists():
+        t = re.findall(r"Elapsed \(wall clock\) time.*?: (\S+)", log.read_text())
+        if t:
+            print(f"snakemake wall clock (/usr/bin/time): {t[-1]}\n")
+    print("## Packings\n")
+    print(packings(a.run).to_markdown(index=False), "\n")
+    cols = ["scene", "packing", "pressure", "n_grains", "Z", "Z_bulk", "mean_force", "phi", "crystalline_fraction",
+            "kappa_mle", "iterations", "max_residual", "stress_error", "wall_time"]
+    c = compactions(a.run)
+    print("## Compactions\n")
+    print(c[[k for k in cols if k in c]].to_markdown(index=False, floatfmt=".4g"), "\n")
+    if a.compare:
+        o = compactions(a.compare)
+        j = c.merge(o, on=["scene", "packing", "pressure"], suffixes=("", "_other"))
+        j["same_iterations"] = j["iterations"] == j["iterations_other"]
+        j["same_kappa"] = j["kappa_mle"] == j["kappa_mle_other"]
+        print(f"## Against {a.compare}\n")
+        print(j[["scene", "packing", "pressure", "iterations", "iterations_other", "same_iterations", "kappa_mle",
+                 "kappa_mle_other", "same_kappa"]].to_markdown(index=False, floatfmt=".6g"))
+
+
+if __name__ == "__main__":
+    main()
