@@ -227,6 +227,19 @@ histogram:
   x_max: 6.0               # upper edge of the last bin of x = f / fbar [-] (Fig. 3 axis)
   n_bins: 30               # number of equal bins on [0, x_max]
 
+# ---------------------------------------------------------------- stiff and extreme cases
+# results/stability/cases.csv (rule stability, src/mechtemp/stability.py; not part of `all`).
+# The cases also read material, pressure_unit_2d, engine (tol_force, tol_stress, overlap_warn)
+# and deposition.phi_start_2d / _3d from this file; these are their sizes.
+stability:
+  table:
+    n2d: 300                 # grains of the deposited 2D packing (paper2d, polydispersity 0.1)
+    w2d: 15.0                # its container width [d]
+    n3d: 250                 # grains of the deposited 3D packing (paper3d, monodisperse)
+    w3d: 5.0                 # its container widths [d]
+    lattice: 6               # lattice side of the lattice cases (initial overlap, precision floor)
+    max_iter: 3000000        # FIRE iteration cap of one packing case
+
 # ---------------------------------------------------------------- kappa fits (Figs. 3, 7, 9)
 # src/mechtemp/fit.py.  Changing any of these reruns only kappa_fit -> summary -> figures.
 fit:

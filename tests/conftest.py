@@ -8,7 +8,6 @@ import tempfile
 import time
 from pathlib import Path
 
-import numpy as np
 import pytest
 import yaml
 
@@ -77,43 +76,10 @@ def job_stats(out: str) -> dict:
     return {m.group(1): int(m.group(2)) for m in re.finditer(r"^(\w+)\s+(\d+)$", block, re.M)}
 
 
-def square_lattice_state(dim, n, law, f, Es, R=0.5):
-    """An n^dim square/simple-cubic lattice of equal grains in a box whose walls carry the
-    contact force f on every grain-grain and grain-wall contact (closed form).
-
-    Returns (positions, box extent L, pressure p = f n^(D-1) / L^(D-1)).
-    """
-    from mechtemp import contact as C
-
-    if law == C.LINEAR2D:
-        dp = f / (0.5 * np.pi * Es)
-        s, h = 2 * R - dp, R - dp
-    elif law == C.PAPER2D:  # f = pi E_* a^2 / (4 R_*), R_* = R/2 (pair), R (wall)
-        s = 2 * np.sqrt(R * R - 2 * R * f / (np.pi * Es))
-        h = np.sqrt(R * R - 4 * R * f / (np.pi * Es))
-    elif law == C.PAPER3D:  # f = 4 E_* a^3 / (3 R_*)
-        s = 2 * np.sqrt(R * R - (3 * (R / 2) * f / (4 * Es)) ** (2 / 3))
-        h = np.sqrt(R * R - (3 * R * f / (4 * Es)) ** (2 / 3))
-    else:  # Hertz: f = 4/3 E_* sqrt(R_*) delta^(3/2)
-        s = 2 * R - (3 * f / (4 * Es * np.sqrt(R / 2))) ** (2 / 3)
-        h = R - (3 * f / (4 * Es * np.sqrt(R))) ** (2 / 3)
-    L = 2 * h + (n - 1) * s
-    g = np.stack(np.meshgrid(*[np.arange(n)] * dim, indexing="ij"), -1).reshape(-1, dim)
-    return h + g * s, L, f * n ** (dim - 1) / L ** (dim - 1)
+# configurations shared with the stability study (mechtemp.stability builds its cases from them)
+from mechtemp.stability import jammed_gas, lattice_state as square_lattice_state  # noqa: E402,F401
 
 
 @pytest.fixture
 def lattice():
     return square_lattice_state
-
-
-def jammed_gas(rng, n, dim, phi=None, polydispersity=0.06, spacing=0.98, jitter=0.02):
-    """A compressed disordered configuration: a jittered square / simple-cubic lattice of
-    polydisperse grains with overlaps of a few per cent, in a box touching the outer grains.
-    Returns (positions (N, D), radii (N,), walls (2D,))."""
-    m = int(np.ceil(n ** (1 / dim)))
-    g = np.stack(np.meshgrid(*[np.arange(m)] * dim, indexing="ij"), -1).reshape(-1, dim)[:n]
-    pos = 0.5 + spacing * g + rng.normal(0, jitter, (n, dim))
-    rad = 0.5 * rng.uniform(1 - polydispersity, 1 + polydispersity, n)
-    hi = pos.max(axis=0) + 0.49
-    return pos, rad, np.ravel([[0.0, h] for h in hi])

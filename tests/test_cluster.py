@@ -53,18 +53,20 @@ def test_profile_parses_and_dry_runs(workflow_copy, profile):
 
 # ------------------------------------------------------------------ resources
 # Benchmark records (Snakemake benchmark: tsv, one thread on the shared 2-core machine):
-# (scene, packing, pressure or None for the packing) -> (wall s, max_rss MB)
+# (scene, packing, pressure or None for the packing) -> (wall s, max_rss MB).  paper2d: the
+# quasi-static strain-free route (fresh clone of 0ad6f22, 2026-12-17, `perf/run_report.py`).
 MEASURED = {
-    ("paper2d", "w148", "0.001"): (3188.84, 225.32), ("paper2d", "w148", "0.01"): (577.50, 224.46),
-    ("paper2d", "w148", "0.1"): (201.27, 224.27), ("paper2d", "w148", "1"): (73.98, 224.26),
-    ("paper2d", "w148", "10"): (49.54, 224.41), ("paper2d", "w102", "0.001"): (2275.69, 223.85),
-    ("paper2d", "w102", "0.01"): (746.40, 261.59), ("paper2d", "w102", "0.1"): (126.04, 223.58),
-    ("paper2d", "w102", "1"): (25.26, 223.57), ("paper2d", "w102", "10"): (16.66, 223.77),
+    ("paper2d", "w148", "0.0001"): (109.03, 224.77), ("paper2d", "w148", "0.001"): (88.49, 224.75),
+    ("paper2d", "w148", "0.01"): (52.16, 224.61), ("paper2d", "w148", "0.1"): (90.57, 226.08),
+    ("paper2d", "w148", "1"): (27.61, 226.24), ("paper2d", "w148", "10"): (9.08, 235.32),
+    ("paper2d", "w102", "0.0001"): (67.45, 224.38), ("paper2d", "w102", "0.001"): (52.79, 224.52),
+    ("paper2d", "w102", "0.01"): (29.21, 224.39), ("paper2d", "w102", "0.1"): (39.25, 225.21),
+    ("paper2d", "w102", "1"): (15.85, 233.81), ("paper2d", "w102", "10"): (7.48, 235.37),
     ("paper3d", "cube", "0.001"): (449.92, 223.12), ("paper3d", "cube", "0.01"): (166.67, 228.66),
     ("paper3d", "cube", "0.1"): (81.24, 263.38), ("paper3d", "cube", "1"): (19.91, 222.66),
     ("paper3d", "cube", "10"): (9.94, 226.98),
     ("smoke2d", "a", "0.01"): (3.15, 221.58), ("smoke3d", "a", "0.01"): (1.32, 219.04),
-    ("paper2d", "w148", None): (1029.06, 194.29), ("paper2d", "w102", None): (691.67, 209.89),
+    ("paper2d", "w148", None): (1325.37, 265.80), ("paper2d", "w102", None): (936.73, 181.75),
     ("paper3d", "cube", None): (148.27, 180.79), ("smoke2d", "a", None): (5.03, 207.75),
     ("smoke3d", "a", None): (8.26, 222.46),
 }
@@ -100,9 +102,11 @@ def test_requests_cover_the_benchmark_records_with_margin(workflow_copy):
                 assert int(j["mem_mb"]) >= 1.5 * rss, (key, j["mem_mb"], rss)
                 checked += 1
     assert checked == len(MEASURED) + len(MEASURED_SLOW_HOST)
-    # the 1e-4-unit paper compactions (not yet measured: hours) ask for the longest time
-    long = [j for j in jobs if j["rule"] == "compaction" and j["wildcards"]["pressure"] == "0.0001"]
-    assert long and min(int(j["runtime"]) for j in long) > 4 * 60
+    # from the quasi-static start the lowest load asks for more than the 1-unit compaction, but
+    # not the hours the dynamic start needed
+    req = {(j["wildcards"]["packing"], j["wildcards"]["pressure"]): int(j["runtime"]) for j in jobs
+           if j["rule"] == "compaction" and j["wildcards"]["scene"] == "paper2d"}
+    assert req[("w148", "1")] < req[("w148", "0.0001")] < 60
 
 
 def test_numba_pool_follows_the_snakemake_jobs_threads():
@@ -212,4 +216,6 @@ def test_packings_first_then_compactions_longest_first(workflow_copy):
     assert min(pri[id(j)] for j in packs) > max(pri[id(j)] for j in comps)
     assert all(pri[id(j)] == int(j["runtime"]) for j in comps)
     top = max(comps, key=lambda j: pri[id(j)])
-    assert (top["wildcards"]["scene"], top["wildcards"]["pressure"]) == ("paper2d", "0.0001")
+    # the longest measured compaction: 3D at 1e-3 GPa (213 s; paper2d's longest, 1e-4 units from the
+    # quasi-static packing, 109 s)
+    assert (top["wildcards"]["scene"], top["wildcards"]["pressure"]) == ("paper3d", "0.001")

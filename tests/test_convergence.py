@@ -64,7 +64,7 @@ def test_tightest_row_has_zero_error_and_errors_shrink(study):
         # iterations and run time only grow along the sweep
         assert np.all(np.diff(g.iterations.to_numpy()) >= 0) and np.all(np.diff(g.cpu_time_s.to_numpy()) >= 0)
         # tol_force and tol_stress both tighten at every step here: over the contacts between
-        # non-rattlers, f-bar and mean T(x) (free of the MLE optimiser's 1e-7 floor) converge
+        # non-rattlers, f-bar and mean T(x) (free of the MLE root finder's floor) converge
         # monotonically; kappa and Z at least end below where they began
         for q in ("mean_force_nr", "mean_T_nr"):
             e = g[f"rel_err_{q}"].to_numpy()

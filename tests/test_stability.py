@@ -10,8 +10,10 @@ from mechtemp import contact as C
 from mechtemp import stability as S
 from mechtemp.minimize import DivergenceError, FireParams, Problem, UnstableStepError, relax
 
-ES = S.ES
-T = S.SCALES["test"]
+SETTINGS = S.default_settings()  # from config/config.yaml
+ES = SETTINGS.Es
+# the test sizes (the table's are config stability.table)
+T = {"n2d": 40, "w2d": 6.0, "n3d": 40, "w3d": 3.0, "lattice": 4, "max_iter": 1_000_000}
 PK2 = dict(n=T["n2d"], width=T["w2d"], max_iter=T["max_iter"])
 PK3 = dict(n=T["n3d"], width=T["w3d"], max_iter=T["max_iter"])
 
@@ -24,7 +26,7 @@ def _ok(row):
 # ------------------------------------------------------------------ loads
 @pytest.mark.parametrize("p_units", [1e-4, 1e-5])
 def test_lowest_loads_converge_with_monotone_sampled_enthalpy(p_units):
-    row = _ok(S.case_packing_load("low", 2, p_units * S.PRESSURE_UNIT_2D, **PK2))
+    row = _ok(S.case_packing_load("low", 2, p_units * SETTINGS.pressure_unit_2d, **PK2))
     assert row["outcome"] == "converged" and row["residual"] < 1e-8 and row["stress_error"] < 1e-6
     assert row["enthalpy_monotone"]
     assert row["max_overlap_over_d"] < 1e-4
@@ -156,5 +158,28 @@ def test_kappa_fit_degenerate_data(name):
 
 
 def test_run_all_table_has_every_column():
-    df = S.run_all("test", only={"N=1", "grain outside", "maxent 0.0001 2D", "histogram one contact"})
+    df = S.run_all(T, only={"N=1", "grain outside", "maxent 0.0001 2D", "histogram one contact"})
     assert list(df.columns[: len(S.COLUMNS)]) == S.COLUMNS and len(df) == 4 and df["ok"].all()
+
+
+def test_settings_are_the_configs():
+    """The cases' constants are read from the config, not copied: the shipped config's values,
+    and a changed config changes them (here E_* through nu, the overlap warning, the table)."""
+    from conftest import base_config, merged_config
+
+    cfg = base_config()
+    assert SETTINGS.Es == pytest.approx(1.0 / (2.0 * (1.0 - cfg["material"]["nu"] ** 2)))
+    assert SETTINGS.pressure_unit_2d == cfg["pressure_unit_2d"] and SETTINGS.E_GPa == cfg["material"]["E_GPa"]
+    assert SETTINGS.overlap_warn == cfg["engine"]["overlap_warn"]
+    assert (SETTINGS.tol_force, SETTINGS.tol_stress) == (cfg["engine"]["tol_force"], cfg["engine"]["tol_stress"])
+    assert SETTINGS.phi_start(2) == cfg["deposition"]["phi_start_2d"]
+    assert SETTINGS.phi_start(3) == cfg["deposition"]["phi_start_3d"]
+    assert SETTINGS.table == cfg["stability"]["table"]
+    other = S.Settings.from_config(merged_config({"material": {"nu": 0.25}, "engine": {"overlap_warn": 0.05},
+                                                 "stability": {"table": {**cfg["stability"]["table"], "n2d": 7}}}))
+    assert other.Es == pytest.approx(1.0 / (2.0 * (1.0 - 0.0625))) and other.overlap_warn == 0.05
+    assert other.table["n2d"] == 7 and len(S.cases("table", other)) == len(S.cases(T, other))
+    row = S.case_single_grain(p_over_E=0.5, box=10.0, name="onto", settings=other)
+    assert f"> {0.05:g} d" in row["outcome"]
+    with pytest.raises(KeyError, match="lattice"):
+        S.cases({"n2d": 1}, other)

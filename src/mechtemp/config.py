@@ -37,6 +37,19 @@ class ConfigError(ValueError):
     pass
 
 
+#: the shipped config of a source checkout (src/mechtemp/config.py -> config/config.yaml)
+DEFAULT_CONFIG = Path(__file__).resolve().parents[2] / "config" / "config.yaml"
+
+
+def load_config(path: str | Path | None = None) -> dict:
+    """A config file as loaded (YAML, no schema defaults): ``path``, default :data:`DEFAULT_CONFIG`."""
+    f = Path(DEFAULT_CONFIG if path is None else path)
+    if not f.is_file():
+        raise FileNotFoundError(f"no config at {f}: pass the path of a config.yaml (the shipped one is "
+                                f"config/config.yaml of the repository)")
+    return yaml.safe_load(f.read_text())
+
+
 def _path(parts) -> str:
     return ".".join(str(p) for p in parts) or "<top level>"
 

@@ -16,12 +16,15 @@ the tightest tolerance on the same packing (zero there by construction).
 
 *Size.*  Square (2D) / cubic (3D) containers of N grains, several seeds per N, each deposited
 by the paper's protocol (:func:`mechtemp.deposition.make_packing`); kappa, Z, f-bar at the
-default tolerance with their seed-to-seed spread and the bootstrap error of kappa.
+default tolerance with their seed-to-seed spread and the bootstrap error of kappa
+(``kappa_boot_se``: standard deviation of ``n_boot`` replicates of the MLE over the packing's
+contacts, :func:`mechtemp.fit.bootstrap_kappa`, i.e. ``scipy.stats.bootstrap``, seeded by
+``boot_seed`` + the packing's seed).
 
 Measured quantities (:func:`packing_measures`), as in the workflow's analysis:
 kappa by maximum likelihood (:func:`mechtemp.fit.fit_mle`) on x = f / f-bar of all grain-grain
 contacts; ``mean_T`` = mean of x^2 (2D) / x^(5/3) (3D), the sufficient statistic the MLE
-equates to the model energy U(kappa) (free of the optimiser's tolerance, 1e-7 in ln kappa,
+equates to the model energy U(kappa) (free of the root finder's tolerance, 1e-12 in ln kappa,
 which is the floor of the kappa error); Z with rattlers excluded
 (:func:`mechtemp.measure.coordination_summary`); f-bar of the grain-grain contacts.  The
 ``_nr`` columns repeat kappa, mean_T and f-bar over the contacts between non-rattlers only:

@@ -8,13 +8,14 @@ family in kappa (f0 or lambda, and A, are tied to kappa by :math:`\int P = \int 
     \text{2D, Eq. (8): } P(x) = A e^{-\kappa (x - f_0)^2},\qquad
     \text{3D, Eq. (11): } P(x) = A e^{-\kappa (x^{5/3} - \lambda x)},\qquad x = f/\bar f .
 
-Two estimators, both by bounded scalar minimisation in :math:`\ln\kappa` (Brent,
-``scipy.optimize.minimize_scalar(method="bounded")``; every kappa visited is solved once and
-cached by :func:`mechtemp.maxent.solve`):
+Two estimators, both searched in :math:`\ln\kappa` inside ``bounds`` (every kappa visited is
+solved once and cached by :func:`mechtemp.maxent.solve`):
 
 *Least squares on the histogram* (:func:`fit_lsq`, the paper's way: "fitted by Eq. (8) with
-kappa = 0.2").  The model is averaged over each bin (Gauss-Legendre, ``n_gl`` nodes per bin)
-and compared with the normalised histogram ``counts / (n_total * width)``.  ``weighting``:
+kappa = 0.2"), by bounded scalar minimisation (Brent,
+``scipy.optimize.minimize_scalar(method="bounded")``, 1e-7 in ln kappa).  The model is averaged
+over each bin (Gauss-Legendre, ``n_gl`` nodes per bin) and compared with the normalised
+histogram ``counts / (n_total * width)``.  ``weighting``:
 
 - ``"poisson"`` (default) -- residuals divided by the Poisson error of the observed density,
   ``sqrt(count) / (n_total * width)`` (Neyman's chi^2); empty bins carry no error estimate and
@@ -36,15 +37,24 @@ mean of x = f/f-bar is exactly 1, the score is
 (U is the energy column of Tables I-II), so the MLE is the kappa whose model energy equals the
 sample's mean energy; U falls monotonically from its exponential value (2, resp.
 Gamma(8/3) = 1.5046) at kappa -> 0 to 1 at kappa -> infinity, so the likelihood is unimodal
-and the MLE is unique.  A sample with :math:`\overline T` at or above the exponential value
-(broader than e^{-x}) has its MLE on the lower bound (``at_bound``).
+and the MLE is unique.  :func:`fit_mle` therefore finds it as the root of the monotone
+:math:`g(\ln\kappa) = U(\kappa) - \overline{T}` (``scipy.optimize.brentq``, 1e-12 in ln kappa),
+with the bracket ``bounds`` checked first: U must fall across it (else a clear error).  If
+:math:`\overline T` lies outside [U(kappa_hi), U(kappa_lo)] the likelihood is monotone on the
+whole interval and its maximum is the end (``at_bound``): a sample at or above the exponential
+value (broader than e^{-x}) has its MLE on the lower bound, one of equal forces on the upper.
 
-Confidence intervals (:func:`fit_kappa`): percentile bootstrap over contacts.  Each replicate
-resamples the contacts of every force set (packing x pressure) with replacement, renormalises
-each resampled set by its own mean force (so that every replicate again has mean x = 1, as the
-data do), pools and refits.  Contacts of one packing are not independent (force chains), so
-this interval measures the sampling noise of the estimator on this many contacts, not the
-packing-to-packing spread: compare with the per-packing fits.
+Confidence intervals (:func:`fit_kappa`): percentile bootstrap over contacts,
+``scipy.stats.bootstrap(method="percentile")`` with one sample per force set (packing x
+pressure), which it resamples separately with replacement.  Each replicate renormalises every
+resampled set by its own mean force (so that it again has mean x = 1, as the data do), pools
+and refits; the same replicates serve both estimators.  Percentile, not BCa: BCa's acceleration
+comes from a jackknife, one extra fit of both estimators per contact (1e4-1e5 per pool, against
+``n_boot`` = 200 replicates); the percentile interval needs none, and like BCa it is invariant
+under monotone reparametrisation (the same interval for kappa and ln kappa).
+Contacts of one packing are not independent (force chains), so this interval measures the
+sampling noise of the estimator on this many contacts, not the packing-to-packing spread:
+compare with the per-packing fits.
 """
 
 from __future__ import annotations
@@ -54,18 +64,25 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy.optimize import minimize_scalar
+from scipy.optimize import brentq, minimize_scalar
+from scipy.stats import bootstrap
 
 from . import maxent
 
-__all__ = ["KappaFit", "energy_statistic", "sufficient_statistics", "neg_log_likelihood", "fit_mle",
+__all__ = ["KappaFit", "energy_statistic", "sufficient_statistics", "neg_log_likelihood", "score_root",
+           "fit_mle",
            "bin_model", "lsq_objective", "fit_lsq", "pool_normalised", "bootstrap_kappa", "fit_kappa",
            "sample_model", "WEIGHTINGS"]
 
 WEIGHTINGS = ("poisson", "pearson", "none", "log")
 #: default search interval of kappa (inside the solver's tested range 1e-4 .. 1e4)
 KAPPA_BOUNDS = (1e-3, 1e3)
-_XATOL = 1e-7  # in ln(kappa)
+_XATOL = 1e-7  # in ln(kappa), bounded minimisation (LSQ)
+_ROOT_XTOL = 1e-12  # in ln(kappa), brentq on the likelihood equation (MLE)
+_AT_BOUND = 1e-4  # an estimate this close to an end of the bounds (in ln kappa) is flagged at_bound
+#: resamples drawn per batch by scipy.stats.bootstrap (memory ~ batch x contacts; part of the
+#: random stream: changing it changes the replicates drawn from a seed)
+BOOT_BATCH = 16
 
 
 @dataclass(frozen=True)
@@ -76,7 +93,7 @@ class KappaFit:
     n : number of forces (MLE) or of bins used (LSQ); objective : -ln L / n (MLE) or the sum
     of squared (weighted) residuals (LSQ) at the estimate; at_bound : True if the estimate lies
     on an end of ``bounds`` (the data prefer a kappa outside it); n_eval : objective
-    evaluations.  After :func:`fit_kappa`: kappa_lo, kappa_hi (bootstrap percentile interval at
+    evaluations (MLE: of U(kappa)).  After :func:`fit_kappa`: kappa_lo, kappa_hi (bootstrap percentile interval at
     ``ci_level``), kappa_se (bootstrap standard deviation of ln kappa, times kappa), boot (the
     replicate estimates).
     """
@@ -144,21 +161,64 @@ def _minimise_log_kappa(obj, bounds):
     res = minimize_scalar(lambda u: obj(math.exp(u)), bounds=(lo, hi), method="bounded",
                           options={"xatol": _XATOL, "maxiter": 500})
     u = float(res.x)
-    at_bound = (u - lo) < 1e-4 or (hi - u) < 1e-4
+    at_bound = (u - lo) < _AT_BOUND or (hi - u) < _AT_BOUND
     return math.exp(u), float(res.fun), at_bound, int(res.nfev)
+
+
+def score_root(mean_T: float, dim: int, bounds=KAPPA_BOUNDS, n_quad: int | None = None):
+    """The MLE as the root of g(u) = U(e^u) - mean_T, u = ln kappa, in ``bounds``.
+
+    Returns (kappa, at_bound, n_eval).  The bracket is checked first: g must be finite at both
+    ends and fall across them (U decreases with kappa), else ``ValueError``.  mean_T outside
+    [U(kappa_hi), U(kappa_lo)]: no root inside, the likelihood is monotone on the interval and
+    the estimate is the end it rises towards (``at_bound`` True).
+    """
+    lo, hi = (math.log(float(b)) for b in bounds)
+    if not (lo < hi):
+        raise ValueError(f"bounds must be increasing and positive, got {bounds}")
+    if not math.isfinite(mean_T):
+        raise ValueError(f"mean energy statistic must be finite, got {mean_T}")
+
+    def g(u):
+        return maxent.solve(math.exp(u), dim, n_quad).U - mean_T
+
+    g_lo, g_hi = g(lo), g(hi)
+    if not (math.isfinite(g_lo) and math.isfinite(g_hi)):
+        raise ValueError(f"cannot bracket the MLE: U(kappa) - mean T is {g_lo} at kappa = {bounds[0]:g} and "
+                         f"{g_hi} at kappa = {bounds[1]:g} (not finite)")
+    if g_lo < g_hi:
+        raise ValueError(f"cannot bracket the MLE: U(kappa) rises from {g_lo + mean_T:.12g} at kappa = "
+                         f"{bounds[0]:g} to {g_hi + mean_T:.12g} at kappa = {bounds[1]:g}, but the model "
+                         f"energy falls monotonically with kappa (maxent solver outside its range?)")
+    if g_lo <= 0.0:  # mean T >= U(kappa_lo): data as broad as the model at the lower bound, or broader
+        return math.exp(lo), True, 2
+    if g_hi >= 0.0:  # mean T <= U(kappa_hi): narrower than the model at the upper bound
+        return math.exp(hi), True, 2
+    u, r = brentq(g, lo, hi, xtol=_ROOT_XTOL, rtol=4 * np.finfo(float).eps, maxiter=200, full_output=True)
+    if not r.converged:  # pragma: no cover - brentq on a bracketed continuous function converges
+        raise RuntimeError(f"brentq did not converge: {r.flag}")
+    at_bound = (u - lo) < _AT_BOUND or (hi - u) < _AT_BOUND
+    return math.exp(u), at_bound, int(r.function_calls) + 2
 
 
 def fit_mle(x, dim: int, *, bounds=KAPPA_BOUNDS, n_quad: int | None = None, stats=None) -> KappaFit:
     """Maximum-likelihood kappa of Eq. (8) (dim=2) / Eq. (11) (dim=3) for normalised forces x.
 
     x : (M,) normalised forces f/f-bar (mean 1; see module docstring).  ``stats`` may be given
-    instead of x (from :func:`sufficient_statistics`).
+    instead of x (from :func:`sufficient_statistics`).  The estimate is the root of the
+    likelihood equation U(kappa) = mean T(x) (:func:`score_root`); ``objective`` is -ln L / n there.
+    A sample whose mean is not 1 (to 1e-6) is refused: the likelihood equation is U = mean T only
+    for mean x = 1 (normalise by the sample's own mean, :func:`pool_normalised`).
     """
     _check_dim(dim)
     stats = sufficient_statistics(x, dim) if stats is None else stats
-    k, f, at_b, nev = _minimise_log_kappa(lambda k: neg_log_likelihood(k, stats, dim, n_quad), bounds)
-    return KappaFit(kappa=k, method="mle", dim=dim, n=int(stats[0]), objective=f, at_bound=at_b,
-                    n_eval=nev, bounds=tuple(bounds))
+    n, s1, sT = stats
+    if not abs(s1 / n - 1.0) <= 1e-6:
+        raise ValueError(f"normalised forces must have mean 1 (x = f / f-bar of the same forces), "
+                         f"got mean {s1 / n:.9g}")
+    k, at_b, nev = score_root(sT / n, dim, bounds, n_quad)
+    return KappaFit(kappa=k, method="mle", dim=dim, n=int(n), objective=neg_log_likelihood(k, stats, dim, n_quad),
+                    at_bound=at_b, n_eval=nev, bounds=tuple(bounds))
 
 
 def _gl_nodes(edges, n_gl):
@@ -234,38 +294,72 @@ def pool_normalised(force_sets: Sequence) -> np.ndarray:
     return np.concatenate(out)
 
 
-def _resample(force_sets, rng):
-    return pool_normalised([f[rng.integers(0, f.size, f.size)] for f in force_sets])
+def _boot_statistic(sets, estimator):
+    """The vectorised statistic handed to ``scipy.stats.bootstrap``: one resample of every set
+    with two or more contacts (shape (batch, n_k)); sets of one contact enter unchanged (a
+    resample of one element is itself; scipy needs two or more per sample).  Each replicate is
+    pooled with every set divided by its own mean, and ``estimator`` applied: (..., batch)."""
+    varying = [k for k, f in enumerate(sets) if f.size > 1]
+
+    def statistic(*samples, axis=-1):
+        out = []
+        for b in range(samples[0].shape[0]):
+            rs = list(sets)
+            for k, smp in zip(varying, samples):
+                rs[k] = smp[b]
+            out.append(estimator(pool_normalised(rs)))
+        return np.asarray(out, dtype=float).T
+
+    return varying, statistic
 
 
-def bootstrap_kappa(force_sets: Sequence, estimator, *, n_boot: int = 200, seed: int = 0) -> np.ndarray:
+def _bootstrap(force_sets, estimator, n_boot, seed, ci_level):
+    """``scipy.stats.bootstrap`` (percentile) of ``estimator`` over the contacts of each set.
+
+    Returns (replicates (..., n_boot), lo, hi); estimator may return a scalar or a vector."""
+    sets = [np.asarray(f, dtype=float).ravel() for f in force_sets]
+    n_boot = int(n_boot)
+    if n_boot <= 0:
+        return None, np.nan, np.nan
+    varying, statistic = _boot_statistic(sets, estimator)
+    if not varying:  # every set a single contact: each replicate is the data itself
+        one = np.asarray(estimator(pool_normalised(sets)), dtype=float)
+        reps = np.repeat(one[..., None], n_boot, axis=-1)
+        return reps, one, one
+    res = bootstrap([sets[k] for k in varying], statistic, n_resamples=n_boot, batch=BOOT_BATCH,
+                    vectorized=True, paired=False, confidence_level=ci_level, method="percentile",
+                    rng=np.random.default_rng(seed))
+    return res.bootstrap_distribution, res.confidence_interval.low, res.confidence_interval.high
+
+
+def bootstrap_kappa(force_sets: Sequence, estimator, *, n_boot: int = 200, seed=0) -> np.ndarray:
     """Bootstrap replicate estimates of kappa: (n_boot,).
 
     ``estimator(x) -> float`` is applied to each replicate: contacts of every set in
-    ``force_sets`` resampled with replacement, each set renormalised by its resample's mean.
+    ``force_sets`` resampled with replacement (``scipy.stats.bootstrap``, one sample per set,
+    ``numpy.random.default_rng(seed)``), each set renormalised by its resample's mean.
     """
-    rng = np.random.default_rng(seed)
-    sets = [np.asarray(f, dtype=float).ravel() for f in force_sets]
-    return np.array([estimator(_resample(sets, rng)) for _ in range(int(n_boot))])
+    reps, _, _ = _bootstrap(force_sets, estimator, n_boot, seed, 0.95)
+    return np.zeros(0) if reps is None else np.asarray(reps, dtype=float).ravel()
 
 
-def _with_ci(fit: KappaFit, boot: np.ndarray, level: float) -> KappaFit:
-    a = 0.5 * (1.0 - level)
-    lo, hi = np.quantile(boot, [a, 1.0 - a]) if boot.size else (np.nan, np.nan)
+def _with_ci(fit: KappaFit, boot: np.ndarray, lo: float, hi: float, level: float) -> KappaFit:
     se = float(np.std(np.log(boot), ddof=1) * fit.kappa) if boot.size > 1 else float("nan")
     return KappaFit(**{**fit.__dict__, "kappa_lo": float(lo), "kappa_hi": float(hi), "kappa_se": se,
                        "ci_level": float(level), "boot": boot})
 
 
 def fit_kappa(force_sets: Sequence, dim: int, edges, *, weighting: str = "poisson", n_boot: int = 200,
-              seed: int = 0, ci_level: float = 0.95, bounds=KAPPA_BOUNDS, n_gl: int = 8,
+              seed=0, ci_level: float = 0.95, bounds=KAPPA_BOUNDS, n_gl: int = 8,
               n_quad: int | None = None) -> dict:
     """Both estimators with bootstrap intervals for one pool of force sets.
 
     force_sets : sequence of (Nc_k,) raw contact forces (any units), one per packing x pressure
     in the pool; each is normalised by its own mean.  edges : histogram bin edges of x.
-    Returns ``{"mle": KappaFit, "lsq": KappaFit, "n_forces": int, "mean_T": float}``; the same
-    replicates (seeded by ``seed``) serve both estimators.
+    ``seed``: anything ``numpy.random.default_rng`` takes (an int, or a list such as
+    [fit.seed, row]).  Returns ``{"mle": KappaFit, "lsq": KappaFit, "n_forces": int,
+    "mean_T": float}``; the same replicates serve both estimators (percentile intervals at
+    ``ci_level`` from ``scipy.stats.bootstrap``, module docstring).
     """
     sets = [np.asarray(f, dtype=float).ravel() for f in force_sets]
     x = pool_normalised(sets)
@@ -279,12 +373,12 @@ def fit_kappa(force_sets: Sequence, dim: int, edges, *, weighting: str = "poisso
         return fit_mle(xx, dim, bounds=bounds, n_quad=n_quad)
 
     f_mle, f_lsq = mle(x), lsq(x)
-    rng = np.random.default_rng(seed)
-    b_mle, b_lsq = np.empty(int(n_boot)), np.empty(int(n_boot))
-    for b in range(int(n_boot)):
-        xb = _resample(sets, rng)
-        b_mle[b], b_lsq[b] = mle(xb).kappa, lsq(xb).kappa
-    return {"mle": _with_ci(f_mle, b_mle, ci_level), "lsq": _with_ci(f_lsq, b_lsq, ci_level),
+    reps, lo, hi = _bootstrap(sets, lambda xx: (mle(xx).kappa, lsq(xx).kappa), n_boot, seed, ci_level)
+    if reps is None:
+        reps, lo, hi = np.zeros((2, 0)), np.full(2, np.nan), np.full(2, np.nan)
+    reps, lo, hi = np.asarray(reps, dtype=float), np.broadcast_to(lo, 2), np.broadcast_to(hi, 2)
+    return {"mle": _with_ci(f_mle, reps[0].copy(), lo[0], hi[0], ci_level),
+            "lsq": _with_ci(f_lsq, reps[1].copy(), lo[1], hi[1], ci_level),
             "n_forces": int(x.size), "mean_T": float(energy_statistic(x, dim).mean())}
 
 

@@ -87,7 +87,7 @@ def save_figure(fig, paths, provenance: dict | None = None):
     for p in [paths] if isinstance(paths, (str, Path)) else paths:
         p = Path(p)
         with atomic_path(p) as tmp:
-            fig.savefig(tmp, format=p.suffix.lstrip("."), dpi=150, bbox_inches="tight",
+            fig.savefig(tmp, format=p.suffix.lstrip("."), dpi=300, bbox_inches="tight",
                         metadata=None if p.suffix == ".png" else {"Creator": "mechtemp"})
         if provenance is not None:
             write_json(provenance, str(p) + ".json")

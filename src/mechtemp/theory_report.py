@@ -343,22 +343,28 @@ def disagreements_markdown(frame) -> str:
 
 # --------------------------------------------------------------------------- figures
 def plot_distributions(kappas, dim: int, x_max: float = 10.0, n_quad: int | None = None):
-    """Fig. 1 (dim=2) / Fig. 2 (dim=3): P(x) for each kappa on a log axis, with e^{-x}."""
+    """Fig. 1 (dim=2) / Fig. 2 (dim=3): P(x) for each kappa on a log axis, with e^{-x}; one
+    journal column wide, the fonts of Figs. 3-9 (:mod:`mechtemp.style`)."""
     import matplotlib.pyplot as plt
 
+    from .style import COLUMN_IN, RC, caption
+
     x = np.linspace(0.0, x_max, 1001)
-    fig, ax = plt.subplots(figsize=(5.0, 4.0))
-    ax.semilogy(x, np.exp(-x), "k--", lw=1.2, label=r"$\kappa\to0$: $e^{-x}$")
-    for kappa in kappas:
-        ax.semilogy(x, pdf(x, kappa, dim, n_quad), lw=1.2, label=rf"$\kappa={kappa:g}$")
-    ax.set_ylim(1e-5, 10.0)
-    ax.set_xlim(0.0, x_max)
-    ax.set_xlabel(r"normalised contact force $x = f/\bar f$")
-    ax.set_ylabel(r"$P(x)$")
-    eq = r"$A\,e^{-\kappa(x-f_0)^2}$ (Eq. 8)" if dim == 2 else r"$A\,e^{-\kappa(x^{5/3}-\lambda x)}$ (Eq. 11)"
-    ax.set_title(f"{dim}D equilibrium distribution {eq}", fontsize=9)
-    ax.legend(fontsize=7, loc="upper right")
-    fig.tight_layout()
+    with plt.rc_context(RC):
+        fig = plt.figure(figsize=(COLUMN_IN, 2.9))
+        ax = fig.add_axes([0.5 / COLUMN_IN, 0.4 / 2.9, (COLUMN_IN - 0.58) / COLUMN_IN, 2.28 / 2.9])
+        ax.semilogy(x, np.exp(-x), "k--", lw=1.0, label=r"$\kappa\to0$: $e^{-x}$")
+        for kappa in kappas:
+            ax.semilogy(x, pdf(x, kappa, dim, n_quad), lw=1.0, label=rf"$\kappa={kappa:g}$")
+        ax.set_ylim(1e-5, 10.0)
+        ax.set_xlim(0.0, x_max)
+        ax.set_xlabel(r"normalised contact force $x = f/\bar f$")
+        ax.set_ylabel(r"probability density $P(x)$")
+        eq = r"$A\,e^{-\kappa(x-f_0)^2}$ (Eq. 8)" if dim == 2 else r"$A\,e^{-\kappa(x^{5/3}-\lambda x)}$ (Eq. 11)"
+        ax.set_title(f"{dim}D equilibrium distribution {eq}")
+        ax.legend(loc="upper right", ncol=2, columnspacing=1.0)
+        caption(fig, f"Maximum-entropy distribution of the normalised contact force for {len(kappas)} values "
+                     f"of κ (theory, no simulation); mean of x = 1 for every κ.")
     return fig
 
 

@@ -201,18 +201,23 @@ def comparison_inputs(scene_2d, scene_3d):
 # of one-thread runs on the project's shared 2-core machine, times SAFETY.  Measured:
 #   compaction  max_rss 219-264 MB for every size (300-11,112 grains; Python + numba + xarray
 #               dominate, the grains add < 0.3 kB each); wall s at paper size, 2D (11,112
-#               disks): 50, 74, 201, 746, 3189 at 10, 1, 0.1, 0.01, 1e-3 units; 3D (5,000
-#               spheres): 10, 20, 81, 167, 450 at 10, 1, 0.1, 0.01, 1e-3 GPa; 300 grains: 1-3 s.
+#               disks) from the dynamic strain-free packing: 50, 74, 201, 746, 3189 at 10, 1, 0.1,
+#               0.01, 1e-3 units; from the quasi-static one (fresh clone, 2026-12-17, 10,176 /
+#               11,112 disks): 6 / 8, 15 / 28, 39 / 91, 29 / 52, 53 / 89, 67 / 109 at 10, 1, 0.1,
+#               0.01, 1e-3, 1e-4 units; 3D (5,000 spheres): 10, 20, 81, 167, 450 at 10, 1, 0.1,
+#               0.01, 1e-3 GPa; 300 grains: 1-3 s.
 #   packing     2D 10,176 / 11,112 disks 692 / 1,029 s, 3D 5,000 spheres 148 s, 300 grains 5-8 s;
 #               max_rss 180-222 MB.  On a 3.2x slower host (2026-12-16): 11,112 disks 1,474 s
 #               (beside two other jobs), 5,000 spheres 233 s; its paper3d compactions 14-434 s.
 #   analysis    measurements, histograms, summary, figures, comparison, theory: <= 7 s and
 #               <= 246 MB each; kappa_fit <= 23 s; stability 57 s; convergence_dem 281 s, 251 MB.
 # Models (upper envelopes of those records):
-#   compaction wall s = 30 + T_dim * (N / N_dim)^1.5 * (p_E / 5e-3)^-beta_dim, p_E = p / E,
-#       2D: T = 74 s, N = 11,112, beta = 0.55; 3D: T = 29 s, N = 5,000, beta = 0.45.  The cost at
-#       fixed p grows as N^1.5 between 300 and 11,112 grains; FIRE iterations grow as p^-1/2 and
-#       faster below 1e-3 units (docs/engine.md, "Cost at low load"), which SAFETY covers one decade down.
+#   compaction wall s = 30 + T * (N / N_ref)^1.5 * (p_E / 5e-3)^-beta, p_E = p / E, with (T, N_ref,
+#       beta) by the scene's strain-free route: dynamic 2D (74 s, 11,112, 0.55), 3D (29 s, 5,000,
+#       0.45); quasistatic 2D (40 s, 11,112, 0.2) (3D: as dynamic).  The cost at fixed p grows as
+#       N^1.5 between 300 and 11,112 grains; from the dynamic start FIRE iterations grow as p^-1/2
+#       and faster below 1e-3 units (docs/engine.md, "Cost at low load"), which SAFETY covers one
+#       decade down; from the quasi-static start they depend little on p.
 #   packing wall s = 30 + T_dim * (N / 1e4)^1.5, 2D: T = 1250 s, 3D: T = 600 s (the slower
 #       host's records; the first host's alone gave 880 s / 420 s).
 #   memory MB = SAFETY_MEM * (260 + 1e-3 * N) (1 kB a grain, 3x what was measured).
@@ -220,7 +225,8 @@ def comparison_inputs(scene_2d, scene_3d):
 SAFETY = 3.0
 SAFETY_MEM = 2.0
 RUNTIME_MIN_MIN = 5
-COMPACTION_COST = {2: (74.0, 11112, 0.55), 3: (29.0, 5000, 0.45)}
+COMPACTION_COST = {(2, "dynamic"): (74.0, 11112, 0.55), (3, "dynamic"): (29.0, 5000, 0.45),
+                   (2, "quasistatic"): (40.0, 11112, 0.2), (3, "quasistatic"): (29.0, 5000, 0.45)}
 PACKING_COST = {2: 1250.0, 3: 600.0}
 
 
@@ -249,7 +255,9 @@ PACKING_PRIORITY = 100_000
 
 
 def compaction_runtime(wc):
-    T, n_ref, beta = COMPACTION_COST[scene(wc.scene)["dim"]]
+    sc = scene(wc.scene)
+    route = {**config["deposition"], **sc.get("deposition", {})}["strain_free"]
+    T, n_ref, beta = COMPACTION_COST[(sc["dim"], route)]
     p_E = pressure_over_E(wc.scene, scene_pressure(wc.scene, wc.pressure))
     return _minutes(30.0 + T * (_n_grains(wc) / n_ref) ** 1.5 * (p_E / 5e-3) ** -beta)
 

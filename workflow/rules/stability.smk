@@ -12,7 +12,10 @@ rule stability:
     params:
         scale="table",
         config=lambda wc: {"material": {k: config["material"][k] for k in ("nu", "E_GPa")},
-                           "pressure_unit_2d": config["pressure_unit_2d"]},
+                           "pressure_unit_2d": config["pressure_unit_2d"],
+                           "engine": {k: config["engine"][k] for k in ("tol_force", "tol_stress", "overlap_warn")},
+                           "deposition": {k: config["deposition"][k] for k in ("phi_start_2d", "phi_start_3d")},
+                           "stability": config["stability"]},
         code=code_version("stability_cases.py"),
     threads: 1
     resources:

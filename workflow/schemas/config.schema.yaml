@@ -207,6 +207,22 @@ properties:
               seed: {type: integer, minimum: 0}
             required: [n_grains, width, seed]
       required: [dim, law, polydispersity, pressures, packings]
+  stability:
+    type: object
+    additionalProperties: false
+    properties:
+      table:
+        type: object
+        additionalProperties: false
+        properties:
+          n2d: {type: integer, minimum: 1, default: 300}
+          w2d: {type: number, exclusiveMinimum: 0, default: 15.0, description: "[d]"}
+          n3d: {type: integer, minimum: 1, default: 250}
+          w3d: {type: number, exclusiveMinimum: 0, default: 5.0, description: "[d]"}
+          lattice: {type: integer, minimum: 3, default: 6}
+          max_iter: {type: integer, minimum: 1, default: 3000000}
+        default: {}
+    default: {}
   fit:
     type: object
     additionalProperties: false

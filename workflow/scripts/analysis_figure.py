@@ -37,7 +37,7 @@ def load_pictures():
         d = ds[p]
         c = {k: d[k].values for k in ("positions", "radii", "box_lo", "box_hi", "contact_i", "contact_j",
                                       "contact_force", "contact_branch", "wall_grain")}
-        c.update(pressure=p, pressure_over_E=float(d.attrs["pressure_over_E"]))
+        c.update(pressure=p, pressure_over_E=float(d.attrs["pressure_over_E"]), packing=first)
         out.append(c)
     return out
 

@@ -1,0 +1,54 @@
+# Export (not part of the default target): any packing or compaction as extended XYZ (OVITO)
+# plus its contact network as VTK PolyData (ParaView), each with a JSON provenance sidecar.
+#     snakemake -j1 results/smoke2d/export/a/p1.xyz            (a compaction; the .vtp with it)
+#     snakemake -j1 results/smoke2d/export/a/strain_free.xyz   (the strain-free packing)
+# Wiring only; the work is in mechtemp.export.
+
+
+rule export_compaction:
+    """A compaction (positions, radii, contacts, forces) as .xyz + .vtp."""
+    input:
+        state="results/{scene}/compactions/{packing}/p{pressure}.nc",
+    output:
+        xyz="results/{scene}/export/{packing}/p{pressure}.xyz",
+        vtp="results/{scene}/export/{packing}/p{pressure}.vtp",
+        xyz_provenance="results/{scene}/export/{packing}/p{pressure}.xyz.json",
+        vtp_provenance="results/{scene}/export/{packing}/p{pressure}.vtp.json",
+    params:
+        what="compaction",
+        code=code_version("export.py"),
+    threads: 1
+    resources:
+        mem_mb=dem_mem_mb,
+        runtime=5,
+    log:
+        "logs/export/{scene}_{packing}_p{pressure}.log",
+    benchmark:
+        "benchmarks/export/{scene}_{packing}_p{pressure}.tsv"
+    script:
+        "../scripts/export.py"
+
+
+rule export_packing:
+    """The strain-free packing (before any compaction) as .xyz + .vtp; its contacts are the
+    pairs closer than mechtemp.export.PACKING_CONTACT_GAP."""
+    input:
+        state=lambda wc: packing_file(wc.scene, wc.packing),
+    output:
+        xyz="results/{scene}/export/{packing}/strain_free.xyz",
+        vtp="results/{scene}/export/{packing}/strain_free.vtp",
+        xyz_provenance="results/{scene}/export/{packing}/strain_free.xyz.json",
+        vtp_provenance="results/{scene}/export/{packing}/strain_free.vtp.json",
+    params:
+        what="strain-free packing",
+        code=code_version("export.py"),
+    threads: 1
+    resources:
+        mem_mb=dem_mem_mb,
+        runtime=5,
+    log:
+        "logs/export/{scene}_{packing}_strain_free.log",
+    benchmark:
+        "benchmarks/export/{scene}_{packing}_strain_free.tsv"
+    script:
+        "../scripts/export.py"
