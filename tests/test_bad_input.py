@@ -54,7 +54,9 @@ MATRIX = [
     ("range", smoke2d_packing(n_grains=5), "scenes.smoke2d.packings.a.n_grains: 5 grains in a container"),
     ("size", smoke2d_packing(n_grains=100_000_000, width=[15000.0]),
      "scenes.smoke2d.packings.a.n_grains: 100000000 grains: the packing job needs ~"),
-    ("size", {"scenes": {"smoke2d": {"pressures": [1e-12]}}},
+    # (from the dynamic strain-free start, whose cost grows as p^-0.55; the quasi-static one's
+    # grows as p^-0.2 in the resource model)
+    ("size", {"scenes": {"smoke2d": {"pressures": [1e-12], "deposition": {"strain_free": "dynamic"}}}},
      "scenes.smoke2d.packings.a.n_grains / scenes.smoke2d.pressures.0: 300 grains at pressure 1e-12: the "
      "compaction job needs"),
     ("combination", {"scenes": {"smoke3d": {"outputs": ["summary", "fig3"]}}},
