@@ -43,6 +43,7 @@ include: "workflow/rules/analysis.smk"
 include: "workflow/rules/convergence.smk"
 include: "workflow/rules/sweep.smk"
 include: "workflow/rules/export.smk"  # not in the default target
+include: "workflow/rules/sensitivity.smk"  # not in the default target
 
 
 if workflow.is_main_process:  # sizes that cannot fit this machine or the limits: refused before the DAG

@@ -270,3 +270,37 @@ comparison:
 # Scenes `snakemake -j2` builds (their declared outputs, results/figures/fig3-9 and the
 # comparison) in addition to the theory targets.  Tests and CI never build these.
 reproduce: [paper2d, paper3d]
+
+# ---------------------------------------------------------------- kappa sensitivity budget
+# results/sensitivity/kappa_budget.{csv,png,pdf} (workflow/rules/sensitivity.smk,
+# src/mechtemp/sensitivity.py; not part of `all`; docs/sensitivity.md).  One unstated protocol
+# choice varied at a time around a base protocol per dimension: the law, grain-size spread and
+# deposition overrides of `scene`, in a container of its own; every level on n_packings
+# packings (seeds first_seed ... first_seed + n_packings - 1, the same at every level), each
+# compacted fresh at every load.  A factor's base level (the base protocol's) is added if absent.
+sensitivity:
+  n_packings: 10              # independent packings per level (>= 2: packing-to-packing t-interval)
+  loads: [1.0e-3, 10.0]       # [units of pressure_unit_2d E (2D) / GPa (3D)]: low load and the highest
+  systems:
+    2d: {scene: paper2d, n_grains: 1000, width: [30.0], first_seed: 16001}
+    3d: {scene: paper3d, n_grains: 1000, width: [9.0, 9.0], first_seed: 17001}
+  # budget: [2d/rattlers, ...]   # the <dim>/<factor> jobs kappa_budget pools (default: all below)
+  factors:                    # factor: {2d: levels, 3d: levels}; a dimension left out is not studied
+    polydispersity: {2d: [0.0, 0.05, 0.1, 0.2], 3d: [0.0, 0.1, 0.2]}   # half-width of the uniform diameters
+    n_grains: {2d: [250, 500, 1000, 2000], 3d: [250, 500, 1000, 2000]} # widths scaled as N^(1/D)
+    aspect: {2d: [0.5, 1.0, 2.0], 3d: [0.7, 1.0, 1.4]}                 # widths x level, same N
+    restitution: {2d: [0.05, 0.2, 0.8], 3d: [0.05, 0.2, 0.8]}
+    drag: {2d: [0.0, 1.0e-3, 1.0e-2], 3d: [0.0, 1.0e-3, 1.0e-2]}       # [1 / tau]
+    gravity: {2d: [3.0e-5, 1.0e-4, 3.0e-4], 3d: [3.0e-5, 1.0e-4, 3.0e-4]}   # [E / (rho d)]
+    strain_free: {2d: [quasistatic, dynamic], 3d: [dynamic, quasistatic]}
+    law: {2d: [paper2d, linear2d], 3d: [paper3d, hertz3d]}             # law of the compaction
+    route: {2d: [fresh, unload], 3d: [fresh, unload]}                  # unload: low load from the highest
+    rattlers: {2d: [in, out], 3d: [in, out]}                           # rattlers' contacts in P(f)
+    wall_contacts: {2d: [out, in], 3d: [out, in]}                      # grain-wall contacts in P(f)
+    region: {2d: [all, bulk], 3d: [all, bulk]}                         # bulk: > 2 d from every wall
+    bin_width: {2d: [0.1, 0.2, 0.4], 3d: [0.1, 0.2, 0.4]}              # LSQ histogram bins [x]
+    bin_range: {2d: [3.0, 6.0, 10.0], 3d: [3.0, 6.0, 10.0]}            # LSQ histogram range [0, x_max]
+    weighting: {2d: [none, poisson, pearson, log], 3d: [none, poisson, pearson, log]}
+    fit_range: {2d: [2.0, 3.0, 4.0, 6.0], 3d: [2.0, 3.0, 4.0, 6.0]}    # LSQ on the bins below x
+    estimator: {2d: [mle, lsq], 3d: [mle, lsq]}
+    fbar: {2d: [all, load_bearing], 3d: [all, load_bearing]}           # fbar over all / non-rattler contacts

@@ -279,6 +279,65 @@ def _other_errors(config: dict) -> list[str]:
     return out
 
 
+def _sensitivity_errors(config: dict) -> list[str]:
+    """The sensitivity study (config ``sensitivity:``): each system's scene exists and has its
+    dimension, every contact-law level fits the dimension, every load lies within each law's
+    validity, and every container a packing factor asks for can settle (as a scene's packing)."""
+    s = config.get("sensitivity")
+    if not s:
+        return []
+    out = []
+    for i, job in enumerate(s.get("budget") or []):
+        if job.split("/")[0] not in s["systems"]:
+            out.append(f"sensitivity.budget.{i}: {job!r}: sensitivity.systems has no {job.split('/')[0]} system")
+    for key, sysd in s["systems"].items():
+        dim, where = int(key[0]), f"sensitivity.systems.{key}"
+        sc = config["scenes"].get(sysd["scene"])
+        if sc is None:
+            out.append(f"{where}.scene: scene {sysd['scene']!r} is not defined under scenes")
+            continue
+        if sc["dim"] != dim:
+            out.append(f"{where}.scene: scene {sysd['scene']!r} is {sc['dim']}D; name a {dim}D scene")
+            continue
+        block = {"dim": dim, "polydispersity": sc["polydispersity"], "deposition": sc.get("deposition", {})}
+        out += _packing_errors(config, where, block, sysd, f"scenes.{sysd['scene']}")
+        factors = {f: lv[key] for f, lv in s["factors"].items() if key in lv}
+        laws = [sc["law"]]
+        for i, law in enumerate(factors.get("law", [])):
+            if LAW_DIM[law] != dim:
+                out.append(f"sensitivity.factors.law.{key}.{i}: {law!r} is a {LAW_DIM[law]}D contact law; "
+                           f"give a {dim}D one")
+            else:
+                laws.append(law)
+        for law in dict.fromkeys(laws):
+            p_max = max_valid_pressure(config, dim, law)
+            for i, p in enumerate(s["loads"]):
+                if p > p_max:
+                    out.append(f"sensitivity.loads.{i}: {p!r} is beyond the validity of the contact law {law!r} "
+                               f"({dim}D); give at most {p_max:.3g}")
+        for i, job in enumerate(s.get("budget") or []):
+            d, f = job.split("/")
+            if d == key and f not in factors:
+                out.append(f"sensitivity.budget.{i}: {job!r} has no levels (no sensitivity.factors.{f}.{d})")
+        n0, w0 = sysd["n_grains"], list(sysd["width"])
+        for f, levels in factors.items():
+            for i, v in enumerate(levels):
+                item, blk = dict(sysd), dict(block)
+                if f == "n_grains":
+                    item = {"n_grains": v, "width": [w * (v / n0) ** (1.0 / dim) for w in w0]}
+                elif f == "aspect":
+                    item = {"n_grains": n0, "width": [w * v for w in w0]}
+                elif f == "polydispersity":
+                    blk["polydispersity"] = v
+                elif f in ("gravity", "drag"):
+                    blk["deposition"] = {**blk["deposition"], f: v}
+                else:
+                    continue
+                out += _packing_errors(config, f"sensitivity.factors.{f}.{key}.{i} ({f} = {v!r})", blk, item,
+                                       f"scenes.{sysd['scene']}")
+    return out
+
+
 def config_errors(config: dict, schema_file: str | Path) -> list[str]:
     """Every problem of the config, one line each naming its key path; [] if none."""
     schema = yaml.safe_load(Path(schema_file).read_text())
@@ -287,7 +346,8 @@ def config_errors(config: dict, schema_file: str | Path) -> list[str]:
         return errors
     cfg = _with_defaults(config, schema)
     cfg.setdefault("scenes", {})
-    return (_tolerance_errors(cfg) + _scene_errors(cfg) + _sweep_errors(cfg) + _other_errors(cfg))
+    return (_tolerance_errors(cfg) + _scene_errors(cfg) + _sweep_errors(cfg) + _other_errors(cfg)
+            + _sensitivity_errors(cfg))
 
 
 def check_config(config: dict, schema_file: str | Path,

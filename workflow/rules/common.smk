@@ -304,3 +304,30 @@ def job_estimate(job, scene, packing=None, pressure=None):
     if job == "scene":
         return {"mem_mb": scene_mem_mb(wc), "runtime": 0}
     return {"mem_mb": dem_mem_mb(wc), "runtime": (packing_runtime if job == "packing" else compaction_runtime)(wc)}
+
+
+# ------------------------------------------------------------------ sensitivity budget
+# config `sensitivity:` (checked by mechtemp.config); rules in workflow/rules/sensitivity.smk.
+from mechtemp import sensitivity as SENS
+
+SENSITIVITY_CACHE = "results/sensitivity/cache"
+
+
+def sensitivity_jobs():
+    """(dim label, factor) of every configured factor level list, in the config's order."""
+    s = config.get("sensitivity") or {}
+    return [(d, f) for f, lv in s.get("factors", {}).items() for d in lv if d in s.get("systems", {})]
+
+
+def sensitivity_budget_jobs():
+    """The (dim, factor) jobs the budget pools: config sensitivity.budget ("2d/rattlers", ...), else all."""
+    chosen = (config.get("sensitivity") or {}).get("budget")
+    return [tuple(j.split("/")) for j in chosen] if chosen else sensitivity_jobs()
+
+
+def sensitivity_study(wc):
+    """Everything a (dim, factor) job depends on (its params: a change reruns that job only)."""
+    if (wc.dim, wc.factor) not in sensitivity_jobs():
+        raise ValueError(f"results/sensitivity/{wc.dim}/{wc.factor}.csv: no sensitivity.factors.{wc.factor}.{wc.dim} "
+                         f"levels in the config (configured: {sorted(set(f for _, f in sensitivity_jobs()))})")
+    return SENS.study_config(config, int(wc.dim[0]), wc.factor)

@@ -312,6 +312,160 @@ properties:
             unload_max_iter: {type: integer, minimum: 1}
       required: [dim, law, polydispersity, pressures, seeds, sizes]
     default: {}
+  sensitivity:
+    type: object
+    additionalProperties: false
+    description: "kappa sensitivity budget (workflow/rules/sensitivity.smk, mechtemp.sensitivity); not part of all"
+    properties:
+      n_packings: {type: integer, minimum: 2, maximum: 1000, description: "packings per level (t-interval needs 2)"}
+      loads:
+        type: array
+        minItems: 1
+        uniqueItems: true
+        items: {type: number, exclusiveMinimum: 0}
+        description: "2D: units of pressure_unit_2d E; 3D: GPa"
+      systems:
+        type: object
+        additionalProperties: false
+        minProperties: 1
+        properties:
+          2d:
+            type: object
+            additionalProperties: false
+            properties:
+              scene: {type: string, pattern: "^[A-Za-z][A-Za-z0-9_]*$", description: "law, spread and deposition overrides from this scene"}
+              n_grains: {type: integer, minimum: 10, maximum: 100000}
+              width: {type: array, minItems: 1, maxItems: 1, items: {type: number, exclusiveMinimum: 0}, description: "[d]"}
+              first_seed: {type: integer, minimum: 0}
+            required: [scene, n_grains, width, first_seed]
+          3d:
+            type: object
+            additionalProperties: false
+            properties:
+              scene: {type: string, pattern: "^[A-Za-z][A-Za-z0-9_]*$", description: "law, spread and deposition overrides from this scene"}
+              n_grains: {type: integer, minimum: 10, maximum: 100000}
+              width: {type: array, minItems: 2, maxItems: 2, items: {type: number, exclusiveMinimum: 0}, description: "[d]"}
+              first_seed: {type: integer, minimum: 0}
+            required: [scene, n_grains, width, first_seed]
+      factors:
+        type: object
+        additionalProperties: false
+        description: "factor: {2d: levels, 3d: levels} (mechtemp.sensitivity.FACTORS)"
+        properties:
+          polydispersity:
+            type: object
+            additionalProperties: false
+            properties:
+              2d: {type: array, minItems: 1, uniqueItems: true, items: {type: number, minimum: 0, exclusiveMaximum: 1}}
+              3d: {type: array, minItems: 1, uniqueItems: true, items: {type: number, minimum: 0, exclusiveMaximum: 1}}
+          n_grains:
+            type: object
+            additionalProperties: false
+            properties:
+              2d: {type: array, minItems: 1, uniqueItems: true, items: {type: integer, minimum: 10, maximum: 100000}}
+              3d: {type: array, minItems: 1, uniqueItems: true, items: {type: integer, minimum: 10, maximum: 100000}}
+          aspect:
+            type: object
+            additionalProperties: false
+            properties:
+              2d: {type: array, minItems: 1, uniqueItems: true, items: {type: number, exclusiveMinimum: 0}}
+              3d: {type: array, minItems: 1, uniqueItems: true, items: {type: number, exclusiveMinimum: 0}}
+          restitution:
+            type: object
+            additionalProperties: false
+            properties:
+              2d: {type: array, minItems: 1, uniqueItems: true, items: {type: number, exclusiveMinimum: 0, exclusiveMaximum: 1}}
+              3d: {type: array, minItems: 1, uniqueItems: true, items: {type: number, exclusiveMinimum: 0, exclusiveMaximum: 1}}
+          drag:
+            type: object
+            additionalProperties: false
+            properties:
+              2d: {type: array, minItems: 1, uniqueItems: true, items: {type: number, minimum: 0}}
+              3d: {type: array, minItems: 1, uniqueItems: true, items: {type: number, minimum: 0}}
+          gravity:
+            type: object
+            additionalProperties: false
+            properties:
+              2d: {type: array, minItems: 1, uniqueItems: true, items: {type: number, exclusiveMinimum: 0}}
+              3d: {type: array, minItems: 1, uniqueItems: true, items: {type: number, exclusiveMinimum: 0}}
+          strain_free:
+            type: object
+            additionalProperties: false
+            properties:
+              2d: {type: array, minItems: 1, uniqueItems: true, items: {type: string, enum: [quasistatic, dynamic]}}
+              3d: {type: array, minItems: 1, uniqueItems: true, items: {type: string, enum: [quasistatic, dynamic]}}
+          law:
+            type: object
+            additionalProperties: false
+            properties:
+              2d: {type: array, minItems: 1, uniqueItems: true, items: {type: string, enum: [paper2d, linear2d, paper3d, hertz3d]}}
+              3d: {type: array, minItems: 1, uniqueItems: true, items: {type: string, enum: [paper2d, linear2d, paper3d, hertz3d]}}
+          route:
+            type: object
+            additionalProperties: false
+            properties:
+              2d: {type: array, minItems: 1, uniqueItems: true, items: {type: string, enum: [fresh, unload]}}
+              3d: {type: array, minItems: 1, uniqueItems: true, items: {type: string, enum: [fresh, unload]}}
+          rattlers:
+            type: object
+            additionalProperties: false
+            properties:
+              2d: {type: array, minItems: 1, uniqueItems: true, items: {type: string, enum: [in, out]}}
+              3d: {type: array, minItems: 1, uniqueItems: true, items: {type: string, enum: [in, out]}}
+          wall_contacts:
+            type: object
+            additionalProperties: false
+            properties:
+              2d: {type: array, minItems: 1, uniqueItems: true, items: {type: string, enum: [in, out]}}
+              3d: {type: array, minItems: 1, uniqueItems: true, items: {type: string, enum: [in, out]}}
+          region:
+            type: object
+            additionalProperties: false
+            properties:
+              2d: {type: array, minItems: 1, uniqueItems: true, items: {type: string, enum: [all, bulk]}}
+              3d: {type: array, minItems: 1, uniqueItems: true, items: {type: string, enum: [all, bulk]}}
+          bin_width:
+            type: object
+            additionalProperties: false
+            properties:
+              2d: {type: array, minItems: 1, uniqueItems: true, items: {type: number, exclusiveMinimum: 0, maximum: 2}}
+              3d: {type: array, minItems: 1, uniqueItems: true, items: {type: number, exclusiveMinimum: 0, maximum: 2}}
+          bin_range:
+            type: object
+            additionalProperties: false
+            properties:
+              2d: {type: array, minItems: 1, uniqueItems: true, items: {type: number, exclusiveMinimum: 0, maximum: 50}}
+              3d: {type: array, minItems: 1, uniqueItems: true, items: {type: number, exclusiveMinimum: 0, maximum: 50}}
+          weighting:
+            type: object
+            additionalProperties: false
+            properties:
+              2d: {type: array, minItems: 1, uniqueItems: true, items: {type: string, enum: [poisson, pearson, none, log]}}
+              3d: {type: array, minItems: 1, uniqueItems: true, items: {type: string, enum: [poisson, pearson, none, log]}}
+          fit_range:
+            type: object
+            additionalProperties: false
+            properties:
+              2d: {type: array, minItems: 1, uniqueItems: true, items: {type: number, exclusiveMinimum: 0}}
+              3d: {type: array, minItems: 1, uniqueItems: true, items: {type: number, exclusiveMinimum: 0}}
+          estimator:
+            type: object
+            additionalProperties: false
+            properties:
+              2d: {type: array, minItems: 1, uniqueItems: true, items: {type: string, enum: [mle, lsq]}}
+              3d: {type: array, minItems: 1, uniqueItems: true, items: {type: string, enum: [mle, lsq]}}
+          fbar:
+            type: object
+            additionalProperties: false
+            properties:
+              2d: {type: array, minItems: 1, uniqueItems: true, items: {type: string, enum: [all, load_bearing]}}
+              3d: {type: array, minItems: 1, uniqueItems: true, items: {type: string, enum: [all, load_bearing]}}
+      budget:
+        type: array
+        uniqueItems: true
+        items: {type: string, pattern: "^[23]d/[a-z][a-z_]*$"}
+        description: "the <dim>/<factor> jobs kappa_budget pools (default: every configured one)"
+    required: [n_packings, loads, systems, factors]
   reproduce:
     type: array
     uniqueItems: true

@@ -1,0 +1,475 @@
+r"""The kappa sensitivity budget: one unstated protocol choice varied at a time.
+
+Around a base protocol per dimension (config ``sensitivity.systems``: the law, the grain-size
+spread and the deposition overrides of a named scene, here ``paper2d`` and ``paper3d``, in a
+container of its own size), each *factor* maps a *level* to a change of one choice:
+
+- ``packing`` factors change the deposition (:class:`mechtemp.deposition.PackingParams`):
+  grain-size spread, system size N (container widths scaled as N^(1/D), same aspect),
+  container aspect (widths times the level, same N), restitution, drag, gravity, and the
+  strain-free route (``quasistatic`` / ``dynamic``).  New packings for every level but the base.
+- ``compaction`` factors compact the base packings differently: the contact law of the
+  compaction (``paper2d`` / ``linear2d``, ``paper3d`` / ``hertz3d``; the packing is the base one)
+  and the route to the load (``fresh``: from the strain-free packing, the paper's protocol;
+  ``unload``: the low load from the converged state at the highest load, the workflow's other
+  protocol).
+- ``analysis`` factors change only what is counted and how it is fitted, on the base
+  compactions (no new packing or compaction): rattlers' contacts in / out, wall contacts in /
+  out, all contacts or the bulk only, histogram bin width and range, LSQ weighting, LSQ fit
+  range in x, the estimator (MLE / LSQ), and whether f-bar is taken over all contacts or over
+  the load-bearing ones (non-rattlers).
+
+Each (factor, level, load) is measured on ``n_packings`` independent packings (seeds
+``first_seed + k``, the same seeds at every level, so differences are paired): Z (rattlers out),
+f-bar / p, phi and kappa per packing, then the mean and a packing-to-packing t-interval
+(:func:`t_interval`), and the paired difference to the factor's base level.  kappa is the MLE
+(``fit.primary`` for the estimator factor) except for the histogram factors (bins, weighting, fit
+range, f-bar), which are about the LSQ fit; both are reported on every row.
+
+Every packing and compaction is cached as netCDF under ``cache`` keyed by a hash of everything it
+depends on (its parameters and the engine's code version, :func:`mechtemp.provenance.code_hash`),
+so any factor rerun alone reuses the base packings; two jobs that need the same file wait for
+each other (a lock file beside it).
+
+What the engine cannot do yet is listed in :data:`UNAVAILABLE` and appears in the budget as a
+row without numbers: periodic boundaries (the engine has walls only) and diameter distributions
+other than uniform (``mechtemp.deposition.draw_radii``).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import fcntl
+import hashlib
+import json
+import logging
+import math
+import time
+from contextlib import contextmanager
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from . import fit as F
+from .histogram import bin_edges, force_histogram
+from .measure import (box_volume, bulk_mask, coordination_summary, grain_volumes, mean_force,
+                      normalised_forces)
+
+log = logging.getLogger(__name__)
+
+CI_LEVEL = 0.95
+
+
+# ------------------------------------------------------------------ what a level changes
+@dataclass(frozen=True)
+class Choice:
+    """What one level changes against the base protocol."""
+
+    packing: dict = field(default_factory=dict)   # PackingParams overrides
+    law: str | None = None                         # contact law of the compaction (None: the system's)
+    route: str = "fresh"                           # fresh | unload
+    rattlers: str = "in"                           # rattlers' contacts in the histogram: in | out
+    walls: str = "out"                             # grain-wall contacts in the histogram: in | out
+    region: str = "all"                            # all | bulk (both grains farther than 2 d from every wall)
+    fbar: str = "all"                              # f-bar over all counted contacts | load_bearing (non-rattlers)
+    estimator: str | None = None                   # mle | lsq (None: fit.primary)
+    weighting: str | None = None                   # LSQ weighting (None: fit.weighting)
+    bin_width: float | None = None                 # histogram bin width (None: histogram.x_max / n_bins)
+    x_max: float | None = None                     # histogram range [0, x_max] (None: histogram.x_max)
+    fit_max: float | None = None                   # LSQ on the bins below this x (None: every bin)
+
+
+def _scaled_width(sysd, factor):
+    return [float(w) * factor for w in sysd["width"]]
+
+
+@dataclass(frozen=True)
+class Factor:
+    name: str
+    kind: str            # packing | compaction | analysis
+    what: str            # one line for the table and the docs
+    base: object         # callable(study) -> the base protocol's level
+    choice: object       # callable(level, study) -> Choice
+
+
+def _dep(key):
+    return lambda s: s["deposition"][key]
+
+
+FACTORS = {f.name: f for f in [
+    Factor("polydispersity", "packing", "half-width w of the uniform diameter distribution [1-w, 1+w]",
+           lambda s: s["system"]["polydispersity"], lambda v, s: Choice(packing={"polydispersity": float(v)})),
+    Factor("n_grains", "packing", "system size N (container widths scaled as N^(1/D): same aspect)",
+           lambda s: s["system"]["n_grains"],
+           lambda v, s: Choice(packing={"n_grains": int(v), "width": tuple(_scaled_width(
+               s["system"], (int(v) / s["system"]["n_grains"]) ** (1.0 / s["dim"])))})),
+    Factor("aspect", "packing", "container widths times the level at the same N (height / level^(D-1))",
+           lambda s: 1.0, lambda v, s: Choice(packing={"width": tuple(_scaled_width(s["system"], float(v)))})),
+    Factor("restitution", "packing", "normal restitution coefficient of the deposition dashpot",
+           _dep("restitution"), lambda v, s: Choice(packing={"restitution": float(v)})),
+    Factor("drag", "packing", "viscous drag rate of the deposition [1/tau]",
+           _dep("drag"), lambda v, s: Choice(packing={"drag": float(v)})),
+    Factor("gravity", "packing", "gravity of the deposition [E / (rho d)]",
+           _dep("gravity"), lambda v, s: Choice(packing={"gravity": float(v)})),
+    Factor("strain_free", "packing", "strain-free route: quasistatic (press, unload, dilate) or dynamic release",
+           _dep("strain_free"), lambda v, s: Choice(packing={"strain_free": str(v)})),
+    Factor("law", "compaction", "contact law of the compaction (base packings)",
+           lambda s: s["system"]["law"], lambda v, s: Choice(law=str(v))),
+    Factor("route", "compaction", "route to the load: fresh from the strain-free packing, or unload from the highest load",
+           lambda s: "fresh", lambda v, s: Choice(route=str(v))),
+    Factor("rattlers", "analysis", "rattlers' contacts in or out of P(f/fbar)",
+           lambda s: "in", lambda v, s: Choice(rattlers=str(v))),
+    Factor("wall_contacts", "analysis", "grain-wall contacts in or out of P(f/fbar)",
+           lambda s: "out", lambda v, s: Choice(walls=str(v))),
+    Factor("region", "analysis", "all contacts, or the bulk only (both grains > 2 d from every wall)",
+           lambda s: "all", lambda v, s: Choice(region=str(v))),
+    Factor("bin_width", "analysis", "histogram bin width in x (LSQ)",
+           lambda s: s["histogram"]["x_max"] / s["histogram"]["n_bins"],
+           lambda v, s: Choice(bin_width=float(v), estimator="lsq")),
+    Factor("bin_range", "analysis", "histogram range [0, x_max] (LSQ)",
+           lambda s: s["histogram"]["x_max"], lambda v, s: Choice(x_max=float(v), estimator="lsq")),
+    Factor("weighting", "analysis", "LSQ residual weights",
+           lambda s: s["fit"]["weighting"], lambda v, s: Choice(weighting=str(v), estimator="lsq")),
+    Factor("fit_range", "analysis", "LSQ fit on the bins below x = level",
+           lambda s: s["histogram"]["x_max"], lambda v, s: Choice(fit_max=float(v), estimator="lsq")),
+    Factor("estimator", "analysis", "MLE on the raw forces or LSQ on the histogram",
+           lambda s: s["fit"]["primary"], lambda v, s: Choice(estimator=str(v))),
+    Factor("fbar", "analysis", "fbar over all contacts or over the load-bearing ones (LSQ: the mean of x is not 1)",
+           lambda s: "all", lambda v, s: Choice(fbar=str(v), estimator="lsq")),
+]}
+
+#: choices the budget asks for that the engine cannot make yet: (factor, level, why)
+UNAVAILABLE = [
+    ("boundaries", "periodic", "not available: the engine has walls only (no periodic boundaries)"),
+    ("diameter_shape", "gaussian / bimodal",
+     "not available: mechtemp.deposition.draw_radii draws uniform diameters only"),
+]
+
+
+# ------------------------------------------------------------------ the study of one (dim, factor)
+def study_config(config: dict, dim: int, factor: str) -> dict:
+    """Everything one (dim, factor) job depends on, from the resolved config (a rule's params)."""
+    s = config["sensitivity"]
+    key = f"{dim}d"
+    if key not in s["systems"]:
+        raise ValueError(f"sensitivity.systems has no {key} system (defined: {sorted(s['systems'])})")
+    if factor not in FACTORS:
+        raise ValueError(f"sensitivity factor {factor!r} is not one of {sorted(FACTORS)}")
+    if key not in s["factors"].get(factor, {}):
+        raise ValueError(f"sensitivity.factors.{factor} has no {key} levels")
+    sysd = s["systems"][key]
+    scene = config["scenes"][sysd["scene"]]
+    system = {"scene": sysd["scene"], "law": scene["law"], "polydispersity": scene["polydispersity"],
+              "n_grains": sysd["n_grains"], "width": list(sysd["width"]), "first_seed": sysd["first_seed"]}
+    return {"dim": dim, "factor": factor, "levels": list(s["factors"][factor][key]),
+            "n_packings": s["n_packings"], "loads": list(s["loads"]), "system": system,
+            "deposition": {**config["deposition"], **scene.get("deposition", {})},
+            "engine": {k: config["engine"][k] for k in ("tol_force", "tol_stress", "skin", "max_iter")},
+            "material": {k: config["material"][k] for k in ("nu", "E_GPa")},
+            "pressure_unit_2d": config["pressure_unit_2d"],
+            "histogram": dict(config["histogram"]),
+            "fit": {k: config["fit"][k] for k in ("weighting", "primary", "kappa_bounds", "n_gl")}}
+
+
+def _hash(obj) -> str:
+    return hashlib.sha256(json.dumps(obj, sort_keys=True, default=str).encode()).hexdigest()[:20]
+
+
+@contextmanager
+def _locked(path: Path):
+    """Hold an exclusive lock beside ``path`` (two jobs needing the same file compute it once)."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with open(str(path) + ".lock", "w") as fh:
+        fcntl.flock(fh, fcntl.LOCK_EX)
+        try:
+            yield
+        finally:
+            fcntl.flock(fh, fcntl.LOCK_UN)
+
+
+class Cache:
+    """Packings and compactions on disk, keyed by what they depend on; counts what it computed."""
+
+    def __init__(self, root):
+        self.root = Path(root)
+        self.made = {"packing": 0, "compaction": 0}
+        self.seconds = {"packing": 0.0, "compaction": 0.0}
+
+    def packing(self, prm):
+        """(dataset, key) of the packing of PackingParams ``prm``."""
+        from .deposition import make_packing, packing_dataset
+        from .io import read_netcdf, write_netcdf
+        from .provenance import code_hash
+
+        params = dataclasses.asdict(prm)
+        key = _hash({"packing": params, "code": code_hash("mechtemp.deposition")})
+        path = self.root / f"{prm.dim}d" / "packings" / f"{key}.nc"
+        with _locked(path):
+            if not path.exists():
+                t0 = time.perf_counter()
+                pk = make_packing(prm)
+                write_netcdf(packing_dataset(pk, law=prm.law, Es=prm.Es), path,
+                             {"params_json": json.dumps(params, sort_keys=True, default=str)})
+                self.made["packing"] += 1
+                self.seconds["packing"] += time.perf_counter() - t0
+                log.info("packing %s (seed %d, %d grains) made in %.1f s", key, prm.seed, prm.n_grains,
+                         time.perf_counter() - t0)
+            return read_netcdf(path), key
+
+    def compaction(self, start, start_key, *, law: str, pressure_over_E: float, pressure_paper: float,
+                   pressure_unit: str, Es: float, engine: dict):
+        """(dataset, key) of ``start`` (a packing or compaction dataset) pressed at ``pressure_over_E``."""
+        from .compaction import CompactionParams, compact, compaction_dataset, result_errors
+        from .contact import law_id
+        from .io import read_netcdf, write_netcdf
+        from .provenance import code_hash
+
+        dim = int(start["positions"].shape[1])
+        what = {"start": start_key, "law": law, "p_E": pressure_over_E, "Es": Es,
+                "engine": {k: engine[k] for k in ("tol_force", "tol_stress", "skin")},
+                "code": code_hash("mechtemp.compaction")}
+        key = _hash(what)
+        path = self.root / f"{dim}d" / "compactions" / f"{key}.nc"
+        with _locked(path):
+            if not path.exists():
+                prm = CompactionParams(**{k: engine[k] for k in ("tol_force", "tol_stress", "skin", "max_iter")},
+                                       log_every=0)
+                r = compact(start["positions"].values, start["radii"].values, start["box_lo"].values,
+                            start["box_hi"].values, pressure=pressure_over_E, law=law_id(law, dim), Es=Es,
+                            params=prm)
+                bad = ([] if r.record["converged"] else [f"not converged ({r.record['reason']})"]) + \
+                    result_errors(r, prm)
+                if bad:
+                    raise RuntimeError(f"sensitivity compaction {key} at {pressure_paper:g} {pressure_unit}: "
+                                       + "; ".join(bad) + " (raise engine.max_iter)")
+                write_netcdf(compaction_dataset(r, pressure_paper=pressure_paper, pressure_unit=pressure_unit),
+                             path, {"params_json": json.dumps(what, sort_keys=True, default=str)})
+                self.made["compaction"] += 1
+                self.seconds["compaction"] += r.record["wall_time"]
+                log.info("compaction %s at %g %s: %d FIRE iterations, %.1f s", key, pressure_paper, pressure_unit,
+                         r.record["iterations"], r.record["wall_time"])
+            return read_netcdf(path), key
+
+
+def packing_params(study: dict, seed: int, overrides: dict):
+    """PackingParams of the base protocol with ``overrides`` (a packing factor's level)."""
+    from .deposition import PackingParams
+    from .units import reduced_modulus
+
+    dim, sysd = study["dim"], study["system"]
+    names = {f.name for f in dataclasses.fields(PackingParams)}
+    dep = {k: v for k, v in study["deposition"].items() if k in names}
+    base = dict(dim=dim, n_grains=sysd["n_grains"], width=tuple(sysd["width"]),
+                polydispersity=sysd["polydispersity"], law=sysd["law"],
+                Es=reduced_modulus(1.0, study["material"]["nu"]), seed=int(seed),
+                phi_start=study["deposition"][f"phi_start_{dim}d"], **dep)
+    return PackingParams(**{**base, **overrides})
+
+
+def _pressure(study, load):
+    from .units import pressure_to_reduced, pressure_unit_name
+
+    dim = study["dim"]
+    return (pressure_to_reduced(load, dim, E_GPa=study["material"]["E_GPa"],
+                                pressure_unit_2d=study["pressure_unit_2d"]),
+            pressure_unit_name(dim, study["pressure_unit_2d"]))
+
+
+# ------------------------------------------------------------------ measurements
+def counted_forces(ds, dim: int, ch: Choice):
+    """(forces counted in P(f/fbar), fbar that normalises them) of one compaction under ``ch``."""
+    x, rad = ds["positions"].values, ds["radii"].values
+    lo, hi = ds["box_lo"].values, ds["box_hi"].values
+    ci, cj = ds["contact_i"].values, ds["contact_j"].values
+    f = ds["contact_force"].values
+    wg, wf = ds["wall_grain"].values, ds["wall_contact_force"].values
+    rattler = coordination_summary(x, rad, lo, hi, ci, cj, wall_grain=wg)["rattlers"]
+    keep = np.ones(len(f), bool)
+    wkeep = np.full(len(wf), ch.walls == "in")
+    if ch.rattlers == "out":
+        keep &= ~(rattler[ci] | rattler[cj])
+        wkeep &= ~rattler[wg]
+    if ch.region == "bulk":
+        bulk = bulk_mask(x, lo, hi)
+        keep &= bulk[ci] & bulk[cj]
+        wkeep &= False  # a wall contact is never in the bulk
+    forces = np.concatenate([f[keep], wf[wkeep]])
+    if ch.fbar == "load_bearing":
+        fbar = mean_force(f, mask=~(rattler[ci] | rattler[cj]))
+    else:
+        fbar = mean_force(forces)
+    return forces, fbar
+
+
+def fit_choice(x, dim: int, ch: Choice, study: dict) -> dict:
+    """kappa by MLE (NaN when the mean of x is not 1) and by LSQ on the choice's histogram."""
+    fc, hc = study["fit"], study["histogram"]
+    bounds = tuple(fc["kappa_bounds"])
+    x_max = ch.x_max or hc["x_max"]
+    width = ch.bin_width or hc["x_max"] / hc["n_bins"]
+    edges = bin_edges(x_max=x_max, n_bins=max(1, int(round(x_max / width))))
+    h = force_histogram(x, edges)
+    nb = len(h.counts)
+    if ch.fit_max is not None:
+        nb = int(np.sum(edges[1:] <= ch.fit_max * (1 + 1e-12)))
+    lsq = F.fit_lsq(h.counts[:nb], edges[: nb + 1], h.n_total, dim, weighting=ch.weighting or fc["weighting"],
+                    bounds=bounds, n_gl=int(fc["n_gl"])).kappa
+    mle = F.fit_mle(x, dim, bounds=bounds).kappa if abs(np.mean(x) - 1.0) <= 1e-6 else float("nan")
+    estimator = ch.estimator or fc["primary"]
+    return {"kappa": mle if estimator == "mle" else lsq, "kappa_mle": mle, "kappa_lsq": lsq, "estimator": estimator}
+
+
+def measure_one(ds, dim: int, ch: Choice, study: dict) -> dict:
+    """Z (rattlers out), fbar/p, phi and kappa of one compaction."""
+    x, rad = ds["positions"].values, ds["radii"].values
+    lo, hi = ds["box_lo"].values, ds["box_hi"].values
+    c = coordination_summary(x, rad, lo, hi, ds["contact_i"].values, ds["contact_j"].values,
+                             wall_grain=ds["wall_grain"].values)
+    forces, fbar = counted_forces(ds, dim, ch)
+    xn = normalised_forces(forces, fbar=fbar)
+    out = {"Z": c["Z"], "fbar_over_p": mean_force(ds["contact_force"].values) / float(ds.attrs["pressure_over_E"]),
+           "phi": float(grain_volumes(rad, dim).sum() / box_volume(lo, hi)), "n_contacts": int(len(forces)),
+           "iterations": int(ds.attrs["iterations"]), "compaction_s": float(ds.attrs["wall_time"])}
+    out.update(fit_choice(xn, dim, ch, study))
+    return out
+
+
+def same_level(a, b) -> bool:
+    """Levels compare as numbers where both are numbers (0.2 == 6 / 30), else as strings."""
+    if isinstance(a, (int, float)) and isinstance(b, (int, float)):
+        return math.isclose(float(a), float(b), rel_tol=1e-9, abs_tol=0.0)
+    return str(a) == str(b)
+
+
+def t_interval(values, level: float = CI_LEVEL):
+    """(mean, lower, upper): Student-t interval of the mean over packings (NaN ends below 2 values)."""
+    from scipy import stats
+
+    a = np.asarray(values, float)
+    a = a[np.isfinite(a)]
+    if len(a) == 0:
+        return math.nan, math.nan, math.nan
+    m = float(a.mean())
+    if len(a) < 2:
+        return m, math.nan, math.nan
+    h = float(stats.t.ppf(0.5 + level / 2, len(a) - 1) * a.std(ddof=1) / math.sqrt(len(a)))
+    return m, m - h, m + h
+
+
+# ------------------------------------------------------------------ one factor
+def run_factor(study: dict, cache_dir) -> tuple[pd.DataFrame, pd.DataFrame]:
+    """Rows (one per level x load, with means and packing-to-packing intervals) and the
+    per-packing values of one (dim, factor) study (:func:`study_config`)."""
+    dim, name = study["dim"], study["factor"]
+    fac = FACTORS[name]
+    cache = Cache(cache_dir)
+    base = fac.base(study)
+    levels = [base if same_level(v, base) else v for v in study["levels"]]
+    levels += [] if any(same_level(v, base) for v in levels) else [base]
+    seeds = [study["system"]["first_seed"] + k for k in range(study["n_packings"])]
+    from .units import reduced_modulus
+
+    Es = reduced_modulus(1.0, study["material"]["nu"])
+    loads = sorted(study["loads"])
+    per = []
+    for level in levels:
+        ch = fac.choice(level, study)
+        law = ch.law or study["system"]["law"]
+        for seed in seeds:
+            pk, pk_key = cache.packing(packing_params(study, seed, ch.packing))
+            states, higher = {}, None
+            for load in sorted(loads, reverse=True):  # highest first: the unload route starts from it
+                p_E, unit = _pressure(study, load)
+                start, start_key = pk, pk_key
+                if ch.route == "unload" and higher is not None:  # the next higher load's converged state
+                    start, start_key = states[higher]
+                higher = load
+                states[load] = cache.compaction(start, start_key, law=law, pressure_over_E=p_E, pressure_paper=load,
+                                                pressure_unit=unit, Es=Es, engine=study["engine"])
+            for load in loads:
+                m = measure_one(states[load][0], dim, ch, study)
+                m.update({"dim": dim, "factor": name, "level": level, "is_base": level == base, "seed": seed,
+                          "load": load, "packing_s": float(pk.attrs.get("wall_time", math.nan)),
+                          "n_grains": int(pk["radii"].size)})
+                per.append(m)
+    per = pd.DataFrame(per)
+    rows = [_row(per, fac, level, load, base) for level in levels for load in loads]
+    rows = pd.DataFrame(rows)
+    rows["new_packings"], rows["new_compactions"] = cache.made["packing"], cache.made["compaction"]
+    rows["new_packing_s"] = round(cache.seconds["packing"], 2)
+    rows["new_compaction_s"] = round(cache.seconds["compaction"], 2)
+    return rows, per
+
+
+def _row(per, fac, level, load, base):
+    sel = per[(per["level"] == level) & (per["load"] == load)].sort_values("seed")
+    ref = per[(per["level"] == base) & (per["load"] == load)].sort_values("seed")
+    row = {"dim": int(sel["dim"].iloc[0]), "factor": fac.name, "kind": fac.kind, "level": level,
+           "is_base": level == base, "base_level": base, "load": load, "estimator": sel["estimator"].iloc[0],
+           "n_packings": len(sel), "n_grains": int(sel["n_grains"].iloc[0])}
+    for q in ("kappa", "Z", "fbar_over_p", "phi"):
+        m, lo, hi = t_interval(sel[q])
+        row.update({q: m, f"{q}_lo": lo, f"{q}_hi": hi})
+    row["kappa_sd"] = float(sel["kappa"].std(ddof=1)) if len(sel) > 1 else math.nan
+    row["kappa_mle"], row["kappa_lsq"] = float(sel["kappa_mle"].mean()), float(sel["kappa_lsq"].mean())
+    pair = sel.merge(ref, on="seed", suffixes=("", "_ref"))
+    d, dlo, dhi = t_interval(pair["kappa"] - pair["kappa_ref"])
+    row.update({"delta_kappa": d, "delta_kappa_lo": dlo, "delta_kappa_hi": dhi,
+                "n_contacts": float(sel["n_contacts"].mean()), "iterations": float(sel["iterations"].mean()),
+                "packing_s": float(sel["packing_s"].mean()), "compaction_s": float(sel["compaction_s"].mean()),
+                "what": fac.what, "note": ""})
+    return row
+
+
+# ------------------------------------------------------------------ the budget
+def size_extrapolation(rows: pd.DataFrame) -> list[dict]:
+    """kappa against 1/N (factor n_grains), extrapolated to N -> infinity: weighted straight line
+    through the levels' means (weights 1 / their standard errors); intercept +- 1.96 SE."""
+    out = []
+    sel = rows[rows["factor"] == "n_grains"]
+    for (dim, load), g in sel.groupby(["dim", "load"]):
+        g = g[np.isfinite(g["kappa"])]
+        if len(g) < 2:
+            continue
+        se = ((g["kappa_hi"] - g["kappa_lo"]) / 2 / 1.96).to_numpy()  # ~ t-interval half-width
+        w = 1.0 / np.where(np.isfinite(se) & (se > 0), se, np.nanmax(se[np.isfinite(se)], initial=1.0))
+        inv_n = 1.0 / g["level"].astype(float).to_numpy()
+        if len(g) > 2:
+            coef, cov = np.polyfit(inv_n, g["kappa"].to_numpy(), 1, w=w, cov="unscaled")
+            err = 1.96 * math.sqrt(cov[1, 1])
+        else:
+            coef, err = np.polyfit(inv_n, g["kappa"].to_numpy(), 1), math.nan
+        base = g[g["is_base"]]
+        ref = float(base["kappa"].iloc[0]) if len(base) else math.nan
+        out.append({"dim": dim, "factor": "n_grains", "kind": "packing", "level": "inf", "is_base": False,
+                    "load": load, "estimator": g["estimator"].iloc[0], "kappa": coef[1], "kappa_lo": coef[1] - err,
+                    "kappa_hi": coef[1] + err, "delta_kappa": coef[1] - ref, "delta_kappa_lo": coef[1] - err - ref,
+                    "delta_kappa_hi": coef[1] + err - ref, "n_packings": int(g["n_packings"].min()),
+                    "what": "kappa extrapolated to N -> infinity (straight line in 1/N through the levels)",
+                    "note": f"slope {coef[0]:.4g} per 1/N"})
+    return out
+
+
+def budget_table(frames) -> pd.DataFrame:
+    """The budget: every factor's rows, the N -> infinity extrapolation, the rows the engine cannot make."""
+    rows = pd.concat(list(frames), ignore_index=True)
+    extra = size_extrapolation(rows)
+    dims = sorted(rows["dim"].unique())
+    na = [{"dim": d, "factor": f, "kind": "unavailable", "level": lv, "note": why}
+          for d in dims for f, lv, why in UNAVAILABLE]
+    out = pd.concat([rows, pd.DataFrame(extra), pd.DataFrame(na)], ignore_index=True)
+    return out.sort_values(["dim", "kind", "factor", "load"], kind="stable").reset_index(drop=True)
+
+
+def paper_kappa(paper_sim: dict, dim: int, load: float) -> float:
+    """The paper's kappa at a load (config/paper/paper_values.yaml ``simulation:``): the invariant
+    value up to its upper end, the highest-load value at or above 10, else NaN."""
+    s = paper_sim[f"{dim}d"]
+    top = s.get("invariant_up_to_units", s.get("invariant_up_to_GPa"))
+    if load <= top * (1 + 1e-12):
+        return float(s["kappa_invariant"])
+    if load >= 10.0 * (1 - 1e-12):
+        return float(s["kappa_highest"])
+    return math.nan
