@@ -19,9 +19,10 @@ import xarray as xr
 
 def job_times(run: Path) -> pd.DataFrame:
     rows = []
-    for f in sorted((run / "benchmarks").glob("*/*.tsv")):
+    bench = run / "benchmarks"
+    for f in sorted(bench.glob("*/*.tsv")) + sorted(bench.glob("*.tsv")):  # rule/job.tsv, or rule.tsv
         b = pd.read_csv(f, sep="\t")
-        rows.append({"rule": f.parent.name, "job": f.stem, "s": float(b["s"].iloc[-1]),
+        rows.append({"rule": f.parent.name if f.parent != bench else f.stem, "job": f.stem, "s": float(b["s"].iloc[-1]),
                      "cpu_s": float(b["cpu_time"].iloc[-1]), "max_rss_MB": float(b["max_rss"].iloc[-1])})
     return pd.DataFrame(rows)
 

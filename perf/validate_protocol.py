@@ -26,7 +26,7 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from validate_strain_free import SYSTEMS, measure, tinterval, write_atomic  # noqa: E402
+from validate_strain_free import SYSTEMS, measure, read_parts, tinterval, write_atomic  # noqa: E402
 
 from mechtemp.compaction import CompactionParams, compact  # noqa: E402
 from mechtemp.contact import law_id  # noqa: E402
@@ -124,20 +124,11 @@ def main():
     sysd = SYSTEMS[a.dim]
     stem = HERE / f"protocol_{a.name}"
     if a.merge:
-        import pandas as pd
-
-        frames, forces = [], {}
-        for tag in a.merge:
-            part = HERE / f"protocol_{a.name}{tag}"
-            frames.append(pd.read_csv(part.with_suffix(".csv")))
-            with np.load(str(part) + ".forces.npz") as z:
-                for k in z.files:
-                    pr, p, _ = k.split("|")
-                    forces.setdefault((pr, float(p)), []).append(z[k])
+        rows, forces = read_parts([HERE / f"protocol_{a.name}{tag}" for tag in a.merge])
         command = (f"python perf/validate_protocol.py --name {a.name} --reference {a.reference} --candidate "
                    f"{a.candidate} --seeds ... --tag ... (x{len(a.merge)}, side by side); then --merge "
                    + " ".join(a.merge))
-        return write(stem, pd.concat(frames).to_dict("records"), forces, a, sysd, command, save_forces=False)
+        return write(stem, rows, forces, a, sysd, command, save_forces=False)
     stem = HERE / f"protocol_{a.name}{a.tag}"
     Es = reduced_modulus(1.0, 0.3)
     law = law_id(sysd["law"], a.dim)

@@ -174,20 +174,27 @@ def main():
         write_atomic(stem.with_suffix(".md"), summary(rows, forces, a.dim, sysd, command))
 
 
+def read_parts(stems):
+    """Rows (list of dicts) and normalised forces {(route or protocol, p): [arrays]} of the parts
+    ``stem.csv`` / ``stem.forces.npz`` written side by side."""
+    import pandas as pd
+
+    frames, forces = [], {}
+    for stem in stems:
+        frames.append(pd.read_csv(stem.with_suffix(".csv")))
+        with np.load(str(stem) + ".forces.npz") as z:
+            for k in z.files:
+                label, p, _ = k.split("|")
+                forces.setdefault((label, float(p)), []).append(z[k])
+    return pd.concat(frames).to_dict("records"), forces
+
+
 def merge(a):
     """One summary of several tagged runs (seed subsets run side by side)."""
     import pandas as pd
 
     sysd = SYSTEMS[a.dim]
-    frames, forces = [], {}
-    for tag in a.merge:
-        stem = HERE / f"strain_free_validation_{a.dim}d{tag}"
-        frames.append(pd.read_csv(stem.with_suffix(".csv")))
-        with np.load(str(stem) + ".forces.npz") as z:
-            for k in z.files:
-                route, p, _ = k.split("|")
-                forces.setdefault((route, float(p)), []).append(z[k])
-    rows = pd.concat(frames).to_dict("records")
+    rows, forces = read_parts([HERE / f"strain_free_validation_{a.dim}d{tag}" for tag in a.merge])
     stem = HERE / f"strain_free_validation_{a.dim}d"
     write_atomic(stem.with_suffix(".csv"), pd.DataFrame(rows).to_csv(index=False))
     command = "python perf/validate_strain_free.py --dim %d --seeds ... --tag ... (x%d, side by side); then --merge %s" % (

@@ -67,23 +67,14 @@ def state_arrays(ds, contact_gap: float = PACKING_CONTACT_GAP) -> dict:
             out[k] = np.asarray(ds[k].values)
         return out
     from .contact import law_id, pair_force_energy, wall_force_energy
-    from .neighbours import build_verlet
+    from .forces import close_pairs
 
     x, r = out["positions"].astype(float), out["radii"].astype(float)
     dim = x.shape[1]
     law = ds.attrs["law"]
     law = law_id(law, dim) if isinstance(law, str) else int(law)
     Es = float(ds.attrs["Es_over_E"])
-    offsets, neigh = build_verlet(x, r, contact_gap)
-    ii = np.repeat(np.arange(len(r)), np.diff(offsets))
-    keep = ii < neigh
-    i, j = ii[keep], neigh[keep]
-    branch = x[j] - x[i]
-    dist = np.linalg.norm(branch, axis=1)
-    close = r[i] + r[j] - dist > -contact_gap
-    i, j, branch, dist = i[close], j[close], branch[close], dist[close]
-    order = np.lexsort((j, i))
-    i, j, branch, dist = i[order], j[order], branch[order], dist[order]
+    i, j, dist, _, branch = close_pairs(x, r, contact_gap)
     f = np.array([pair_force_energy(law, d, r[a], r[b], Es)[0] for a, b, d in zip(i, j, dist)], dtype=float)
     g, w, fw = [], [], []
     for k in range(dim):

@@ -261,31 +261,43 @@ def wall_loads(wall_f, out):
             out[w] += wall_f[i, w]
 
 
+@njit(cache=True, inline="always")
+def _dashpot(x, v, rad, mass, i, j, gamma_n):
+    """(c, r) of the normal dashpot of pair (i, j): the force on i is c (x_j - x_i) / r, with
+    c = gamma_n m_eff (v_rel . n) (approaching: vn < 0, pushes i away from j); c = 0 when the
+    grains do not overlap.  The same floating-point operations from either side of the pair
+    (products of negated differences), so the term on j is exactly the negated term on i."""
+    dim = x.shape[1]
+    r2 = 0.0
+    for k in range(dim):
+        d = x[j, k] - x[i, k]
+        r2 += d * d
+    Rsum = rad[i] + rad[j]
+    if r2 >= Rsum * Rsum:
+        return 0.0, 1.0
+    r = np.sqrt(r2)
+    vn = 0.0
+    for k in range(dim):
+        vn += (v[j, k] - v[i, k]) * (x[j, k] - x[i, k]) / r
+    meff = mass[i] * mass[j] / (mass[i] + mass[j])
+    return gamma_n * meff * vn, r
+
+
 @njit(cache=True)
 def contact_damping_scatter(x, v, rad, mass, offsets, neighbours, half, gamma_n, force):
     """:func:`contact_damping` by a serial scatter over the pairs j > i of each sorted row
-    (``half``: :func:`mechtemp.neighbours.half_starts`): each pair's distance, normal velocity
-    and dashpot force once, added to i and, negated, to j.  The pair's terms are the same
-    floating-point operations from either side (products of negated differences), and each
-    grain receives its pairs in ascending neighbour order, the gather's: the same bits."""
+    (``half``: :func:`mechtemp.neighbours.half_starts`): each pair's dashpot once, added to i
+    and, negated, to j; each grain receives its pairs in ascending neighbour order, the
+    gather's: the same bits."""
     n, dim = x.shape
     for i in range(n):
         for m in range(half[i], offsets[i + 1]):
             j = neighbours[m]
-            r2 = 0.0
-            for k in range(dim):
-                d = x[j, k] - x[i, k]
-                r2 += d * d
-            Rsum = rad[i] + rad[j]
-            if r2 >= Rsum * Rsum:
+            c, r = _dashpot(x, v, rad, mass, i, j, gamma_n)
+            if c == 0.0:
                 continue
-            r = np.sqrt(r2)
-            vn = 0.0
             for k in range(dim):
-                vn += (v[j, k] - v[i, k]) * (x[j, k] - x[i, k]) / r
-            meff = mass[i] * mass[j] / (mass[i] + mass[j])
-            for k in range(dim):
-                fk = gamma_n * meff * vn * (x[j, k] - x[i, k]) / r
+                fk = c * (x[j, k] - x[i, k]) / r
                 force[i, k] += fk
                 force[j, k] -= fk
 
@@ -298,21 +310,11 @@ def contact_damping(x, v, rad, mass, offsets, neighbours, gamma_n, force):
     for i in prange(n):
         for m in range(offsets[i], offsets[i + 1]):
             j = neighbours[m]
-            r2 = 0.0
-            for k in range(dim):
-                d = x[j, k] - x[i, k]
-                r2 += d * d
-            Rsum = rad[i] + rad[j]
-            if r2 >= Rsum * Rsum:
+            c, r = _dashpot(x, v, rad, mass, i, j, gamma_n)
+            if c == 0.0:
                 continue
-            r = np.sqrt(r2)
-            vn = 0.0
             for k in range(dim):
-                vn += (v[j, k] - v[i, k]) * (x[j, k] - x[i, k]) / r
-            meff = mass[i] * mass[j] / (mass[i] + mass[j])
-            for k in range(dim):
-                # approaching (vn < 0) -> pushes i away from j
-                force[i, k] += gamma_n * meff * vn * (x[j, k] - x[i, k]) / r
+                force[i, k] += c * (x[j, k] - x[i, k]) / r
 
 
 class ForceField:
@@ -356,23 +358,30 @@ class ForceField:
         return float(self.fsum.sum() / n) if n else 0.0
 
 
-def contact_list(x, rad, law: int, Es: float, skin: float = 0.0):
-    """Every grain-grain contact of configuration ``x``: arrays (i, j, force, overlap, branch),
-    i < j, branch = x_j - x_i, sorted by (i, j)."""
+def close_pairs(x, rad, gap: float = 0.0, skin: float = 0.0):
+    """Grain pairs of configuration ``x`` whose surfaces are closer than ``gap`` [d] (overlap
+    R_i + R_j - r > -gap; gap 0: the overlapping pairs): arrays (i, j, r, overlap, branch), i < j,
+    branch = x_j - x_i, sorted by (i, j).  ``skin``: of the neighbour list searched (at least gap)."""
     from .neighbours import build_verlet
 
-    offsets, neigh = build_verlet(x, rad, skin)
+    offsets, neigh = build_verlet(x, rad, max(gap, skin))
     ii = np.repeat(np.arange(len(rad)), np.diff(offsets))
     keep = ii < neigh
     i, j = ii[keep], neigh[keep]
     branch = x[j] - x[i]
     r = np.linalg.norm(branch, axis=1)
     overlap = rad[i] + rad[j] - r
-    touching = overlap > 0
-    i, j, branch, r, overlap = i[touching], j[touching], branch[touching], r[touching], overlap[touching]
+    close = overlap > -gap
+    order = np.lexsort((j[close], i[close]))
+    return i[close][order], j[close][order], r[close][order], overlap[close][order], branch[close][order]
+
+
+def contact_list(x, rad, law: int, Es: float, skin: float = 0.0):
+    """Every grain-grain contact of configuration ``x``: arrays (i, j, force, overlap, branch),
+    i < j, branch = x_j - x_i, sorted by (i, j)."""
+    i, j, r, overlap, branch = close_pairs(x, rad, 0.0, skin)
     f = np.array([pair_force_energy(law, r[k], rad[i[k]], rad[j[k]], Es)[0] for k in range(len(r))])
-    order = np.lexsort((j, i))
-    return i[order], j[order], f[order] if len(f) else np.zeros(0), overlap[order], branch[order]
+    return i, j, f if len(f) else np.zeros(0), overlap, branch
 
 
 def wall_contact_list(x, rad, lo, hi, law: int, Es: float):
