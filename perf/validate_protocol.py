@@ -26,7 +26,7 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from validate_strain_free import SYSTEMS, measure, read_parts, tinterval, write_atomic  # noqa: E402
+from validate_strain_free import SYSTEMS, low_load_ratio, measure, read_parts, tinterval, write_atomic  # noqa: E402
 
 from mechtemp.compaction import CompactionParams, compact  # noqa: E402
 from mechtemp.contact import law_id  # noqa: E402
@@ -90,13 +90,7 @@ def summary(rows, forces, args, sysd, command):
         vals = [np.mean([r["iterations"] for r in rows if r["protocol"] == pr and r["p"] == p]) for pr in (ref, cand)]
         out.append(f"| compaction at {p:g} {sysd['unit_name']}: FIRE iterations | {vals[0]:,.0f} | {vals[1]:,.0f} |")
     for pr in (ref, cand):
-        one = {r["seed"]: r["iterations"] for r in rows if r["protocol"] == pr and r["p"] == 1.0}
-        low = {r["seed"]: r["iterations"] for r in rows if r["protocol"] == pr and r["p"] == 1e-4}
-        common = sorted(set(one) & set(low))
-        if common:
-            ratio = [low[s] / one[s] for s in common]
-            out.append(f"\n{pr}: iterations at 1e-4 over 1 {sysd['unit_name']}, same packing: mean "
-                       f"{np.mean(ratio):.2f}, max {np.max(ratio):.2f}")
+        out += low_load_ratio([r for r in rows if r["protocol"] == pr], pr, sysd)
     return "\n".join(out) + "\n"
 
 

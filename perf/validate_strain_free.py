@@ -106,14 +106,19 @@ def summary(rows, forces, dim, sysd, command):
     prep = [r["unload_iterations_total"] for r in rows if r["route"] == "quasistatic" and "unload_iterations_total" in r]
     if prep:
         out.append(f"| quasistatic | packing: press + unloading (once per packing) | {np.mean(prep):,.0f} |")
-    one = {r["seed"]: r["iterations"] for r in rows if r["route"] == "quasistatic" and r["p"] == 1.0}
-    low = {r["seed"]: r["iterations"] for r in rows if r["route"] == "quasistatic" and r["p"] == 1e-4}
-    common = sorted(set(one) & set(low))
-    if common:
-        ratio = [low[s] / one[s] for s in common]
-        out.append(f"\nquasi-static route: iterations at 1e-4 over 1 {sysd['unit_name']}, same packing: "
-                   f"mean {np.mean(ratio):.2f}, max {np.max(ratio):.2f}")
+    out += low_load_ratio([r for r in rows if r["route"] == "quasistatic"], "quasi-static route", sysd)
     return "\n".join(out) + "\n"
+
+
+def low_load_ratio(rows, label, sysd):
+    """Summary line: FIRE iterations at 1e-4 over those at 1 unit (GPa), same packing (seed)."""
+    one = {r["seed"]: r["iterations"] for r in rows if r["p"] == 1.0}
+    low = {r["seed"]: r["iterations"] for r in rows if r["p"] == 1e-4}
+    ratio = [low[s] / one[s] for s in sorted(set(one) & set(low))]
+    if not ratio:
+        return []
+    return [f"\n{label}: iterations at 1e-4 over 1 {sysd['unit_name']}, same packing: "
+            f"mean {np.mean(ratio):.2f}, max {np.max(ratio):.2f}"]
 
 
 def main():

@@ -278,14 +278,17 @@ def _pressure(study, load):
 
 
 # ------------------------------------------------------------------ measurements
-def counted_forces(ds, dim: int, ch: Choice):
-    """(forces counted in P(f/fbar), fbar that normalises them) of one compaction under ``ch``."""
+def counted_forces(ds, dim: int, ch: Choice, coordination: dict | None = None):
+    """(forces counted in P(f/fbar), fbar that normalises them) of one compaction under ``ch``
+    (``coordination``: its :func:`coordination_summary`, if already computed)."""
     x, rad = ds["positions"].values, ds["radii"].values
     lo, hi = ds["box_lo"].values, ds["box_hi"].values
     ci, cj = ds["contact_i"].values, ds["contact_j"].values
     f = ds["contact_force"].values
     wg, wf = ds["wall_grain"].values, ds["wall_contact_force"].values
-    rattler = coordination_summary(x, rad, lo, hi, ci, cj, wall_grain=wg)["rattlers"]
+    if coordination is None:
+        coordination = coordination_summary(x, rad, lo, hi, ci, cj, wall_grain=wg)
+    rattler = coordination["rattlers"]
     keep = np.ones(len(f), bool)
     wkeep = np.full(len(wf), ch.walls == "in")
     if ch.rattlers == "out":
@@ -327,7 +330,7 @@ def measure_one(ds, dim: int, ch: Choice, study: dict) -> dict:
     lo, hi = ds["box_lo"].values, ds["box_hi"].values
     c = coordination_summary(x, rad, lo, hi, ds["contact_i"].values, ds["contact_j"].values,
                              wall_grain=ds["wall_grain"].values)
-    forces, fbar = counted_forces(ds, dim, ch)
+    forces, fbar = counted_forces(ds, dim, ch, coordination=c)
     xn = normalised_forces(forces, fbar=fbar)
     out = {"Z": c["Z"], "fbar_over_p": mean_force(ds["contact_force"].values) / float(ds.attrs["pressure_over_E"]),
            "phi": float(grain_volumes(rad, dim).sum() / box_volume(lo, hi)), "n_contacts": int(len(forces)),
