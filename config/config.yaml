@@ -279,11 +279,11 @@ reproduce: [paper2d, paper3d]
 # packings (seeds first_seed ... first_seed + n_packings - 1, the same at every level), each
 # compacted fresh at every load.  A factor's base level (the base protocol's) is added if absent.
 sensitivity:
-  n_packings: 10              # independent packings per level (>= 2: packing-to-packing t-interval)
+  n_packings: 10              # independent packings per level (>= 2: packing-to-packing t-interval); a system may set its own
   loads: [1.0e-3, 10.0]       # [units of pressure_unit_2d E (2D) / GPa (3D)]: low load and the highest
   systems:
     2d: {scene: paper2d, n_grains: 1000, width: [30.0], first_seed: 16001}
-    3d: {scene: paper3d, n_grains: 1000, width: [9.0, 9.0], first_seed: 17001}
+    3d: {scene: paper3d, n_grains: 1000, width: [9.0, 9.0], first_seed: 17001, n_packings: 6}   # 3D: ~2x the cost per packing
   # budget: [2d/rattlers, ...]   # the <dim>/<factor> jobs kappa_budget pools (default: all below)
   factors:                    # factor: {2d: levels, 3d: levels}; a dimension left out is not studied
     polydispersity: {2d: [0.0, 0.05, 0.1, 0.2], 3d: [0.0, 0.1, 0.2]}   # half-width of the uniform diameters

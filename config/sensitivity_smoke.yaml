@@ -7,7 +7,7 @@ sensitivity:
   n_packings: 3
   systems:
     2d: {scene: paper2d, n_grains: 300, width: [15.0], first_seed: 16001}
-    3d: {scene: paper3d, n_grains: 300, width: [6.0, 6.0], first_seed: 17001}
+    3d: {scene: paper3d, n_grains: 300, width: [6.0, 6.0], first_seed: 17001, n_packings: 3}
   factors:
     n_grains: {2d: [150, 300, 600]}
     aspect: {3d: [0.9, 1.0, 1.1]}    # the 9 d container's 0.7 and 1.4 would not hold 300 spheres

@@ -49,6 +49,16 @@ def test_the_shipped_config_is_valid_and_names_every_factor():
     assert set(cfg["sensitivity"]["factors"]) == set(S.FACTORS)
 
 
+def test_a_system_may_set_its_own_number_of_packings():
+    cfg = tiny_config()
+    assert S.study_config(cfg, 2, "rattlers")["n_packings"] == 2     # the study-wide default
+    cfg["sensitivity"]["systems"]["2d"]["n_packings"] = 5
+    assert config_errors(cfg, SCHEMA) == []
+    assert S.study_config(cfg, 2, "rattlers")["n_packings"] == 5
+    cfg["sensitivity"]["systems"]["2d"]["n_packings"] = 1             # no t-interval from one packing
+    assert any("n_packings" in e for e in config_errors(cfg, SCHEMA))
+
+
 def test_rows_are_reproducible_from_the_seeds(base, tmp_path):
     cache, rows, _ = base
     assert rows["new_packings"].iloc[0] == 2 and rows["new_compactions"].iloc[0] == 4

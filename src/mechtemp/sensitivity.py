@@ -164,7 +164,7 @@ def study_config(config: dict, dim: int, factor: str) -> dict:
     system = {"scene": sysd["scene"], "law": scene["law"], "polydispersity": scene["polydispersity"],
               "n_grains": sysd["n_grains"], "width": list(sysd["width"]), "first_seed": sysd["first_seed"]}
     return {"dim": dim, "factor": factor, "levels": list(s["factors"][factor][key]),
-            "n_packings": s["n_packings"], "loads": list(s["loads"]), "system": system,
+            "n_packings": sysd.get("n_packings", s["n_packings"]), "loads": list(s["loads"]), "system": system,
             "deposition": {**config["deposition"], **scene.get("deposition", {})},
             "engine": {k: config["engine"][k] for k in ("tol_force", "tol_stress", "skin", "max_iter")},
             "material": {k: config["material"][k] for k in ("nu", "E_GPa")},

@@ -337,6 +337,7 @@ properties:
               n_grains: {type: integer, minimum: 10, maximum: 100000}
               width: {type: array, minItems: 1, maxItems: 1, items: {type: number, exclusiveMinimum: 0}, description: "[d]"}
               first_seed: {type: integer, minimum: 0}
+              n_packings: {type: integer, minimum: 2, maximum: 1000, description: "this system's packings per level (default sensitivity.n_packings)"}
             required: [scene, n_grains, width, first_seed]
           3d:
             type: object
@@ -346,6 +347,7 @@ properties:
               n_grains: {type: integer, minimum: 10, maximum: 100000}
               width: {type: array, minItems: 2, maxItems: 2, items: {type: number, exclusiveMinimum: 0}, description: "[d]"}
               first_seed: {type: integer, minimum: 0}
+              n_packings: {type: integer, minimum: 2, maximum: 1000, description: "this system's packings per level (default sensitivity.n_packings)"}
             required: [scene, n_grains, width, first_seed]
       factors:
         type: object
