@@ -47,7 +47,7 @@ engine:
   overlap_warn: 0.1        # warn (log + record overlap_warning) if the largest overlap exceeds this [d]:
   #                        # the small-strain validity limit of Hertz / Eqs. 6, 9
 
-# Deposition protocol (src/mechtemp/deposition.py), reduced units: length d, stress E,
+# Deposition protocol (src/mechtemp/dem/deposition.py), reduced units: length d, stress E,
 # density rho = 1, time tau = d sqrt(rho / E).
 deposition:
   phi_start_2d: 0.35       # packing fraction of the random initial gas, 2D [-] (RSA limit 0.547)
@@ -63,7 +63,7 @@ deposition:
   overlap_tol: 1.0e-9      # strain-free: largest overlap left after relaxation [d]
   dt_safety: 0.15          # deposition dt = dt_safety * sqrt(m_min / k_max) [-]
   # Reading of "the contact forces due to gravity were subsequently relaxed away by switching
-  # off the gravity" (Sec. III A), src/mechtemp/deposition.py:
+  # off the gravity" (Sec. III A), src/mechtemp/dem/deposition.py:
   #   quasistatic: relaxed quasi-statically.  Gravity off, the deposit is pressed
   #     hydrostatically at jam_pressure (a lid on the rough top, the side walls and floor too),
   #     unloaded by decades to unload_pressure, and the remaining overlaps (~1e-7 d) are removed
@@ -85,7 +85,7 @@ deposition:
   unload_max_iter: 2000000 # FIRE iteration cap of one stage
 
 # ---------------------------------------------------------------- DEM error against run time
-# results/convergence/dem_error_vs_runtime.csv (rule convergence_dem, src/mechtemp/convergence.py):
+# results/convergence/dem_error_vs_runtime.csv (rule convergence_dem, src/mechtemp/studies/convergence.py):
 # kappa (MLE), Z (no rattlers), fbar against the FIRE tolerance and the system size, with run
 # time.  Packings of its own (square / cubic containers), never a scene's; ~4 min on 1 thread.
 convergence_dem:
@@ -228,7 +228,7 @@ histogram:
   n_bins: 30               # number of equal bins on [0, x_max]
 
 # ---------------------------------------------------------------- stiff and extreme cases
-# results/stability/cases.csv (rule stability, src/mechtemp/stability.py; not part of `all`).
+# results/stability/cases.csv (rule stability, src/mechtemp/studies/stability.py; not part of `all`).
 # The cases also read material, pressure_unit_2d, engine (tol_force, tol_stress, overlap_warn)
 # and deposition.phi_start_2d / _3d from this file; these are their sizes.
 stability:
@@ -241,7 +241,7 @@ stability:
     max_iter: 3000000        # FIRE iteration cap of one packing case
 
 # ---------------------------------------------------------------- kappa fits (Figs. 3, 7, 9)
-# src/mechtemp/fit.py.  Changing any of these reruns only kappa_fit -> summary -> figures.
+# src/mechtemp/analysis/fit.py.  Changing any of these reruns only kappa_fit -> summary -> figures.
 fit:
   weighting: poisson       # LSQ residual weights: poisson (observed counts) | pearson (model) | none | log
   n_boot: 200              # bootstrap replicates over contacts (CI of kappa)
@@ -273,7 +273,7 @@ reproduce: [paper2d, paper3d]
 
 # ---------------------------------------------------------------- kappa sensitivity budget
 # results/sensitivity/kappa_budget.{csv,png,pdf} (workflow/rules/sensitivity.smk,
-# src/mechtemp/sensitivity.py; not part of `all`; docs/sensitivity.md).  One unstated protocol
+# src/mechtemp/studies/sensitivity.py; not part of `all`; docs/sensitivity.md).  One unstated protocol
 # choice varied at a time around a base protocol per dimension: the law, grain-size spread and
 # deposition overrides of `scene`, in a container of its own; every level on n_packings
 # packings (seeds first_seed ... first_seed + n_packings - 1, the same at every level), each

@@ -11,7 +11,7 @@ For each N, on the strain-free start ``engine_packings.touching(dim, N)`` (the c
 benchmark packing with its radii shrunk until nothing overlaps, walls touching the outermost
 grains):
 
-(a) mechtemp's compaction, ``mechtemp.compaction.compact``: force-controlled walls, the
+(a) mechtemp's compaction, ``mechtemp.dem.compaction.compact``: force-controlled walls, the
     paper's law (2D ``paper2d``, 3D ``paper3d``) at p = 5e-3 E (1 paper unit in 2D, 1 GPa in
     3D), converged when max_i |F_i| / f-bar < 1e-8 and every wall's stress error < 1e-6;
     end-to-end ``compact()`` wall time, 1 thread.
@@ -51,10 +51,10 @@ import numba  # noqa: E402
 
 import engine_packings as P  # noqa: E402
 from benchmark_engine import machine  # noqa: E402
-from mechtemp import contact as C  # noqa: E402
-from mechtemp.compaction import CompactionParams, compact  # noqa: E402
-from mechtemp.minimize import Problem, relax  # noqa: E402
-from mechtemp.neighbours import cell_order  # noqa: E402
+from mechtemp.dem import contact as C  # noqa: E402
+from mechtemp.dem.compaction import CompactionParams, compact  # noqa: E402
+from mechtemp.dem.minimize import Problem, relax  # noqa: E402
+from mechtemp.dem.neighbours import cell_order  # noqa: E402
 
 ES = P.ES
 P_COMPACT = 5e-3                       # E: 1 paper unit (2D), 1 GPa (3D, E = 200 GPa)

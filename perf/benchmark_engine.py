@@ -19,7 +19,7 @@ What is measured (see engine_benchmark.md for the full statement):
    3D (mechtemp has no linear 3D law); LAMMPS ``gran/hooke`` and ``granular hooke`` (1
    thread) and ``gran/hooke/omp`` (2 threads) through perf/lammps/run_lammps_fire.py
    ``steps``; the NumPy reference (engine_numpy_reference.py) at N <= 1e4.
-2. One neighbour-list rebuild: ``mechtemp.neighbours.build_verlet`` vs the driver's ``neigh``.
+2. One neighbour-list rebuild: ``mechtemp.dem.neighbours.build_verlet`` vs the driver's ``neigh``.
 3. Compactions: a separate script, perf/benchmark_compaction.py (one run per dimension, so
    the two can run side by side).
 """
@@ -45,11 +45,11 @@ import numba  # noqa: E402
 
 import engine_packings as P  # noqa: E402
 from engine_numpy_reference import NumpyDEM  # noqa: E402
-from mechtemp import contact as C  # noqa: E402
-from mechtemp.forces import compute_forces, forces_gather, forces_scatter, quantise  # noqa: E402
+from mechtemp.dem import contact as C  # noqa: E402
+from mechtemp.dem.forces import compute_forces, forces_gather, forces_scatter, quantise  # noqa: E402
 import engine_prototypes as PR  # noqa: E402
-from mechtemp.integrate import MDState, VelocityVerlet  # noqa: E402
-from mechtemp.neighbours import build_verlet, half_starts  # noqa: E402
+from mechtemp.dem.integrate import MDState, VelocityVerlet  # noqa: E402
+from mechtemp.dem.neighbours import build_verlet, half_starts  # noqa: E402
 
 ES = P.ES
 OUR_LAWS = {2: ["linear2d"], 3: ["hertz3d", "paper3d"]}

@@ -1,6 +1,6 @@
 r"""Plain-NumPy reference of one DEM step (the engine benchmark's baseline and force check).
 
-The same physics as ``mechtemp.integrate.VelocityVerlet`` with gravity 0 and no damping:
+The same physics as ``mechtemp.dem.integrate.VelocityVerlet`` with gravity 0 and no damping:
 frictionless normal contacts between grains and with the axis-aligned fixed walls, and
 velocity Verlet
 
@@ -8,20 +8,20 @@ velocity Verlet
            v \mathrel{+}= \tfrac{dt}{2} F/m,
 
 with the pair forces vectorised over a precomputed *half* pair list (i < j, all pairs closer
-than R_i + R_j + skin, from ``mechtemp.neighbours.build_verlet``) and scattered with
+than R_i + R_j + skin, from ``mechtemp.dem.neighbours.build_verlet``) and scattered with
 ``np.bincount``; the list is rebuilt when twice the largest displacement exceeds the skin.
 
 Laws (force magnitude f of overlap delta at centre distance r; walls: R_* = R):
 ``hooke`` f = k delta (LAMMPS ``gran/hooke`` / ``granular hooke``); ``linear2d``
 f = (pi/2) E_* delta; ``hertz3d`` f = 4/3 E_* sqrt(R_* delta) delta; ``paper3d``
-f = 4 E_* a^3 / (3 R_*) with a the lens half-width (``mechtemp.contact``).
+f = 4 E_* a^3 / (3 R_*) with a the lens half-width (``mechtemp.dem.contact``).
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from mechtemp.neighbours import build_verlet
+from mechtemp.dem.neighbours import build_verlet
 
 
 def pair_law(law, delta, r, R1, R2, Es, k):

@@ -39,7 +39,7 @@ HERE = Path(__file__).resolve().parent
 CACHE = Path(os.environ.get("BENCH_CACHE", "/tmp/bench_cache"))
 LAMMPS_PY = os.environ.get("LAMMPS_PY", "/tmp/venv-lammps/bin/python")
 DRIVER = HERE / "lammps" / "run_lammps_fire.py"
-ES = 0.5494505494505495          # E_* / E for nu = 0.3 (mechtemp.units.reduced_modulus(1, 0.3))
+ES = 0.5494505494505495          # E_* / E for nu = 0.3 (mechtemp.core.units.reduced_modulus(1, 0.3))
 K_LINEAR = 0.5 * np.pi * ES      # linear2d stiffness = LAMMPS hooke k_n
 PHI = {2: 0.85, 3: 0.65}         # random-centre start, a little above the paper's 0.84 / 0.64
 RADII = {2: (0.45, 0.55), 3: (0.5, 0.5)}
@@ -65,9 +65,9 @@ def load(path) -> dict:
 
 def compressed(dim: int, n: int, seed: int = 1, log=print) -> Path:
     """Path of the cached compressed jammed packing (module doc); made if missing."""
-    from mechtemp.contact import HERTZ3D, LINEAR2D
-    from mechtemp.deposition import _rsa
-    from mechtemp.minimize import Problem, relax
+    from mechtemp.dem.contact import HERTZ3D, LINEAR2D
+    from mechtemp.dem.deposition import _rsa
+    from mechtemp.dem.minimize import Problem, relax
 
     out = CACHE / f"compressed_{dim}d_{n}.npz"
     if out.exists():
@@ -99,7 +99,7 @@ def compressed(dim: int, n: int, seed: int = 1, log=print) -> Path:
     lo, hi = d["box_lo"], d["box_hi"]
     x = np.clip(x, lo + 1e-9, hi - 1e-9)  # centres inside the walls (the driver checks)
     # 3D: LAMMPS hooke k chosen as the Hertz stiffness 2 E_* sqrt(R_* delta) at the mean overlap
-    from mechtemp.forces import contact_list
+    from mechtemp.dem.forces import contact_list
 
     _, _, _, ov, _ = contact_list(x, d["radii"], law, ES)
     k = K_LINEAR if dim == 2 else float(2.0 * ES * np.sqrt(0.25 * ov.mean()))
@@ -117,7 +117,7 @@ def touching(dim: int, n: int, log=print) -> Path:
     out = CACHE / f"touching_{dim}d_{n}.npz"
     if out.exists():
         return out
-    from mechtemp.neighbours import build_verlet
+    from mechtemp.dem.neighbours import build_verlet
 
     d = load(compressed(dim, n, log=log))
     x, R = d["positions"], d["radii"]

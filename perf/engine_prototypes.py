@@ -1,7 +1,7 @@
 """Benchmark-side prototypes of the proposed fixes to mechtemp's force kernel (NOT in src/).
 
 They quantify, on the benchmark's own packings, what two changes to
-``mechtemp.forces.compute_forces`` would buy in the MD/FIRE hot loop:
+``mechtemp.dem.forces.compute_forces`` would buy in the MD/FIRE hot loop:
 
 * a HALF Verlet list (each pair once, Newton's third law, scatter to i and j) instead of the
   full list that visits every pair twice;

@@ -1,6 +1,6 @@
 """Paired comparison of two packing protocols (any deposition settings) on the same seeds.
 
-Each protocol is a set of overrides of :class:`mechtemp.deposition.PackingParams` (the keys of the
+Each protocol is a set of overrides of :class:`mechtemp.dem.deposition.PackingParams` (the keys of the
 config's ``deposition:`` block).  For every seed, both protocols make their own packing from the same
 random gas (same seed: the fall is the same trajectory until the earlier of the two rest criteria),
 and each packing is compacted at the same pressures, as the workflow does.  Z (rattlers removed),
@@ -28,10 +28,10 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from validate_strain_free import SYSTEMS, low_load_ratio, measure, read_parts, tinterval, write_atomic  # noqa: E402
 
-from mechtemp.compaction import CompactionParams, compact  # noqa: E402
-from mechtemp.contact import law_id  # noqa: E402
-from mechtemp.deposition import PackingParams, make_packing  # noqa: E402
-from mechtemp.units import reduced_modulus  # noqa: E402
+from mechtemp.dem.compaction import CompactionParams, compact  # noqa: E402
+from mechtemp.dem.contact import law_id  # noqa: E402
+from mechtemp.dem.deposition import PackingParams, make_packing  # noqa: E402
+from mechtemp.core.units import reduced_modulus  # noqa: E402
 
 HERE = Path(__file__).resolve().parent
 QUANTITIES = ["Z", "phi", "fbar_over_p", "kappa_mle", "rattler_fraction", "iterations"]

@@ -3,7 +3,7 @@
 Both strain-free packings are made from the same seed (paired comparison): the dynamic route is
 the deposit released with the top open (``strain_free: dynamic``, with the deposition settings
 it had), the quasi-static route presses that same released deposit at ``jam_pressure`` and
-unloads it by decades (``strain_free: quasistatic``, the 2D default; src/mechtemp/deposition.py).  Each packing is then
+unloads it by decades (``strain_free: quasistatic``, the 2D default; src/mechtemp/dem/deposition.py).  Each packing is then
 compacted at the same pressures from each strain-free start, as the workflow does, and the
 measured Z (rattlers removed), phi, fbar/p and kappa_MLE are compared: per packing, as paired
 differences with a packing-to-packing 95 % t-interval, and P(f/fbar) pooled over packings
@@ -25,12 +25,12 @@ from pathlib import Path
 
 import numpy as np
 
-from mechtemp.compaction import CompactionParams, compact
-from mechtemp.contact import law_id
-from mechtemp.deposition import PackingParams, make_packing, quasistatic_strain_free
-from mechtemp.fit import fit_mle
+from mechtemp.dem.compaction import CompactionParams, compact
+from mechtemp.dem.contact import law_id
+from mechtemp.dem.deposition import PackingParams, make_packing, quasistatic_strain_free
+from mechtemp.analysis.fit import fit_mle
 from mechtemp.measure import box_volume, coordination_summary, grain_volumes, normalised_forces
-from mechtemp.units import reduced_modulus
+from mechtemp.core.units import reduced_modulus
 
 HERE = Path(__file__).resolve().parent
 SYSTEMS = {  # one ~1,000-grain container per dimension, the paper's laws and spreads

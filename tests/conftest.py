@@ -76,8 +76,8 @@ def job_stats(out: str) -> dict:
     return {m.group(1): int(m.group(2)) for m in re.finditer(r"^(\w+)\s+(\d+)$", block, re.M)}
 
 
-# configurations shared with the stability study (mechtemp.stability builds its cases from them)
-from mechtemp.stability import jammed_gas, lattice_state as square_lattice_state  # noqa: E402,F401
+# configurations shared with the stability study (mechtemp.studies.stability builds its cases from them)
+from mechtemp.studies.stability import jammed_gas, lattice_state as square_lattice_state  # noqa: E402,F401
 
 
 @pytest.fixture

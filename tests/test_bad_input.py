@@ -13,7 +13,7 @@ import pytest
 import yaml
 from conftest import jammed_gas, merged_config
 
-from mechtemp.compaction import CompactionParams, CompactionResult, compact, result_errors
+from mechtemp.dem.compaction import CompactionParams, CompactionResult, compact, result_errors
 from mechtemp.config import config_errors
 
 ROOT = Path(__file__).resolve().parents[1]

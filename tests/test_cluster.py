@@ -113,7 +113,7 @@ def test_numba_pool_follows_the_snakemake_jobs_threads():
     code = ("import __main__\n"
             "class S: threads = {t}\n"
             "{assign}"
-            "import mechtemp.compaction, numba\n"
+            "import mechtemp.dem.compaction, numba\n"
             "print(numba.config.NUMBA_NUM_THREADS, numba.get_num_threads())\n")
     env_free = {k: v for k, v in __import__("os").environ.items() if k != "NUMBA_NUM_THREADS"}
     run = lambda src: subprocess.run([sys.executable, "-c", src], capture_output=True, text=True,  # noqa: E731

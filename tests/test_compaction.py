@@ -4,9 +4,9 @@
 import numpy as np
 import pytest
 
-from mechtemp import contact as C
-from mechtemp.compaction import CompactionParams, compact, compaction_dataset
-from mechtemp.deposition import PackingParams, make_packing, packing_dataset
+from mechtemp.dem import contact as C
+from mechtemp.dem.compaction import CompactionParams, compact, compaction_dataset
+from mechtemp.dem.deposition import PackingParams, make_packing, packing_dataset
 from mechtemp.measure import love_weber_stress, measure_packing
 
 ES = 0.5494505494505495
@@ -106,7 +106,7 @@ def test_same_seed_gives_identical_files(packing2d, tmp_path):
     (``history``) and the measured wall times (``wall_time``, ``deposition_wall_time``)."""
     import xarray as xr
 
-    from mechtemp import io, provenance
+    from mechtemp.core import io, provenance
 
     again = make_packing(PackingParams(dim=2, n_grains=120, width=(8.0,), seed=5, law="paper2d", Es=ES))
     files = []
@@ -128,7 +128,7 @@ def test_cell_sorted_compaction_returns_the_input_numbering(lattice):
     """With the grains renumbered in cell order inside the engine (``sort_above``), the result
     comes back in the input's numbering: a shuffled square lattice under pressure reaches the
     analytic state grain by grain, exactly as the unsorted run does."""
-    from mechtemp.neighbours import cell_order
+    from mechtemp.dem.neighbours import cell_order
 
     n, f = 6, 2e-3
     x, L, p = lattice(2, n, C.PAPER2D, f, ES)

@@ -1,4 +1,4 @@
-"""Tests of mechtemp.summary.build_summary and mechtemp.comparison on small fake inputs."""
+"""Tests of mechtemp.analysis.summary.build_summary and mechtemp.analysis.comparison on small fake inputs."""
 
 from __future__ import annotations
 
@@ -8,8 +8,8 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from mechtemp import comparison as C
-from mechtemp.summary import SUMMARY_COLUMNS, build_summary
+from mechtemp.analysis import comparison as C
+from mechtemp.analysis.summary import SUMMARY_COLUMNS, build_summary
 
 P2 = [1e-4, 1e-2, 1.0, 10.0]
 P3 = [0.001, 0.1, 1.0, 10.0]

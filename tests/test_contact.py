@@ -5,7 +5,7 @@ import mpmath as mp
 import numpy as np
 import pytest
 
-from mechtemp import contact as C
+from mechtemp.dem import contact as C
 
 mp.mp.dps = 40
 ES = 0.5494505494505495  # E_*/E for nu = 0.3

@@ -1,13 +1,13 @@
-"""DEM error against run time (mechtemp.convergence): the study on a tiny configuration."""
+"""DEM error against run time (mechtemp.studies.convergence): the study on a tiny configuration."""
 
 import numpy as np
 import pytest
 
-from mechtemp import convergence as C
-from mechtemp.compaction import CompactionParams, compact
-from mechtemp.contact import law_id
-from mechtemp.deposition import PackingParams, make_packing
-from mechtemp.units import reduced_modulus
+from mechtemp.studies import convergence as C
+from mechtemp.dem.compaction import CompactionParams, compact
+from mechtemp.dem.contact import law_id
+from mechtemp.dem.deposition import PackingParams, make_packing
+from mechtemp.core.units import reduced_modulus
 
 ES = reduced_modulus(1.0, 0.3)
 DEPOSITION = {"phi_start_2d": 0.35, "phi_start_3d": 0.2, "gravity": 1e-4, "restitution": 0.2, "drag": 1e-3,

@@ -13,10 +13,10 @@ import pytest
 import xarray as xr
 from conftest import ROOT, copy_workflow, dry_run, job_stats, run_snakemake
 
-from mechtemp import export as X
-from mechtemp import io
+from mechtemp.analysis import export as X
+from mechtemp.core import io
 from mechtemp.measure import coordination_summary
-from mechtemp.provenance import sha256_file
+from mechtemp.core.provenance import sha256_file
 
 COMPACTION, PACKING = "results/smoke2d/export/a/p1", "results/smoke2d/export/a/strain_free"
 
@@ -61,7 +61,7 @@ def _vtp(path):
 
 
 def _expected_grains(nc, ci, cj, f, branch, wg, wid, fw):
-    """Per-grain values computed here from the netCDF arrays, independently of mechtemp.export."""
+    """Per-grain values computed here from the netCDF arrays, independently of mechtemp.analysis.export."""
     x = nc.positions.values
     n, dim = x.shape
     net = np.zeros((n, 3))
@@ -200,7 +200,7 @@ def test_figure_captions_on_the_built_smoke2d_state(exported):
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from mechtemp import figures as FG
+    from mechtemp.analysis import figures as FG
     from test_figures import caption_lengths
 
     d = io.read_netcdf(exported / "results/smoke2d/compactions/a/p1.nc")

@@ -1,4 +1,4 @@
-"""mechtemp.figures on small synthetic data: every figure builds and is labelled; captions name
+"""mechtemp.analysis.figures on small synthetic data: every figure builds and is labelled; captions name
 the region actually drawn (never one larger than the packing, at smoke size); panels fill the
 canvas; the same fonts at the printed width in Figs. 1-9."""
 
@@ -14,9 +14,9 @@ import numpy as np  # noqa: E402
 import pytest  # noqa: E402
 from conftest import base_config  # noqa: E402
 
-from mechtemp import figures as FG  # noqa: E402
-from mechtemp import style  # noqa: E402
-from mechtemp.histogram import histogram_dataset  # noqa: E402
+from mechtemp.analysis import figures as FG  # noqa: E402
+from mechtemp.core import style  # noqa: E402
+from mechtemp.analysis.histogram import histogram_dataset  # noqa: E402
 
 from test_comparison import P2, fake_fits, fake_measurements  # noqa: E402
 
@@ -33,7 +33,7 @@ def _texts(fig):
 
 def test_distribution_and_summary_figures():
     import matplotlib.pyplot as plt
-    from mechtemp.summary import build_summary
+    from mechtemp.analysis.summary import build_summary
 
     rng = np.random.default_rng(0)
     hist = histogram_dataset([[rng.exponential(size=500)] for _ in P2], P2, x_max=6, n_bins=30, dim=2,
@@ -165,8 +165,8 @@ def test_same_fonts_in_every_figure():
     """Figs. 1-9 at their printed width (one column, or two for the rows of pictures): every
     text between 6.5 and 8 pt."""
     import matplotlib.pyplot as plt
-    from mechtemp import theory_report
-    from mechtemp.summary import build_summary
+    from mechtemp.theory import report as theory_report
+    from mechtemp.analysis.summary import build_summary
 
     rng = np.random.default_rng(0)
     hist = histogram_dataset([[rng.exponential(size=500)] for _ in P2], P2, x_max=6, n_bins=30, dim=2,

@@ -1,4 +1,4 @@
-"""Tests of mechtemp.fit (kappa by LSQ and MLE, bootstrap CIs) and of theta in mechtemp.summary.
+"""Tests of mechtemp.analysis.fit (kappa by LSQ and MLE, bootstrap CIs) and of theta in mechtemp.analysis.summary.
 
 Synthetic forces are drawn from the model itself (inverse CDF), renormalised by their sample
 mean as the simulated forces are; both estimators must recover the kappa they were drawn with.
@@ -11,9 +11,11 @@ import math
 import numpy as np
 import pytest
 
-from mechtemp import contact, fit, maxent, work
-from mechtemp.summary import overlap_from_force, theta_columns
-from mechtemp.units import reduced_modulus
+from mechtemp.dem import contact
+from mechtemp.analysis import fit
+from mechtemp.theory import maxent, work
+from mechtemp.analysis.summary import overlap_from_force, theta_columns
+from mechtemp.core.units import reduced_modulus
 
 EDGES = np.linspace(0.0, 6.0, 31)
 

@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 from conftest import jammed_gas
 
-from mechtemp import contact as C
-from mechtemp.forces import ForceField, forces_gather, forces_scatter, quantise
-from mechtemp.neighbours import brute_force_pairs, build_verlet, half_starts
+from mechtemp.dem import contact as C
+from mechtemp.dem.forces import ForceField, forces_gather, forces_scatter, quantise
+from mechtemp.dem.neighbours import brute_force_pairs, build_verlet, half_starts
 
 ES = 0.55
 LAWS = [(C.PAPER2D, 2), (C.LINEAR2D, 2), (C.PAPER3D, 3), (C.HERTZ3D, 3)]
@@ -141,7 +141,7 @@ def test_damping_scatter_and_gather_agree_bit_for_bit(dim):
     """The deposition's normal dashpot: the one-thread half-list scatter adds the same bits as
     the parallel gather, on top of a nonzero force field (so the order of the sums matters),
     and conserves momentum (each pair's two terms are exact negatives)."""
-    from mechtemp.forces import contact_damping, contact_damping_scatter
+    from mechtemp.dem.forces import contact_damping, contact_damping_scatter
 
     rng = np.random.default_rng(70 + dim)
     x, rad, _ = jammed_gas(rng, 400, dim)

@@ -1,11 +1,11 @@
-"""Tests of mechtemp.histogram: normalisation with overflow, Poisson errors, pooling, Dataset."""
+"""Tests of mechtemp.analysis.histogram: normalisation with overflow, Poisson errors, pooling, Dataset."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
-from mechtemp import histogram as H
+from mechtemp.analysis import histogram as H
 from mechtemp.measure import normalised_forces
 
 
@@ -109,7 +109,7 @@ def test_histogram_dataset(tmp_path):
     assert np.isnan(ds["mean_force"].values[2, 1])
     np.testing.assert_allclose(ds["mean_force"].values[0], [f.mean() for f in forces[0]])
     # round trip through netCDF
-    from mechtemp.io import read_netcdf, write_netcdf
+    from mechtemp.core.io import read_netcdf, write_netcdf
 
     path = tmp_path / "hist.nc"
     write_netcdf(ds, path)

@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 from conftest import jammed_gas
 
-from mechtemp import contact as C
-from mechtemp.integrate import MDState, VelocityVerlet
+from mechtemp.dem import contact as C
+from mechtemp.dem.integrate import MDState, VelocityVerlet
 
 ES = 0.55
 

@@ -12,10 +12,10 @@ import numpy as np
 import pytest
 import xarray as xr
 
-from mechtemp import io
-from mechtemp.compaction import CompactionParams, compact
-from mechtemp.contact import PAPER2D
-from mechtemp.deposition import PackingParams, make_packing, packing_dataset
+from mechtemp.core import io
+from mechtemp.dem.compaction import CompactionParams, compact
+from mechtemp.dem.contact import PAPER2D
+from mechtemp.dem.deposition import PackingParams, make_packing, packing_dataset
 
 ES = 0.5494505494505495
 
@@ -58,7 +58,7 @@ def test_missing_variable_is_named(tmp_path):
 RUN = textwrap.dedent("""
     import sys, time
     import xarray as xr
-    from mechtemp.compaction import CompactionParams, compact
+    from mechtemp.dem.compaction import CompactionParams, compact
     ds = xr.load_dataset(sys.argv[1])
     prm = CompactionParams(checkpoint_every=300, history_every=100, log_every=0)
     compact(ds.positions.values, ds.radii.values, ds.box_lo.values, ds.box_hi.values,

@@ -7,7 +7,7 @@ import pytest
 from scipy import integrate
 from scipy.special import gamma
 
-from mechtemp import maxent, theory_report
+from mechtemp.theory import maxent, report as theory_report
 
 KAPPAS = np.logspace(-4, 4, 9)
 

@@ -7,8 +7,8 @@ import pytest
 from conftest import jammed_gas
 from test_forces import numpy_forces
 
-from mechtemp import contact as C
-from mechtemp.minimize import DivergenceError, FireParams, Minimiser, Problem, relax
+from mechtemp.dem import contact as C
+from mechtemp.dem.minimize import DivergenceError, FireParams, Minimiser, Problem, relax
 
 ES = 0.5494505494505495
 LAWS = [(C.PAPER2D, 2), (C.LINEAR2D, 2), (C.PAPER3D, 3), (C.HERTZ3D, 3)]

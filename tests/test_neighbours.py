@@ -4,7 +4,7 @@ into walls and box corners, and across rebuilds after displacements."""
 import numpy as np
 import pytest
 
-from mechtemp.neighbours import brute_force_pairs, build_verlet, half_starts, needs_rebuild, pairs_of
+from mechtemp.dem.neighbours import brute_force_pairs, build_verlet, half_starts, needs_rebuild, pairs_of
 
 
 def random_config(rng, n, dim, L, polydispersity=0.1):
@@ -90,7 +90,7 @@ def test_rows_are_sorted_so_force_sums_do_not_depend_on_build_time():
 
 
 def test_cell_order_groups_grains_by_cell():
-    from mechtemp.neighbours import cell_order
+    from mechtemp.dem.neighbours import cell_order
 
     rng = np.random.default_rng(4)
     for dim in (2, 3):

@@ -20,9 +20,9 @@ import xarray as xr
 import yaml
 from conftest import ROOT, copy_workflow, dry_run, jammed_gas, job_stats, run_snakemake
 
-from mechtemp import compaction as CP
-from mechtemp import provenance
-from mechtemp.contact import PAPER2D
+from mechtemp.dem import compaction as CP
+from mechtemp.core import provenance
+from mechtemp.dem.contact import PAPER2D
 
 ES = 0.5494505494505495
 
@@ -89,7 +89,7 @@ def test_stop_at_max_iter_resumes_across_interval_changes_not_across_engine_code
 
 # ------------------------------------------------------------------ code versions
 def test_code_hash_follows_code_not_comments(tmp_path):
-    src = ROOT / "src/mechtemp/work.py"
+    src = ROOT / "src/mechtemp/theory/work.py"
     text = src.read_text()
     norm = provenance._normalised_source
     f = tmp_path / "m.py"
@@ -107,12 +107,12 @@ def test_code_hash_follows_code_not_comments(tmp_path):
 def test_each_script_depends_on_the_modules_it_imports():
     scripts = ROOT / "workflow/scripts"
     closure = lambda s: set(provenance.module_closure(str(scripts / s)))  # noqa: E731
-    engine = {"mechtemp.contact", "mechtemp.forces", "mechtemp.neighbours", "mechtemp.minimize"}
-    assert engine | {"mechtemp.compaction"} <= closure("compaction.py")
-    assert engine | {"mechtemp.deposition", "mechtemp.integrate"} <= closure("packing.py")
-    assert "mechtemp.figures" in closure("analysis_figure.py")
+    engine = {"mechtemp.dem.contact", "mechtemp.dem.forces", "mechtemp.dem.neighbours", "mechtemp.dem.minimize"}
+    assert engine | {"mechtemp.dem.compaction"} <= closure("compaction.py")
+    assert engine | {"mechtemp.dem.deposition", "mechtemp.dem.integrate"} <= closure("packing.py")
+    assert "mechtemp.analysis.figures" in closure("analysis_figure.py")
     for s in ("compaction.py", "packing.py", "measurements.py", "analysis_kappa_fit.py", "analysis_summary.py"):
-        assert "mechtemp.figures" not in closure(s), s
+        assert "mechtemp.analysis.figures" not in closure(s), s
     assert not engine & closure("analysis_figure.py")
     assert not provenance.PLUMBING & closure("compaction.py")
 
@@ -181,14 +181,15 @@ DEM = {"packing": 1, "compaction": 3, "measurements": 1, "histograms": 1, "kappa
 
 
 @pytest.mark.parametrize("module, change, expected", [
-    ("contact.py", "\nEDITED = True\n", DEM),  # the contact laws: every packing and compaction
-    ("figures.py", "\nEDITED = True\n", {"scene_figure": 1, "paper_figure": 1}),
-    ("forces.py", "\n# a comment, not code\n", {}),
-    ("io.py", "\nEDITED = True\n", {}),  # plumbing: writes results, computes none
+    ("dem/contact.py", "\nEDITED = True\n", DEM),  # the contact laws: every packing and compaction
+    ("analysis/figures.py", "\nEDITED = True\n", {"scene_figure": 1, "paper_figure": 1}),
+    ("dem/forces.py", "\n# a comment, not code\n", {}),
+    ("core/io.py", "\nEDITED = True\n", {}),  # plumbing: writes results, computes none
 ])
 def test_code_edits_rerun_exactly_what_they_can_change(built, tmp_path, module, change, expected):
     pkg = tmp_path / "pkg"
     shutil.copytree(built.pkg / "mechtemp", pkg / "mechtemp", ignore=shutil.ignore_patterns("__pycache__"))
+    assert (pkg / "mechtemp" / module).is_file()
     with open(pkg / "mechtemp" / module, "a") as fh:
         fh.write(change)
     r, _ = dry_run(built.wd, TARGETS, override=SMALL, env={"PYTHONPATH": str(pkg)})

@@ -1,4 +1,4 @@
-"""The kappa sensitivity budget (mechtemp.sensitivity, workflow/rules/sensitivity.smk) at tiny
+"""The kappa sensitivity budget (mechtemp.studies.sensitivity, workflow/rules/sensitivity.smk) at tiny
 size: 2 packings of 60 disks at 1e-3 and 10 units.  A factor's rows are reproducible from the
 seeds; the analysis factors reuse the base packings and compactions; the interval is the
 packing-to-packing t-interval; a bad factor or level is refused at the door naming its key;
@@ -14,7 +14,7 @@ import yaml
 from conftest import ROOT, copy_workflow, dry_run, run_snakemake
 from scipy import stats
 
-from mechtemp import sensitivity as S
+from mechtemp.studies import sensitivity as S
 from mechtemp.config import config_errors, load_config
 
 SCHEMA = ROOT / "workflow/schemas/config.schema.yaml"
@@ -71,14 +71,14 @@ def test_rows_are_reproducible_from_the_seeds(base, tmp_path):
 
 def test_analysis_factors_reuse_the_base_packings(base, monkeypatch):
     cache, rows, _ = base
-    import mechtemp.compaction
-    import mechtemp.deposition
+    import mechtemp.dem.compaction
+    import mechtemp.dem.deposition
 
     def refuse(*a, **k):
         raise AssertionError("an analysis factor made a new packing or compaction")
 
-    monkeypatch.setattr(mechtemp.deposition, "make_packing", refuse)
-    monkeypatch.setattr(mechtemp.compaction, "compact", refuse)
+    monkeypatch.setattr(mechtemp.dem.deposition, "make_packing", refuse)
+    monkeypatch.setattr(mechtemp.dem.compaction, "compact", refuse)
     for factor in ("weighting", "fit_range", "estimator"):
         r, per = S.run_factor(S.study_config(tiny_config(), 2, factor), cache)
         assert (r["new_packings"] == 0).all() and (r["new_compactions"] == 0).all(), factor

@@ -1,4 +1,4 @@
-"""Stiff and extreme cases (mechtemp.stability): each gives a correct answer or a clear error,
+"""Stiff and extreme cases (mechtemp.studies.stability): each gives a correct answer or a clear error,
 never a silent NaN/inf or a hang.  Small sizes; the full table is rule `stability`."""
 
 import logging
@@ -6,9 +6,9 @@ import logging
 import numpy as np
 import pytest
 
-from mechtemp import contact as C
-from mechtemp import stability as S
-from mechtemp.minimize import DivergenceError, FireParams, Problem, UnstableStepError, relax
+from mechtemp.dem import contact as C
+from mechtemp.studies import stability as S
+from mechtemp.dem.minimize import DivergenceError, FireParams, Problem, UnstableStepError, relax
 
 SETTINGS = S.default_settings()  # from config/config.yaml
 ES = SETTINGS.Es
@@ -34,7 +34,7 @@ def test_lowest_loads_converge_with_monotone_sampled_enthalpy(p_units):
 
 @pytest.mark.parametrize("dim,p", [(2, 10 * 5e-3), (2, 30 * 5e-3), (3, 10 / 200), (3, 30 / 200)])
 def test_highest_loads_converge_and_warn_naming_the_contact(dim, p, caplog):
-    with caplog.at_level(logging.WARNING, logger="mechtemp.minimize"):
+    with caplog.at_level(logging.WARNING, logger="mechtemp.dem.minimize"):
         row = _ok(S.case_packing_load("high", dim, p, **(PK2 if dim == 2 else PK3)))
     assert row["max_overlap_over_d"] > 0.1
     assert "warning: overlap" in row["outcome"] and row["max_overlap_contact"] in row["outcome"]
@@ -43,7 +43,7 @@ def test_highest_loads_converge_and_warn_naming_the_contact(dim, p, caplog):
 
 
 def test_compaction_record_carries_the_largest_overlap():
-    from mechtemp.compaction import compact
+    from mechtemp.dem.compaction import compact
 
     pk = S.packing(2, T["n2d"], T["w2d"], 0.1, 1)
     r = compact(pk.positions, pk.radii, pk.box_lo, pk.box_hi, pressure=1e-3, law=C.PAPER2D, Es=ES)

@@ -5,10 +5,10 @@ elastic loading of its network; the dynamic release (the old route) leaves it lo
 import numpy as np
 import pytest
 
-from mechtemp import contact as C
-from mechtemp.compaction import CompactionParams, compact
-from mechtemp.deposition import PackingParams, dilate_strain_free, make_packing, unload_stages
-from mechtemp.forces import contact_list, wall_contact_list
+from mechtemp.dem import contact as C
+from mechtemp.dem.compaction import CompactionParams, compact
+from mechtemp.dem.deposition import PackingParams, dilate_strain_free, make_packing, unload_stages
+from mechtemp.dem.forces import contact_list, wall_contact_list
 
 ES = 0.5494505494505495
 UNIT = 5e-3  # 1 paper unit of 2D pressure, in E

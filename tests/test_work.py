@@ -8,7 +8,7 @@ import pytest
 import sympy as sp
 from scipy import integrate
 
-from mechtemp import work
+from mechtemp.theory import work
 
 R, ESTAR = 1.5, 0.55  # d = 3 length units; E_* = 1/(2(1-0.3^2)) in units of E
 

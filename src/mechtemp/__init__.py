@@ -1,34 +1,34 @@
 """mechtemp: reproduction of A. H. W. Ngan, Phys. Rev. E 68, 011301 (2003).
 
-Where to find things (one physics concept per module):
+Layers, bottom to top (a module imports only from its own layer and those below it;
+tests/test_layers.py checks the import graph):
 
-- ``maxent``      maximum-entropy force distributions: the solver (Sec. II, Eqs. 5, 8, 11)
-- ``theory_report`` Tables I-II, disagreements with the print, solver convergence, Figs. 1-2
-- ``work``        work done by a Hertzian contact force W(f) (Eqs. 7, 10)
-- ``contact``     DEM contact laws: force and energy of one contact (Eqs. 6, 9, textbook Hertz)
-- ``neighbours``  cell list + Verlet list
-- ``forces``      force/energy assembly over the contact list and the walls
-- ``minimize``    FIRE 2.0 static-equilibrium solver with force-controlled walls
-- ``integrate``   velocity-Verlet dynamics (deposition)
-- ``deposition``  packings: gravity deposition and strain-free relaxation (Sec. III A)
-- ``compaction``  hydrostatic compaction of a packing, checkpoint/resume
-- ``measure``     rattlers, Z, Love-Weber stress, packing fraction, psi6 / q6
-- ``histogram``   force histograms P(f / f-bar) as xarray Datasets
-- ``fit``         kappa fits (least squares on the histogram, maximum likelihood, bootstrap)
-- ``summary``     per-pressure summary table and theta (Eqs. 12-16)
-- ``figures``     Figs. 3-9
-- ``comparison``  the paper's numbers beside ours
-- ``stability``   stiff and extreme cases (results/stability/cases.csv)
-- ``units``       reduced units (length d, stress E) <-> the paper's units
-- ``config``      config validation naming every bad key
-- ``provenance``  config/code/software/input hashes recorded in every output
-- ``io``          atomic netCDF/CSV/figure writers and checked readers
-- ``runtime``     logging and thread count for the workflow scripts
+- ``core``       reduced units (``units``), atomic netCDF / CSV / figure writers and checked
+                 readers (``io``), provenance of every output (``provenance``), logging and
+                 threads (``runtime``), the figures' style (``style``)
+- ``theory``     maximum-entropy force distributions, the solver (``maxent``: Sec. II, Eqs. 5,
+                 8, 11); work of a Hertzian contact and theta (``work``: Eqs. 7, 10, 12-16);
+                 Tables I-II, disagreements with the print, Figs. 1-2 (``report``)
+- ``measure``    measurements on a static packing: volumes and packing fraction
+                 (``geometry``), rattlers and Z (``network``), Love-Weber stress (``stress``),
+                 psi6 / q6 (``order``), one table row (``packing``)
+- ``dem``        the engine: contact laws (``contact``: Eqs. 6, 9, textbook Hertz), cell and
+                 Verlet lists (``neighbours``), force assembly (``forces``), the FIRE 2.0
+                 minimiser with force-controlled walls (``minimize``), velocity Verlet
+                 (``integrate``), packings (``deposition``: Sec. III A), compactions with
+                 checkpoints (``compaction``)
+- ``analysis``   force histograms (``histogram``), kappa fits (``fit``: least squares, maximum
+                 likelihood, bootstrap), summary table and theta (``summary``), Figs. 3-9
+                 (``figures``), the paper's numbers beside ours (``comparison``), export for
+                 OVITO / ParaView (``export``)
+- ``config``     the config checked at the door, every bad key named (a module)
+- ``studies``    stiff and extreme cases (``stability``), DEM error against run time
+                 (``convergence``), the kappa sensitivity budget (``sensitivity``)
 """
 
 __version__ = "0.1.0"
 REFERENCE = "A. H. W. Ngan, Phys. Rev. E 68, 011301 (2003), doi:10.1103/PhysRevE.68.011301"
 
-from .runtime import pin_numba_pool as _pin_numba_pool  # noqa: E402
+from mechtemp.core.runtime import pin_numba_pool as _pin_numba_pool  # noqa: E402
 
 _pin_numba_pool()  # in a Snakemake script job: numba's pool = the rule's threads (before numba loads)

@@ -137,8 +137,8 @@ def pressure_over_E(config: dict, dim: int, p: float) -> float:
 def max_valid_pressure(config: dict, dim: int, law: str) -> float:
     """Largest pressure (paper units) within the contact law's validity: a grain of the mean
     diameter at a wall, loaded by the mean force p d^(D-1), overlaps by MAX_MEAN_OVERLAP_D."""
-    from .contact import LAWS, wall_force_energy
-    from .units import reduced_modulus
+    from mechtemp.dem.contact import LAWS, wall_force_energy
+    from mechtemp.core.units import reduced_modulus
 
     R = 0.5
     Es = reduced_modulus(1.0, config["material"]["nu"])

@@ -1,5 +1,5 @@
 # Analysis (Figs. 3-9): kappa fits, scene summary with theta, figures, comparison with the paper.
-# Wiring only; the work is in mechtemp.fit / .summary / .figures / .comparison.
+# Wiring only; the work is in mechtemp.analysis.fit / .summary / .figures / .comparison.
 # Changing any fit.* value reruns kappa_fit and what depends on it, never a compaction.
 # Every CSV and figure has its provenance beside it (<file>.json), declared as an output.
 

@@ -3,19 +3,19 @@
 # What reruns a job (Snakemake's rerun triggers; docs/workflow.md, "What reruns what"):
 # - its params: exactly the config values that change its output (helpers below), and
 # - its `code` param: code_version(<script>), the version of the mechtemp modules its script
-#   imports, directly or through each other (mechtemp.provenance.code_hash: comments,
+#   imports, directly or through each other (mechtemp.core.provenance.code_hash: comments,
 #   docstrings and the plumbing modules io, provenance, runtime, config do not count), so an
 #   edit of the physics reruns exactly the jobs whose results it can change, and
 # - Snakemake's own code trigger: the script itself newer than the job's outputs.
 # Settings that change how a job runs but not its result (engine.max_iter and the log,
-# history and checkpoint intervals, mechtemp.compaction.RUN_CONTROL) are no params: the
+# history and checkpoint intervals, mechtemp.dem.compaction.RUN_CONTROL) are no params: the
 # compaction script reads them from the config (snakemake.config), which triggers nothing.
 import json
 from pathlib import Path
 from types import SimpleNamespace
 
-from mechtemp import provenance, units
-from mechtemp.compaction import RUN_CONTROL
+from mechtemp.core import provenance, units
+from mechtemp.dem.compaction import RUN_CONTROL
 
 PAPER_VALUES = "config/paper/paper_values.yaml"
 SCRIPTS = Path(workflow.basedir) / "workflow" / "scripts"
@@ -308,7 +308,7 @@ def job_estimate(job, scene, packing=None, pressure=None):
 
 # ------------------------------------------------------------------ sensitivity budget
 # config `sensitivity:` (checked by mechtemp.config); rules in workflow/rules/sensitivity.smk.
-from mechtemp import sensitivity as SENS
+from mechtemp.studies import sensitivity as SENS
 
 SENSITIVITY_CACHE = "results/sensitivity/cache"
 

@@ -1,6 +1,6 @@
 # DEM error against run time: kappa, Z, f-bar against the FIRE tolerance and the system size,
 # for one 2D and one 3D pressure (config convergence_dem).  Wiring only; the work is in
-# mechtemp.convergence.  Builds its own small packings; never touches a scene's results.
+# mechtemp.studies.convergence.  Builds its own small packings; never touches a scene's results.
 
 
 rule convergence_dem:

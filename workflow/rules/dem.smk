@@ -1,5 +1,5 @@
 # DEM (Sec. III): seed -> packing -> compaction at each pressure -> measurements, histograms.
-# Wiring only; the work is in mechtemp.deposition / .compaction / .measure / .histogram.
+# Wiring only; the work is in mechtemp.dem.deposition / .compaction / .measure / .histogram.
 
 
 rule packing:

@@ -2,7 +2,7 @@
 # plus its contact network as VTK PolyData (ParaView), each with a JSON provenance sidecar.
 #     snakemake -j1 results/smoke2d/export/a/p1.xyz            (a compaction; the .vtp with it)
 #     snakemake -j1 results/smoke2d/export/a/strain_free.xyz   (the strain-free packing)
-# Wiring only; the work is in mechtemp.export.
+# Wiring only; the work is in mechtemp.analysis.export.
 
 
 rule export_compaction:
@@ -31,7 +31,7 @@ rule export_compaction:
 
 rule export_packing:
     """The strain-free packing (before any compaction) as .xyz + .vtp; its contacts are the
-    pairs closer than mechtemp.export.PACKING_CONTACT_GAP."""
+    pairs closer than mechtemp.analysis.export.PACKING_CONTACT_GAP."""
     input:
         state=lambda wc: packing_file(wc.scene, wc.packing),
     output:

@@ -1,5 +1,5 @@
 # kappa sensitivity budget: one unstated protocol choice varied at a time around the paper2d /
-# paper3d protocols (config sensitivity:).  Wiring only; the work is in mechtemp.sensitivity.
+# paper3d protocols (config sensitivity:).  Wiring only; the work is in mechtemp.studies.sensitivity.
 # Not part of `all`:
 #     snakemake -j2 results/sensitivity/kappa_budget.csv          # every factor, then the pool
 #     snakemake -j2 results/sensitivity/2d/restitution.csv        # one factor alone

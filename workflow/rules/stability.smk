@@ -1,6 +1,6 @@
 # Numerical stability on stiff and extreme cases (loads, few grains, bad starts, time step,
 # stiffness ratio, precision floor, degenerate theory inputs).  Wiring only; the cases are
-# in mechtemp.stability.  Not part of `all`: run `snakemake -j1 stability`.
+# in mechtemp.studies.stability.  Not part of `all`: run `snakemake -j1 stability`.
 
 
 rule stability:

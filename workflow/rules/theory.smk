@@ -1,6 +1,6 @@
 # Theory (Sec. II): maximum-entropy tables, their comparison with the print, Figs. 1-2, and the
-# 3D solver's error-vs-runtime study.  Wiring only; the work is in mechtemp.maxent (solver),
-# mechtemp.theory_report (tables, comparison, figures) and mechtemp.work.
+# 3D solver's error-vs-runtime study.  Wiring only; the work is in mechtemp.theory.maxent (solver),
+# mechtemp.theory.report (tables, comparison, figures) and mechtemp.theory.work.
 
 TABLE_DIM = {"1": 2, "2": 3}
 FIGURE_DIM = {"1": 2, "2": 3}

@@ -53,7 +53,7 @@ properties:
       history_every: {type: integer, minimum: 1, default: 1000}
       checkpoint_every: {type: integer, minimum: 1, default: 200000}
       overlap_warn: {type: number, exclusiveMinimum: 0, exclusiveMaximum: 1, default: 0.1, description: "warn if the largest overlap exceeds this [d]"}
-      # defaults: those of mechtemp.compaction.CompactionParams (tests/test_reruns.py checks it);
+      # defaults: those of mechtemp.dem.compaction.CompactionParams (tests/test_reruns.py checks it);
       # max_iter, the three intervals and overlap_warn are run control, no rerun trigger
     default: {}
   deposition:
@@ -315,7 +315,7 @@ properties:
   sensitivity:
     type: object
     additionalProperties: false
-    description: "kappa sensitivity budget (workflow/rules/sensitivity.smk, mechtemp.sensitivity); not part of all"
+    description: "kappa sensitivity budget (workflow/rules/sensitivity.smk, mechtemp.studies.sensitivity); not part of all"
     properties:
       n_packings: {type: integer, minimum: 2, maximum: 1000, description: "packings per level (t-interval needs 2)"}
       loads:
@@ -352,7 +352,7 @@ properties:
       factors:
         type: object
         additionalProperties: false
-        description: "factor: {2d: levels, 3d: levels} (mechtemp.sensitivity.FACTORS)"
+        description: "factor: {2d: levels, 3d: levels} (mechtemp.studies.sensitivity.FACTORS)"
         properties:
           polydispersity:
             type: object

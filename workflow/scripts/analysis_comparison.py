@@ -2,8 +2,8 @@
 import pandas as pd
 import yaml
 
-from mechtemp import io, provenance, runtime
-from mechtemp.comparison import build_comparison, comparison_markdown
+from mechtemp.core import io, provenance, runtime
+from mechtemp.analysis.comparison import build_comparison, comparison_markdown
 
 sm = snakemake  # noqa: F821
 log = runtime.snakemake_job(sm)

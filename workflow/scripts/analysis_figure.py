@@ -8,8 +8,8 @@ matplotlib.use("Agg")
 import pandas as pd  # noqa: E402
 import yaml  # noqa: E402
 
-from mechtemp import figures as FG  # noqa: E402
-from mechtemp import io, provenance, runtime  # noqa: E402
+from mechtemp.analysis import figures as FG  # noqa: E402
+from mechtemp.core import io, provenance, runtime  # noqa: E402
 
 sm = snakemake  # noqa: F821
 log = runtime.snakemake_job(sm)

@@ -3,8 +3,8 @@ import time
 
 import numpy as np
 
-from mechtemp import io, provenance, runtime
-from mechtemp.summary import kappa_fit_table, read_force_sets
+from mechtemp.core import io, provenance, runtime
+from mechtemp.analysis.summary import kappa_fit_table, read_force_sets
 
 sm = snakemake  # noqa: F821
 log = runtime.snakemake_job(sm)

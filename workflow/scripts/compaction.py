@@ -1,9 +1,9 @@
 """Rule compaction: packing x pressure -> static equilibrium under hydrostatic stress p."""
 import os
 
-from mechtemp import io, provenance, runtime, units
-from mechtemp.compaction import RUN_CONTROL, CompactionParams, compact, compaction_dataset, result_errors
-from mechtemp.contact import law_id
+from mechtemp.core import io, provenance, runtime, units
+from mechtemp.dem.compaction import RUN_CONTROL, CompactionParams, compact, compaction_dataset, result_errors
+from mechtemp.dem.contact import law_id
 
 sm = snakemake  # noqa: F821
 log = runtime.snakemake_job(sm)
@@ -22,7 +22,7 @@ Es = units.reduced_modulus(1.0, cfg["nu"])
 prm = CompactionParams(**cfg["engine"], **run_control)
 log.info("compaction %s: p = %g %s = %.6g E, %d grains, %s", sm.output[0], p_paper, cfg["pressure_unit"], p,
          ds.sizes["grain"], prm)
-# the checkpoint is keyed on the trajectory (mechtemp.compaction.trajectory_key), not on the config
+# the checkpoint is keyed on the trajectory (mechtemp.dem.compaction.trajectory_key), not on the config
 res = compact(ds["positions"].values, ds["radii"].values, ds["box_lo"].values, ds["box_hi"].values,
               pressure=p, law=law_id(cfg["law"], dim), Es=Es, params=prm, checkpoint=sm.params.checkpoint)
 rec = res.record

@@ -6,7 +6,8 @@ import matplotlib
 
 matplotlib.use("Agg")
 
-from mechtemp import convergence, io, provenance, runtime  # noqa: E402
+from mechtemp.studies import convergence  # noqa: E402
+from mechtemp.core import io, provenance, runtime
 
 sm = snakemake  # noqa: F821  (injected by Snakemake's script directive)
 log = runtime.snakemake_job(sm)

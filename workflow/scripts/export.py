@@ -2,7 +2,8 @@
 (results/{scene}/export/{packing}/p{pressure}.{xyz,vtp}, .../strain_free.{xyz,vtp})."""
 import json
 
-from mechtemp import export, io, provenance, runtime
+from mechtemp.analysis import export
+from mechtemp.core import io, provenance, runtime
 
 sm = snakemake  # noqa: F821  (injected by Snakemake's script directive)
 log = runtime.snakemake_job(sm)

@@ -1,6 +1,6 @@
 """Rule histograms: P(f / fbar) per pressure, per packing and pooled (results/{scene}/histograms.nc)."""
-from mechtemp import io, provenance, runtime
-from mechtemp.histogram import histogram_dataset
+from mechtemp.core import io, provenance, runtime
+from mechtemp.analysis.histogram import histogram_dataset
 
 sm = snakemake  # noqa: F821
 log = runtime.snakemake_job(sm)

@@ -1,7 +1,7 @@
 """Rule measurements: one row per packing x pressure of everything measured from a compaction."""
 import pandas as pd
 
-from mechtemp import io, provenance, runtime
+from mechtemp.core import io, provenance, runtime
 from mechtemp.measure import measure_packing
 
 sm = snakemake  # noqa: F821

@@ -1,8 +1,8 @@
 """Rule packing: seed -> gravity-deposited, strain-free packing (results/{scene}/packings/)."""
 import time
 
-from mechtemp import io, provenance, runtime, units
-from mechtemp.deposition import PackingParams, make_packing, packing_dataset
+from mechtemp.core import io, provenance, runtime, units
+from mechtemp.dem.deposition import PackingParams, make_packing, packing_dataset
 
 sm = snakemake  # noqa: F821  (injected by Snakemake's script directive)
 log = runtime.snakemake_job(sm)

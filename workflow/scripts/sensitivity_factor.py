@@ -2,8 +2,8 @@
 (results/sensitivity/{dim}/{factor}.csv and packings/{factor}.csv)."""
 import time
 
-from mechtemp import io, provenance, runtime
-from mechtemp.sensitivity import run_factor
+from mechtemp.core import io, provenance, runtime
+from mechtemp.studies.sensitivity import run_factor
 
 sm = snakemake  # noqa: F821  (injected by Snakemake's script directive)
 log = runtime.snakemake_job(sm)

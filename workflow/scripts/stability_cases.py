@@ -1,7 +1,8 @@
-"""Rule stability: every case of mechtemp.stability -> results/stability/cases.csv (+ .json)."""
+"""Rule stability: every case of mechtemp.studies.stability -> results/stability/cases.csv (+ .json)."""
 import dataclasses
 
-from mechtemp import io, provenance, runtime, stability
+from mechtemp.core import io, provenance, runtime
+from mechtemp.studies import stability
 
 sm = snakemake  # noqa: F821  (injected by Snakemake's script directive)
 log = runtime.snakemake_job(sm)  # logs to the rule's log, numba threads = the rule's threads (1)

@@ -1,7 +1,7 @@
 """Rule sweep_pool: results/sweeps/{sweep}/pooled.csv, one row per size x pressure."""
 import pandas as pd
 
-from mechtemp import io, provenance, runtime
+from mechtemp.core import io, provenance, runtime
 
 sm = snakemake  # noqa: F821
 log = runtime.snakemake_job(sm)

@@ -5,7 +5,8 @@ import matplotlib
 
 matplotlib.use("Agg")
 
-from mechtemp import io, provenance, theory_report  # noqa: E402
+from mechtemp.core import io, provenance  # noqa: E402
+from mechtemp.theory import report as theory_report
 
 sm = snakemake  # noqa: F821
 logging.basicConfig(filename=sm.log[0], level=logging.INFO, format="%(asctime)s %(message)s")

@@ -4,7 +4,8 @@ import logging
 import pandas as pd
 import yaml
 
-from mechtemp import io, provenance, theory_report
+from mechtemp.core import io, provenance
+from mechtemp.theory import report as theory_report
 
 sm = snakemake  # noqa: F821
 logging.basicConfig(filename=sm.log[0], level=logging.INFO, format="%(asctime)s %(message)s")

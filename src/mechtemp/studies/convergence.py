@@ -15,14 +15,14 @@ The error of a quantity q at a tolerance is :math:`|q - q_{\rm ref}| / |q_{\rm r
 the tightest tolerance on the same packing (zero there by construction).
 
 *Size.*  Square (2D) / cubic (3D) containers of N grains, several seeds per N, each deposited
-by the paper's protocol (:func:`mechtemp.deposition.make_packing`); kappa, Z, f-bar at the
+by the paper's protocol (:func:`mechtemp.dem.deposition.make_packing`); kappa, Z, f-bar at the
 default tolerance with their seed-to-seed spread and the bootstrap error of kappa
 (``kappa_boot_se``: standard deviation of ``n_boot`` replicates of the MLE over the packing's
-contacts, :func:`mechtemp.fit.bootstrap_kappa`, i.e. ``scipy.stats.bootstrap``, seeded by
+contacts, :func:`mechtemp.analysis.fit.bootstrap_kappa`, i.e. ``scipy.stats.bootstrap``, seeded by
 ``boot_seed`` + the packing's seed).
 
 Measured quantities (:func:`packing_measures`), as in the workflow's analysis:
-kappa by maximum likelihood (:func:`mechtemp.fit.fit_mle`) on x = f / f-bar of all grain-grain
+kappa by maximum likelihood (:func:`mechtemp.analysis.fit.fit_mle`) on x = f / f-bar of all grain-grain
 contacts; ``mean_T`` = mean of x^2 (2D) / x^(5/3) (3D), the sufficient statistic the MLE
 equates to the model energy U(kappa) (free of the root finder's tolerance, 1e-12 in ln kappa,
 which is the floor of the kappa error); Z with rattlers excluded
@@ -44,13 +44,13 @@ import time
 import numpy as np
 import pandas as pd
 
-from . import fit as F
-from . import measure
-from .contact import law_id
-from .deposition import PackingParams, make_packing
-from .forces import contact_list, wall_contact_list
-from .minimize import Problem, relax
-from .units import pressure_to_reduced, reduced_modulus
+from mechtemp.analysis import fit as F
+from mechtemp import measure
+from mechtemp.dem.contact import law_id
+from mechtemp.dem.deposition import PackingParams, make_packing
+from mechtemp.dem.forces import contact_list, wall_contact_list
+from mechtemp.dem.minimize import Problem, relax
+from mechtemp.core.units import pressure_to_reduced, reduced_modulus
 
 log = logging.getLogger(__name__)
 

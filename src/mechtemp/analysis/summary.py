@@ -31,9 +31,9 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from . import fit as F
-from . import work
-from .units import reduced_modulus
+from mechtemp.analysis import fit as F
+from mechtemp.theory import work
+from mechtemp.core.units import reduced_modulus
 
 __all__ = ["read_force_sets", "kappa_fit_table", "overlap_from_force", "theta_columns", "build_summary",
            "SUMMARY_COLUMNS"]
@@ -48,7 +48,7 @@ def read_force_sets(paths):
 
     ``packing`` is the parent directory name (results/{scene}/compactions/{packing}/p{p}.nc).
     """
-    from . import io
+    from mechtemp.core import io
 
     out = []
     for p in paths:

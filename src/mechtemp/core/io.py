@@ -36,7 +36,7 @@ def atomic_path(path, suffix=None):
 def write_netcdf(ds, path, attrs: dict | None = None):
     """Write an xarray Dataset with the netCDF4 engine, atomically.
 
-    ``attrs`` (e.g. :func:`mechtemp.provenance.provenance_attrs`) are merged into the
+    ``attrs`` (e.g. :func:`mechtemp.core.provenance.provenance_attrs`) are merged into the
     global attributes.
     """
     if attrs:

@@ -1,5 +1,5 @@
 """Hydrostatic compaction (Sec. III A): the walls press a strain-free packing with stress p
-until static equilibrium (:mod:`mechtemp.minimize`), then every contact is recorded.
+until static equilibrium (:mod:`mechtemp.dem.minimize`), then every contact is recorded.
 
 Protocol: every pressure of a scene starts from the same strain-free packing (the paper's
 "compaction was performed by uniformly pressing the four sides ... by a given hydrostatic
@@ -13,7 +13,7 @@ skin, FIRE parameters, engine code and numerical libraries.  The run-control set
 warning) are not part of it, so a run stopped at ``max_iter`` resumes with a larger one.
 
 Large packings (N >= ``sort_above``, default 20,000: above the paper's sizes) are minimised with
-their grains renumbered in cell order (:func:`mechtemp.neighbours.cell_order`, computed from the
+their grains renumbered in cell order (:func:`mechtemp.dem.neighbours.cell_order`, computed from the
 input positions, so a resumed run renumbers identically); every output is in the input's order.
 The renumbering changes the order of the force sums, hence the round-off, so such a run is not
 bit-identical to an unsorted one; it is 1.5-1.6x faster per iteration at N = 1e5.
@@ -30,11 +30,11 @@ from pathlib import Path
 
 import numpy as np
 
-from .forces import contact_list, wall_contact_list
-from .io import atomic_path
-from .minimize import FireParams, FireState, Problem, relax
-from .neighbours import cell_order
-from .provenance import code_hash, software_versions
+from mechtemp.dem.forces import contact_list, wall_contact_list
+from mechtemp.core.io import atomic_path
+from mechtemp.dem.minimize import FireParams, FireState, Problem, relax
+from mechtemp.dem.neighbours import cell_order
+from mechtemp.core.provenance import code_hash, software_versions
 
 log = logging.getLogger(__name__)
 
@@ -93,7 +93,7 @@ def trajectory_key(positions, radii, box_lo, box_hi, *, pressure: float, law: in
                    params: CompactionParams, extra: str = "") -> str:
     """SHA-256 of exactly what determines a compaction's trajectory: the start (positions,
     radii, walls), law, pressure (units of E), E*, tolerances, skin, grain order, the FIRE
-    parameters, the engine's code (:func:`mechtemp.provenance.code_hash` of this module and what
+    parameters, the engine's code (:func:`mechtemp.core.provenance.code_hash` of this module and what
     it imports) and the versions of :data:`ENGINE_LIBRARIES`; ``extra`` is the caller's.  Not in
     it: :data:`RUN_CONTROL`."""
     h = hashlib.sha256()
@@ -147,7 +147,7 @@ def compact(positions, radii, box_lo, box_hi, *, pressure: float, law: int, Es: 
     ``checkpoint_key`` is folded into the key) and checkpoints every ``checkpoint_every``
     iterations and on stopping at ``max_iter``; the caller deletes the file once the result is
     kept.  Raises ValueError for a bad pressure or start and
-    :class:`mechtemp.minimize.DivergenceError` if the minimiser blows up.
+    :class:`mechtemp.dem.minimize.DivergenceError` if the minimiser blows up.
     """
     prm = params or CompactionParams()
     if not pressure > 0:
@@ -224,7 +224,7 @@ def result_errors(r: CompactionResult, params: CompactionParams) -> list[str]:
     """Why a converged compaction is still no result ([] if none), each naming the config key
     to change: a wall stress off the applied pressure by more than ``tol_stress``, or no
     load-bearing network (every grain a rattler: the walls press nothing jammed)."""
-    from .measure import find_rattlers
+    from mechtemp.measure.network import find_rattlers
 
     out = []
     err = r.record["stress_error"]

@@ -17,7 +17,7 @@ and :math:`A`) follow from Eq. (4), :math:`\int_0^\infty P\,dx = 1` and
     U = \int_0^\infty x^2 P\, dx \ (\text{2D}), \quad U = \int_0^\infty x^{5/3} P\, dx \ (\text{3D}),
 
 (U in units of :math:`c\,\bar f^2/E_*` resp. :math:`(2/5R)(3R/8E_*)^{2/3}\bar f^{5/3}`, see
-:mod:`mechtemp.work`).  Limits: :math:`\kappa\to0` gives :math:`P = e^{-x}` (S = 1, U = 2 in 2D,
+:mod:`mechtemp.theory.work`).  Limits: :math:`\kappa\to0` gives :math:`P = e^{-x}` (S = 1, U = 2 in 2D,
 U = Gamma(8/3) in 3D); :math:`\kappa\to\infty` a Gaussian about x = 1 with
 :math:`S \to \tfrac12\ln(\pi e/\kappa_{\rm eff})`, :math:`\kappa_{\rm eff} = \kappa` (2D) and
 :math:`5\kappa/9` (3D, the curvature of :math:`x^{5/3} - \tfrac53 x` at x = 1).
@@ -69,7 +69,7 @@ geometrically with n and reaches the round-off floor at n = 48 for every kappa f
 Python-level root finding, so the margin costs nothing.
 
 Tables I-II as frames/datasets, their comparison with the print, the convergence study and
-Figs. 1-2 are built from these solutions in :mod:`mechtemp.theory_report`.
+Figs. 1-2 are built from these solutions in :mod:`mechtemp.theory.report`.
 """
 
 from __future__ import annotations

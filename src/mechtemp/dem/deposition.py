@@ -17,7 +17,7 @@ Protocol (:func:`make_packing`), all in reduced units (length d, stress E, densi
    stored elastic energy throws the grains apart, so the packing is left below jamming, with
    gaps everywhere and a rough top, and every compaction must re-jam it).
 5. ``strain_free = "quasistatic"`` (default): the released deposit is pressed hydrostatically
-   at ``jam_pressure`` (all walls force-controlled, :func:`mechtemp.compaction.compact`), then
+   at ``jam_pressure`` (all walls force-controlled, :func:`mechtemp.dem.compaction.compact`), then
    unloaded in decades down to ``unload_pressure``, each stage starting from the previous
    one, and the overlaps left (of order the overlap at ``unload_pressure``) are removed by a
    uniform dilation about the box centre (:func:`dilate_strain_free`).  The result is
@@ -41,9 +41,9 @@ from dataclasses import dataclass, field
 import numpy as np
 from numba import njit
 
-from .integrate import MDState, VelocityVerlet
-from .minimize import FireParams, Problem, relax
-from .units import reduced_modulus
+from mechtemp.dem.integrate import MDState, VelocityVerlet
+from mechtemp.dem.minimize import FireParams, Problem, relax
+from mechtemp.core.units import reduced_modulus
 
 log = logging.getLogger(__name__)
 
@@ -179,7 +179,7 @@ def random_gas(rad, width, phi, rng):
 
 def make_packing(prm: PackingParams, progress=None) -> Packing:
     """Deposit, come to rest, switch gravity off, relax strain-free (module doc)."""
-    from .contact import law_id
+    from mechtemp.dem.contact import law_id
 
     t0 = time.perf_counter()
     if prm.strain_free not in ("quasistatic", "dynamic"):
@@ -234,14 +234,14 @@ def make_packing(prm: PackingParams, progress=None) -> Packing:
             f"(or deposition.ke_tol); nothing was written")
     # gravity off: relax overlaps with the lid open
     prob = Problem(ref=s.x, rad=rad, wall_ref=walls, law=law, Es=prm.Es, pressure=None, mass=mass)
-    from .contact import pair_force_energy
+    from mechtemp.dem.contact import pair_force_energy
 
     rmin = float(rad.min())
     e_tol = pair_force_energy(law, 2.0 * rmin - prm.overlap_tol, rmin, rmin, prm.Es)[1]
     res = relax(prob, tol_force=0.0, tol_stress=1.0, max_iter=500_000, log_every=0,
                 params=FireParams(), tol_energy=e_tol)
     x = prob.ref + res.state.q[: rad.size * dim].reshape(-1, dim)
-    from .forces import contact_list, wall_contact_list
+    from mechtemp.dem.forces import contact_list, wall_contact_list
 
     _, _, _, ov, _ = contact_list(x, rad, law, prm.Es)
     top_y = float(np.max(x[:, -1] + rad))
@@ -287,7 +287,7 @@ def dilate_strain_free(x, rad, lo, hi, *, law: int, Es: float, margin: float = 1
     centre-wall distance h by 1 + eps, so eps = (1 + margin) max(delta / r, delta_w / h) opens
     every grain-grain and grain-wall contact.  Returns (x, lo, hi, eps).
     """
-    from .forces import contact_list, wall_contact_list
+    from mechtemp.dem.forces import contact_list, wall_contact_list
 
     _, _, _, ov, br = contact_list(x, rad, law, Es)
     g, w, _, wov = wall_contact_list(x, rad, lo, hi, law, Es)
@@ -303,8 +303,8 @@ def dilate_strain_free(x, rad, lo, hi, *, law: int, Es: float, margin: float = 1
 
 def quasistatic_strain_free(x, rad, lo, hi, *, law: int, Es: float, prm: PackingParams):
     """Step 5 of the module doc: press, unload by decades, dilate.  Returns (x, lo, hi, diagnostics)."""
-    from .compaction import CompactionParams, compact
-    from .forces import contact_list, wall_contact_list
+    from mechtemp.dem.compaction import CompactionParams, compact
+    from mechtemp.dem.forces import contact_list, wall_contact_list
 
     cp = CompactionParams(tol_force=prm.unload_tol, tol_stress=prm.unload_tol,
                           max_iter=prm.unload_max_iter, log_every=50_000, history_every=10_000,

@@ -1,6 +1,6 @@
-r"""Reporting on the maximum-entropy solution of :mod:`mechtemp.maxent` (Sec. II, Tables I-II).
+r"""Reporting on the maximum-entropy solution of :mod:`mechtemp.theory.maxent` (Sec. II, Tables I-II).
 
-The solver itself (Eqs. 5, 8, 11) lives in :mod:`mechtemp.maxent`; this module only turns its
+The solver itself (Eqs. 5, 8, 11) lives in :mod:`mechtemp.theory.maxent`; this module only turns its
 solutions into the workflow's outputs:
 
 - :func:`table_frame`, :func:`compare_with_print`, :func:`table_dataset`: Tables I (2D) and
@@ -9,7 +9,7 @@ solutions into the workflow's outputs:
   printed entry that differs from ours beyond the print's precision, with a computed
   explanation;
 - :func:`convergence_study`, :func:`plot_convergence`: the 3D solver's error against
-  :func:`mechtemp.maxent.reference_solution` vs run time and ``n_quad``;
+  :func:`mechtemp.theory.maxent.reference_solution` vs run time and ``n_quad``;
 - :func:`plot_distributions`: Figs. 1 and 2.
 """
 
@@ -19,7 +19,7 @@ import math
 
 import numpy as np
 
-from .maxent import (
+from mechtemp.theory.maxent import (
     N_QUAD_3D,
     SQRT_PI,
     _h,
@@ -327,7 +327,7 @@ def disagreements_markdown(frame) -> str:
         "in its last printed digit. rel_diff = (printed - ours)/|ours|; 'units' = difference in",
         "units of the last printed digit. Our values are accurate to < 1e-12 relative",
         "(see results/convergence/ and tests/test_maxent.py); explanations are computed by",
-        "`mechtemp.theory_report.explain_disagreement`.",
+        "`mechtemp.theory.report.explain_disagreement`.",
         "",
     ]
     counts = frame.groupby(["table", "category"]).size()
@@ -344,10 +344,10 @@ def disagreements_markdown(frame) -> str:
 # --------------------------------------------------------------------------- figures
 def plot_distributions(kappas, dim: int, x_max: float = 10.0, n_quad: int | None = None):
     """Fig. 1 (dim=2) / Fig. 2 (dim=3): P(x) for each kappa on a log axis, with e^{-x}; one
-    journal column wide, the fonts of Figs. 3-9 (:mod:`mechtemp.style`)."""
+    journal column wide, the fonts of Figs. 3-9 (:mod:`mechtemp.core.style`)."""
     import matplotlib.pyplot as plt
 
-    from .style import COLUMN_IN, RC, caption
+    from mechtemp.core.style import COLUMN_IN, RC, caption
 
     x = np.linspace(0.0, x_max, 1001)
     with plt.rc_context(RC):

@@ -1,4 +1,4 @@
-"""The figure of the kappa sensitivity budget (:mod:`mechtemp.sensitivity`): a dot plot of
+"""The figure of the kappa sensitivity budget (:mod:`mechtemp.studies.sensitivity`): a dot plot of
 delta kappa per factor and level, one panel per dimension x load.  Apart from the study's
 module so that editing the figure reruns only the pooling rule, never a factor job."""
 
@@ -9,8 +9,8 @@ import math
 import numpy as np
 import pandas as pd
 
-from .sensitivity import paper_kappa
-from .style import PAGE_IN, SMALL_PT, caption, styled
+from mechtemp.studies.sensitivity import paper_kappa
+from mechtemp.core.style import PAGE_IN, SMALL_PT, caption, styled
 
 
 def plot_budget(table: pd.DataFrame, paper_sim: dict, caption_text: str = ""):

@@ -5,7 +5,7 @@ The minimiser finds a local minimum of the enthalpy
 .. math::  H(\{x_i\}, \{w_k\}) = U_{\rm el}(\{x_i\}, \{w_k\}) + p\,V(\{w_k\}),
 
 where U_el is the elastic energy of all grain-grain and grain-wall contacts
-(:mod:`mechtemp.contact`) and V the container area (2D) or volume (3D).  Every wall is a
+(:mod:`mechtemp.dem.contact`) and V the container area (2D) or volume (3D).  Every wall is a
 degree of freedom: its generalised force is p x (its current length/area) minus the load
 the grains put on it, so at the minimum each wall carries exactly the hydrostatic stress p
 and every grain is in force balance.  With ``pressure=None`` the walls are fixed and H = U_el.
@@ -36,8 +36,8 @@ from dataclasses import dataclass, field
 import numpy as np
 from numba import njit
 
-from .forces import WALL_NAMES, ForceField, _wall_pair, compute_forces, kernel_mode, overlap_extremes, quantise, wall_loads
-from .neighbours import build_verlet, half_starts, needs_rebuild
+from mechtemp.dem.forces import WALL_NAMES, ForceField, _wall_pair, compute_forces, kernel_mode, overlap_extremes, quantise, wall_loads
+from mechtemp.dem.neighbours import build_verlet, half_starts, needs_rebuild
 
 log = logging.getLogger(__name__)
 
@@ -235,7 +235,7 @@ class Minimiser:
         self.ev_raw = np.zeros(7)
         self.n_rebuilds = 0
         self.q_build = None
-        from .contact import max_stiffness
+        from mechtemp.dem.contact import max_stiffness
 
         Rs = float(problem.rad.min()) / 2.0
         delta_ref = max((problem.pressure or 1e-6) / problem.Es, 1e-12)
@@ -273,7 +273,7 @@ class Minimiser:
 
     def overlaps(self, q) -> dict:
         """Largest grain-grain and grain-wall overlaps at displacement ``q``, and the first
-        contact driven past its law's range (:func:`mechtemp.forces.overlap_extremes`).
+        contact driven past its law's range (:func:`mechtemp.dem.forces.overlap_extremes`).
 
         Keys: ``max_overlap`` (length d), ``max_overlap_over_d`` (over the mean diameter
         2 <R>), ``max_overlap_contact`` (e.g. "grains 3-17", "grain 5 - wall y hi"),
@@ -366,7 +366,7 @@ def _evaluate(q, ref, nd, rad, offsets, neigh, half, law, Es, wall_ref, pressure
     The force scale is f-bar, or, with no grain-grain contact at all (N = 1, or grains that
     touch only walls), the mean grain-wall contact force: with f-bar = 0 the residual test
     could never pass and a single grain in a box ran to max_iter.
-    ``mode`` as in :func:`mechtemp.forces.compute_forces`: without bit 1 the energy entries
+    ``mode`` as in :func:`mechtemp.dem.forces.compute_forces`: without bit 1 the energy entries
     are left unchanged, without bit 2 omega_max is."""
     n, dim = ref.shape
     disp = q[:nd].reshape((n, dim))

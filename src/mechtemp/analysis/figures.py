@@ -1,8 +1,8 @@
 """Figures 3-9 of Ngan (2003) from the simulated scenes.
 
 Every function returns a matplotlib Figure and writes nothing; the workflow saves it with
-:func:`mechtemp.io.save_figure` (PDF + PNG + JSON provenance).  Sizes and fonts are those of
-:mod:`mechtemp.style`: one journal column for the plots, two for the rows of pictures, the same
+:func:`mechtemp.core.io.save_figure` (PDF + PNG + JSON provenance).  Sizes and fonts are those of
+:mod:`mechtemp.core.style`: one journal column for the plots, two for the rows of pictures, the same
 text sizes in all.  Every figure carries a caption naming the scene, the number of grains and
 of packings it shows, and for the pictures the region actually drawn.
 
@@ -25,9 +25,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from . import maxent
-from .measure import coordination_summary
-from .style import COLUMN_IN, FONT_PT, PAGE_IN, SMALL_PT, caption, styled
+from mechtemp.theory import maxent
+from mechtemp.measure import coordination_summary
+from mechtemp.core.style import COLUMN_IN, FONT_PT, PAGE_IN, SMALL_PT, caption, styled
 
 __all__ = ["choose_picture_pressures", "central_grains", "picture_region", "region_text", "grains_text",
            "plot_force_distribution", "plot_packings", "plot_force_networks", "plot_mean_force",

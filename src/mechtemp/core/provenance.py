@@ -21,7 +21,7 @@ from datetime import datetime, timezone
 from importlib import metadata
 from pathlib import Path
 
-from . import REFERENCE, __version__
+from mechtemp import REFERENCE, __version__
 
 PACKAGES = ("numpy", "scipy", "numba", "llvmlite", "xarray", "netCDF4", "matplotlib", "snakemake")
 
@@ -56,8 +56,9 @@ def code_version(root: str | Path | None = None) -> dict:
 
 # Modules that read, write, log and describe results but compute none of them: no part of any
 # code version, so editing them reruns nothing.
-PLUMBING = frozenset({"mechtemp", "mechtemp.config", "mechtemp.io", "mechtemp.provenance", "mechtemp.runtime"})
-PACKAGE_DIR = Path(__file__).resolve().parent
+PLUMBING = frozenset({"mechtemp", "mechtemp.config", "mechtemp.core", "mechtemp.core.io", "mechtemp.core.provenance",
+                      "mechtemp.core.runtime"})
+PACKAGE_DIR = Path(__file__).resolve().parent.parent   # src/mechtemp
 
 
 def _module_file(module: str) -> Path | None:
@@ -65,8 +66,11 @@ def _module_file(module: str) -> Path | None:
     parts = module.split(".")
     if parts[0] != "mechtemp":
         return None
-    f = PACKAGE_DIR.joinpath(*parts[1:]).with_suffix(".py") if len(parts) > 1 else PACKAGE_DIR / "__init__.py"
-    return f if f.is_file() else None
+    base = PACKAGE_DIR.joinpath(*parts[1:])
+    for f in (base.with_suffix(".py"), base / "__init__.py") if len(parts) > 1 else (base / "__init__.py",):
+        if f.is_file():   # a module, or a (sub)package
+            return f
+    return None
 
 
 def _imported_modules(tree: ast.AST, module: str | None) -> set[str]:
@@ -78,7 +82,8 @@ def _imported_modules(tree: ast.AST, module: str | None) -> set[str]:
             out.update(a.name for a in node.names)
         elif isinstance(node, ast.ImportFrom):
             if node.level:  # from . import x / from .x import y, inside the package
-                base = module.rsplit(".", node.level)[0]
+                is_pkg = _module_file(module) is not None and _module_file(module).name == "__init__.py"
+                base = module.rsplit(".", node.level - is_pkg)[0] if node.level - is_pkg else module
                 target = f"{base}.{node.module}" if node.module else base
             else:
                 target = node.module or ""

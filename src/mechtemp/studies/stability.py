@@ -49,10 +49,10 @@ from fractions import Fraction
 
 import numpy as np
 
-from . import contact as C
-from .forces import ForceField, quantise
-from .minimize import DivergenceError, FireParams, Minimiser, Problem, relax
-from .units import reduced_modulus
+from mechtemp.dem import contact as C
+from mechtemp.dem.forces import ForceField, quantise
+from mechtemp.dem.minimize import DivergenceError, FireParams, Minimiser, Problem, relax
+from mechtemp.core.units import reduced_modulus
 
 log = logging.getLogger(__name__)
 
@@ -105,7 +105,7 @@ class Settings:
 @functools.lru_cache(maxsize=1)
 def default_settings() -> Settings:
     """:class:`Settings` of the shipped ``config/config.yaml`` (:func:`mechtemp.config.load_config`)."""
-    from .config import load_config
+    from mechtemp.config import load_config
 
     return Settings.from_config(load_config())
 
@@ -184,9 +184,9 @@ _PACKINGS: dict = {}
 
 
 def packing(dim: int, n: int, width: float, polydispersity: float, seed: int, *, settings=None):
-    """A deposited, strain-free packing (:func:`mechtemp.deposition.make_packing`), cached;
+    """A deposited, strain-free packing (:func:`mechtemp.dem.deposition.make_packing`), cached;
     E_* and the starting packing fraction from ``settings``, the rest the deposition's defaults."""
-    from .deposition import PackingParams, make_packing
+    from mechtemp.dem.deposition import PackingParams, make_packing
 
     s = _settings(settings)
     key = (dim, n, width, polydispersity, seed, s.Es, s.phi_start(dim))
@@ -232,7 +232,7 @@ def _box(hi, lo=None):
 def case_packing_load(case, dim, p_over_E, *, n, width, polydispersity=None, seed=1,
                       max_iter=1_000_000, history_every=1000, settings=None):
     """A deposited packing (paper2d / paper3d) compacted at p; overlaps > overlap_warn must warn."""
-    from .compaction import CompactionParams, compact
+    from mechtemp.dem.compaction import CompactionParams, compact
 
     st = _settings(settings)
     Es, overlap_warn = st.Es, st.overlap_warn
@@ -260,7 +260,7 @@ def case_packing_load(case, dim, p_over_E, *, n, width, polydispersity=None, see
                 f"({rec['max_overlap_contact']})")
     extra = ""
     if dim == 2 and rec["converged"]:
-        from .measure import neighbour_pairs, psi6, psi6_summary
+        from mechtemp.measure import neighbour_pairs, psi6, psi6_summary
 
         src, dst = neighbour_pairs(r.positions, r.radii, r.contacts["i"], r.contacts["j"])
         extra = f"; local psi6 = {psi6_summary(psi6(r.positions, src, dst))['local']:.3f}"
@@ -318,8 +318,8 @@ def case_few_grains(n, dim=2, law=C.PAPER2D, p_over_E=1e-3, max_iter=200_000, se
     contacts equal to p (an independent measure)."""
     st = _settings(settings)
     Es = st.Es
-    from .forces import contact_list, wall_contact_list
-    from .measure import love_weber_stress
+    from mechtemp.dem.forces import contact_list, wall_contact_list
+    from mechtemp.measure import love_weber_stress
 
     rng = np.random.default_rng(n)
     L = 1.2 * n
@@ -533,7 +533,7 @@ def case_precision_floor(n=4, offset=100.0, delta=1e-9, law=C.PAPER2D, max_iter=
 # --------------------------------------------------------------------------- theory cases
 def case_maxent(kappa, dim):
     """maxent.solve at an extreme kappa: finite constants, normalisation and mean to 1e-10."""
-    from . import maxent
+    from mechtemp.theory import maxent
 
     t0 = time.perf_counter()
     row = _row(f"maxent kappa = {kappa:g}", dim, "theory", 0, None)
@@ -554,9 +554,9 @@ def case_maxent(kappa, dim):
 
 
 def case_histogram(name):
-    """mechtemp.histogram on degenerate data: empty bins, one contact, all forces equal (and
+    """mechtemp.analysis.histogram on degenerate data: empty bins, one contact, all forces equal (and
     the clear errors for no data / NaN)."""
-    from .histogram import force_histogram
+    from mechtemp.analysis.histogram import force_histogram
 
     t0 = time.perf_counter()
     data = {"empty bins": np.array([0.95, 1.0, 1.05]), "one contact": np.array([1.0]),
@@ -578,14 +578,14 @@ def case_histogram(name):
 
 
 def case_fit(name, dim=2):
-    """kappa fits (mechtemp.fit) on degenerate data: all forces equal (MLE must go to the
+    """kappa fits (mechtemp.analysis.fit) on degenerate data: all forces equal (MLE must go to the
     upper bound, flagged), one contact, an empty histogram (clear error)."""
     t0 = time.perf_counter()
     row = _row(f"kappa fit: {name}", dim, "theory", 0, None)
     try:
-        from . import fit
+        from mechtemp.analysis import fit
     except Exception as exc:  # noqa: BLE001 - fit.py is written by another engineer right now
-        row.update(outcome=f"skipped: mechtemp.fit not importable ({exc})", ok=True)
+        row.update(outcome=f"skipped: mechtemp.analysis.fit not importable ({exc})", ok=True)
         return row
     edges = np.linspace(0, 6, 31)
     try:

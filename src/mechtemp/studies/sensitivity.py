@@ -4,7 +4,7 @@ Around a base protocol per dimension (config ``sensitivity.systems``: the law, t
 spread and the deposition overrides of a named scene, here ``paper2d`` and ``paper3d``, in a
 container of its own size), each *factor* maps a *level* to a change of one choice:
 
-- ``packing`` factors change the deposition (:class:`mechtemp.deposition.PackingParams`):
+- ``packing`` factors change the deposition (:class:`mechtemp.dem.deposition.PackingParams`):
   grain-size spread, system size N (container widths scaled as N^(1/D), same aspect),
   container aspect (widths times the level, same N), restitution, drag, gravity, and the
   strain-free route (``quasistatic`` / ``dynamic``).  New packings for every level but the base.
@@ -27,13 +27,13 @@ f-bar / p, phi and kappa per packing, then the mean and a packing-to-packing t-i
 range, f-bar), which are about the LSQ fit; both are reported on every row.
 
 Every packing and compaction is cached as netCDF under ``cache`` keyed by a hash of everything it
-depends on (its parameters and the engine's code version, :func:`mechtemp.provenance.code_hash`),
+depends on (its parameters and the engine's code version, :func:`mechtemp.core.provenance.code_hash`),
 so any factor rerun alone reuses the base packings; two jobs that need the same file wait for
 each other (a lock file beside it).
 
 What the engine cannot do yet is listed in :data:`UNAVAILABLE` and appears in the budget as a
 row without numbers: periodic boundaries (the engine has walls only) and diameter distributions
-other than uniform (``mechtemp.deposition.draw_radii``).
+other than uniform (``mechtemp.dem.deposition.draw_radii``).
 """
 
 from __future__ import annotations
@@ -52,9 +52,9 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from . import fit as F
-from .histogram import bin_edges, force_histogram
-from .measure import (box_volume, bulk_mask, coordination_summary, grain_volumes, mean_force,
+from mechtemp.analysis import fit as F
+from mechtemp.analysis.histogram import bin_edges, force_histogram
+from mechtemp.measure import (box_volume, bulk_mask, coordination_summary, grain_volumes, mean_force,
                       normalised_forces)
 
 log = logging.getLogger(__name__)
@@ -144,7 +144,7 @@ FACTORS = {f.name: f for f in [
 UNAVAILABLE = [
     ("boundaries", "periodic", "not available: the engine has walls only (no periodic boundaries)"),
     ("diameter_shape", "gaussian / bimodal",
-     "not available: mechtemp.deposition.draw_radii draws uniform diameters only"),
+     "not available: mechtemp.dem.deposition.draw_radii draws uniform diameters only"),
 ]
 
 
@@ -199,12 +199,12 @@ class Cache:
 
     def packing(self, prm):
         """(dataset, key) of the packing of PackingParams ``prm``."""
-        from .deposition import make_packing, packing_dataset
-        from .io import read_netcdf, write_netcdf
-        from .provenance import code_hash
+        from mechtemp.dem.deposition import make_packing, packing_dataset
+        from mechtemp.core.io import read_netcdf, write_netcdf
+        from mechtemp.core.provenance import code_hash
 
         params = dataclasses.asdict(prm)
-        key = _hash({"packing": params, "code": code_hash("mechtemp.deposition")})
+        key = _hash({"packing": params, "code": code_hash("mechtemp.dem.deposition")})
         path = self.root / f"{prm.dim}d" / "packings" / f"{key}.nc"
         with _locked(path):
             if not path.exists():
@@ -221,15 +221,15 @@ class Cache:
     def compaction(self, start, start_key, *, law: str, pressure_over_E: float, pressure_paper: float,
                    pressure_unit: str, Es: float, engine: dict):
         """(dataset, key) of ``start`` (a packing or compaction dataset) pressed at ``pressure_over_E``."""
-        from .compaction import CompactionParams, compact, compaction_dataset, result_errors
-        from .contact import law_id
-        from .io import read_netcdf, write_netcdf
-        from .provenance import code_hash
+        from mechtemp.dem.compaction import CompactionParams, compact, compaction_dataset, result_errors
+        from mechtemp.dem.contact import law_id
+        from mechtemp.core.io import read_netcdf, write_netcdf
+        from mechtemp.core.provenance import code_hash
 
         dim = int(start["positions"].shape[1])
         what = {"start": start_key, "law": law, "p_E": pressure_over_E, "Es": Es,
                 "engine": {k: engine[k] for k in ("tol_force", "tol_stress", "skin")},
-                "code": code_hash("mechtemp.compaction")}
+                "code": code_hash("mechtemp.dem.compaction")}
         key = _hash(what)
         path = self.root / f"{dim}d" / "compactions" / f"{key}.nc"
         with _locked(path):
@@ -255,8 +255,8 @@ class Cache:
 
 def packing_params(study: dict, seed: int, overrides: dict):
     """PackingParams of the base protocol with ``overrides`` (a packing factor's level)."""
-    from .deposition import PackingParams
-    from .units import reduced_modulus
+    from mechtemp.dem.deposition import PackingParams
+    from mechtemp.core.units import reduced_modulus
 
     dim, sysd = study["dim"], study["system"]
     names = {f.name for f in dataclasses.fields(PackingParams)}
@@ -269,7 +269,7 @@ def packing_params(study: dict, seed: int, overrides: dict):
 
 
 def _pressure(study, load):
-    from .units import pressure_to_reduced, pressure_unit_name
+    from mechtemp.core.units import pressure_to_reduced, pressure_unit_name
 
     dim = study["dim"]
     return (pressure_to_reduced(load, dim, E_GPa=study["material"]["E_GPa"],
@@ -372,7 +372,7 @@ def run_factor(study: dict, cache_dir) -> tuple[pd.DataFrame, pd.DataFrame]:
     levels = [base if same_level(v, base) else v for v in study["levels"]]
     levels += [] if any(same_level(v, base) for v in levels) else [base]
     seeds = [study["system"]["first_seed"] + k for k in range(study["n_packings"])]
-    from .units import reduced_modulus
+    from mechtemp.core.units import reduced_modulus
 
     Es = reduced_modulus(1.0, study["material"]["nu"])
     loads = sorted(study["loads"])

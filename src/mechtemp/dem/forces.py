@@ -25,8 +25,8 @@ import numpy as np
 import numba
 from numba import njit, prange
 
-from .contact import pair_force, pair_force_energy, pair_stiffness, wall_force_energy, wall_stiffness
-from .neighbours import half_starts
+from mechtemp.dem.contact import pair_force, pair_force_energy, pair_stiffness, wall_force_energy, wall_stiffness
+from mechtemp.dem.neighbours import half_starts
 
 QUANTUM = 2.0 ** -40
 SCATTER = 4  # mode bit of compute_forces: use the serial half-list scatter (see kernel_mode)
@@ -74,7 +74,7 @@ def compute_forces(ref, disp, rad, offsets, neighbours, half, law, Es, wall_ref,
 
     Inputs: ``ref``/``disp`` (N, D) reference positions and displacements, ``rad`` (N,),
     the full Verlet list (``offsets``, ``neighbours``; rows sorted) and ``half`` (N,), where
-    each row's neighbours j > i begin (:func:`mechtemp.neighbours.half_starts`; the scatter
+    each row's neighbours j > i begin (:func:`mechtemp.dem.neighbours.half_starts`; the scatter
     reads only those, the gather ignores it), contact law id and E_*,
     the wall reference positions and displacements (2D,), ``use_walls``.
     Outputs (overwritten): ``force`` (N, D) total contact force on each grain,
@@ -286,7 +286,7 @@ def _dashpot(x, v, rad, mass, i, j, gamma_n):
 @njit(cache=True)
 def contact_damping_scatter(x, v, rad, mass, offsets, neighbours, half, gamma_n, force):
     """:func:`contact_damping` by a serial scatter over the pairs j > i of each sorted row
-    (``half``: :func:`mechtemp.neighbours.half_starts`): each pair's dashpot once, added to i
+    (``half``: :func:`mechtemp.dem.neighbours.half_starts`): each pair's dashpot once, added to i
     and, negated, to j; each grain receives its pairs in ascending neighbour order, the
     gather's: the same bits."""
     n, dim = x.shape
@@ -320,7 +320,7 @@ def contact_damping(x, v, rad, mass, offsets, neighbours, gamma_n, force):
 class ForceField:
     """All forces on grains and walls for one configuration; owns the work arrays.
 
-    Parameters: ``rad`` (N,) radii, ``law`` integer contact-law id (:mod:`mechtemp.contact`),
+    Parameters: ``rad`` (N,) radii, ``law`` integer contact-law id (:mod:`mechtemp.dem.contact`),
     ``Es`` reduced modulus (units of E), ``walls`` True to include the 2D container walls.
     """
 
@@ -339,7 +339,7 @@ class ForceField:
 
     def compute(self, ref, disp, offsets, neighbours, wall_ref, wall_disp, force, half=None):
         """Fill ``force`` (N, D); return (total elastic energy, wall loads (2D,)).  ``half``:
-        the list's :func:`~mechtemp.neighbours.half_starts` (computed here when not given)."""
+        the list's :func:`~mechtemp.dem.neighbours.half_starts` (computed here when not given)."""
         if half is None:
             half = half_starts(offsets, neighbours)
         dim = ref.shape[1]
@@ -362,7 +362,7 @@ def close_pairs(x, rad, gap: float = 0.0, skin: float = 0.0):
     """Grain pairs of configuration ``x`` whose surfaces are closer than ``gap`` [d] (overlap
     R_i + R_j - r > -gap; gap 0: the overlapping pairs): arrays (i, j, r, overlap, branch), i < j,
     branch = x_j - x_i, sorted by (i, j).  ``skin``: of the neighbour list searched (at least gap)."""
-    from .neighbours import build_verlet
+    from mechtemp.dem.neighbours import build_verlet
 
     offsets, neigh = build_verlet(x, rad, max(gap, skin))
     ii = np.repeat(np.arange(len(rad)), np.diff(offsets))

@@ -18,7 +18,7 @@
 Units are those of the netCDF: lengths in d (mean grain diameter), forces in E d (2D, per unit
 disk thickness) or E d^2 (3D).  Numbers are written with 17 significant digits, so a file reads
 back to the netCDF's values exactly.  Grain-wall contacts appear in the XYZ's counts and net
-force, not as lines.  Both files are written atomically (:func:`mechtemp.io.atomic_path`); the
+force, not as lines.  Both files are written atomically (:func:`mechtemp.core.io.atomic_path`); the
 full provenance goes to a JSON sidecar beside each (the workflow's rules ``export_compaction``
 and ``export_packing``, ``workflow/rules/export.smk``).  A packing stores no contacts: see
 :func:`state_arrays` for the ones it is exported with.
@@ -30,7 +30,7 @@ import json
 
 import numpy as np
 
-from .io import atomic_path
+from mechtemp.core.io import atomic_path
 
 __all__ = ["state_arrays", "grain_table", "contact_table", "write_extxyz", "write_vtp", "export_state"]
 
@@ -66,8 +66,8 @@ def state_arrays(ds, contact_gap: float = PACKING_CONTACT_GAP) -> dict:
                   "wall_id", "wall_contact_force"):
             out[k] = np.asarray(ds[k].values)
         return out
-    from .contact import law_id, pair_force_energy, wall_force_energy
-    from .forces import close_pairs
+    from mechtemp.dem.contact import law_id, pair_force_energy, wall_force_energy
+    from mechtemp.dem.forces import close_pairs
 
     x, r = out["positions"].astype(float), out["radii"].astype(float)
     dim = x.shape[1]
@@ -93,7 +93,7 @@ def state_arrays(ds, contact_gap: float = PACKING_CONTACT_GAP) -> dict:
 
 def grain_table(s: dict) -> dict:
     """Per-grain columns of the XYZ file from :func:`state_arrays` output."""
-    from .measure import find_rattlers
+    from mechtemp.measure.network import find_rattlers
 
     x = np.asarray(s["positions"], dtype=float)
     n, dim = x.shape

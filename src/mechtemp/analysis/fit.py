@@ -1,6 +1,6 @@
 r"""Fits of the inverse mechanical temperature kappa to simulated contact forces (Figs. 3, 7).
 
-The model is the maximum-entropy distribution of :mod:`mechtemp.maxent`, a one-parameter
+The model is the maximum-entropy distribution of :mod:`mechtemp.theory.maxent`, a one-parameter
 family in kappa (f0 or lambda, and A, are tied to kappa by :math:`\int P = \int xP = 1`):
 
 .. math::
@@ -9,7 +9,7 @@ family in kappa (f0 or lambda, and A, are tied to kappa by :math:`\int P = \int 
     \text{3D, Eq. (11): } P(x) = A e^{-\kappa (x^{5/3} - \lambda x)},\qquad x = f/\bar f .
 
 Two estimators, both searched in :math:`\ln\kappa` inside ``bounds`` (every kappa visited is
-solved once and cached by :func:`mechtemp.maxent.solve`):
+solved once and cached by :func:`mechtemp.theory.maxent.solve`):
 
 *Least squares on the histogram* (:func:`fit_lsq`, the paper's way: "fitted by Eq. (8) with
 kappa = 0.2"), by bounded scalar minimisation (Brent,
@@ -67,7 +67,7 @@ import numpy as np
 from scipy.optimize import brentq, minimize_scalar
 from scipy.stats import bootstrap
 
-from . import maxent
+from mechtemp.theory import maxent
 
 __all__ = ["KappaFit", "energy_statistic", "sufficient_statistics", "neg_log_likelihood", "score_root",
            "fit_mle",
@@ -284,7 +284,7 @@ def fit_lsq(counts, edges, n_total, dim: int, *, weighting: str = "poisson", bou
 
 # --------------------------------------------------------------------------- pooling, bootstrap
 def pool_normalised(force_sets: Sequence) -> np.ndarray:
-    """Concatenate force sets, each divided by its own mean (as :func:`mechtemp.histogram.pool_packings`)."""
+    """Concatenate force sets, each divided by its own mean (as :func:`mechtemp.analysis.histogram.pool_packings`)."""
     out = []
     for f in force_sets:
         f = np.asarray(f, dtype=float).ravel()

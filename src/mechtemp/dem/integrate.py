@@ -6,7 +6,7 @@ Equation of motion of grain i (mass m_i, reduced units):
            - \gamma\, m_i \dot x_i,
 
 with an optional normal dashpot on every contact, F = -gamma_n m_eff (v_rel . n) n
-(:func:`mechtemp.forces.contact_damping`), integrated with velocity Verlet; the damping term is applied in the usual half-step
+(:func:`mechtemp.dem.forces.contact_damping`), integrated with velocity Verlet; the damping term is applied in the usual half-step
 form (implicit in the second half-kick) so it never changes sign.  With ``gamma = 0`` and
 ``g = 0`` the total energy (kinetic + elastic) is conserved with an error O(dt^2).
 """
@@ -19,9 +19,9 @@ import numpy as np
 
 from numba import njit
 
-from .forces import (SCATTER, ForceField, compute_forces, contact_damping, contact_damping_scatter, kernel_mode,
+from mechtemp.dem.forces import (SCATTER, ForceField, compute_forces, contact_damping, contact_damping_scatter, kernel_mode,
                      quantise)
-from .neighbours import build_verlet, half_starts, needs_rebuild
+from mechtemp.dem.neighbours import build_verlet, half_starts, needs_rebuild
 
 
 @dataclass
@@ -110,7 +110,7 @@ class VelocityVerlet:
     def stable_dt(self, safety: float = 0.1) -> float:
         """safety x sqrt(m_min / k_max) with the current contacts' stiffness bound."""
         k = float(np.max(self.ff.ksum)) if self.ff.ksum.any() else 0.0
-        from .contact import max_stiffness
+        from mechtemp.dem.contact import max_stiffness
 
         k = max(k, max_stiffness(self.ff.law, float(self.rad.min()) / 2, self.ff.Es, 1e-4))
         return safety * np.sqrt(float(self.mass.min()) / k)
