@@ -229,16 +229,48 @@ histogram:
 
 # ---------------------------------------------------------------- stiff and extreme cases
 # results/stability/cases.csv (rule stability, src/mechtemp/studies/stability.py; not part of `all`).
-# The cases also read material, pressure_unit_2d, engine (tol_force, tol_stress, overlap_warn)
-# and deposition.phi_start_2d / _3d from this file; these are their sizes.
+# The cases also read material, pressure_unit_2d, engine (tol_force, tol_stress, skin,
+# history_every, overlap_warn), the deposition block, theory.n_quad_3d, histogram and fit (bins,
+# bounds, weighting) from this file; these are their own parameters.
 stability:
-  table:
-    n2d: 300                 # grains of the deposited 2D packing (paper2d, polydispersity 0.1)
+  table:                     # sizes of the table's cases (tests/test_stability.py passes smaller ones)
+    n2d: 300                 # grains of the deposited 2D packing
     w2d: 15.0                # its container width [d]
-    n3d: 250                 # grains of the deposited 3D packing (paper3d, monodisperse)
+    n3d: 250                 # grains of the deposited 3D packing
     w3d: 5.0                 # its container widths [d]
-    lattice: 6               # lattice side of the lattice cases (initial overlap, precision floor)
+    lattice: 6               # lattice side of the 2D lattice cases (initial overlap, precision floor);
+                             # the 3D initial overlap: 2 less, at least 3
     max_iter: 3000000        # FIRE iteration cap of one packing case
+  packings:                  # deposited packings (the deposition block above; not the scenes' overrides)
+    scene_2d: paper2d        # the law, polydispersity and pressures of these scenes: compacted at the
+    scene_3d: paper3d        # lowest and the highest pressure
+    seed: 1                  # deposition seed
+    below_lowest: 10.0       # 2D also at the lowest pressure / this
+    above_highest: 3.0       # also at this x the highest pressure
+    mid_pressure_2d: 1.0     # [units] the monodisperse and the very polydisperse 2D packing
+    high_polydispersity: 0.3 # the very polydisperse one [-]
+  enthalpy_every: 100        # the cases below sample the enthalpy every this many FIRE iterations [-]
+  single_grain: {pressure: 1.0e-3, box: 2.0, max_iter: 200000}     # N = 1 (paper2d, hertz3d): p [E], starting box [d]
+  wall_onto_grain: {pressure: 0.5, box: 10.0, max_iter: 200000}    # N = 1 under more than paper2d holds (pi E_* R / 4)
+  few_grains: {n_grains: [2, 3], pressure: 1.0e-3, max_iter: 200000}   # paper2d grains in a row, p [E]
+  initial_overlap: {overlap: 0.3, pressure: 1.0e-3, max_iter: 500000}  # lattices started overlapping [d], p [E]
+  dt_safety:                 # FIRE's dt_safety above its stability limit 2 (a jammed linear2d gas)
+    slightly_above: 2.5      # refused by FireParams; also set on a built one (FIRE's dt control recovers)
+    far_above: 50.0          # set on a built FireParams: the divergence detector, or convergence
+    far_dt_start: 1.0        # ... and with this starting dt (fraction of dt_max): diverges at once
+    n_grains: 64
+    pressure: 1.0e-2         # [E]
+    max_iter: 20000
+  stiffness_ratio:           # two hertz3d chains between fixed walls (mechtemp.studies.stability_stiff)
+    n_grains: 4              # grains per chain
+    overlap: 1.0e-2          # chain A's overlaps [d]
+    decades: 12              # chain B's overlaps this many decades smaller: stiffness ratio 10^(decades/2)
+    max_iter: 500000
+  precision_floor:           # a 2D lattice (side table.lattice) far from the origin, with tiny overlaps
+    offset: 100.0            # distance from the origin [d]
+    overlap: 1.0e-9          # [d]
+    max_iter: 500000
+  maxent_kappas: [1.0e-4, 1.0e+4]   # the maxent solver at these kappa (the ends of its tested range)
 
 # ---------------------------------------------------------------- kappa fits (Figs. 3, 7, 9)
 # src/mechtemp/analysis/fit.py.  Changing any of these reruns only kappa_fit -> summary -> figures.
@@ -266,6 +298,10 @@ comparison:
   scene_2d: paper2d        # scenes compared in results/comparison.{csv,md}
   scene_3d: paper3d
   n_table_rows: 3          # largest disagreements listed per printed table
+  # The kappa sensitivity budget (its own target: docs/sensitivity.md), cited by
+  # results/comparison.md when this file exists and its systems are the compared scenes;
+  # null: never cited
+  sensitivity_budget: results/sensitivity/kappa_budget.csv
 
 # Scenes `snakemake -j2` builds (their declared outputs, results/figures/fig3-9 and the
 # comparison) in addition to the theory targets.  Tests and CI never build these.

@@ -5,6 +5,7 @@ It uses the driver's own set-up (perf/lammps/run_lammps_fire.py, class ``Sim``):
 pair style PAIR (``gran/hooke`` or ``granular``), walls ``fix wall/gran granular hooke``,
 then ``run 0`` and gathers the per-atom forces in input order.
 """
+
 import argparse
 import sys
 from pathlib import Path

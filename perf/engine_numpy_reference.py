@@ -78,16 +78,15 @@ class NumpyDEM:
         self.n_rebuilds += 1
 
     def forces(self, x):
-        d = x[self.j] - x[self.i]                       # (P, D) branch vectors
+        d = x[self.j] - x[self.i]  # (P, D) branch vectors
         r = np.sqrt(np.einsum("pk,pk->p", d, d))
         delta = np.maximum(self.Rsum - r, 0.0)
         f = pair_law(self.law, delta, r, self.Ri, self.Rj, self.Es, self.k)
-        s = f / r                                        # zero where no overlap
+        s = f / r  # zero where no overlap
         F = np.empty_like(x)
-        for k in range(self.dim):                        # i pushed away from j, j from i
+        for k in range(self.dim):  # i pushed away from j, j from i
             c = s * d[:, k]
-            F[:, k] = (np.bincount(self.j, c, minlength=self.n)
-                       - np.bincount(self.i, c, minlength=self.n))
+            F[:, k] = np.bincount(self.j, c, minlength=self.n) - np.bincount(self.i, c, minlength=self.n)
         R = self.rad[:, None]
         d_lo = np.maximum(R - (x - self.lo), 0.0)
         d_hi = np.maximum(R - (self.hi - x), 0.0)

@@ -39,12 +39,12 @@ HERE = Path(__file__).resolve().parent
 CACHE = Path(os.environ.get("BENCH_CACHE", "/tmp/bench_cache"))
 LAMMPS_PY = os.environ.get("LAMMPS_PY", "/tmp/venv-lammps/bin/python")
 DRIVER = HERE / "lammps" / "run_lammps_fire.py"
-ES = 0.5494505494505495          # E_* / E for nu = 0.3 (mechtemp.core.units.reduced_modulus(1, 0.3))
-K_LINEAR = 0.5 * np.pi * ES      # linear2d stiffness = LAMMPS hooke k_n
-PHI = {2: 0.85, 3: 0.65}         # random-centre start, a little above the paper's 0.84 / 0.64
+ES = 0.5494505494505495  # E_* / E for nu = 0.3 (mechtemp.core.units.reduced_modulus(1, 0.3))
+K_LINEAR = 0.5 * np.pi * ES  # linear2d stiffness = LAMMPS hooke k_n
+PHI = {2: 0.85, 3: 0.65}  # random-centre start, a little above the paper's 0.84 / 0.64
 RADII = {2: (0.45, 0.55), 3: (0.5, 0.5)}
 FIRE_ITERS = 3000
-RSA_SHRINK = 0.6                 # random start: centres by RSA of grains shrunk to 0.6 R (see compressed)
+RSA_SHRINK = 0.6  # random start: centres by RSA of grains shrunk to 0.6 R (see compressed)
 
 
 def run_driver(*args, timeout=None) -> dict:
@@ -76,8 +76,26 @@ def compressed(dim: int, n: int, seed: int = 1, log=print) -> Path:
     raw = CACHE / f"random_{dim}d_{n}.npz"
     rmin, rmax = RADII[dim]
     t0 = time.perf_counter()
-    run_driver("make-packing", "--dim", dim, "--n", n, "--random", "--phi", PHI[dim],
-               "--rmin", rmin, "--rmax", rmax, "--k", K_LINEAR, "--seed", seed, "-o", raw)
+    run_driver(
+        "make-packing",
+        "--dim",
+        dim,
+        "--n",
+        n,
+        "--random",
+        "--phi",
+        PHI[dim],
+        "--rmin",
+        rmin,
+        "--rmax",
+        rmax,
+        "--k",
+        K_LINEAR,
+        "--seed",
+        seed,
+        "-o",
+        raw,
+    )
     d = load(raw)
     # The driver's uniform random centres include near-coincident pairs (one centre inside
     # the other grain), which relax() refuses since the stability work (ab8c2be).  Redraw
@@ -91,10 +109,8 @@ def compressed(dim: int, n: int, seed: int = 1, log=print) -> Path:
     d["positions"] = pos
     law = LINEAR2D if dim == 2 else HERTZ3D
     walls = np.ravel(np.stack([d["box_lo"], d["box_hi"]], axis=1))
-    prob = Problem(ref=d["positions"], rad=d["radii"], wall_ref=walls, law=law, Es=ES,
-                   pressure=None, mass=d["mass"])
-    res = relax(prob, tol_force=1e-2, tol_stress=1.0, max_iter=FIRE_ITERS, log_every=0,
-                history_every=500)
+    prob = Problem(ref=d["positions"], rad=d["radii"], wall_ref=walls, law=law, Es=ES, pressure=None, mass=d["mass"])
+    res = relax(prob, tol_force=1e-2, tol_stress=1.0, max_iter=FIRE_ITERS, log_every=0, history_every=500)
     x = prob.ref + res.state.q[: n * dim].reshape(n, dim)
     lo, hi = d["box_lo"], d["box_hi"]
     x = np.clip(x, lo + 1e-9, hi - 1e-9)  # centres inside the walls (the driver checks)
@@ -103,12 +119,25 @@ def compressed(dim: int, n: int, seed: int = 1, log=print) -> Path:
 
     _, _, _, ov, _ = contact_list(x, d["radii"], law, ES)
     k = K_LINEAR if dim == 2 else float(2.0 * ES * np.sqrt(0.25 * ov.mean()))
-    np.savez(out, positions=x, radii=d["radii"], box_lo=lo, box_hi=hi, k_normal=np.float64(k),
-             mass=d["mass"], phi_start=PHI[dim], fire_iterations=res.iterations,
-             fire_residual=res.evaluation.residual, n_contacts=len(ov), mean_overlap=ov.mean(),
-             max_overlap=ov.max())
-    log(f"  compressed {dim}D N={n}: FIRE {res.iterations} its, residual {res.evaluation.residual:.2e},"
-        f" {len(ov)} contacts, mean overlap {ov.mean():.2e}, {time.perf_counter() - t0:.0f} s")
+    np.savez(
+        out,
+        positions=x,
+        radii=d["radii"],
+        box_lo=lo,
+        box_hi=hi,
+        k_normal=np.float64(k),
+        mass=d["mass"],
+        phi_start=PHI[dim],
+        fire_iterations=res.iterations,
+        fire_residual=res.evaluation.residual,
+        n_contacts=len(ov),
+        mean_overlap=ov.mean(),
+        max_overlap=ov.max(),
+    )
+    log(
+        f"  compressed {dim}D N={n}: FIRE {res.iterations} its, residual {res.evaluation.residual:.2e},"
+        f" {len(ov)} contacts, mean overlap {ov.mean():.2e}, {time.perf_counter() - t0:.0f} s"
+    )
     return out
 
 
@@ -131,8 +160,17 @@ def touching(dim: int, n: int, log=print) -> Path:
     vol = np.pi * rad**2 if dim == 2 else 4.0 / 3.0 * np.pi * rad**3
     phi = float(vol.sum() / np.prod(hi - lo))
     tmp = out.with_suffix(".tmp.npz")
-    np.savez(tmp, positions=x, radii=rad, box_lo=lo, box_hi=hi,
-             k_normal=np.float64(d["k_normal"]), mass=vol, shrink=s, packing_fraction=phi)
+    np.savez(
+        tmp,
+        positions=x,
+        radii=rad,
+        box_lo=lo,
+        box_hi=hi,
+        k_normal=np.float64(d["k_normal"]),
+        mass=vol,
+        shrink=s,
+        packing_fraction=phi,
+    )
     os.replace(tmp, out)
     log(f"  touching {dim}D N={n}: radii x {s:.6f}, phi {phi:.4f}")
     return out

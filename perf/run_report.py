@@ -7,6 +7,7 @@ RUN_DIR is the repository root of the run (it holds benchmarks/, logs/ and resul
 --compare lists the iteration counts and kappa of both runs side by side (a second fresh clone
 must reproduce them exactly).
 """
+
 from __future__ import annotations
 
 import argparse
@@ -22,8 +23,15 @@ def job_times(run: Path) -> pd.DataFrame:
     bench = run / "benchmarks"
     for f in sorted(bench.glob("*/*.tsv")) + sorted(bench.glob("*.tsv")):  # rule/job.tsv, or rule.tsv
         b = pd.read_csv(f, sep="\t")
-        rows.append({"rule": f.parent.name if f.parent != bench else f.stem, "job": f.stem, "s": float(b["s"].iloc[-1]),
-                     "cpu_s": float(b["cpu_time"].iloc[-1]), "max_rss_MB": float(b["max_rss"].iloc[-1])})
+        rows.append(
+            {
+                "rule": f.parent.name if f.parent != bench else f.stem,
+                "job": f.stem,
+                "s": float(b["s"].iloc[-1]),
+                "cpu_s": float(b["cpu_time"].iloc[-1]),
+                "max_rss_MB": float(b["max_rss"].iloc[-1]),
+            }
+        )
     return pd.DataFrame(rows)
 
 
@@ -31,10 +39,18 @@ def packings(run: Path) -> pd.DataFrame:
     rows = []
     for f in sorted((run / "results").glob("*/packings/*.nc")):
         a = xr.open_dataset(f).attrs
-        rows.append({"packing": f"{f.parent.parent.name}/{f.stem}", "n_grains": a.get("n_grains"),
-                     "fall_steps": a.get("deposition_steps"), "fall_s": a.get("deposition_wall_time"),
-                     "release_its": a.get("relax_iterations"), "press_unload_its": a.get("unload_iterations"),
-                     "packing_s": a.get("wall_time"), "phi": a.get("packing_fraction")})
+        rows.append(
+            {
+                "packing": f"{f.parent.parent.name}/{f.stem}",
+                "n_grains": a.get("n_grains"),
+                "fall_steps": a.get("deposition_steps"),
+                "fall_s": a.get("deposition_wall_time"),
+                "release_its": a.get("relax_iterations"),
+                "press_unload_its": a.get("unload_iterations"),
+                "packing_s": a.get("wall_time"),
+                "phi": a.get("packing_fraction"),
+            }
+        )
     return pd.DataFrame(rows)
 
 
@@ -47,8 +63,8 @@ def compactions(run: Path) -> pd.DataFrame:
         per = {}
         for _, r in k.iterrows():
             for col in k.columns:
-                if col.startswith("kappa_mle_") and col[len("kappa_mle_"):] in set(m["packing"]):
-                    per[(col[len("kappa_mle_"):], r["pressure"])] = r[col]
+                if col.startswith("kappa_mle_") and col[len("kappa_mle_") :] in set(m["packing"]):
+                    per[(col[len("kappa_mle_") :], r["pressure"])] = r[col]
         m["kappa_mle"] = [per.get((p, q)) for p, q in zip(m["packing"], m["pressure"])]
         frames.append(m)
     return pd.concat(frames) if frames else pd.DataFrame()
@@ -61,8 +77,7 @@ def main():
     a = ap.parse_args()
     jt = job_times(a.run)
     print(f"## Job times ({a.run})\n")
-    print(f"sum of job wall times {jt['s'].sum() / 60:.1f} min, CPU {jt['cpu_s'].sum() / 60:.1f} min, "
-          f"{len(jt)} jobs\n")
+    print(f"sum of job wall times {jt['s'].sum() / 60:.1f} min, CPU {jt['cpu_s'].sum() / 60:.1f} min, {len(jt)} jobs\n")
     by_rule = jt.groupby("rule")["s"].agg(["count", "sum", "max"]).sort_values("sum", ascending=False)
     print(by_rule.round(1).to_markdown(), "\n")
     print(jt.sort_values("s", ascending=False).head(20).round(1).to_markdown(index=False), "\n")
@@ -73,8 +88,22 @@ def main():
             print(f"snakemake wall clock (/usr/bin/time): {t[-1]}\n")
     print("## Packings\n")
     print(packings(a.run).to_markdown(index=False), "\n")
-    cols = ["scene", "packing", "pressure", "n_grains", "Z", "Z_bulk", "mean_force", "phi", "crystalline_fraction",
-            "kappa_mle", "iterations", "max_residual", "stress_error", "wall_time"]
+    cols = [
+        "scene",
+        "packing",
+        "pressure",
+        "n_grains",
+        "Z",
+        "Z_bulk",
+        "mean_force",
+        "phi",
+        "crystalline_fraction",
+        "kappa_mle",
+        "iterations",
+        "max_residual",
+        "stress_error",
+        "wall_time",
+    ]
     c = compactions(a.run)
     print("## Compactions\n")
     print(c[[k for k in cols if k in c]].to_markdown(index=False, floatfmt=".4g"), "\n")
@@ -84,8 +113,21 @@ def main():
         j["same_iterations"] = j["iterations"] == j["iterations_other"]
         j["same_kappa"] = j["kappa_mle"] == j["kappa_mle_other"]
         print(f"## Against {a.compare}\n")
-        print(j[["scene", "packing", "pressure", "iterations", "iterations_other", "same_iterations", "kappa_mle",
-                 "kappa_mle_other", "same_kappa"]].to_markdown(index=False, floatfmt=".6g"))
+        print(
+            j[
+                [
+                    "scene",
+                    "packing",
+                    "pressure",
+                    "iterations",
+                    "iterations_other",
+                    "same_iterations",
+                    "kappa_mle",
+                    "kappa_mle_other",
+                    "same_kappa",
+                ]
+            ].to_markdown(index=False, floatfmt=".6g")
+        )
 
 
 if __name__ == "__main__":

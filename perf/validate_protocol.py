@@ -16,6 +16,7 @@ t-interval, P(f/fbar) pooled over packings by a two-sample Kolmogorov-Smirnov te
 Writes perf/protocol_{name}{tag}.{csv,md} and .forces.npz, atomically, after every seed; --merge
 writes the pooled perf/protocol_{name}.{csv,md}.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -28,10 +29,10 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from validate_strain_free import SYSTEMS, low_load_ratio, measure, read_parts, tinterval, write_atomic  # noqa: E402
 
+from mechtemp.core.units import reduced_modulus  # noqa: E402
 from mechtemp.dem.compaction import CompactionParams, compact  # noqa: E402
 from mechtemp.dem.contact import law_id  # noqa: E402
 from mechtemp.dem.deposition import PackingParams, make_packing  # noqa: E402
-from mechtemp.core.units import reduced_modulus  # noqa: E402
 
 HERE = Path(__file__).resolve().parent
 QUANTITIES = ["Z", "phi", "fbar_over_p", "kappa_mle", "rattler_fraction", "iterations"]
@@ -54,14 +55,19 @@ def summary(rows, forces, args, sysd, command):
     from scipy import stats
 
     ref, cand = "reference", "candidate"
-    out = [f"# Packing protocol: {args.candidate} against {args.reference} ({args.dim}D)", "",
-           f"Command: `{command}`", "",
-           f"{len({r['seed'] for r in rows})} seeds, {sysd['n_grains']} grains ({sysd['law']}, width "
-           f"{sysd['width']} d); both protocols make their own packing from the same seed. Paired differences "
-           "candidate - reference with a packing-to-packing 95 % t-interval; KS: two-sample Kolmogorov-Smirnov "
-           "test of the pooled P(f/fbar).", "",
-           f"| p [{sysd['unit_name']}] | quantity | reference (mean ± CI) | candidate (mean ± CI) | difference (± CI) |",
-           "|---|---|---|---|---|"]
+    out = [
+        f"# Packing protocol: {args.candidate} against {args.reference} ({args.dim}D)",
+        "",
+        f"Command: `{command}`",
+        "",
+        f"{len({r['seed'] for r in rows})} seeds, {sysd['n_grains']} grains ({sysd['law']}, width "
+        f"{sysd['width']} d); both protocols make their own packing from the same seed. Paired differences "
+        "candidate - reference with a packing-to-packing 95 % t-interval; KS: two-sample Kolmogorov-Smirnov "
+        "test of the pooled P(f/fbar).",
+        "",
+        f"| p [{sysd['unit_name']}] | quantity | reference (mean ± CI) | candidate (mean ± CI) | difference (± CI) |",
+        "|---|---|---|---|---|",
+    ]
     for p in sorted({r["p"] for r in rows}):
         for k in QUANTITIES:
             a = {r["seed"]: r[k] for r in rows if r["protocol"] == ref and r["p"] == p}
@@ -75,15 +81,20 @@ def summary(rows, forces, args, sysd, command):
         xa, xb = forces.get((ref, p)), forces.get((cand, p))
         if xa and xb:
             ks = stats.ks_2samp(np.concatenate(xa), np.concatenate(xb))
-            out.append(f"| {p:g} | KS P(f/fbar) | n = {sum(map(len, xa))} | n = {sum(map(len, xb))} | "
-                       f"D = {ks.statistic:.4f}, p-value {ks.pvalue:.3g} |")
+            out.append(
+                f"| {p:g} | KS P(f/fbar) | n = {sum(map(len, xa))} | n = {sum(map(len, xb))} | "
+                f"D = {ks.statistic:.4f}, p-value {ks.pvalue:.3g} |"
+            )
     out += ["", "Cost (mean over seeds):", "", "| stage | reference | candidate |", "|---|---|---|"]
     per = {pr: {} for pr in (ref, cand)}
     for r in rows:
         per[r["protocol"]].setdefault(r["seed"], r)
-    for key, label in (("deposition_steps", "fall: MD steps"), ("deposition_seconds", "fall: seconds"),
-                       ("packing_iterations", "packing: FIRE iterations (release, press, unloading)"),
-                       ("packing_seconds", "packing: seconds in all")):
+    for key, label in (
+        ("deposition_steps", "fall: MD steps"),
+        ("deposition_seconds", "fall: seconds"),
+        ("packing_iterations", "packing: FIRE iterations (release, press, unloading)"),
+        ("packing_seconds", "packing: seconds in all"),
+    ):
         vals = [np.mean([r[key] for r in per[pr].values()]) for pr in (ref, cand)]
         out.append(f"| {label} | {vals[0]:,.1f} | {vals[1]:,.1f} |")
     for p in sorted({r["p"] for r in rows}):
@@ -99,8 +110,10 @@ def write(stem, rows, forces, args, sysd, command, save_forces=True):
 
     write_atomic(stem.with_suffix(".csv"), pd.DataFrame(rows).to_csv(index=False))
     if save_forces:  # a merged summary reads the parts' forces, and writes none of its own
-        np.savez(str(stem) + ".forces.npz", **{f"{pr}|{p:g}|{i}": x for (pr, p), xs in forces.items()
-                                               for i, x in enumerate(xs)})
+        np.savez(
+            str(stem) + ".forces.npz",
+            **{f"{pr}|{p:g}|{i}": x for (pr, p), xs in forces.items() for i, x in enumerate(xs)},
+        )
     write_atomic(stem.with_suffix(".md"), summary(rows, forces, args, sysd, command))
 
 
@@ -119,15 +132,18 @@ def main():
     stem = HERE / f"protocol_{a.name}"
     if a.merge:
         rows, forces = read_parts([HERE / f"protocol_{a.name}{tag}" for tag in a.merge])
-        command = (f"python perf/validate_protocol.py --name {a.name} --reference {a.reference} --candidate "
-                   f"{a.candidate} --seeds ... --tag ... (x{len(a.merge)}, side by side); then --merge "
-                   + " ".join(a.merge))
+        command = (
+            f"python perf/validate_protocol.py --name {a.name} --reference {a.reference} --candidate "
+            f"{a.candidate} --seeds ... --tag ... (x{len(a.merge)}, side by side); then --merge " + " ".join(a.merge)
+        )
         return write(stem, rows, forces, a, sysd, command, save_forces=False)
     stem = HERE / f"protocol_{a.name}{a.tag}"
     Es = reduced_modulus(1.0, 0.3)
     law = law_id(sysd["law"], a.dim)
-    protocols = {"reference": {**sysd["dep"], **overrides(a.reference)},
-                 "candidate": {**sysd["dep"], **overrides(a.candidate)}}
+    protocols = {
+        "reference": {**sysd["dep"], **overrides(a.reference)},
+        "candidate": {**sysd["dep"], **overrides(a.candidate)},
+    }
     pressures = [float(p) for p in a.pressures.split(",")]
     seeds = [int(s) for s in a.seeds.split(",")] if a.seeds else list(sysd["seeds"])
     command = "python perf/validate_protocol.py " + " ".join(sys.argv[1:])
@@ -136,21 +152,37 @@ def main():
     for seed in seeds:
         for pr, dep in protocols.items():
             t0 = time.perf_counter()
-            pk = make_packing(PackingParams(dim=a.dim, n_grains=sysd["n_grains"], width=sysd["width"],
-                                            polydispersity=sysd["polydispersity"], law=sysd["law"], Es=Es,
-                                            seed=seed, **dep))
+            pk = make_packing(
+                PackingParams(
+                    dim=a.dim,
+                    n_grains=sysd["n_grains"],
+                    width=sysd["width"],
+                    polydispersity=sysd["polydispersity"],
+                    law=sysd["law"],
+                    Es=Es,
+                    seed=seed,
+                    **dep,
+                )
+            )
             d = pk.diagnostics
-            info = {"deposition_steps": d["deposition_steps"], "packing_seconds": time.perf_counter() - t0,
-                    "deposition_seconds": d.get("deposition_wall_time", float("nan")),
-                    "packing_iterations": d["relax_iterations"] + d.get("unload_iterations_total", 0)}
+            info = {
+                "deposition_steps": d["deposition_steps"],
+                "packing_seconds": time.perf_counter() - t0,
+                "deposition_seconds": d.get("deposition_wall_time", float("nan")),
+                "packing_iterations": d["relax_iterations"] + d.get("unload_iterations_total", 0),
+            }
             for p in pressures:
-                r = compact(pk.positions, pk.radii, pk.box_lo, pk.box_hi, pressure=p * sysd["unit"], law=law,
-                            Es=Es, params=cp)
+                r = compact(
+                    pk.positions, pk.radii, pk.box_lo, pk.box_hi, pressure=p * sysd["unit"], law=law, Es=Es, params=cp
+                )
                 m, xf = measure(r, a.dim)
                 rows.append({"seed": seed, "protocol": pr, "p": p, **m, **info})
                 forces.setdefault((pr, p), []).append(xf)
-                print(f"seed {seed} {pr} p {p:g}: " + ", ".join(
-                    f"{k} {v:.4g}" if isinstance(v, float) else f"{k} {v}" for k, v in m.items()), flush=True)
+                print(
+                    f"seed {seed} {pr} p {p:g}: "
+                    + ", ".join(f"{k} {v:.4g}" if isinstance(v, float) else f"{k} {v}" for k, v in m.items()),
+                    flush=True,
+                )
         write(stem, rows, forces, a, sysd, command)
 
 

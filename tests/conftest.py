@@ -36,6 +36,7 @@ def merged_config(override: dict) -> dict:
                 deep(a[k], v)
             else:
                 a[k] = v
+
     deep(cfg, override)
     return cfg
 
@@ -59,8 +60,14 @@ def run_snakemake(workdir: Path, targets, *args, override=None, env=None, timeou
         f.write_text(yaml.safe_dump(override))
         cmd += ["--configfile", str(f)]
     t0 = time.time()
-    r = subprocess.run(cmd, capture_output=True, text=True, cwd=workdir, timeout=timeout,
-                       env=None if env is None else {**os.environ, **env})
+    r = subprocess.run(
+        cmd,
+        capture_output=True,
+        text=True,
+        cwd=workdir,
+        timeout=timeout,
+        env=None if env is None else {**os.environ, **env},
+    )
     return r, time.time() - t0
 
 
@@ -76,8 +83,9 @@ def job_stats(out: str) -> dict:
     return {m.group(1): int(m.group(2)) for m in re.finditer(r"^(\w+)\s+(\d+)$", block, re.M)}
 
 
-# configurations shared with the stability study (mechtemp.studies.stability builds its cases from them)
-from mechtemp.studies.stability import jammed_gas, lattice_state as square_lattice_state  # noqa: E402,F401
+# configurations in closed form, shared with the stability study (mechtemp.dem.states)
+from mechtemp.dem.states import jammed_gas  # noqa: E402,F401
+from mechtemp.dem.states import lattice_state as square_lattice_state  # noqa: E402
 
 
 @pytest.fixture

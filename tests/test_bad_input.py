@@ -13,8 +13,8 @@ import pytest
 import yaml
 from conftest import jammed_gas, merged_config
 
-from mechtemp.dem.compaction import CompactionParams, CompactionResult, compact, result_errors
 from mechtemp.config import config_errors
+from mechtemp.dem.compaction import CompactionParams, CompactionResult, compact, result_errors
 
 ROOT = Path(__file__).resolve().parents[1]
 SCHEMA = ROOT / "workflow/schemas/config.schema.yaml"
@@ -35,38 +35,68 @@ MATRIX = [
     ("structure", {"scenes": {"smoke2d": None}}, "scenes.smoke2d: None is not of type 'object'"),
     ("structure", {"engine": 5}, "engine: 5 is not of type 'object'"),
     ("structure", smoke2d_packing(width=15.0), "scenes.smoke2d.packings.a.width: 15.0 is not of type 'array'"),
-    ("non-finite", {"scenes": {"smoke2d": {"pressures": [float("nan")]}}},
-     "scenes.smoke2d.pressures.0: nan is not a finite number"),
-    ("non-finite", {"scenes": {"smoke2d": {"pressures": [float("inf")]}}},
-     "scenes.smoke2d.pressures.0: inf is not a finite number"),
+    (
+        "non-finite",
+        {"scenes": {"smoke2d": {"pressures": [float("nan")]}}},
+        "scenes.smoke2d.pressures.0: nan is not a finite number",
+    ),
+    (
+        "non-finite",
+        {"scenes": {"smoke2d": {"pressures": [float("inf")]}}},
+        "scenes.smoke2d.pressures.0: inf is not a finite number",
+    ),
     ("non-finite", smoke2d_packing(width=[float("nan")]), "scenes.smoke2d.packings.a.width.0: nan is not a finite"),
     ("non-finite", {"material": {"E_GPa": float("inf")}}, "material.E_GPa: inf is not a finite number"),
     ("range", {"engine": {"tol_force": 100}}, "engine.tol_force: 100 is greater than or equal to the maximum of 1"),
     ("range", {"engine": {"tol_stress": 50}}, "engine.tol_stress: 50 is greater than or equal to the maximum of 1"),
     ("range", {"deposition": {"ke_tol": 2.0}}, "deposition.ke_tol: 2.0"),
     ("range", {"scenes": {"smoke2d": {"pressures": [0.0]}}}, "scenes.smoke2d.pressures.0: 0.0 is less than or equal"),
-    ("range", {"scenes": {"smoke2d": {"pressures": [100.0]}}},
-     "scenes.smoke2d.pressures.0: 100.0 units (0.005 E) is beyond the validity of the contact law 'paper2d'"),
-    ("range", {"scenes": {"smoke3d": {"pressures": [50.0]}}},
-     "scenes.smoke3d.pressures.0: 50.0 GPa is beyond the validity of the contact law 'paper3d'"),
+    (
+        "range",
+        {"scenes": {"smoke2d": {"pressures": [100.0]}}},
+        "scenes.smoke2d.pressures.0: 100.0 units (0.005 E) is beyond the validity of the contact law 'paper2d'",
+    ),
+    (
+        "range",
+        {"scenes": {"smoke3d": {"pressures": [50.0]}}},
+        "scenes.smoke3d.pressures.0: 50.0 GPa is beyond the validity of the contact law 'paper3d'",
+    ),
     ("range", smoke2d_packing(width=[0.5]), "scenes.smoke2d.packings.a.width.0: 0.5 d holds too few grains"),
     ("range", smoke2d_packing(width=[1e-9]), "scenes.smoke2d.packings.a.width.0: 1e-09 d holds too few grains"),
     ("range", smoke2d_packing(n_grains=5), "scenes.smoke2d.packings.a.n_grains: 5 grains in a container"),
-    ("size", smoke2d_packing(n_grains=100_000_000, width=[15000.0]),
-     "scenes.smoke2d.packings.a.n_grains: 100000000 grains: the packing job needs ~"),
+    (
+        "size",
+        smoke2d_packing(n_grains=100_000_000, width=[15000.0]),
+        "scenes.smoke2d.packings.a.n_grains: 100000000 grains: the packing job needs ~",
+    ),
     # (from the dynamic strain-free start, whose cost grows as p^-0.55; the quasi-static one's
     # grows as p^-0.2 in the resource model)
-    ("size", {"scenes": {"smoke2d": {"pressures": [1e-12], "deposition": {"strain_free": "dynamic"}}}},
-     "scenes.smoke2d.packings.a.n_grains / scenes.smoke2d.pressures.0: 300 grains at pressure 1e-12: the "
-     "compaction job needs"),
-    ("combination", {"scenes": {"smoke3d": {"outputs": ["summary", "fig3"]}}},
-     "scenes.smoke3d.outputs.1: fig3 is a 2D figure but scenes.smoke3d.dim is 3"),
-    ("combination", {"scenes": {"smoke2d": {"pressures": [1.0, 1.0000001]}}},
-     "scenes.smoke2d.pressures: 1.0 and 1.0000001 map to the same file name p1.nc"),
-    ("combination", {"deposition": {"max_time": 100.0}},
-     "deposition.max_time: 100.0 tau is too short for scenes.smoke2d.packings.a"),
-    ("combination", {"scenes": {"smoke2d": {"deposition": {"max_time": 10.0}}}},
-     "scenes.smoke2d.deposition.max_time: 10.0 tau is too short"),
+    (
+        "size",
+        {"scenes": {"smoke2d": {"pressures": [1e-12], "deposition": {"strain_free": "dynamic"}}}},
+        "scenes.smoke2d.packings.a.n_grains / scenes.smoke2d.pressures.0: 300 grains at pressure 1e-12: the "
+        "compaction job needs",
+    ),
+    (
+        "combination",
+        {"scenes": {"smoke3d": {"outputs": ["summary", "fig3"]}}},
+        "scenes.smoke3d.outputs.1: fig3 is a 2D figure but scenes.smoke3d.dim is 3",
+    ),
+    (
+        "combination",
+        {"scenes": {"smoke2d": {"pressures": [1.0, 1.0000001]}}},
+        "scenes.smoke2d.pressures: 1.0 and 1.0000001 map to the same file name p1.nc",
+    ),
+    (
+        "combination",
+        {"deposition": {"max_time": 100.0}},
+        "deposition.max_time: 100.0 tau is too short for scenes.smoke2d.packings.a",
+    ),
+    (
+        "combination",
+        {"scenes": {"smoke2d": {"deposition": {"max_time": 10.0}}}},
+        "scenes.smoke2d.deposition.max_time: 10.0 tau is too short",
+    ),
     ("combination", {"scenes": {"smoke2d": {"law": "hertz3d"}}}, "scenes.smoke2d.law: 'hertz3d' is a 3D contact law"),
     ("combination", {"fit": {"kappa_bounds": [10.0, 1.0]}}, "fit.kappa_bounds: [10.0, 1.0] is not an interval"),
     ("combination", {"reproduce": ["paper2d", "paper2d_unload"]}, "reproduce: fig3 is declared by scenes"),
@@ -123,20 +153,35 @@ def test_shipped_config_passes_the_door(workflow_copy):
 def test_the_profile_limit_is_named(workflow_copy):
     rc, out = snakemake(workflow_copy, TARGET, None, "--resources", "mem_mb=500")
     assert rc != 0
-    assert ("scenes.smoke2d.packings.a.n_grains: 300 grains: the packing job needs ~521 MB by the resource "
-            "model (workflow/rules/common.smk), over --resources mem_mb, 500 MB, by 1.04x") in out, out[-3000:]
+    assert (
+        "scenes.smoke2d.packings.a.n_grains: 300 grains: the packing job needs ~521 MB by the resource "
+        "model (workflow/rules/common.smk), over --resources mem_mb, 500 MB, by 1.04x"
+    ) in out, out[-3000:]
 
 
-@pytest.mark.parametrize("cls,override,message", [m for m in MATRIX if m[0] != "size" and not isinstance(m[1], str)],
-                         ids=[i for i, m in zip(IDS, MATRIX) if m[0] != "size" and not isinstance(m[1], str)])
+@pytest.mark.parametrize(
+    "cls,override,message",
+    [m for m in MATRIX if m[0] != "size" and not isinstance(m[1], str)],
+    ids=[i for i, m in zip(IDS, MATRIX) if m[0] != "size" and not isinstance(m[1], str)],
+)
 def test_config_errors_name_the_key(cls, override, message):
     """The same messages straight from mechtemp.config (the resource check needs the rules)."""
     assert any(message in e for e in config_errors(merged_config(override), SCHEMA))
 
 
 # ------------------------------------------------------------------ tiny real runs
-TINY = {"scenes": {"tiny": {"outputs": ["summary"], "dim": 2, "law": "paper2d", "polydispersity": 0.1,
-                            "pressures": [1.0], "packings": {"a": {"n_grains": 80, "width": [6.0], "seed": 5}}}}}
+TINY = {
+    "scenes": {
+        "tiny": {
+            "outputs": ["summary"],
+            "dim": 2,
+            "law": "paper2d",
+            "polydispersity": 0.1,
+            "pressures": [1.0],
+            "packings": {"a": {"n_grains": 80, "width": [6.0], "seed": 5}},
+        }
+    }
+}
 
 
 def test_a_real_run_refused_at_the_door_writes_nothing(tmp_path):
@@ -151,8 +196,9 @@ def test_a_real_run_refused_at_the_door_writes_nothing(tmp_path):
 
 def test_unconverged_compaction_fails_naming_max_iter_and_the_checkpoint_truthfully(tmp_path):
     wf = copy_workflow(tmp_path / "wf")
-    rc, out = snakemake(wf, "results/tiny/compactions/a/p1.nc", {**TINY, "engine": {"max_iter": 1}}, dry=False,
-                        timeout=600)
+    rc, out = snakemake(
+        wf, "results/tiny/compactions/a/p1.nc", {**TINY, "engine": {"max_iter": 1}}, dry=False, timeout=600
+    )
     assert rc != 0
     assert "did not converge (max_iter) after 1 iterations" in out, out[-3000:]
     assert "engine.max_iter" in out
@@ -167,8 +213,9 @@ def test_n_rebuilds_is_cumulative_across_a_resume(tmp_path):
     """A run stopped after its last checkpoint (here: converged, file kept) and resumed counts
     the Verlet rebuilds before the checkpoint too; it restarted at 0 before."""
     pos, rad, walls = jammed_gas(np.random.default_rng(1), 100, 2)
-    kw = dict(pressure=5e-4, law=0, Es=ES, params=CompactionParams(checkpoint_every=200, history_every=100,
-                                                                   log_every=0))
+    kw = dict(
+        pressure=5e-4, law=0, Es=ES, params=CompactionParams(checkpoint_every=200, history_every=100, log_every=0)
+    )
     ck = tmp_path / "ck.npz"
     full = compact(pos, rad, walls[0::2], walls[1::2], checkpoint=ck, **kw)
     with np.load(ck) as z:
@@ -184,11 +231,20 @@ def test_n_rebuilds_is_cumulative_across_a_resume(tmp_path):
 def _result(positions, radii, contacts, wall_grain, stress_error):
     n = len(contacts)
     ij = np.array(contacts, dtype=np.int64).reshape(n, 2)
-    return CompactionResult(np.asarray(positions, float), np.asarray(radii, float), None, None, 1e-3, 0, ES,
-                            {"i": ij[:, 0], "j": ij[:, 1], "force": np.ones(n), "overlap": np.ones(n),
-                             "branch": np.zeros((n, 2))},
-                            {"grain": np.asarray(wall_grain, dtype=np.int64)}, None, None,
-                            record={"stress_error": stress_error})
+    return CompactionResult(
+        np.asarray(positions, float),
+        np.asarray(radii, float),
+        None,
+        None,
+        1e-3,
+        0,
+        ES,
+        {"i": ij[:, 0], "j": ij[:, 1], "force": np.ones(n), "overlap": np.ones(n), "branch": np.zeros((n, 2))},
+        {"grain": np.asarray(wall_grain, dtype=np.int64)},
+        None,
+        None,
+        record={"stress_error": stress_error},
+    )
 
 
 def test_a_compaction_off_its_wall_stress_or_without_a_network_is_no_result():

@@ -56,36 +56,59 @@ def test_profile_parses_and_dry_runs(workflow_copy, profile):
 # (scene, packing, pressure or None for the packing) -> (wall s, max_rss MB).  paper2d: the
 # quasi-static strain-free route (fresh clone of 0ad6f22, 2026-12-17, `perf/run_report.py`).
 MEASURED = {
-    ("paper2d", "w148", "0.0001"): (109.03, 224.77), ("paper2d", "w148", "0.001"): (88.49, 224.75),
-    ("paper2d", "w148", "0.01"): (52.16, 224.61), ("paper2d", "w148", "0.1"): (90.57, 226.08),
-    ("paper2d", "w148", "1"): (27.61, 226.24), ("paper2d", "w148", "10"): (9.08, 235.32),
-    ("paper2d", "w102", "0.0001"): (67.45, 224.38), ("paper2d", "w102", "0.001"): (52.79, 224.52),
-    ("paper2d", "w102", "0.01"): (29.21, 224.39), ("paper2d", "w102", "0.1"): (39.25, 225.21),
-    ("paper2d", "w102", "1"): (15.85, 233.81), ("paper2d", "w102", "10"): (7.48, 235.37),
-    ("paper3d", "cube", "0.001"): (449.92, 223.12), ("paper3d", "cube", "0.01"): (166.67, 228.66),
-    ("paper3d", "cube", "0.1"): (81.24, 263.38), ("paper3d", "cube", "1"): (19.91, 222.66),
+    ("paper2d", "w148", "0.0001"): (109.03, 224.77),
+    ("paper2d", "w148", "0.001"): (88.49, 224.75),
+    ("paper2d", "w148", "0.01"): (52.16, 224.61),
+    ("paper2d", "w148", "0.1"): (90.57, 226.08),
+    ("paper2d", "w148", "1"): (27.61, 226.24),
+    ("paper2d", "w148", "10"): (9.08, 235.32),
+    ("paper2d", "w102", "0.0001"): (67.45, 224.38),
+    ("paper2d", "w102", "0.001"): (52.79, 224.52),
+    ("paper2d", "w102", "0.01"): (29.21, 224.39),
+    ("paper2d", "w102", "0.1"): (39.25, 225.21),
+    ("paper2d", "w102", "1"): (15.85, 233.81),
+    ("paper2d", "w102", "10"): (7.48, 235.37),
+    ("paper3d", "cube", "0.001"): (449.92, 223.12),
+    ("paper3d", "cube", "0.01"): (166.67, 228.66),
+    ("paper3d", "cube", "0.1"): (81.24, 263.38),
+    ("paper3d", "cube", "1"): (19.91, 222.66),
     ("paper3d", "cube", "10"): (9.94, 226.98),
-    ("smoke2d", "a", "0.01"): (3.15, 221.58), ("smoke3d", "a", "0.01"): (1.32, 219.04),
-    ("paper2d", "w148", None): (1325.37, 265.80), ("paper2d", "w102", None): (936.73, 181.75),
-    ("paper3d", "cube", None): (148.27, 180.79), ("smoke2d", "a", None): (5.03, 207.75),
+    ("smoke2d", "a", "0.01"): (3.15, 221.58),
+    ("smoke3d", "a", "0.01"): (1.32, 219.04),
+    ("paper2d", "w148", None): (1325.37, 265.80),
+    ("paper2d", "w102", None): (936.73, 181.75),
+    ("paper3d", "cube", None): (148.27, 180.79),
+    ("smoke2d", "a", None): (5.03, 207.75),
     ("smoke3d", "a", None): (8.26, 222.46),
 }
 # The same jobs on a 3.2x slower host (2026-12-16, fresh clones; paper3d from a -j2 run of that
 # scene alone, the w148 jobs beside two other jobs on the 2 cores).
 MEASURED_SLOW_HOST = {
-    ("paper3d", "cube", None): (232.84, 291.28), ("paper3d", "cube", "0.001"): (434.20, 224.56),
-    ("paper3d", "cube", "0.01"): (198.87, 224.50), ("paper3d", "cube", "0.1"): (82.85, 224.53),
-    ("paper3d", "cube", "1"): (29.51, 224.64), ("paper3d", "cube", "10"): (14.27, 228.44),
-    ("paper2d", "w148", None): (1474.43, 263.26), ("paper2d", "w148", "1"): (81.23, 225.78),
+    ("paper3d", "cube", None): (232.84, 291.28),
+    ("paper3d", "cube", "0.001"): (434.20, 224.56),
+    ("paper3d", "cube", "0.01"): (198.87, 224.50),
+    ("paper3d", "cube", "0.1"): (82.85, 224.53),
+    ("paper3d", "cube", "1"): (29.51, 224.64),
+    ("paper3d", "cube", "10"): (14.27, 228.44),
+    ("paper2d", "w148", None): (1474.43, 263.26),
+    ("paper2d", "w148", "1"): (81.23, 225.78),
 }
 
 
 def test_requests_cover_the_benchmark_records_with_margin(workflow_copy):
     """runtime >= 2x and mem_mb >= 1.5x what each measured job took (the model's SAFETY is 3
     and 2 over an upper envelope of the same records)."""
-    r, _ = dry_run(workflow_copy, ["results/paper2d/measurements.csv", "results/paper3d/measurements.csv",
-                                   "results/smoke2d/measurements.csv", "results/smoke3d/measurements.csv",
-                                   "results/smoke2d/summary.csv", "results/tables/table1.csv"])
+    r, _ = dry_run(
+        workflow_copy,
+        [
+            "results/paper2d/measurements.csv",
+            "results/paper3d/measurements.csv",
+            "results/smoke2d/measurements.csv",
+            "results/smoke3d/measurements.csv",
+            "results/smoke2d/summary.csv",
+            "results/tables/table1.csv",
+        ],
+    )
     assert r.returncode == 0, r.stderr[-3000:]
     jobs = job_resources(r.stdout)
     checked = 0
@@ -104,20 +127,30 @@ def test_requests_cover_the_benchmark_records_with_margin(workflow_copy):
     assert checked == len(MEASURED) + len(MEASURED_SLOW_HOST)
     # from the quasi-static start the lowest load asks for more than the 1-unit compaction, but
     # not the hours the dynamic start needed
-    req = {(j["wildcards"]["packing"], j["wildcards"]["pressure"]): int(j["runtime"]) for j in jobs
-           if j["rule"] == "compaction" and j["wildcards"]["scene"] == "paper2d"}
+    req = {
+        (j["wildcards"]["packing"], j["wildcards"]["pressure"]): int(j["runtime"])
+        for j in jobs
+        if j["rule"] == "compaction" and j["wildcards"]["scene"] == "paper2d"
+    }
     assert req[("w148", "1")] < req[("w148", "0.0001")] < 60
 
 
 def test_numba_pool_follows_the_snakemake_jobs_threads():
-    code = ("import __main__\n"
-            "class S: threads = {t}\n"
-            "{assign}"
-            "import mechtemp.dem.compaction, numba\n"
-            "print(numba.config.NUMBA_NUM_THREADS, numba.get_num_threads())\n")
+    code = (
+        "import __main__\n"
+        "class S: threads = {t}\n"
+        "{assign}"
+        "import mechtemp.dem.compaction, numba\n"
+        "print(numba.config.NUMBA_NUM_THREADS, numba.get_num_threads())\n"
+    )
     env_free = {k: v for k, v in __import__("os").environ.items() if k != "NUMBA_NUM_THREADS"}
-    run = lambda src: subprocess.run([sys.executable, "-c", src], capture_output=True, text=True,  # noqa: E731
-                                     env=env_free, timeout=120)
+    run = lambda src: subprocess.run(
+        [sys.executable, "-c", src],
+        capture_output=True,
+        text=True,  # noqa: E731
+        env=env_free,
+        timeout=120,
+    )
     r = run(code.format(t=3, assign="__main__.snakemake = S()\n"))
     assert r.returncode == 0, r.stderr
     assert r.stdout.split() == ["3", "3"]  # more than this machine's 2 cores: the job's value, not the default
@@ -139,7 +172,8 @@ def test_sweep_scenes_multiply_seeds_and_sizes():
         sc = scenes[f"sweep2d_{size}"]
         assert len(sc["packings"]) == sw["seeds"]["count"]
         assert {p["seed"] for p in sc["packings"].values()} == set(
-            range(sw["seeds"]["first"], sw["seeds"]["first"] + sw["seeds"]["count"]))
+            range(sw["seeds"]["first"], sw["seeds"]["first"] + sw["seeds"]["count"])
+        )
         assert {p["n_grains"] for p in sc["packings"].values()} == {sz["n_grains"]}
         assert sc["pressures"] == sw["pressures"] and sc["dim"] == sw["dim"]
     # every generated scene passes the scene schema and the cross-field checks
@@ -155,27 +189,51 @@ def test_thousand_job_sweep_dag_builds_fast(workflow_copy):
     r, t = dry_run(workflow_copy, ["results/sweeps/sweep2d/pooled.csv"], override=override)
     assert r.returncode == 0, r.stderr[-3000:]
     stats = job_stats(r.stdout)
-    assert stats == {"packing": 180, "compaction": 900, "measurements": 3, "histograms": 3, "kappa_fit": 3,
-                     "summary": 3, "sweep_pool": 1, "total": 1093}
+    assert stats == {
+        "packing": 180,
+        "compaction": 900,
+        "measurements": 3,
+        "histograms": 3,
+        "kappa_fit": 3,
+        "summary": 3,
+        "sweep_pool": 1,
+        "total": 1093,
+    }
     print(f"\nsnakemake -n for the 1,093-job sweep: {t:.1f} s")
 
 
 SWEEP_BAD = [
     ({"sweeps": {"sweep2d": {"bogus": 1}}}, "sweeps.sweep2d: Additional properties are not allowed ('bogus'"),
-    ({"sweeps": {"sweep2d": {"sizes": {"n300": {"n_grains": 300, "width": [15.0], "seed": 3}}}}},
-     "sweeps.sweep2d.sizes.n300: Additional properties are not allowed ('seed'"),
-    ({"sweeps": {"sweep2d": {"seeds": {"first": 1, "count": 0}}}},
-     "sweeps.sweep2d.seeds.count: 0 is less than the minimum of 1"),
+    (
+        {"sweeps": {"sweep2d": {"sizes": {"n300": {"n_grains": 300, "width": [15.0], "seed": 3}}}}},
+        "sweeps.sweep2d.sizes.n300: Additional properties are not allowed ('seed'",
+    ),
+    (
+        {"sweeps": {"sweep2d": {"seeds": {"first": 1, "count": 0}}}},
+        "sweeps.sweep2d.seeds.count: 0 is less than the minimum of 1",
+    ),
     ({"sweeps": {"sweep2d": {"pressures": [-1.0]}}}, "sweeps.sweep2d.pressures.0: -1.0 is less than or equal"),
     ({"sweeps": {"sweep2d": {"law": "paper3d"}}}, "sweeps.sweep2d.law: 'paper3d' is a 3D contact law"),
-    ({"sweeps": {"sweep2d": {"sizes": {"n300": {"n_grains": 300, "width": [15.0, 15.0]}}}}},
-     "sweeps.sweep2d.sizes.n300.width: a 2D container needs 1 width(s)"),
-    ({"sweeps": {"smoke2d": {"dim": 2, "law": "paper2d", "polydispersity": 0.1, "pressures": [1.0],
-                             "seeds": {"first": 1, "count": 1}, "sizes": {"unload": {"n_grains": 10, "width": [3.0]}}}}},
-     "sweeps.smoke2d.sizes.unload: its scene name smoke2d_unload is already defined under scenes"),
+    (
+        {"sweeps": {"sweep2d": {"sizes": {"n300": {"n_grains": 300, "width": [15.0, 15.0]}}}}},
+        "sweeps.sweep2d.sizes.n300.width: a 2D container needs 1 width(s)",
+    ),
+    (
+        {
+            "sweeps": {
+                "smoke2d": {
+                    "dim": 2,
+                    "law": "paper2d",
+                    "polydispersity": 0.1,
+                    "pressures": [1.0],
+                    "seeds": {"first": 1, "count": 1},
+                    "sizes": {"unload": {"n_grains": 10, "width": [3.0]}},
+                }
+            }
+        },
+        "sweeps.smoke2d.sizes.unload: its scene name smoke2d_unload is already defined under scenes",
+    ),
 ]
-
-
 
 
 @pytest.mark.parametrize("override,message", SWEEP_BAD)
@@ -185,8 +243,11 @@ def test_bad_sweep_key_is_named(override, message):
 
 
 def test_snakemake_refuses_a_bad_sweep_before_the_dag(workflow_copy):
-    r, _ = dry_run(workflow_copy, ["results/sweeps/sweep2d/pooled.csv"],
-                   override={"sweeps": {"sweep2d": {"seeds": {"first": 1, "count": 2, "step": 3}}}})
+    r, _ = dry_run(
+        workflow_copy,
+        ["results/sweeps/sweep2d/pooled.csv"],
+        override={"sweeps": {"sweep2d": {"seeds": {"first": 1, "count": 2, "step": 3}}}},
+    )
     assert r.returncode != 0
     out = r.stdout + r.stderr
     assert "sweeps.sweep2d.seeds: Additional properties are not allowed ('step'" in out, out[-2000:]
@@ -197,7 +258,6 @@ def test_undefined_sweep_is_named(workflow_copy):
     r, _ = dry_run(workflow_copy, ["results/sweeps/nosuch/pooled.csv"])
     assert r.returncode != 0
     assert "sweep 'nosuch' is not defined" in r.stdout + r.stderr
-
 
 
 def test_packings_first_then_compactions_longest_first(workflow_copy):

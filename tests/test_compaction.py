@@ -19,8 +19,11 @@ def packing2d():
 
 @pytest.fixture(scope="module")
 def packing3d():
-    return make_packing(PackingParams(dim=3, n_grains=120, width=(4.0, 4.0), polydispersity=0.0,
-                                      phi_start=0.2, seed=6, law="paper3d", Es=ES))
+    return make_packing(
+        PackingParams(
+            dim=3, n_grains=120, width=(4.0, 4.0), polydispersity=0.0, phi_start=0.2, seed=6, law="paper3d", Es=ES
+        )
+    )
 
 
 def test_packing_is_a_pure_function_of_config_and_seed(packing2d):
@@ -55,10 +58,19 @@ def test_compaction_is_in_static_equilibrium_at_the_applied_stress(which, law, r
     ds = compaction_dataset(r, pressure_paper=1.0, pressure_unit="unit")
     c = {k: ds[k].values for k in ds.data_vars}
     # Love-Weber stress of every grain-grain and grain-wall contact over the whole box
-    sigma, p_lw = love_weber_stress(c["positions"], c["contact_i"], c["contact_branch"], c["contact_force"],
-                                    c["box_lo"], c["box_hi"], wall_grain=c["wall_grain"], wall_id=c["wall_id"],
-                                    wall_contact_force=c["wall_contact_force"], box_lo=c["box_lo"],
-                                    box_hi=c["box_hi"])
+    sigma, p_lw = love_weber_stress(
+        c["positions"],
+        c["contact_i"],
+        c["contact_branch"],
+        c["contact_force"],
+        c["box_lo"],
+        c["box_hi"],
+        wall_grain=c["wall_grain"],
+        wall_id=c["wall_id"],
+        wall_contact_force=c["wall_contact_force"],
+        box_lo=c["box_lo"],
+        box_hi=c["box_hi"],
+    )
     assert p_lw / p == pytest.approx(1.0, abs=1e-6)
     np.testing.assert_allclose(np.diag(sigma), p, rtol=1e-6)
     m = measure_packing({**c, "pressure": p}, bulk_margin=1.0)
@@ -76,11 +88,9 @@ def test_resume_from_checkpoint_is_bit_identical(packing2d, tmp_path):
     ck = tmp_path / "ck.npz"
     # "killed" after n_cut iterations: the checkpoint holds the state at iteration n_cut
     cut = CompactionParams(checkpoint_every=100, history_every=50, log_every=0, max_iter=n_cut)
-    first = compact(pk.positions, pk.radii, pk.box_lo, pk.box_hi, params=cut, checkpoint=ck,
-                    checkpoint_key="k", **kw)
+    first = compact(pk.positions, pk.radii, pk.box_lo, pk.box_hi, params=cut, checkpoint=ck, checkpoint_key="k", **kw)
     assert not first.record["converged"] and ck.exists()
-    resumed = compact(pk.positions, pk.radii, pk.box_lo, pk.box_hi, params=prm, checkpoint=ck,
-                      checkpoint_key="k", **kw)
+    resumed = compact(pk.positions, pk.radii, pk.box_lo, pk.box_hi, params=prm, checkpoint=ck, checkpoint_key="k", **kw)
     assert resumed.record["resumed_from_iteration"] == n_cut
     assert resumed.record["iterations"] == full.record["iterations"]
     assert np.array_equal(resumed.positions, full.positions)
@@ -89,8 +99,9 @@ def test_resume_from_checkpoint_is_bit_identical(packing2d, tmp_path):
     for k in full.history:
         assert np.array_equal(resumed.history[k], full.history[k]), k
     # a checkpoint of other inputs is ignored, not used
-    other = compact(pk.positions, pk.radii, pk.box_lo, pk.box_hi, params=prm, checkpoint=ck,
-                    checkpoint_key="other", **kw)
+    other = compact(
+        pk.positions, pk.radii, pk.box_lo, pk.box_hi, params=prm, checkpoint=ck, checkpoint_key="other", **kw
+    )
     assert other.record["resumed_from_iteration"] == 0
 
 
@@ -112,8 +123,9 @@ def test_same_seed_gives_identical_files(packing2d, tmp_path):
     files = []
     for k, pk in enumerate((packing2d, again)):
         f = tmp_path / f"p{k}.nc"
-        io.write_netcdf(packing_dataset(pk, law="paper2d", Es=ES), f,
-                        provenance.provenance_attrs({"seed": 5}, [], title="t"))
+        io.write_netcdf(
+            packing_dataset(pk, law="paper2d", Es=ES), f, provenance.provenance_attrs({"seed": 5}, [], title="t")
+        )
         files.append(xr.load_dataset(f))
     a, b = files
     for v in a.variables:

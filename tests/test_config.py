@@ -14,11 +14,19 @@ ROOT = Path(__file__).resolve().parents[1]
 SCHEMA = ROOT / "workflow/schemas/config.schema.yaml"
 
 
-
-
 def dry_run(tmp_path, overrides: dict | None, *targets):
-    cmd = [sys.executable, "-m", "snakemake", *targets, "-n", "--nolock", "-d", str(ROOT),
-           "-s", str(ROOT / "Snakefile")]
+    cmd = [
+        sys.executable,
+        "-m",
+        "snakemake",
+        *targets,
+        "-n",
+        "--nolock",
+        "-d",
+        str(ROOT),
+        "-s",
+        str(ROOT / "Snakefile"),
+    ]
     if overrides is not None:  # last: --configfile takes several values
         f = tmp_path / "override.yaml"
         f.write_text(yaml.safe_dump(overrides))
@@ -34,17 +42,19 @@ BAD = [
     ({"engine": {"bogus_key": 1}}, "engine: Additional properties are not allowed ('bogus_key'"),
     ({"engine": {"max_iter": "1.0e5"}}, "engine.max_iter: '1.0e5' is not of type 'integer'"),
     ({"scenes": {"smoke2d": {"pressures": [0.0, 1.0]}}}, "scenes.smoke2d.pressures.0: 0.0 is less than or equal"),
-    ({"scenes": {"smoke2d": {"packings": {"a": {"n_grains": 0, "width": [15.0], "seed": 1}}}}},
-     "scenes.smoke2d.packings.a.n_grains: 0 is less than the minimum of 1"),
+    (
+        {"scenes": {"smoke2d": {"packings": {"a": {"n_grains": 0, "width": [15.0], "seed": 1}}}}},
+        "scenes.smoke2d.packings.a.n_grains: 0 is less than the minimum of 1",
+    ),
     ({"scenes": {"smoke2d": {"polydispersity": 1.0}}}, "scenes.smoke2d.polydispersity: 1.0 is greater than or equal"),
     ({"theory": {"kappas": [0.1, -2]}}, "theory.kappas.1: -2 is less than or equal to the minimum of 0"),
     ({"scenes": {"smoke2d": {"law": "hertz3d"}}}, "scenes.smoke2d.law: 'hertz3d' is a 3D contact law"),
-    ({"scenes": {"smoke3d": {"packings": {"a": {"n_grains": 10, "width": [6.0], "seed": 1}}}}},
-     "scenes.smoke3d.packings.a.width: a 3D container needs 2 width(s)"),
+    (
+        {"scenes": {"smoke3d": {"packings": {"a": {"n_grains": 10, "width": [6.0], "seed": 1}}}}},
+        "scenes.smoke3d.packings.a.width: a 3D container needs 2 width(s)",
+    ),
     ({"material": {"nu": 0.5}}, "material.nu: 0.5 is greater than or equal to the maximum of 0.5"),
 ]
-
-
 
 
 @pytest.mark.parametrize("override,message", BAD)
@@ -54,8 +64,11 @@ def test_bad_value_is_named(override, message):
 
 
 def test_snakemake_refuses_bad_config_before_building_the_dag(tmp_path):
-    r = dry_run(tmp_path, {"engine": {"max_iter": -3}, "scenes": {"smoke2d": {"pressures": [-1.0]}}},
-                "results/smoke2d/measurements.csv")
+    r = dry_run(
+        tmp_path,
+        {"engine": {"max_iter": -3}, "scenes": {"smoke2d": {"pressures": [-1.0]}}},
+        "results/smoke2d/measurements.csv",
+    )
     assert r.returncode != 0
     out = r.stdout + r.stderr
     assert "engine.max_iter: -3 is less than the minimum of 1" in out

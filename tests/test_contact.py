@@ -2,7 +2,6 @@
 = derivative of the force, the wall as the infinite-radius limit (both dims, unequal radii)."""
 
 import mpmath as mp
-import numpy as np
 import pytest
 
 from mechtemp.dem import contact as C

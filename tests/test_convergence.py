@@ -3,28 +3,59 @@
 import numpy as np
 import pytest
 
-from mechtemp.studies import convergence as C
+from mechtemp.core.units import reduced_modulus
 from mechtemp.dem.compaction import CompactionParams, compact
 from mechtemp.dem.contact import law_id
 from mechtemp.dem.deposition import PackingParams, make_packing
-from mechtemp.core.units import reduced_modulus
+from mechtemp.studies import convergence as C
 
 ES = reduced_modulus(1.0, 0.3)
-DEPOSITION = {"phi_start_2d": 0.35, "phi_start_3d": 0.2, "gravity": 1e-4, "restitution": 0.2, "drag": 1e-3,
-              "ke_tol": 1e-6, "max_time": 1e5, "overlap_tol": 1e-9, "dt_safety": 0.15}
-STUDY = {"tol_force": [1e-4, 1e-6, 1e-10], "tol_stress_factor": 100.0, "tol_stress_max": 1e-2,
-         "max_iter": 200_000, "n_boot": 5, "boot_seed": 1,
-         "systems": {"2d": {"law": "paper2d", "polydispersity": 0.1, "pressure": 1.0, "n_grains": [40],
-                            "seeds": [1, 2], "phi_estimate": 0.8},
-                     "3d": {"law": "paper3d", "polydispersity": 0.0, "pressure": 1.0, "n_grains": [30],
-                            "seeds": [3], "phi_estimate": 0.55, "deposition": {"ke_tol": 1e-4, "max_time": 3e4}}}}
+DEPOSITION = {
+    "phi_start_2d": 0.35,
+    "phi_start_3d": 0.2,
+    "gravity": 1e-4,
+    "restitution": 0.2,
+    "drag": 1e-3,
+    "ke_tol": 1e-6,
+    "max_time": 1e5,
+    "overlap_tol": 1e-9,
+    "dt_safety": 0.15,
+}
+STUDY = {
+    "tol_force": [1e-4, 1e-6, 1e-10],
+    "tol_stress_factor": 100.0,
+    "tol_stress_max": 1e-2,
+    "max_iter": 200_000,
+    "n_boot": 5,
+    "boot_seed": 1,
+    "systems": {
+        "2d": {
+            "law": "paper2d",
+            "polydispersity": 0.1,
+            "pressure": 1.0,
+            "n_grains": [40],
+            "seeds": [1, 2],
+            "phi_estimate": 0.8,
+        },
+        "3d": {
+            "law": "paper3d",
+            "polydispersity": 0.0,
+            "pressure": 1.0,
+            "n_grains": [30],
+            "seeds": [3],
+            "phi_estimate": 0.55,
+            "deposition": {"ke_tol": 1e-4, "max_time": 3e4},
+        },
+    },
+}
 ENGINE = {"tol_force": 1e-8, "tol_stress": 1e-6, "skin": 0.3}
 
 
 @pytest.fixture(scope="module")
 def study():
-    return C.run_study(STUDY, material={"E_GPa": 200.0, "nu": 0.3}, pressure_unit_2d=5e-3,
-                       deposition=DEPOSITION, engine=ENGINE)
+    return C.run_study(
+        STUDY, material={"E_GPa": 200.0, "nu": 0.3}, pressure_unit_2d=5e-3, deposition=DEPOSITION, engine=ENGINE
+    )
 
 
 def test_tolerance_pairs_follow_the_rule_and_include_the_default():
@@ -38,14 +69,32 @@ def test_tolerance_pairs_follow_the_rule_and_include_the_default():
 def test_container_width_gives_a_square_container(dim):
     w = C.container_width(1000, dim, 0.1, 0.8)
     vol = np.pi / 4 * (1 + 0.01 / 3) if dim == 2 else np.pi / 6 * 1.01
-    assert w ** dim * 0.8 == pytest.approx(1000 * vol)
+    assert w**dim * 0.8 == pytest.approx(1000 * vol)
 
 
 def test_study_columns_and_rows(study):
     runs, sizes = study
-    for col in ("dim", "n_grains", "seed", "tol_force", "tol_stress", "iterations", "cpu_time_s", "wall_time_s",
-                "kappa_mle", "Z", "mean_force", "mean_T", "rel_err_kappa_mle", "rel_err_Z", "rel_err_mean_force",
-                "rel_err_mean_T", "converged", "is_default", "kappa_boot_se"):
+    for col in (
+        "dim",
+        "n_grains",
+        "seed",
+        "tol_force",
+        "tol_stress",
+        "iterations",
+        "cpu_time_s",
+        "wall_time_s",
+        "kappa_mle",
+        "Z",
+        "mean_force",
+        "mean_T",
+        "rel_err_kappa_mle",
+        "rel_err_Z",
+        "rel_err_mean_force",
+        "rel_err_mean_T",
+        "converged",
+        "is_default",
+        "kappa_boot_se",
+    ):
         assert col in runs, col
     # 3 packings x (3 tolerances + the engine default 1e-8 / 1e-6)
     assert len(runs) == 3 * 4 and runs.converged.all()
@@ -79,13 +128,23 @@ def test_tightest_row_has_zero_error_and_errors_shrink(study):
 def test_resumed_sweep_equals_a_separate_run():
     """The state where the sweep stops for a tolerance is what a separate compaction returns."""
     Es, law = ES, law_id("paper2d", 2)
-    pk = make_packing(PackingParams(dim=2, n_grains=40, width=(C.container_width(40, 2, 0.1, 0.8),), seed=5,
-                                    law="paper2d", Es=Es))
+    pk = make_packing(
+        PackingParams(dim=2, n_grains=40, width=(C.container_width(40, 2, 0.1, 0.8),), seed=5, law="paper2d", Es=Es)
+    )
     pairs = [(1e-3, 1e-2), (1e-6, 1e-4), (1e-9, 1e-7)]
-    rows = C.tolerance_sweep(pk.positions, pk.radii, pk.box_lo, pk.box_hi, pressure=5e-3, law=law, Es=Es,
-                             pairs=pairs, keep_state=True)
-    solo = compact(pk.positions, pk.radii, pk.box_lo, pk.box_hi, pressure=5e-3, law=law, Es=Es,
-                   params=CompactionParams(tol_force=1e-6, tol_stress=1e-4, log_every=0))
+    rows = C.tolerance_sweep(
+        pk.positions, pk.radii, pk.box_lo, pk.box_hi, pressure=5e-3, law=law, Es=Es, pairs=pairs, keep_state=True
+    )
+    solo = compact(
+        pk.positions,
+        pk.radii,
+        pk.box_lo,
+        pk.box_hi,
+        pressure=5e-3,
+        law=law,
+        Es=Es,
+        params=CompactionParams(tol_force=1e-6, tol_stress=1e-4, log_every=0),
+    )
     assert rows[1]["iterations"] == solo.record["iterations"]
     np.testing.assert_array_equal(rows[1]["positions"], solo.positions)
     assert rows[1]["mean_force"] == pytest.approx(solo.record["mean_force"], rel=1e-12)

@@ -15,8 +15,8 @@ from conftest import ROOT, copy_workflow, dry_run, job_stats, run_snakemake
 
 from mechtemp.analysis import export as X
 from mechtemp.core import io
-from mechtemp.measure import coordination_summary
 from mechtemp.core.provenance import sha256_file
+from mechtemp.measure import coordination_summary
 
 COMPACTION, PACKING = "results/smoke2d/export/a/p1", "results/smoke2d/export/a/strain_free"
 
@@ -28,8 +28,9 @@ def exported(tmp_path_factory):
     root = tmp_path_factory.mktemp("export")
     shutil.copytree(ROOT / "src/mechtemp", root / "pkg/mechtemp")  # with its numba cache
     wd = copy_workflow(root / "wf")
-    r, _ = run_snakemake(wd, [COMPACTION + ".xyz", PACKING + ".xyz"], "-j1", env={"PYTHONPATH": str(root / "pkg")},
-                         timeout=900)  # ~1 min: the packing, one compaction, two exports
+    r, _ = run_snakemake(
+        wd, [COMPACTION + ".xyz", PACKING + ".xyz"], "-j1", env={"PYTHONPATH": str(root / "pkg")}, timeout=900
+    )  # ~1 min: the packing, one compaction, two exports
     assert r.returncode == 0, (r.stdout + r.stderr)[-5000:]
     return wd
 
@@ -51,12 +52,16 @@ def _vtp(path):
             res[da.get("Name") or "points"] = a.reshape(-1, nc) if nc > 1 else a
         return res
 
-    for sec, node in (("field", root.find("PolyData/FieldData")), ("point", piece.find("PointData")),
-                      ("cell", piece.find("CellData")), ("points", piece.find("Points")),
-                      ("lines", piece.find("Lines"))):
+    for sec, node in (
+        ("field", root.find("PolyData/FieldData")),
+        ("point", piece.find("PointData")),
+        ("cell", piece.find("CellData")),
+        ("points", piece.find("Points")),
+        ("lines", piece.find("Lines")),
+    ):
         out[sec] = arrays(node)
     start = text.index("<!-- mechtemp provenance ") + len("<!-- mechtemp provenance ")
-    out["provenance"] = json.loads(text[start:text.index(" -->", start)])
+    out["provenance"] = json.loads(text[start : text.index(" -->", start)])
     return out
 
 
@@ -85,10 +90,12 @@ def test_compaction_round_trips_to_the_netcdf(exported):
     x, n = nc.positions.values, nc.sizes["grain"]
     ci, cj, f = nc.contact_i.values, nc.contact_j.values, nc.contact_force.values
     branch = nc.contact_branch.values
-    net, fsum, contacts = _expected_grains(nc, ci, cj, f, branch, nc.wall_grain.values, nc.wall_id.values,
-                                           nc.wall_contact_force.values)
-    rattlers = coordination_summary(x, nc.radii.values, nc.box_lo.values, nc.box_hi.values, ci, cj,
-                                    wall_grain=nc.wall_grain.values)["rattlers"]
+    net, fsum, contacts = _expected_grains(
+        nc, ci, cj, f, branch, nc.wall_grain.values, nc.wall_id.values, nc.wall_contact_force.values
+    )
+    rattlers = coordination_summary(
+        x, nc.radii.values, nc.box_lo.values, nc.box_hi.values, ci, cj, wall_grain=nc.wall_grain.values
+    )["rattlers"]
     # extended XYZ, read by ase
     a = ase.io.read(exported / (COMPACTION + ".xyz"), format="extxyz")
     assert len(a) == n and not a.pbc.any()
@@ -151,8 +158,11 @@ def test_strain_free_packing_round_trips_with_its_near_contacts(exported):
     assert i.size > n  # a jammed network (Z ~ 4), not an empty one
     assert np.all(v["cell"]["force"][gap[i, j] > 0] == 0.0) and np.all(v["cell"]["force"] >= 0)
     lo, hi = nc.box_lo.values, nc.box_hi.values
-    walls = sum(((x[:, k] - lo[k]) - r < X.PACKING_CONTACT_GAP).astype(int)
-                + ((hi[k] - x[:, k]) - r < X.PACKING_CONTACT_GAP).astype(int) for k in range(2))
+    walls = sum(
+        ((x[:, k] - lo[k]) - r < X.PACKING_CONTACT_GAP).astype(int)
+        + ((hi[k] - x[:, k]) - r < X.PACKING_CONTACT_GAP).astype(int)
+        for k in range(2)
+    )
     assert np.array_equal(a.arrays["wall_contacts"], walls)
     assert np.array_equal(a.arrays["contacts"], np.bincount(i, minlength=n) + np.bincount(j, minlength=n))
 
@@ -168,12 +178,22 @@ def test_3d_state_and_atomic_write(tmp_path, monkeypatch):
     rng = np.random.default_rng(0)
     x = rng.uniform(0.5, 3.5, (8, 3))
     i, j = np.array([0, 1, 2]), np.array([1, 2, 3])
-    ds = xr.Dataset({"positions": (("grain", "axis"), x), "radii": ("grain", np.full(8, 0.5)),
-                     "box_lo": ("axis", np.zeros(3)), "box_hi": ("axis", np.full(3, 4.0)),
-                     "contact_i": ("contact", i), "contact_j": ("contact", j),
-                     "contact_force": ("contact", [1e-3, 2e-3, 3e-3]), "contact_overlap": ("contact", [1e-4] * 3),
-                     "contact_branch": (("contact", "axis"), x[j] - x[i]), "wall_grain": ("wall", [4]),
-                     "wall_id": ("wall", [5]), "wall_contact_force": ("wall", [5e-4])})
+    ds = xr.Dataset(
+        {
+            "positions": (("grain", "axis"), x),
+            "radii": ("grain", np.full(8, 0.5)),
+            "box_lo": ("axis", np.zeros(3)),
+            "box_hi": ("axis", np.full(3, 4.0)),
+            "contact_i": ("contact", i),
+            "contact_j": ("contact", j),
+            "contact_force": ("contact", [1e-3, 2e-3, 3e-3]),
+            "contact_overlap": ("contact", [1e-4] * 3),
+            "contact_branch": (("contact", "axis"), x[j] - x[i]),
+            "wall_grain": ("wall", [4]),
+            "wall_id": ("wall", [5]),
+            "wall_contact_force": ("wall", [5e-4]),
+        }
+    )
     grains, contacts = X.export_state(ds, tmp_path / "s.xyz", tmp_path / "s.vtp", info={"pressure": 1.0})
     xyz_args, vtp_args = (grains, np.zeros(3), np.full(3, 4.0)), (grains, contacts, np.zeros(3), np.full(3, 4.0))
     a = ase.io.read(tmp_path / "s.xyz", format="extxyz")
@@ -186,8 +206,10 @@ def test_3d_state_and_atomic_write(tmp_path, monkeypatch):
         raise OSError("No space left on device")
 
     monkeypatch.setattr(Path, "write_text", cut_short)
-    for write in (lambda: X.write_extxyz(tmp_path / "bad.xyz", *xyz_args),
-                  lambda: X.write_vtp(tmp_path / "bad.vtp", *vtp_args)):
+    for write in (
+        lambda: X.write_extxyz(tmp_path / "bad.xyz", *xyz_args),
+        lambda: X.write_vtp(tmp_path / "bad.vtp", *vtp_args),
+    ):
         with pytest.raises(OSError, match="No space"):
             write()
     assert sorted(p.name for p in tmp_path.iterdir()) == ["s.vtp", "s.xyz"]
@@ -199,17 +221,31 @@ def test_figure_captions_on_the_built_smoke2d_state(exported):
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-
-    from mechtemp.analysis import figures as FG
     from test_figures import caption_lengths
 
+    from mechtemp.analysis import figures as FG
+
     d = io.read_netcdf(exported / "results/smoke2d/compactions/a/p1.nc")
-    c = {k: d[k].values for k in ("positions", "radii", "box_lo", "box_hi", "contact_i", "contact_j",
-                                  "contact_force", "contact_branch", "wall_grain")}
+    c = {
+        k: d[k].values
+        for k in (
+            "positions",
+            "radii",
+            "box_lo",
+            "box_hi",
+            "contact_i",
+            "contact_j",
+            "contact_force",
+            "contact_branch",
+            "wall_grain",
+        )
+    }
     c.update(pressure=1.0, pressure_over_E=float(d.attrs["pressure_over_E"]), packing="a")
     box = c["box_hi"] - c["box_lo"]
-    for fig in (FG.plot_packings([c], region_size=30.0, scene="smoke2d", n_packings=1, pressure_unit="unit"),
-                FG.plot_force_networks([c], region_size=30.0, scene="smoke2d", n_packings=1, pressure_unit="unit")):
+    for fig in (
+        FG.plot_packings([c], region_size=30.0, scene="smoke2d", n_packings=1, pressure_unit="unit"),
+        FG.plot_force_networks([c], region_size=30.0, scene="smoke2d", n_packings=1, pressure_unit="unit"),
+    ):
         lengths = caption_lengths(fig)
         assert lengths and max(lengths) <= box.max() * (1 + 1e-3), lengths
         plt.close(fig)

@@ -13,12 +13,11 @@ import re  # noqa: E402
 import numpy as np  # noqa: E402
 import pytest  # noqa: E402
 from conftest import base_config  # noqa: E402
+from test_comparison import P2, fake_fits, fake_measurements  # noqa: E402
 
 from mechtemp.analysis import figures as FG  # noqa: E402
-from mechtemp.core import style  # noqa: E402
 from mechtemp.analysis.histogram import histogram_dataset  # noqa: E402
-
-from test_comparison import P2, fake_fits, fake_measurements  # noqa: E402
+from mechtemp.core import style  # noqa: E402
 
 
 def test_choose_picture_pressures():
@@ -33,19 +32,24 @@ def _texts(fig):
 
 def test_distribution_and_summary_figures():
     import matplotlib.pyplot as plt
+
     from mechtemp.analysis.summary import build_summary
 
     rng = np.random.default_rng(0)
-    hist = histogram_dataset([[rng.exponential(size=500)] for _ in P2], P2, x_max=6, n_bins=30, dim=2,
-                             pressure_units="unit")
+    hist = histogram_dataset(
+        [[rng.exponential(size=500)] for _ in P2], P2, x_max=6, n_bins=30, dim=2, pressure_units="unit"
+    )
     fits = fake_fits(P2, [0.2, 0.2, 0.2, 0.7], 1.0)
-    fig = FG.plot_force_distribution(hist, fits, 2, {"a": 0.2, "b": 0.7}, scene="t", n_grains="300",
-                                     n_packings=2, pressure_unit="unit")
+    fig = FG.plot_force_distribution(
+        hist, fits, 2, {"a": 0.2, "b": 0.7}, scene="t", n_grains="300", n_packings=2, pressure_unit="unit"
+    )
     assert "Scene t" in _texts(fig) and "2 packings of N = 300 grains each" in _texts(fig)
     plt.close(fig)
     s = build_summary(fake_measurements(P2, 2, 5e-3), fits, dim=2, law="paper2d", material={"nu": 0.3})
-    for f in (FG.plot_mean_force(s, dim=2, scene="t", n_grains="100/200", pooled_max=1.0),
-              FG.plot_theta(s, dim=2, scene="t", n_grains="100/200", pooled_max=1.0)):
+    for f in (
+        FG.plot_mean_force(s, dim=2, scene="t", n_grains="100/200", pooled_max=1.0),
+        FG.plot_theta(s, dim=2, scene="t", n_grains="100/200", pooled_max=1.0),
+    ):
         assert "N = 100 and 200 grains" in _texts(f)
         plt.close(f)
 
@@ -56,16 +60,31 @@ def test_packing_pictures(dim):
 
     g = np.stack(np.meshgrid(*[np.arange(6)] * dim, indexing="ij"), -1).reshape(-1, dim) + 0.5
     i, j = np.nonzero(np.triu(np.linalg.norm(g[:, None] - g[None], axis=2) < 1.01, 1))
-    comps = [{"positions": g * (1 - 1e-3 * k), "radii": np.full(len(g), 0.5), "box_lo": np.zeros(dim),
-              "box_hi": np.full(dim, 6.0), "contact_i": i, "contact_j": j, "contact_force": np.full(i.size, 1e-3 * k),
-              "contact_branch": g[j] - g[i], "wall_grain": np.zeros(0, int), "pressure": float(k),
-              "pressure_over_E": 1e-3 * k} for k in (1, 10)]
+    comps = [
+        {
+            "positions": g * (1 - 1e-3 * k),
+            "radii": np.full(len(g), 0.5),
+            "box_lo": np.zeros(dim),
+            "box_hi": np.full(dim, 6.0),
+            "contact_i": i,
+            "contact_j": j,
+            "contact_force": np.full(i.size, 1e-3 * k),
+            "contact_branch": g[j] - g[i],
+            "wall_grain": np.zeros(0, int),
+            "pressure": float(k),
+            "pressure_over_E": 1e-3 * k,
+        }
+        for k in (1, 10)
+    ]
     if dim == 2:
-        figs = [FG.plot_packings(comps, region_size=4, scene="t", n_packings=1, pressure_unit="unit"),
-                FG.plot_force_networks(comps, region_size=4, scene="t", n_packings=1, pressure_unit="unit")]
+        figs = [
+            FG.plot_packings(comps, region_size=4, scene="t", n_packings=1, pressure_unit="unit"),
+            FG.plot_force_networks(comps, region_size=4, scene="t", n_packings=1, pressure_unit="unit"),
+        ]
     else:
-        figs = [FG.plot_slabs_3d(comps, region_size=4, slab_thickness=1.2, scene="t", n_packings=1,
-                                 pressure_unit="GPa")]
+        figs = [
+            FG.plot_slabs_3d(comps, region_size=4, slab_thickness=1.2, scene="t", n_packings=1, pressure_unit="GPa")
+        ]
     for f in figs:
         assert "N = " + str(len(g)) in _texts(f)
         plt.close(f)
@@ -85,11 +104,20 @@ def _state(dim, box, n, rng, k=1.0):
 
     x = 0.5 + rng.uniform(0, 1, (n, dim)) * (np.asarray(box) - 1)
     i, j = cKDTree(x).query_pairs(1.02, output_type="ndarray").T
-    return {"positions": x, "radii": rng.uniform(0.45, 0.55, n), "box_lo": np.zeros(dim),
-            "box_hi": np.asarray(box, float),
-            "contact_i": i, "contact_j": j, "contact_force": k * 1e-3 * rng.uniform(0.1, 2, i.size),
-            "contact_branch": x[j] - x[i], "wall_grain": np.zeros(0, int), "pressure": k, "pressure_over_E": 1e-3 * k,
-            "packing": "a"}
+    return {
+        "positions": x,
+        "radii": rng.uniform(0.45, 0.55, n),
+        "box_lo": np.zeros(dim),
+        "box_hi": np.asarray(box, float),
+        "contact_i": i,
+        "contact_j": j,
+        "contact_force": k * 1e-3 * rng.uniform(0.1, 2, i.size),
+        "contact_branch": x[j] - x[i],
+        "wall_grain": np.zeros(0, int),
+        "pressure": k,
+        "pressure_over_E": 1e-3 * k,
+        "packing": "a",
+    }
 
 
 def _scene_box(name):
@@ -105,13 +133,18 @@ def _scene_box(name):
 def _pictures(dim, box, n, region, rng):
     comps = [_state(dim, box, n, rng, k) for k in (0.01, 1.0, 10.0)]
     for c in comps[1:]:  # one packing: the same grains and contacts at every pressure
-        c.update({k: comps[0][k] for k in ("positions", "radii", "contact_i", "contact_j", "contact_branch")},
-                 contact_force=comps[0]["contact_force"] * c["pressure"] / comps[0]["pressure"])
+        c.update(
+            {k: comps[0][k] for k in ("positions", "radii", "contact_i", "contact_j", "contact_branch")},
+            contact_force=comps[0]["contact_force"] * c["pressure"] / comps[0]["pressure"],
+        )
     if dim == 2:
-        return [FG.plot_packings(comps, region_size=region, scene="s", n_packings=1, pressure_unit="unit"),
-                FG.plot_force_networks(comps, region_size=region, scene="s", n_packings=1, pressure_unit="unit")]
-    return [FG.plot_slabs_3d(comps, region_size=region, slab_thickness=1.5, scene="s", n_packings=1,
-                             pressure_unit="GPa")]
+        return [
+            FG.plot_packings(comps, region_size=region, scene="s", n_packings=1, pressure_unit="unit"),
+            FG.plot_force_networks(comps, region_size=region, scene="s", n_packings=1, pressure_unit="unit"),
+        ]
+    return [
+        FG.plot_slabs_3d(comps, region_size=region, slab_thickness=1.5, scene="s", n_packings=1, pressure_unit="GPa")
+    ]
 
 
 @pytest.mark.parametrize("scene", ["smoke2d", "smoke3d"])
@@ -139,8 +172,10 @@ def test_caption_names_the_central_region_of_a_large_packing():
     text = _texts(fig).replace("\u00a0", " ")
     assert "the central 20 d × 20 d of the 40 d × 36 d packing" in text, text
     plt.close(fig)
-    assert FG.region_text([0, 0, 0], [16, 16, 16.4], 30.0, (0, 2)).replace("\u00a0", " ") == \
-        "the whole x-z extent of the 16 d × 16 d × 16.4 d packing"
+    assert (
+        FG.region_text([0, 0, 0], [16, 16, 16.4], 30.0, (0, 2)).replace("\u00a0", " ")
+        == "the whole x-z extent of the 16 d × 16 d × 16.4 d packing"
+    )
 
 
 @pytest.mark.parametrize("box", [(15.0, 19.5), (102.0, 93.0), (15.0, 60.0), (60.0, 12.0)])
@@ -165,19 +200,24 @@ def test_same_fonts_in_every_figure():
     """Figs. 1-9 at their printed width (one column, or two for the rows of pictures): every
     text between 6.5 and 8 pt."""
     import matplotlib.pyplot as plt
-    from mechtemp.theory import report as theory_report
+
     from mechtemp.analysis.summary import build_summary
+    from mechtemp.theory import report as theory_report
 
     rng = np.random.default_rng(0)
-    hist = histogram_dataset([[rng.exponential(size=500)] for _ in P2], P2, x_max=6, n_bins=30, dim=2,
-                             pressure_units="unit")
+    hist = histogram_dataset(
+        [[rng.exponential(size=500)] for _ in P2], P2, x_max=6, n_bins=30, dim=2, pressure_units="unit"
+    )
     fits = fake_fits(P2, [0.2, 0.2, 0.2, 0.7], 1.0)
     s = build_summary(fake_measurements(P2, 2, 5e-3), fits, dim=2, law="paper2d", material={"nu": 0.3})
-    figs = {"1": theory_report.plot_distributions([0.2, 1, 5], 2, 10.0),
-            "3": FG.plot_force_distribution(hist, fits, 2, {"a": 0.2, "b": 0.7}, scene="t", n_grains="300",
-                                            n_packings=1, pressure_unit="unit"),
-            "6": FG.plot_mean_force(s, dim=2, scene="t", n_grains="300", pooled_max=1.0),
-            "9": FG.plot_theta(s, dim=2, scene="t", n_grains="300", pooled_max=1.0)}
+    figs = {
+        "1": theory_report.plot_distributions([0.2, 1, 5], 2, 10.0),
+        "3": FG.plot_force_distribution(
+            hist, fits, 2, {"a": 0.2, "b": 0.7}, scene="t", n_grains="300", n_packings=1, pressure_unit="unit"
+        ),
+        "6": FG.plot_mean_force(s, dim=2, scene="t", n_grains="300", pooled_max=1.0),
+        "9": FG.plot_theta(s, dim=2, scene="t", n_grains="300", pooled_max=1.0),
+    }
     figs["4"], figs["5"] = _pictures(2, np.array([15.0, 19.5]), 300, 30.0, rng)
     figs["8"] = _pictures(3, np.array([6.0, 6.0, 7.75]), 300, 30.0, rng)[0]
     for name, fig in figs.items():

@@ -11,11 +11,11 @@ import math
 import numpy as np
 import pytest
 
-from mechtemp.dem import contact
 from mechtemp.analysis import fit
-from mechtemp.theory import maxent, work
 from mechtemp.analysis.summary import overlap_from_force, theta_columns
 from mechtemp.core.units import reduced_modulus
+from mechtemp.dem import contact
+from mechtemp.theory import maxent, work
 
 EDGES = np.linspace(0.0, 6.0, 31)
 
@@ -66,8 +66,9 @@ def _reference_percentile_bootstrap(sets, estimator, n_boot, seed, level):
     """An independent percentile bootstrap by hand (how fit.py did it before scipy.stats.bootstrap):
     every set resampled with replacement and renormalised by its own mean, pooled, refitted."""
     rng = np.random.default_rng(seed)
-    reps = np.array([estimator(fit.pool_normalised([f[rng.integers(0, f.size, f.size)] for f in sets]))
-                     for _ in range(n_boot)])
+    reps = np.array(
+        [estimator(fit.pool_normalised([f[rng.integers(0, f.size, f.size)] for f in sets])) for _ in range(n_boot)]
+    )
     a = 0.5 * (1.0 - level)
     return reps, np.quantile(reps, [a, 1.0 - a])
 
@@ -129,8 +130,12 @@ def _bounded_minimiser_mle(x, dim, bounds=fit.KAPPA_BOUNDS):
 
     stats = fit.sufficient_statistics(x, dim)
     lo, hi = np.log(bounds)
-    r = minimize_scalar(lambda u: fit.neg_log_likelihood(math.exp(u), stats, dim), bounds=(lo, hi),
-                        method="bounded", options={"xatol": 1e-10, "maxiter": 500})
+    r = minimize_scalar(
+        lambda u: fit.neg_log_likelihood(math.exp(u), stats, dim),
+        bounds=(lo, hi),
+        method="bounded",
+        options={"xatol": 1e-10, "maxiter": 500},
+    )
     return math.exp(r.x)
 
 

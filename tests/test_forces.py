@@ -105,8 +105,14 @@ def test_scatter_and_gather_kernels_agree_bit_for_bit(law, dim, mode):
     out = []
     for kernel in (forces_scatter, forces_gather):
         n = len(rad)
-        arrays = (np.full((n, dim), np.nan), np.full(n, np.nan), np.full(n, np.nan),
-                  np.full(n, -7, dtype=np.int64), np.full(n, np.nan), np.full((n, 2 * dim), np.nan))
+        arrays = (
+            np.full((n, dim), np.nan),
+            np.full(n, np.nan),
+            np.full(n, np.nan),
+            np.full(n, -7, dtype=np.int64),
+            np.full(n, np.nan),
+            np.full((n, 2 * dim), np.nan),
+        )
         kernel(ref, disp, rad, off, nb, half, law, ES, wall_ref, wall_disp, True, *arrays, mode)
         out.append(arrays)
     names = ("force", "energy", "fsum", "nc", "ksum", "wall_f")

@@ -26,6 +26,7 @@ from scipy.special import eval_legendre
 freud = pytest.importorskip("freud")
 
 from conftest import jammed_gas  # noqa: E402
+
 from mechtemp import measure as M  # noqa: E402
 from mechtemp.dem.contact import PAPER2D  # noqa: E402
 from mechtemp.dem.forces import contact_list  # noqa: E402

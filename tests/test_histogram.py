@@ -70,8 +70,8 @@ def test_exponential_sample_recovers_exp_density():
 
 
 def test_pool_packings_each_vs_pooled():
-    a = np.array([1.0, 2.0, 3.0])       # fbar 2
-    b = np.array([10.0, 30.0])          # fbar 20
+    a = np.array([1.0, 2.0, 3.0])  # fbar 2
+    b = np.array([10.0, 30.0])  # fbar 20
     x, fb = H.pool_packings([a, b])
     np.testing.assert_allclose(fb, [2.0, 20.0])
     np.testing.assert_allclose(x, [0.5, 1.0, 1.5, 0.5, 1.5])

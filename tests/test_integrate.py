@@ -58,3 +58,24 @@ def test_viscous_drag_dissipates_and_dashpot_removes_energy():
         out[name] = md.energy(s, e)["total"] / e0
     assert out["none"] == pytest.approx(1.0, abs=1e-3)
     assert out["drag"] < 0.5 and out["dashpot"] < 0.9
+
+
+def test_trajectory_does_not_depend_on_where_the_runs_end():
+    """Runs of 200 steps, 4 x 50 or 28 x 7 + 4, with gravity, drag and dashpot: the same
+    bits (a run's end does not move its forces, nor do the Verlet-list rebuilds in between)."""
+    rng = np.random.default_rng(3)
+    x, rad, walls = jammed_gas(rng, 64, 2)
+    v0 = rng.normal(0, 0.05, x.shape)
+    out = []
+    for chunks in ([200], [50] * 4, [7] * 28 + [4]):
+        md = VelocityVerlet(rad, walls, C.PAPER2D, ES, gravity=1e-3, gamma=0.01, gamma_n=0.5)
+        s, f = MDState(x.copy(), v0.copy()), None
+        for n in chunks:
+            s, f, e = md.run(s, 0.02, n, f)
+        out.append((s.x, s.v, f, e, s.steps, md.n_rebuilds))
+    assert all(o[5] > 1 for o in out)  # the list was rebuilt along the way
+    for o in out[1:]:
+        assert o[4] == 200
+        for a, b in zip(o[:3], out[0][:3]):
+            np.testing.assert_array_equal(a, b)
+        assert o[3] == out[0][3]

@@ -71,14 +71,22 @@ RUN = textwrap.dedent("""
 def test_killed_compaction_resumes_to_the_uninterrupted_result(tmp_path):
     # the dynamic strain-free packing: its compaction must re-jam it, thousands of iterations,
     # long enough to be killed after its first checkpoint (from the quasi-static one it ends in ~10^2)
-    pk = make_packing(PackingParams(dim=2, n_grains=120, width=(8.0,), seed=5, law="paper2d", Es=ES,
-                                    strain_free="dynamic", ke_tol=1e-6))
+    pk = make_packing(
+        PackingParams(
+            dim=2, n_grains=120, width=(8.0,), seed=5, law="paper2d", Es=ES, strain_free="dynamic", ke_tol=1e-6
+        )
+    )
     pfile = tmp_path / "packing.nc"
     io.write_netcdf(packing_dataset(pk, law="paper2d", Es=ES), pfile)
     ck = tmp_path / "ck.npz"
     env = dict(os.environ, NUMBA_NUM_THREADS="1")
-    proc = subprocess.Popen([sys.executable, "-c", RUN, str(pfile), str(ck)], env=env,
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    proc = subprocess.Popen(
+        [sys.executable, "-c", RUN, str(pfile), str(ck)],
+        env=env,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
     deadline = time.time() + 300
     while not ck.exists() and proc.poll() is None and time.time() < deadline:
         time.sleep(0.05)

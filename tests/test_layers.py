@@ -60,13 +60,15 @@ def violations(graph: dict[str, set[str]]) -> list[str]:
         for dep in sorted(deps):
             theirs = layer_of(dep)
             if theirs is None or theirs not in RANK:
-                continue   # `from mechtemp import __version__`, or a name (not a module) in mechtemp
-            if mine is None:   # the package's __init__: only the bottom layer
+                continue  # `from mechtemp import __version__`, or a name (not a module) in mechtemp
+            if mine is None:  # the package's __init__: only the bottom layer
                 if RANK[theirs] != 0:
                     out.append(f"{mod} imports {dep} (the package's __init__ may use core only)")
             elif theirs != mine and RANK[theirs] >= RANK[mine]:
-                out.append(f"{mod} (layer {mine}) imports {dep} (layer {theirs}, "
-                           f"{'a sibling' if RANK[theirs] == RANK[mine] else 'above'})")
+                out.append(
+                    f"{mod} (layer {mine}) imports {dep} (layer {theirs}, "
+                    f"{'a sibling' if RANK[theirs] == RANK[mine] else 'above'})"
+                )
     return out
 
 
@@ -83,24 +85,29 @@ def test_every_module_lives_in_a_layer():
 
 def test_no_import_goes_up_or_sideways():
     graph = package_graph()
-    assert len(graph) > 30 and sum(map(len, graph.values())) > 100   # the graph was read
+    assert len(graph) > 30 and sum(map(len, graph.values())) > 100  # the graph was read
     assert violations(graph) == []
 
 
-@pytest.mark.parametrize("graph, expected", [
-    ({"mechtemp.dem.forces": {"mechtemp.analysis.fit"}}, "above"),
-    ({"mechtemp.theory.maxent": {"mechtemp.measure.network"}}, "a sibling"),
-    ({"mechtemp": {"mechtemp.dem.forces"}}, "core only"),
-])
+@pytest.mark.parametrize(
+    "graph, expected",
+    [
+        ({"mechtemp.dem.forces": {"mechtemp.analysis.fit"}}, "above"),
+        ({"mechtemp.theory.maxent": {"mechtemp.measure.network"}}, "a sibling"),
+        ({"mechtemp": {"mechtemp.dem.forces"}}, "core only"),
+    ],
+)
 def test_the_check_finds_a_bad_import(graph, expected):
     (v,) = violations(graph)
     assert expected in v
 
 
 def test_the_check_allows_imports_down_and_within():
-    graph = {"mechtemp.studies.sensitivity": {"mechtemp.dem.deposition", "mechtemp.config", "mechtemp.core.io"},
-             "mechtemp.dem.compaction": {"mechtemp.dem.forces", "mechtemp.measure.network"},
-             "mechtemp.measure.order": {"mechtemp.measure.network"}}
+    graph = {
+        "mechtemp.studies.sensitivity": {"mechtemp.dem.deposition", "mechtemp.config", "mechtemp.core.io"},
+        "mechtemp.dem.compaction": {"mechtemp.dem.forces", "mechtemp.measure.network"},
+        "mechtemp.measure.order": {"mechtemp.measure.network"},
+    }
     assert violations(graph) == []
 
 
@@ -110,6 +117,10 @@ def test_relative_imports_are_resolved(tmp_path, monkeypatch):
     (pkg / "__init__.py").write_text("from .forces import x\n")
     (pkg / "forces.py").write_text("from ..analysis import fit\nfrom . import contact\n")
     monkeypatch.setattr(sys.modules[__name__], "PACKAGE", tmp_path / "mechtemp")
-    assert imports_of(pkg / "forces.py") == {"mechtemp.analysis", "mechtemp.analysis.fit", "mechtemp.dem",
-                                             "mechtemp.dem.contact"}
+    assert imports_of(pkg / "forces.py") == {
+        "mechtemp.analysis",
+        "mechtemp.analysis.fit",
+        "mechtemp.dem",
+        "mechtemp.dem.contact",
+    }
     assert "mechtemp.dem.forces" in imports_of(pkg / "__init__.py")

@@ -7,7 +7,8 @@ import pytest
 from scipy import integrate
 from scipy.special import gamma
 
-from mechtemp.theory import maxent, report as theory_report
+from mechtemp.theory import maxent
+from mechtemp.theory import report as theory_report
 
 KAPPAS = np.logspace(-4, 4, 9)
 
@@ -22,14 +23,19 @@ def independent_moments(kappa, dim):
     p = 2.0 if dim == 2 else 5.0 / 3.0
 
     def quad(fun):
-        return sum(integrate.quad(fun, a, b, epsabs=0.0, epsrel=1e-12, limit=200)[0]
-                   for a, b in zip(edges[:-1], edges[1:]))
+        return sum(
+            integrate.quad(fun, a, b, epsabs=0.0, epsrel=1e-12, limit=200)[0] for a, b in zip(edges[:-1], edges[1:])
+        )
 
     def P(x):
         return float(maxent.pdf(x, kappa, dim))
 
-    return {"norm": quad(P), "mean": quad(lambda x: x * P(x)), "U": quad(lambda x: x**p * P(x)),
-            "S": quad(lambda x: -P(x) * float(maxent.log_pdf(x, kappa, dim)))}
+    return {
+        "norm": quad(P),
+        "mean": quad(lambda x: x * P(x)),
+        "U": quad(lambda x: x**p * P(x)),
+        "S": quad(lambda x: -P(x) * float(maxent.log_pdf(x, kappa, dim))),
+    }
 
 
 @pytest.mark.parametrize("dim", [2, 3])
@@ -126,10 +132,18 @@ def test_table_entries_that_agree_with_print():
     """Rows where the 2003 print is consistent with ours to all printed digits (sanity)."""
     s2 = maxent.solve(1.0, 2)
     assert (round(s2.shift, 6), round(s2.A, 6), round(s2.S, 6), round(s2.U, 5)) == (
-        0.843156, 0.638622, 0.816198, 1.34316)
+        0.843156,
+        0.638622,
+        0.816198,
+        1.34316,
+    )
     s3 = maxent.solve(0.5, 3)
     assert (round(s3.shift, 6), round(s3.A, 6), round(s3.S, 6), round(s3.U, 5)) == (
-        0.220947, 0.663589, 0.965903, 1.33257)
+        0.220947,
+        0.663589,
+        0.965903,
+        1.33257,
+    )
 
 
 def test_pdf_vectorised_and_zero_below_zero():
@@ -154,8 +168,10 @@ def test_bad_kappa_rejected(bad):
 
 
 def test_disagreement_explanations():
-    rows = [["6", "0.999713", "1.38253", "0.174389", "1.08319"],  # A transposed in print
-            ["1", "0.843156", "0.638622", "0.816198", "1.34316"]]  # agrees everywhere
+    rows = [
+        ["6", "0.999713", "1.38253", "0.174389", "1.08319"],  # A transposed in print
+        ["1", "0.843156", "0.638622", "0.816198", "1.34316"],
+    ]  # agrees everywhere
     d = theory_report.disagreements(rows, 2, "I")
     assert set(d["kappa"]) == {6.0}
     cat = dict(zip(d["quantity"], d["category"]))

@@ -53,8 +53,17 @@ def lattice_packing(x, d, f):
     R = np.full(len(x), d / 2)
     i, j, ov, b = contacts_of(x, R)
     lo, hi = x.min(0) - d / 2, x.max(0) + d / 2
-    return dict(positions=x, radii=R, box_lo=lo, box_hi=hi, contact_i=i, contact_j=j,
-                contact_force=np.full(i.size, f), contact_overlap=ov, contact_branch=b)
+    return dict(
+        positions=x,
+        radii=R,
+        box_lo=lo,
+        box_hi=hi,
+        contact_i=i,
+        contact_j=j,
+        contact_force=np.full(i.size, f),
+        contact_overlap=ov,
+        contact_branch=b,
+    )
 
 
 def square_block(dim, L, fk):
@@ -73,10 +82,21 @@ def square_block(dim, L, fk):
         for k in range(dim):
             upper = x[g, k] > L / 2
             wg.append(g), wid.append(2 * k + upper), wf.append(fk[k]), wov.append(0.5 - a)
-    return dict(positions=x, radii=R, box_lo=np.zeros(dim), box_hi=np.full(dim, L),
-                contact_i=i, contact_j=j, contact_force=f, contact_overlap=ov, contact_branch=b,
-                wall_grain=np.array(wg), wall_id=np.array(wid), wall_contact_force=np.array(wf),
-                wall_contact_overlap=np.array(wov))
+    return dict(
+        positions=x,
+        radii=R,
+        box_lo=np.zeros(dim),
+        box_hi=np.full(dim, L),
+        contact_i=i,
+        contact_j=j,
+        contact_force=f,
+        contact_overlap=ov,
+        contact_branch=b,
+        wall_grain=np.array(wg),
+        wall_id=np.array(wid),
+        wall_contact_force=np.array(wf),
+        wall_contact_overlap=np.array(wov),
+    )
 
 
 def triangle_in_box(R1=0.45, R2=0.55, R3=0.5, f_top=1.3, f_left=0.9):
@@ -103,19 +123,31 @@ def triangle_in_box(R1=0.45, R2=0.55, R3=0.5, f_top=1.3, f_left=0.9):
     # equilibrium matrix: unknowns (3 contact + 5 wall forces), rows: grain force components
     A = np.zeros((6, 8))
     for c in range(3):
-        A[2 * ci[c]:2 * ci[c] + 2, c] -= n[c]
-        A[2 * cj[c]:2 * cj[c] + 2, c] += n[c]
+        A[2 * ci[c] : 2 * ci[c] + 2, c] -= n[c]
+        A[2 * cj[c] : 2 * cj[c] + 2, c] += n[c]
     for w in range(5):
-        A[2 * wg[w]:2 * wg[w] + 2, 3 + w] += wnorm[w]
+        A[2 * wg[w] : 2 * wg[w] + 2, 3 + w] += wnorm[w]
     K = null_space(A)
     assert K.shape[1] == 2
     coef = np.linalg.solve(K[[7, 3]], [f_top, f_left])
     forces = K @ coef
     assert np.all(forces > 0)
     assert np.allclose(A @ forces, 0, atol=1e-13)
-    return dict(positions=x, radii=R, box_lo=lo, box_hi=hi, contact_i=ci, contact_j=cj,
-                contact_force=forces[:3], contact_overlap=np.zeros(3), contact_branch=b,
-                wall_grain=wg, wall_id=wid, wall_contact_force=forces[3:], wall_contact_overlap=np.zeros(5))
+    return dict(
+        positions=x,
+        radii=R,
+        box_lo=lo,
+        box_hi=hi,
+        contact_i=ci,
+        contact_j=cj,
+        contact_force=forces[:3],
+        contact_overlap=np.zeros(3),
+        contact_branch=b,
+        wall_grain=wg,
+        wall_id=wid,
+        wall_contact_force=forces[3:],
+        wall_contact_overlap=np.zeros(5),
+    )
 
 
 # ----------------------------------------------------------------------------- rattlers
@@ -125,8 +157,9 @@ def test_triangle_stable_only_with_wall_contacts():
     p = triangle_in_box()
     with_walls = M.find_rattlers(3, p["contact_i"], p["contact_j"], 2, wall_grain=p["wall_grain"])
     assert not with_walls.any()
-    without = M.find_rattlers(3, p["contact_i"], p["contact_j"], 2, wall_grain=p["wall_grain"],
-                              count_wall_contacts=False)
+    without = M.find_rattlers(
+        3, p["contact_i"], p["contact_j"], 2, wall_grain=p["wall_grain"], count_wall_contacts=False
+    )
     assert without.all()
 
 
@@ -164,8 +197,8 @@ def test_rattler_cascade(dim):
     core = dim + 2
     ci, cj = [list(a) for a in np.triu_indices(core, 1)]
     A, B, C = core, core + 1, core + 2
-    ci += list(range(dim)) + [A, B]          # A touches D core grains and B (D + 1 contacts)
-    cj += [A] * dim + [B, C]                 # B touches A and C, C touches B only
+    ci += list(range(dim)) + [A, B]  # A touches D core grains and B (D + 1 contacts)
+    cj += [A] * dim + [B, C]  # B touches A and C, C touches B only
     N = core + 3
     ci, cj = np.array(ci), np.array(cj)
     n = M.contact_numbers(N, ci, cj)
@@ -196,8 +229,9 @@ def test_triangular_lattice_Z_stress_phi(d):
     f = 0.37
     p = lattice_packing(triangular_lattice(20, 24, d), d, f)
     x, N = p["positions"], len(p["positions"])
-    s = M.coordination_summary(x, p["radii"], p["box_lo"], p["box_hi"], p["contact_i"], p["contact_j"],
-                               bulk_margin=2.0 * d)
+    s = M.coordination_summary(
+        x, p["radii"], p["box_lo"], p["box_hi"], p["contact_i"], p["contact_j"], bulk_margin=2.0 * d
+    )
     assert s["Z_bulk"] == 6.0 and s["Z_bulk_raw"] == 6.0
     assert s["Z_raw"] < 6.0 and s["Z_raw"] == pytest.approx(2 * p["contact_i"].size / N, abs=0)
     # region of whole lattice periods (d by sqrt(3) d), offset at random from the rows
@@ -242,8 +276,9 @@ def test_bulk_stress_converges_to_wall_value_with_region_size():
     centre = p["positions"].mean(0)
     errs = []
     for half in (2.13, 6.13, 18.13):
-        s, pr = M.love_weber_stress(p["positions"], p["contact_i"], p["contact_branch"], p["contact_force"],
-                                    centre - half, centre + half)
+        s, pr = M.love_weber_stress(
+            p["positions"], p["contact_i"], p["contact_branch"], p["contact_force"], centre - half, centre + half
+        )
         errs.append(abs(pr / math.sqrt(3) - 1))
     assert errs[2] < errs[0] and errs[2] < 0.02
 
@@ -254,10 +289,16 @@ def test_bulk_stress_converges_to_wall_value_with_region_size():
 def _lw_box(p, with_walls=True):
     kw = {}
     if with_walls:
-        kw = dict(wall_grain=p["wall_grain"], wall_id=p["wall_id"], wall_contact_force=p["wall_contact_force"],
-                  box_lo=p["box_lo"], box_hi=p["box_hi"])
-    return M.love_weber_stress(p["positions"], p["contact_i"], p["contact_branch"], p["contact_force"],
-                               p["box_lo"], p["box_hi"], **kw)
+        kw = dict(
+            wall_grain=p["wall_grain"],
+            wall_id=p["wall_id"],
+            wall_contact_force=p["wall_contact_force"],
+            box_lo=p["box_lo"],
+            box_hi=p["box_hi"],
+        )
+    return M.love_weber_stress(
+        p["positions"], p["contact_i"], p["contact_branch"], p["contact_force"], p["box_lo"], p["box_hi"], **kw
+    )
 
 
 @pytest.mark.parametrize("dim,fk", [(2, [0.7, 1.9]), (3, [0.7, 1.9, 1.1])])
@@ -270,8 +311,13 @@ def test_square_block_box_stress_equals_wall_stress(dim, fk, L):
     np.testing.assert_allclose(sw, np.repeat(np.asarray(fk) * 2 ** (dim - 1) / A, 2), rtol=1e-14)
     sigma, pr = _lw_box(p)
     np.testing.assert_allclose(sigma, np.diag(sw[::2]), rtol=1e-13, atol=1e-15)
-    np.testing.assert_allclose(sigma, M.boundary_stress(p["positions"], p["box_lo"], p["box_hi"], p["wall_grain"],
-                                                        p["wall_id"], p["wall_contact_force"]), atol=1e-13)
+    np.testing.assert_allclose(
+        sigma,
+        M.boundary_stress(
+            p["positions"], p["box_lo"], p["box_hi"], p["wall_grain"], p["wall_id"], p["wall_contact_force"]
+        ),
+        atol=1e-13,
+    )
     assert pr == pytest.approx(sw.mean(), rel=1e-13)
     # without the wall arms the box stress misses sum_w f_w (R - delta_w) / V on each axis
     s_gg, _ = _lw_box(p, with_walls=False)
@@ -287,16 +333,26 @@ def test_asymmetric_triangle_box_stress_equals_wall_stress():
     assert sw[0] == pytest.approx(sw[1], rel=1e-12) and sw[2] == pytest.approx(sw[3], rel=1e-12)
     sigma, pr = _lw_box(p)
     np.testing.assert_allclose(np.diag(sigma), sw[::2], rtol=1e-12)
-    sb = M.boundary_stress(p["positions"], p["box_lo"], p["box_hi"], p["wall_grain"], p["wall_id"],
-                           p["wall_contact_force"])
-    np.testing.assert_allclose(sigma, sb, atol=1e-13)       # off-diagonal parts included
-    assert abs(sigma[0, 1]) > 1e-3                           # and they are not trivially zero
-    np.testing.assert_allclose(sb, sb.T, atol=1e-13)         # torque balance of the whole box
+    sb = M.boundary_stress(
+        p["positions"], p["box_lo"], p["box_hi"], p["wall_grain"], p["wall_id"], p["wall_contact_force"]
+    )
+    np.testing.assert_allclose(sigma, sb, atol=1e-13)  # off-diagonal parts included
+    assert abs(sigma[0, 1]) > 1e-3  # and they are not trivially zero
+    np.testing.assert_allclose(sb, sb.T, atol=1e-13)  # torque balance of the whole box
     # a region that shrinks misses part of the bars: no longer equal
-    s2, _ = M.love_weber_stress(p["positions"], p["contact_i"], p["contact_branch"], p["contact_force"],
-                                p["box_lo"] + 0.2, p["box_hi"] - 0.2, wall_grain=p["wall_grain"],
-                                wall_id=p["wall_id"], wall_contact_force=p["wall_contact_force"],
-                                box_lo=p["box_lo"], box_hi=p["box_hi"])
+    s2, _ = M.love_weber_stress(
+        p["positions"],
+        p["contact_i"],
+        p["contact_branch"],
+        p["contact_force"],
+        p["box_lo"] + 0.2,
+        p["box_hi"] - 0.2,
+        wall_grain=p["wall_grain"],
+        wall_id=p["wall_id"],
+        wall_contact_force=p["wall_contact_force"],
+        box_lo=p["box_lo"],
+        box_hi=p["box_hi"],
+    )
     assert not np.allclose(s2, sigma, rtol=1e-3)
 
 
@@ -328,13 +384,17 @@ def test_region_volume_fraction_single_grain(dim):
     assert one([2] * dim, [3] * dim) == 0.0
     # a cap of height h = R/2: disk segment / spherical cap volume
     h, Rr = 0.25, 0.5
-    cap = (Rr**2 * math.acos((Rr - h) / Rr) - (Rr - h) * math.sqrt(2 * Rr * h - h * h)) / (math.pi * Rr**2) if dim == 2 \
+    cap = (
+        (Rr**2 * math.acos((Rr - h) / Rr) - (Rr - h) * math.sqrt(2 * Rr * h - h * h)) / (math.pi * Rr**2)
+        if dim == 2
         else math.pi * h * h * (3 * Rr - h) / 3 / (4 / 3 * math.pi * Rr**3)
+    )
     assert one([0.25] + [-1] * (dim - 1), [1] * dim) == pytest.approx(cap, rel=1e-13)
 
 
-@pytest.mark.parametrize("lattice,dim,phi_exact", [("tri", 2, math.pi / (2 * math.sqrt(3))),
-                                                    ("fcc", 3, math.pi / (3 * math.sqrt(2)))])
+@pytest.mark.parametrize(
+    "lattice,dim,phi_exact", [("tri", 2, math.pi / (2 * math.sqrt(3))), ("fcc", 3, math.pi / (3 * math.sqrt(2)))]
+)
 def test_slab_packing_fraction_beats_centre_rule(lattice, dim, phi_exact):
     x = triangular_lattice(30, 34) if lattice == "tri" else fcc_lattice(8)
     R = np.full(len(x), 0.5)
@@ -446,8 +506,10 @@ def shell(kind):
         return v[np.sum(np.abs(v), 1) == 2].astype(float)
     if kind == "hcp":
         ring = [[math.cos(k * math.pi / 3), math.sin(k * math.pi / 3), 0] for k in range(6)]
-        tri = [[math.cos(math.pi / 6 + 2 * k * math.pi / 3) / s3, math.sin(math.pi / 6 + 2 * k * math.pi / 3) / s3]
-               for k in range(3)]
+        tri = [
+            [math.cos(math.pi / 6 + 2 * k * math.pi / 3) / s3, math.sin(math.pi / 6 + 2 * k * math.pi / 3) / s3]
+            for k in range(3)
+        ]
         h = math.sqrt(2 / 3)
         return np.array(ring + [t + [h] for t in tri] + [t + [-h] for t in tri])  # eclipsed: hcp
     if kind == "bcc8":
@@ -466,8 +528,9 @@ def q6_of_shell(vecs):
     return M.steinhardt_q(qlm)[0]
 
 
-@pytest.mark.parametrize("kind,ref", [("fcc", 0.574524), ("hcp", 0.484762), ("bcc8", 0.628539),
-                                      ("bcc14", 0.510688), ("sc", 0.353553)])
+@pytest.mark.parametrize(
+    "kind,ref", [("fcc", 0.574524), ("hcp", 0.484762), ("bcc8", 0.628539), ("bcc14", 0.510688), ("sc", 0.353553)]
+)
 def test_q6_reference_values(kind, ref):
     assert q6_of_shell(shell(kind)) == pytest.approx(ref, abs=2e-6)
 

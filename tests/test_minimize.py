@@ -1,5 +1,6 @@
 """FIRE 2.0 with force-controlled walls: the analytic state of a compressed square / simple
-cubic lattice, one iteration against a NumPy reference, thread independence, divergence."""
+cubic lattice, one iteration against a NumPy reference, thread independence, divergence, the
+stopping rule."""
 
 import numba
 import numpy as np
@@ -8,7 +9,10 @@ from conftest import jammed_gas
 from test_forces import numpy_forces
 
 from mechtemp.dem import contact as C
-from mechtemp.dem.minimize import DivergenceError, FireParams, Minimiser, Problem, relax
+from mechtemp.dem.fire_kernels import evaluate
+from mechtemp.dem.forces import kernel_mode
+from mechtemp.dem.minimize import Minimiser, relax
+from mechtemp.dem.problem import DivergenceError, FireParams, Problem
 
 ES = 0.5494505494505495
 LAWS = [(C.PAPER2D, 2), (C.LINEAR2D, 2), (C.PAPER3D, 3), (C.HERTZ3D, 3)]
@@ -22,8 +26,9 @@ def test_lattice_under_pressure_reaches_the_analytic_state(lattice, law, dim, f)
     x, L, p = lattice(dim, n, law, f, ES)
     rng = np.random.default_rng(2)
     x0 = x * 1.01 + rng.normal(0, 0.004, x.shape)  # dilated and jittered start
-    prob = Problem(ref=x0, rad=np.full(len(x), 0.5), wall_ref=np.ravel([[0.0, 1.01 * L]] * dim),
-                   law=law, Es=ES, pressure=p)
+    prob = Problem(
+        ref=x0, rad=np.full(len(x), 0.5), wall_ref=np.ravel([[0.0, 1.01 * L]] * dim), law=law, Es=ES, pressure=p
+    )
     res = relax(prob, tol_force=1e-10, tol_stress=1e-10, log_every=0, max_iter=100_000)
     assert res.converged, res.reason
     m = Minimiser(prob)
@@ -63,8 +68,8 @@ def test_one_iteration_matches_numpy_reference(law, dim):
     F0 = ev.force.copy()
     # reference generalised forces from the NumPy force routine
     xq = prob.ref + s.q[: prob.n * dim].reshape(-1, dim)
-    Fg, _, loads = numpy_forces(xq, rad, prob.wall_ref + s.q[prob.n * dim:], law, ES)
-    wl = prob.wall_ref + s.q[prob.n * dim:]
+    Fg, _, loads = numpy_forces(xq, rad, prob.wall_ref + s.q[prob.n * dim :], law, ES)
+    wl = prob.wall_ref + s.q[prob.n * dim :]
     ext = wl[1::2] - wl[0::2]
     area = np.repeat([np.prod(np.delete(ext, k)) for k in range(dim)], 2)
     Fw = np.tile([1.0, -1.0], dim) * (p * area - loads)
@@ -132,8 +137,9 @@ def test_step_bound_covers_every_mode_walls_included(law, dim, wall_factor):
     rng = np.random.default_rng(5)
     x, rad, walls = jammed_gas(rng, 16 if dim == 2 else 27, dim)
     base = Problem(ref=x, rad=rad, wall_ref=walls, law=law, Es=ES, pressure=1e-3)
-    prob = Problem(ref=x, rad=rad, wall_ref=walls, law=law, Es=ES, pressure=1e-3,
-                   wall_mass=base.wall_mass * wall_factor)
+    prob = Problem(
+        ref=x, rad=rad, wall_ref=walls, law=law, Es=ES, pressure=1e-3, wall_mass=base.wall_mass * wall_factor
+    )
     q = relax(prob, max_iter=300, log_every=0, tol_force=0, tol_stress=0).state.q  # contacts settled
     m = Minimiser(prob)
     omega_max = m.evaluate(q).omega_max
@@ -154,3 +160,44 @@ def test_step_bound_covers_every_mode_walls_included(law, dim, wall_factor):
         assert omega_max == grains
     else:
         assert omega_max > grains
+
+
+def test_stopping_rule_is_residual_and_stress_error_below_their_tolerances():
+    """has_converged holds exactly when max|F_i| / f-bar < tol_force and the wall-stress error
+    < tol_stress (or, when asked, the elastic energy is at most tol_energy)."""
+    rng = np.random.default_rng(6)
+    x, rad, walls = jammed_gas(rng, 49, 2)
+    prob = Problem(ref=x, rad=rad, wall_ref=walls, law=C.PAPER2D, Es=ES, pressure=1e-3)
+    res = relax(prob, tol_force=1e-6, tol_stress=1e-6, log_every=0)
+    assert res.converged
+    m = Minimiser(prob)
+    start = m.evaluate(np.zeros_like(res.state.q))
+    assert start.residual > 1e-6 and not m.has_converged(1e-6, 1e-6)
+    ev = m.evaluate(res.state.q)
+    assert ev.residual < 1e-6 and ev.stress_error < 1e-6
+    assert m.has_converged(1e-6, 1e-6)
+    assert not m.has_converged(ev.residual / 2, 1e-6)
+    assert not m.has_converged(1e-6, ev.stress_error / 2)
+    assert m.has_converged(0.0, 0.0, tol_energy=ev.energy)
+    assert not m.has_converged(0.0, 0.0, tol_energy=ev.energy / 2)
+
+
+def test_forces_only_evaluation_carries_the_energy_and_step_bound_over():
+    """The loop's evaluations (mode 0) skip the energy and omega_max: the diagnostics keep the
+    previous values; a full evaluation (mode 3) recomputes them, its energy the sum of the
+    per-grain energies, and the forces agree with the forces-only ones to rounding."""
+    rng = np.random.default_rng(2)
+    x, rad, walls = jammed_gas(rng, 64, 3)
+    prob = Problem(ref=x, rad=rad, wall_ref=walls, law=C.HERTZ3D, Es=ES, pressure=1e-3)
+    m = Minimiser(prob)
+    m.evaluate(np.zeros(prob.n * 3 + 6))
+    before = m.diag
+    q = 1e-3 * rng.normal(size=prob.n * 3 + 6)
+    forces_only = evaluate(q, m.model, m.nl, m.work, before, kernel_mode(0))
+    f0 = m.work.force.copy()
+    assert forces_only.energy == before.energy and forces_only.omega_max == before.omega_max
+    full = evaluate(q, m.model, m.nl, m.work, before, kernel_mode(3))
+    assert full.energy != before.energy and full.omega_max != before.omega_max
+    assert full.energy == pytest.approx(float(m.ff.energy.sum()), rel=1e-12)
+    assert full.max_force == pytest.approx(forces_only.max_force, rel=1e-12)
+    np.testing.assert_allclose(m.work.force, f0, rtol=0, atol=1e-12 * np.abs(f0).max())

@@ -23,13 +23,13 @@ def test_verlet_equals_brute_force_random(dim, skin):
         assert pairs_of(off, nb) == brute_force_pairs(pos, rad, skin)
         # a full list: every pair twice, no self pairs
         assert len(nb) == 2 * len(brute_force_pairs(pos, rad, skin))
-        assert all(i not in nb[off[i]:off[i + 1]] for i in range(n))
+        assert all(i not in nb[off[i] : off[i + 1]] for i in range(n))
         # the upper half of each row (what the one-thread force kernel visits): every pair
         # exactly once, from its lower grain
         half = half_starts(off, nb)
-        upper = {(i, int(j)) for i in range(n) for j in nb[half[i]:off[i + 1]]}
+        upper = {(i, int(j)) for i in range(n) for j in nb[half[i] : off[i + 1]]}
         assert upper == brute_force_pairs(pos, rad, skin)
-        assert all((nb[off[i]:half[i]] < i).all() and (nb[half[i]:off[i + 1]] > i).all() for i in range(n))
+        assert all((nb[off[i] : half[i]] < i).all() and (nb[half[i] : off[i + 1]] > i).all() for i in range(n))
 
 
 @pytest.mark.parametrize("dim", [2, 3])
@@ -60,7 +60,7 @@ def test_verlet_valid_until_rebuild_criterion(dim):
     listed = pairs_of(off, nb)
     x = pos.copy()
     rebuilds = 0
-    for step in range(200):
+    for _ in range(200):
         x += rng.normal(0, 0.01, x.shape)
         if needs_rebuild(x, x_build, skin):
             off, nb = build_verlet(x, rad, skin)
@@ -85,7 +85,7 @@ def test_rows_are_sorted_so_force_sums_do_not_depend_on_build_time():
     pos, rad = random_config(rng, 500, 2, 10.0)
     off, nb = build_verlet(pos, rad, 0.4)
     for i in range(len(rad)):
-        row = nb[off[i]:off[i + 1]]
+        row = nb[off[i] : off[i + 1]]
         assert np.all(np.diff(row) > 0)
 
 

@@ -64,9 +64,14 @@ def test_plain_pytest_skips_the_real_slurm_test_and_installs_nothing(tmp_path):
     (fake / "apt-get").chmod(0o755)
     env = {k: v for k, v in os.environ.items() if k not in ("CI", "MECHTEMP_TEST_SLURM")}
     env["PATH"] = f"{fake}{os.pathsep}{env['PATH']}"
-    r = subprocess.run([sys.executable, "-m", "pytest", "-q", "-rs", "-p", "no:cacheprovider",
-                        str(ROOT / "tests/test_slurm.py")], capture_output=True, text=True, env=env,
-                       cwd=tmp_path, timeout=300)
+    r = subprocess.run(
+        [sys.executable, "-m", "pytest", "-q", "-rs", "-p", "no:cacheprovider", str(ROOT / "tests/test_slurm.py")],
+        capture_output=True,
+        text=True,
+        env=env,
+        cwd=tmp_path,
+        timeout=300,
+    )
     assert "1 skipped" in r.stdout and "CI=true" in r.stdout, r.stdout[-2000:]
     assert not (tmp_path / "apt-get-was-called").exists()
 

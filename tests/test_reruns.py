@@ -20,8 +20,8 @@ import xarray as xr
 import yaml
 from conftest import ROOT, copy_workflow, dry_run, jammed_gas, job_stats, run_snakemake
 
-from mechtemp.dem import compaction as CP
 from mechtemp.core import provenance
+from mechtemp.dem import compaction as CP
 from mechtemp.dem.contact import PAPER2D
 
 ES = 0.5494505494505495
@@ -47,8 +47,13 @@ def test_trajectory_key_holds_what_sets_the_trajectory_and_nothing_else():
     prm = CP.CompactionParams()
     key = CP.trajectory_key(x, r, lo, hi, params=prm, **kw)
     # run control: same key
-    for change in ({"max_iter": 10}, {"log_every": 7}, {"history_every": 3}, {"checkpoint_every": 5},
-                   {"overlap_warn": 0.5}):
+    for change in (
+        {"max_iter": 10},
+        {"log_every": 7},
+        {"history_every": 3},
+        {"checkpoint_every": 5},
+        {"overlap_warn": 0.5},
+    ):
         assert CP.trajectory_key(x, r, lo, hi, params=dataclasses.replace(prm, **change), **kw) == key, change
     # the trajectory: another key
     for change in ({"tol_force": 1e-9}, {"tol_stress": 1e-7}, {"skin": 0.2}, {"sort_above": 10}):
@@ -67,8 +72,12 @@ def test_stop_at_max_iter_resumes_across_interval_changes_not_across_engine_code
     full = CP.compact(*args, params=CP.CompactionParams(history_every=100, log_every=0), **kw)
     assert full.record["converged"] and full.record["iterations"] > 1500
     # stopped at max_iter, with no periodic checkpoint before it: the stop itself checkpoints
-    cut = CP.compact(*args, params=CP.CompactionParams(max_iter=700, history_every=100, log_every=0,
-                                                       checkpoint_every=10**6), checkpoint=ck, **kw)
+    cut = CP.compact(
+        *args,
+        params=CP.CompactionParams(max_iter=700, history_every=100, log_every=0, checkpoint_every=10**6),
+        checkpoint=ck,
+        **kw,
+    )
     assert cut.record["reason"] == "max_iter" and ck.exists()
     # other engine code: the checkpoint is not used
     real = CP.code_hash
@@ -77,8 +86,9 @@ def test_stop_at_max_iter_resumes_across_interval_changes_not_across_engine_code
     assert other.record["resumed_from_iteration"] == 0
     monkeypatch.undo()
     # a larger max_iter and other log / checkpoint intervals: resumes, bit-identical
-    resumed = CP.compact(*args, params=CP.CompactionParams(history_every=100, log_every=300, checkpoint_every=400),
-                         checkpoint=ck, **kw)
+    resumed = CP.compact(
+        *args, params=CP.CompactionParams(history_every=100, log_every=300, checkpoint_every=400), checkpoint=ck, **kw
+    )
     assert resumed.record["resumed_from_iteration"] == 700
     assert resumed.record["iterations"] == full.record["iterations"]
     assert np.array_equal(resumed.positions, full.positions)
@@ -119,8 +129,14 @@ def test_each_script_depends_on_the_modules_it_imports():
 
 # ------------------------------------------------------------------ through Snakemake
 # smoke2d, its Fig. 6 and the copy in results/figures, Table I, Fig. 1, the table disagreements
-TARGETS = ["results/smoke2d/summary.csv", "results/smoke2d/figures/fig6.png", "results/figures/fig6.png",
-           "results/tables/table1.csv", "results/figures/fig1.png", "results/tables/table_disagreements.md"]
+TARGETS = [
+    "results/smoke2d/summary.csv",
+    "results/smoke2d/figures/fig6.png",
+    "results/figures/fig6.png",
+    "results/tables/table1.csv",
+    "results/figures/fig1.png",
+    "results/tables/table_disagreements.md",
+]
 SMALL = {"fit": {"n_boot": 20}, "reproduce": ["smoke2d"]}
 
 
@@ -161,31 +177,65 @@ def _rules(r):
     return {k: v for k, v in job_stats(r.stdout).items() if k != "total"}
 
 
-@pytest.mark.parametrize("edit, expected", [
-    # run control of the engine: nothing (a finished compaction is what a longer cap would give)
-    ({"engine": {"log_every": 7, "history_every": 10, "checkpoint_every": 11, "max_iter": 10**8,
-                 "overlap_warn": 0.2}}, {}),
-    # figure axes and options: the figures
-    ({"material": {"d_length_units": 4.0}}, {"scene_figure": 1, "paper_figure": 1}),
-    ({"figures": {"region_size_d": 20.0}}, {"scene_figure": 1, "paper_figure": 1}),
-    # a physics setting of the engine: every compaction and what depends on it, no packing
-    ({"engine": {"tol_force": 1e-9}}, {"compaction": 3, "measurements": 1, "histograms": 1, "kappa_fit": 1,
-                                       "summary": 1, "scene_figure": 1, "paper_figure": 1}),
-])
+@pytest.mark.parametrize(
+    "edit, expected",
+    [
+        # run control of the engine: nothing (a finished compaction is what a longer cap would give)
+        (
+            {
+                "engine": {
+                    "log_every": 7,
+                    "history_every": 10,
+                    "checkpoint_every": 11,
+                    "max_iter": 10**8,
+                    "overlap_warn": 0.2,
+                }
+            },
+            {},
+        ),
+        # figure axes and options: the figures
+        ({"material": {"d_length_units": 4.0}}, {"scene_figure": 1, "paper_figure": 1}),
+        ({"figures": {"region_size_d": 20.0}}, {"scene_figure": 1, "paper_figure": 1}),
+        # a physics setting of the engine: every compaction and what depends on it, no packing
+        (
+            {"engine": {"tol_force": 1e-9}},
+            {
+                "compaction": 3,
+                "measurements": 1,
+                "histograms": 1,
+                "kappa_fit": 1,
+                "summary": 1,
+                "scene_figure": 1,
+                "paper_figure": 1,
+            },
+        ),
+    ],
+)
 def test_config_edits_rerun_what_they_change(built, edit, expected):
     assert _rules(dry_run(built.wd, TARGETS, override=merged(SMALL, edit), env=built.env)[0]) == expected
 
 
-DEM = {"packing": 1, "compaction": 3, "measurements": 1, "histograms": 1, "kappa_fit": 1, "summary": 1,
-       "scene_figure": 1, "paper_figure": 1}
+DEM = {
+    "packing": 1,
+    "compaction": 3,
+    "measurements": 1,
+    "histograms": 1,
+    "kappa_fit": 1,
+    "summary": 1,
+    "scene_figure": 1,
+    "paper_figure": 1,
+}
 
 
-@pytest.mark.parametrize("module, change, expected", [
-    ("dem/contact.py", "\nEDITED = True\n", DEM),  # the contact laws: every packing and compaction
-    ("analysis/figures.py", "\nEDITED = True\n", {"scene_figure": 1, "paper_figure": 1}),
-    ("dem/forces.py", "\n# a comment, not code\n", {}),
-    ("core/io.py", "\nEDITED = True\n", {}),  # plumbing: writes results, computes none
-])
+@pytest.mark.parametrize(
+    "module, change, expected",
+    [
+        ("dem/contact.py", "\nEDITED = True\n", DEM),  # the contact laws: every packing and compaction
+        ("analysis/figures.py", "\nEDITED = True\n", {"scene_figure": 1, "paper_figure": 1}),
+        ("dem/forces.py", "\n# a comment, not code\n", {}),
+        ("core/io.py", "\nEDITED = True\n", {}),  # plumbing: writes results, computes none
+    ],
+)
 def test_code_edits_rerun_exactly_what_they_can_change(built, tmp_path, module, change, expected):
     pkg = tmp_path / "pkg"
     shutil.copytree(built.pkg / "mechtemp", pkg / "mechtemp", ignore=shutil.ignore_patterns("__pycache__"))
@@ -205,11 +255,13 @@ def test_compaction_stopped_at_max_iter_resumes_with_a_larger_one(tmp_path):
     out, ck = wd / target, wd / "results/smoke2d/compactions/a/.p0.01.checkpoint.npz"
     r, _ = run_snakemake(wd, [target], "-j1", override={"engine": {"max_iter": 2000, "log_every": 500}}, env=b.env)
     assert r.returncode != 0 and not out.exists()
-    assert "did not converge (max_iter) after 2000 iterations" in (wd / "logs/compaction/smoke2d_a_p0.01.log").read_text()
+    log_text = (wd / "logs/compaction/smoke2d_a_p0.01.log").read_text()
+    assert "did not converge (max_iter) after 2000 iterations" in log_text
     with np.load(ck) as z:
         assert int(z["it"]) == 2000
-    r, _ = run_snakemake(wd, [target], "-j1", override={"engine": {"checkpoint_every": 5000, "log_every": 3000}},
-                         env=b.env)
+    r, _ = run_snakemake(
+        wd, [target], "-j1", override={"engine": {"checkpoint_every": 5000, "log_every": 3000}}, env=b.env
+    )
     assert r.returncode == 0, (r.stdout + r.stderr)[-4000:]
     resumed = xr.load_dataset(out)
     assert resumed.attrs["resumed_from_iteration"] == 2000 and not ck.exists()
@@ -232,8 +284,17 @@ def test_lint_reports_only_the_documented_exception(tmp_path):
     assert set(lints) == {"Specify a conda environment or container for each rule."}, set(lints)
 
 
-QUICK = {"summary", "paper_figure", "comparison", "comparison_pair", "sweep_pool", "theory_table",
-         "theory_disagreements", "theory_figure", "theory_convergence"}
+QUICK = {
+    "summary",
+    "paper_figure",
+    "comparison",
+    "comparison_pair",
+    "sweep_pool",
+    "theory_table",
+    "theory_disagreements",
+    "theory_figure",
+    "theory_convergence",
+}
 
 
 def test_quick_rules_run_on_the_submitting_node_under_slurm(tmp_path):

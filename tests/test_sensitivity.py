@@ -14,8 +14,8 @@ import yaml
 from conftest import ROOT, copy_workflow, dry_run, run_snakemake
 from scipy import stats
 
-from mechtemp.studies import sensitivity as S
 from mechtemp.config import config_errors, load_config
+from mechtemp.studies import sensitivity as S
 
 SCHEMA = ROOT / "workflow/schemas/config.schema.yaml"
 TIMING = ["packing_s", "compaction_s", "new_packing_s", "new_compaction_s", "new_packings", "new_compactions"]
@@ -28,8 +28,12 @@ def tiny_config() -> dict:
     s["n_packings"] = 2
     s["loads"] = [1.0e-3, 10.0]
     s["systems"] = {"2d": {"scene": "paper2d", "n_grains": 60, "width": [6.0], "first_seed": 16001}}
-    s["factors"] = {"rattlers": {"2d": ["in", "out"]}, "weighting": {"2d": ["poisson", "log"]},
-                    "fit_range": {"2d": [3.0, 6.0]}, "estimator": {"2d": ["mle", "lsq"]}}
+    s["factors"] = {
+        "rattlers": {"2d": ["in", "out"]},
+        "weighting": {"2d": ["poisson", "log"]},
+        "fit_range": {"2d": [3.0, 6.0]},
+        "estimator": {"2d": ["mle", "lsq"]},
+    }
     return cfg
 
 
@@ -51,11 +55,11 @@ def test_the_shipped_config_is_valid_and_names_every_factor():
 
 def test_a_system_may_set_its_own_number_of_packings():
     cfg = tiny_config()
-    assert S.study_config(cfg, 2, "rattlers")["n_packings"] == 2     # the study-wide default
+    assert S.study_config(cfg, 2, "rattlers")["n_packings"] == 2  # the study-wide default
     cfg["sensitivity"]["systems"]["2d"]["n_packings"] = 5
     assert config_errors(cfg, SCHEMA) == []
     assert S.study_config(cfg, 2, "rattlers")["n_packings"] == 5
-    cfg["sensitivity"]["systems"]["2d"]["n_packings"] = 1             # no t-interval from one packing
+    cfg["sensitivity"]["systems"]["2d"]["n_packings"] = 1  # no t-interval from one packing
     assert any("n_packings" in e for e in config_errors(cfg, SCHEMA))
 
 
@@ -65,8 +69,9 @@ def test_rows_are_reproducible_from_the_seeds(base, tmp_path):
     again, _ = S.run_factor(S.study_config(tiny_config(), 2, "rattlers"), tmp_path / "fresh")  # new depositions
     assert again["new_packings"].iloc[0] == 2
     pd.testing.assert_frame_equal(rows.drop(columns=TIMING), again.drop(columns=TIMING))
-    assert sorted(p.name for p in (cache / "2d/packings").glob("*.nc")) == \
-        sorted(p.name for p in (tmp_path / "fresh/2d/packings").glob("*.nc"))  # same keys
+    assert sorted(p.name for p in (cache / "2d/packings").glob("*.nc")) == sorted(
+        p.name for p in (tmp_path / "fresh/2d/packings").glob("*.nc")
+    )  # same keys
 
 
 def test_analysis_factors_reuse_the_base_packings(base, monkeypatch):
@@ -82,7 +87,9 @@ def test_analysis_factors_reuse_the_base_packings(base, monkeypatch):
     for factor in ("weighting", "fit_range", "estimator"):
         r, per = S.run_factor(S.study_config(tiny_config(), 2, factor), cache)
         assert (r["new_packings"] == 0).all() and (r["new_compactions"] == 0).all(), factor
-        assert np.isfinite(r["kappa"]).all() and (r["estimator"] == ("lsq" if factor != "estimator" else r["level"])).all()
+        assert (
+            np.isfinite(r["kappa"]).all() and (r["estimator"] == ("lsq" if factor != "estimator" else r["level"])).all()
+        )
     # the base level of every analysis factor is the same base compactions: same Z, phi, MLE
     base_rows = rows[rows["is_base"]].set_index("load")
     assert np.allclose(r[r["level"] == "mle"].set_index("load")["kappa"], base_rows["kappa"], rtol=0, atol=0)
@@ -97,7 +104,9 @@ def test_the_interval_is_the_packing_to_packing_t_interval(base):
         assert n == r.n_packings == 2
         half = stats.t.ppf(0.975, n - 1) * v["kappa"].std(ddof=1) / np.sqrt(n)
         assert r.kappa == pytest.approx(v["kappa"].mean(), rel=1e-12)
-        assert (r.kappa_lo, r.kappa_hi) == pytest.approx((v["kappa"].mean() - half, v["kappa"].mean() + half), rel=1e-12)
+        assert (r.kappa_lo, r.kappa_hi) == pytest.approx(
+            (v["kappa"].mean() - half, v["kappa"].mean() + half), rel=1e-12
+        )
         ref = per[(per["level"] == "in") & (per["load"] == r.load)].sort_values("seed")
         d = v["kappa"].to_numpy() - ref["kappa"].to_numpy()  # paired by seed
         dh = stats.t.ppf(0.975, n - 1) * d.std(ddof=1) / np.sqrt(n) if np.any(d) else 0.0
@@ -105,19 +114,26 @@ def test_the_interval_is_the_packing_to_packing_t_interval(base):
         assert r.delta_kappa_hi - r.delta_kappa == pytest.approx(dh, abs=1e-14)
     # a mean over packings, not a pooled fit: the per-packing MLE of the base level
     m, lo, hi = S.t_interval([1.0, 2.0, 4.0])
-    assert (lo, hi) == pytest.approx((7 / 3 - stats.t.ppf(0.975, 2) * np.std([1, 2, 4], ddof=1) / np.sqrt(3),
-                                      7 / 3 + stats.t.ppf(0.975, 2) * np.std([1, 2, 4], ddof=1) / np.sqrt(3)))
+    assert (lo, hi) == pytest.approx(
+        (
+            7 / 3 - stats.t.ppf(0.975, 2) * np.std([1, 2, 4], ddof=1) / np.sqrt(3),
+            7 / 3 + stats.t.ppf(0.975, 2) * np.std([1, 2, 4], ddof=1) / np.sqrt(3),
+        )
+    )
 
 
-@pytest.mark.parametrize("change, key", [
-    (lambda s: s["factors"].update(nonsense={"2d": [1]}), "sensitivity.factors: Additional properties"),
-    (lambda s: s["factors"].update(weighting={"2d": ["poisson", "cubic"]}), "sensitivity.factors.weighting.2d.1"),
-    (lambda s: s["factors"].update(law={"2d": ["paper3d"]}), "sensitivity.factors.law.2d.0"),
-    (lambda s: s["factors"].update(n_grains={"2d": [20, 60]}), "sensitivity.factors.n_grains.2d.0"),
-    (lambda s: s.update(loads=[1e-3, 100.0]), "sensitivity.loads.1"),
-    (lambda s: s.update(n_packings=1), "sensitivity.n_packings"),
-    (lambda s: s["systems"]["2d"].update(scene="paper3d"), "sensitivity.systems.2d.scene"),
-])
+@pytest.mark.parametrize(
+    "change, key",
+    [
+        (lambda s: s["factors"].update(nonsense={"2d": [1]}), "sensitivity.factors: Additional properties"),
+        (lambda s: s["factors"].update(weighting={"2d": ["poisson", "cubic"]}), "sensitivity.factors.weighting.2d.1"),
+        (lambda s: s["factors"].update(law={"2d": ["paper3d"]}), "sensitivity.factors.law.2d.0"),
+        (lambda s: s["factors"].update(n_grains={"2d": [20, 60]}), "sensitivity.factors.n_grains.2d.0"),
+        (lambda s: s.update(loads=[1e-3, 100.0]), "sensitivity.loads.1"),
+        (lambda s: s.update(n_packings=1), "sensitivity.n_packings"),
+        (lambda s: s["systems"]["2d"].update(scene="paper3d"), "sensitivity.systems.2d.scene"),
+    ],
+)
 def test_a_bad_factor_or_level_is_refused_naming_its_key(change, key):
     cfg = copy.deepcopy(tiny_config())
     change(cfg["sensitivity"])
@@ -127,8 +143,11 @@ def test_a_bad_factor_or_level_is_refused_naming_its_key(change, key):
 
 def test_a_bad_level_stops_snakemake_before_any_job(tmp_path):
     wd = copy_workflow(tmp_path / "wf")
-    r, _ = dry_run(wd, ["results/sensitivity/2d/weighting.csv"],
-                   override={"sensitivity": {"factors": {"weighting": {"2d": ["poisson", "cubic"]}}}})
+    r, _ = dry_run(
+        wd,
+        ["results/sensitivity/2d/weighting.csv"],
+        override={"sensitivity": {"factors": {"weighting": {"2d": ["poisson", "cubic"]}}}},
+    )
     assert r.returncode != 0
     assert "sensitivity.factors.weighting.2d.1: 'cubic' is not one of" in r.stdout + r.stderr
 
@@ -146,12 +165,31 @@ def test_the_rule_family_runs_end_to_end(base, tmp_path):
     r, _ = run_snakemake(wd, ["results/sensitivity/kappa_budget.csv"], "-j2", env={"NUMBA_NUM_THREADS": "1"})
     assert r.returncode == 0, (r.stdout + r.stderr)[-4000:]
     out = wd / "results/sensitivity"
-    for f in ("kappa_budget.csv", "kappa_budget.png", "kappa_budget.pdf", "kappa_budget.csv.json",
-              "kappa_budget.png.json", "2d/weighting.csv.json", "2d/packings/weighting.csv"):
+    for f in (
+        "kappa_budget.csv",
+        "kappa_budget.png",
+        "kappa_budget.pdf",
+        "kappa_budget.csv.json",
+        "kappa_budget.png.json",
+        "2d/weighting.csv.json",
+        "2d/packings/weighting.csv",
+    ):
         assert (out / f).is_file() and (out / f).stat().st_size > 0, f
     table = pd.read_csv(out / "kappa_budget.csv")
-    for col in ("factor", "level", "dim", "load", "kappa", "kappa_lo", "kappa_hi", "Z", "fbar_over_p", "phi",
-                "n_packings", "delta_kappa"):
+    for col in (
+        "factor",
+        "level",
+        "dim",
+        "load",
+        "kappa",
+        "kappa_lo",
+        "kappa_hi",
+        "Z",
+        "fbar_over_p",
+        "phi",
+        "n_packings",
+        "delta_kappa",
+    ):
         assert col in table, col
     assert set(table["factor"]) >= {"rattlers", "weighting", "fit_range", "estimator", "boundaries"}
     assert table.loc[table["factor"] == "boundaries", "kappa"].isna().all()  # not available: no numbers
@@ -162,14 +200,31 @@ def test_the_rule_family_runs_end_to_end(base, tmp_path):
     assert S.paper_kappa(paper, 2, 1e-3) == paper["2d"]["kappa_invariant"]
     assert S.paper_kappa(paper, 2, 10.0) == paper["2d"]["kappa_highest"]
     assert np.isnan(S.paper_kappa(paper, 2, 3.0))
+    # the budget is a param of the comparison (its hash), never an input: asking for the comparison
+    # does not schedule the hour-long study, even when its files are out of date
+    (out / "2d/rattlers.csv").touch()
+    r, _ = dry_run(wd, ["results/comparison.md"], "--forcerun", "comparison")
+    assert r.returncode == 0, (r.stdout + r.stderr)[-3000:]
+    assert "rule comparison:" in r.stdout and "rule sensitivity_budget:" not in r.stdout
 
 
 def test_size_extrapolation_recovers_the_intercept_in_one_over_n():
     n = np.array([250, 500, 1000, 2000])
     kappa = 0.3 + 50.0 / n
-    rows = pd.DataFrame({"dim": 2, "factor": "n_grains", "level": n, "load": 1e-3, "estimator": "mle",
-                         "kappa": kappa, "kappa_lo": kappa - 0.01, "kappa_hi": kappa + 0.01,
-                         "is_base": n == 1000, "n_packings": 10})
+    rows = pd.DataFrame(
+        {
+            "dim": 2,
+            "factor": "n_grains",
+            "level": n,
+            "load": 1e-3,
+            "estimator": "mle",
+            "kappa": kappa,
+            "kappa_lo": kappa - 0.01,
+            "kappa_hi": kappa + 0.01,
+            "is_base": n == 1000,
+            "n_packings": 10,
+        }
+    )
     (row,) = S.size_extrapolation(rows)
     assert row["level"] == "inf" and row["kappa"] == pytest.approx(0.3, abs=1e-12)
     assert row["delta_kappa"] == pytest.approx(0.3 - kappa[2], abs=1e-12)

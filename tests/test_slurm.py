@@ -36,12 +36,19 @@ import pandas as pd
 import pytest
 import xarray as xr
 
-ASKED = (os.environ.get("CI", "").lower() in ("true", "1")
-         or os.environ.get("MECHTEMP_TEST_SLURM", "").lower() in ("true", "1"))
-pytestmark = [pytest.mark.slurm,
-              pytest.mark.skipif(not ASKED, reason="real-SLURM test: installs packages and writes "
-                                                   "/etc/slurm/slurm.conf, so it runs only with CI=true or "
-                                                   "MECHTEMP_TEST_SLURM=1")]
+ASKED = os.environ.get("CI", "").lower() in ("true", "1") or os.environ.get("MECHTEMP_TEST_SLURM", "").lower() in (
+    "true",
+    "1",
+)
+pytestmark = [
+    pytest.mark.slurm,
+    pytest.mark.skipif(
+        not ASKED,
+        reason="real-SLURM test: installs packages and writes "
+        "/etc/slurm/slurm.conf, so it runs only with CI=true or "
+        "MECHTEMP_TEST_SLURM=1",
+    ),
+]
 
 ROOT = Path(__file__).resolve().parents[1]
 PACKAGES = ["slurmctld", "slurmd", "slurm-client", "munge"]
@@ -53,7 +60,16 @@ TARGETS = ["results/smoke2d/measurements.csv", "results/smoke2d/histograms.nc"]
 N_JOBS = 6  # packing, 3 compactions, measurements, histograms
 # attributes that differ between any two runs of the same job (creation time, timings, the
 # machine and job, hashes of inputs that carry their own creation time, the tree's dirty flag)
-RUN_SPECIFIC = {"history", "wall_time", "deposition_wall_time", "host", "inputs_sha256", "code_version", "git_dirty", "slurm_job_id"}
+RUN_SPECIFIC = {
+    "history",
+    "wall_time",
+    "deposition_wall_time",
+    "host",
+    "inputs_sha256",
+    "code_version",
+    "git_dirty",
+    "slurm_job_id",
+}
 RUN_SPECIFIC_COLUMNS = {"wall_time", "wall_time_s"}
 
 
@@ -67,8 +83,10 @@ def _missing():
 
 def _install_or_skip():
     if os.name != "posix" or os.geteuid() != 0:
-        pytest.skip("SLURM test needs root: it installs slurm-wlm/munge with apt-get when missing and "
-                    "writes /etc/slurm/slurm.conf (run as root, as CI does)")
+        pytest.skip(
+            "SLURM test needs root: it installs slurm-wlm/munge with apt-get when missing and "
+            "writes /etc/slurm/slurm.conf (run as root, as CI does)"
+        )
     if not _missing():
         return
     if shutil.which("apt-get") is None:
@@ -77,9 +95,11 @@ def _install_or_skip():
     upd = _run(["apt-get", "update", "-qq"], env=env)
     inst = _run(["apt-get", "install", "-y", "-qq", "--no-install-recommends", *PACKAGES], env=env)
     if inst.returncode != 0:
-        pytest.skip(f"SLURM test: `apt-get install {' '.join(PACKAGES)}` failed (exit {inst.returncode}); "
-                    f"apt-get update said: {upd.stderr.strip()[-500:]!r}; install said: "
-                    f"{(inst.stderr or inst.stdout).strip()[-1000:]!r}")
+        pytest.skip(
+            f"SLURM test: `apt-get install {' '.join(PACKAGES)}` failed (exit {inst.returncode}); "
+            f"apt-get update said: {upd.stderr.strip()[-500:]!r}; install said: "
+            f"{(inst.stderr or inst.stdout).strip()[-1000:]!r}"
+        )
     assert not _missing(), f"installed {PACKAGES} but {_missing()} still not on PATH"
 
 
@@ -173,8 +193,17 @@ def slurm_cluster():
     pids = {}
     try:
         mg = d / "munge"
-        r = _run(["munged", "--force", f"--socket={mg}/munge.socket", f"--key-file={key}",
-                  f"--pid-file={mg}/munged.pid", f"--log-file={mg}/munged.log", f"--seed-file={mg}/munged.seed"])
+        r = _run(
+            [
+                "munged",
+                "--force",
+                f"--socket={mg}/munge.socket",
+                f"--key-file={key}",
+                f"--pid-file={mg}/munged.pid",
+                f"--log-file={mg}/munged.log",
+                f"--seed-file={mg}/munged.seed",
+            ]
+        )
         assert r.returncode == 0, f"munged failed: {r.stderr}"
         pids["munged"] = mg / "munged.pid"
         node_line = _run(["slurmd", "-C"]).stdout.splitlines()[0].strip()  # this machine's CPUs and memory
@@ -255,8 +284,15 @@ def _submissions(stdout: str):
             cur.update((k, v) for k, v in re.findall(r"(\w+)=([^,]+)", m.group(1)))
         elif m := re.search(r"Job (\d+) has been submitted with SLURM jobid (\d+) \(log: (\S+)\)", line):
             job = jobs[m.group(1)]
-            subs.append({"rule": job["rule"], "mem_mb": int(job["mem_mb"]), "runtime": int(job["runtime"]),
-                         "jobid": m.group(2), "log": m.group(3)})
+            subs.append(
+                {
+                    "rule": job["rule"],
+                    "mem_mb": int(job["mem_mb"]),
+                    "runtime": int(job["runtime"]),
+                    "jobid": m.group(2),
+                    "log": m.group(3),
+                }
+            )
     return subs
 
 
@@ -286,9 +322,18 @@ def test_smoke2d_through_slurm_matches_local_run(slurm_cluster, tmp_path):
     assert r_local.returncode == 0, r_local.stderr[-4000:]
     # the repository's profile, plus what this cluster lacks: an accounting database (poll
     # squeue instead of sacct) and accounts; short first poll so the test stays quick
-    r, t_slurm = _snakemake(cluster, "--profile", "profiles/slurm", "--slurm-status-command", "squeue",
-                            "--slurm-no-account", "--slurm-init-seconds-before-status-checks", "2",
-                            "--latency-wait", "10")
+    r, t_slurm = _snakemake(
+        cluster,
+        "--profile",
+        "profiles/slurm",
+        "--slurm-status-command",
+        "squeue",
+        "--slurm-no-account",
+        "--slurm-init-seconds-before-status-checks",
+        "2",
+        "--latency-wait",
+        "10",
+    )
     log = r.stdout + r.stderr
     assert r.returncode == 0, log[-6000:] + "\n" + _logs(slurm_cluster)
     print(f"\nlocal run {t_local:.1f} s, SLURM run {t_slurm:.1f} s ({N_JOBS} jobs)")

@@ -20,8 +20,10 @@ def _params(**kw):
 
 @pytest.fixture(scope="module")
 def routes():
-    return {"quasistatic": make_packing(_params()),
-            "dynamic": make_packing(_params(strain_free="dynamic"))}  # the same deposit, released
+    return {
+        "quasistatic": make_packing(_params()),
+        "dynamic": make_packing(_params(strain_free="dynamic")),
+    }  # the same deposit, released
 
 
 def _box_area(r):
@@ -30,7 +32,7 @@ def _box_area(r):
 
 def test_unload_stages_are_decades_ending_at_the_lowest_stress():
     assert unload_stages(5e-3, 5e-7) == pytest.approx([5e-3, 5e-4, 5e-5, 5e-6, 5e-7], rel=1e-12)
-    assert unload_stages(5e-3, 5e-7)[-1] == 5e-7            # exactly, not 5.000000000000001e-07
+    assert unload_stages(5e-3, 5e-7)[-1] == 5e-7  # exactly, not 5.000000000000001e-07
     assert unload_stages(5e-3, 2e-6) == pytest.approx([5e-3, 5e-4, 5e-5, 5e-6, 2e-6])
     assert unload_stages(1e-3, 1e-3) == [1e-3]
     with pytest.raises(ValueError, match="unload_pressure"):
@@ -58,8 +60,8 @@ def test_quasistatic_packing_is_strain_free_and_flat_topped(routes):
     pk = routes["quasistatic"]
     d = pk.diagnostics
     assert d["strain_free"] == "quasistatic" and d["max_overlap"] <= 1e-9 and d["n_overlaps"] == 0
-    assert 0 < d["dilation"] < 1e-5                  # the overlaps of the 5e-7 E stage, ~1e-6
-    assert len(d["unload_iterations"]) == 3              # 5e-5, 5e-6, 5e-7 E
+    assert 0 < d["dilation"] < 1e-5  # the overlaps of the 5e-7 E stage, ~1e-6
+    assert len(d["unload_iterations"]) == 3  # 5e-5, 5e-6, 5e-7 E
     # the lid was pressed onto the top: many grains touch it (to within the dilation gap)
     top = pk.box_hi[-1] - (pk.positions[:, -1] + pk.radii)
     assert np.sum(top < 1e-5) >= 4
@@ -93,11 +95,22 @@ def test_unloading_was_reversible_and_low_loads_are_cheap(routes):
     pk = routes["quasistatic"]
     cp = CompactionParams(log_every=0)
     prm = _params()
-    r1 = compact(pk.positions, pk.radii, pk.box_lo, pk.box_hi, pressure=prm.jam_pressure, law=C.PAPER2D, Es=ES, params=cp)
+    r1 = compact(
+        pk.positions, pk.radii, pk.box_lo, pk.box_hi, pressure=prm.jam_pressure, law=C.PAPER2D, Es=ES, params=cp
+    )
     # the press itself, from the released deposit (same seed, same route up to step 5)
     dyn = routes["dynamic"]
-    r0 = compact(dyn.positions, dyn.radii, dyn.box_lo, dyn.box_hi, pressure=prm.jam_pressure, law=C.PAPER2D, Es=ES,
-                 params=CompactionParams(log_every=0, tol_force=prm.unload_tol, tol_stress=prm.unload_tol))
+    r0 = compact(
+        dyn.positions,
+        dyn.radii,
+        dyn.box_lo,
+        dyn.box_hi,
+        pressure=prm.jam_pressure,
+        law=C.PAPER2D,
+        Es=ES,
+        params=CompactionParams(log_every=0, tol_force=prm.unload_tol, tol_stress=prm.unload_tol),
+    )
+
     # the same load-bearing network: contacts whose force is resolved (above 1e-6 f-bar, the
     # unloading tolerance) are the same pairs with the same mean force; a contact closed to
     # within the tolerance (force ~1e-8 f-bar) may be counted in one state and not the other
@@ -116,5 +129,6 @@ def test_unloading_was_reversible_and_low_loads_are_cheap(routes):
 
 def test_bad_route_is_refused():
     with pytest.raises(ValueError, match="strain_free"):
-        make_packing(PackingParams(dim=2, n_grains=20, width=(4.0,), seed=1, law="paper2d", Es=ES,
-                                   strain_free="gentle"))
+        make_packing(
+            PackingParams(dim=2, n_grains=20, width=(4.0,), seed=1, law="paper2d", Es=ES, strain_free="gentle")
+        )

@@ -48,8 +48,12 @@ def test_2d_small_force_limit_printed_prefactor_fails():
 
 def test_eq10_and_its_3d_small_force_limit_holds():
     W = symbolic_work(8 * E * a**3 / (3 * Rs))  # Eq. (9), R* = R/2
-    eq10 = 2 * E / (3 * Rs) * (3 * Rs**4 * sp.atan(a / sp.sqrt(Rs**2 - a**2))
-                               - a * sp.sqrt(Rs**2 - a**2) * (3 * Rs**2 + 2 * a**2))
+    eq10 = (
+        2
+        * E
+        / (3 * Rs)
+        * (3 * Rs**4 * sp.atan(a / sp.sqrt(Rs**2 - a**2)) - a * sp.sqrt(Rs**2 - a**2) * (3 * Rs**2 + 2 * a**2))
+    )
     num = {Rs: sp.Rational(3, 2), E: sp.Rational(11, 20)}
     for av in (sp.Rational(1, 10), sp.Rational(1, 2), sp.Rational(7, 5)):
         assert abs(sp.N((W - eq10).subs(num).subs(a, av), 30)) < 1e-25
@@ -59,7 +63,8 @@ def test_eq10_and_its_3d_small_force_limit_holds():
     a_of_f = (3 * Rs * f / (8 * E)) ** sp.Rational(1, 3)
     assert sp.simplify(lead.subs(a, a_of_f) - printed) == 0
     assert work.work_prefactor_3d(R, ESTAR) == pytest.approx(
-        float((printed / f ** sp.Rational(5, 3)).subs({Rs: R, E: ESTAR})), rel=1e-14)
+        float((printed / f ** sp.Rational(5, 3)).subs({Rs: R, E: ESTAR})), rel=1e-14
+    )
 
 
 # --------------------------------------------------------------------------- numerics
@@ -110,8 +115,9 @@ def test_work_is_the_integral_of_force_over_approach(dim, frac):
         force = lambda a: 8 * ESTAR * a**3 / (3 * R)  # noqa: E731
         W = work.work_3d
     delta_f = 2 * a_f * a_f / (R + math.sqrt(R * R - a_f * a_f))  # = 2R - r, stably
-    val, _ = integrate.quad(lambda d: force(math.sqrt(0.5 * d * (2 * R - 0.5 * d))), 0.0, delta_f,
-                            epsabs=0, epsrel=1e-13)
+    val, _ = integrate.quad(
+        lambda d: force(math.sqrt(0.5 * d * (2 * R - 0.5 * d))), 0.0, delta_f, epsabs=0, epsrel=1e-13
+    )
     assert float(W(force(a_f), R, ESTAR)) == pytest.approx(val, rel=1e-11)
 
 

@@ -73,6 +73,7 @@ simulation:
     Z_highest: 5.2                # 10 units, polycrystalline domains
     zf_over_pi_d_p: 1.0           # Z fbar = pi d p (Fig. 6)
     mean_force_drop_highest: 0.30 # fbar 30 % below the proportionality line at 10 units
+    system: "11,112 (one 148 d x 70 d packing; repeated on 102 d x 93 d)"   # as printed (2D set-up)
   3d:
     kappa_invariant: 0.7          # 0.001 .. 1 GPa
     invariant_up_to_GPa: 1.0
@@ -81,3 +82,4 @@ simulation:
     Z_1GPa: 7.5
     Z_highest: 9.8                # 10 GPa, polycrystallisation
     deformation_highest: 0.088    # 8.8 % at 10 GPa
+    system: "a few thousand (OCR)"   # OCR garbles the number ("§10° grains")

@@ -5,7 +5,8 @@ Frictionless, normal-only grains in a fixed box whose faces are walls, in 2D (di
 3D (spheres).  Contact law (``--law``): ``hooke`` (default), F = k_normal * overlap, or
 ``hertz``, F = k_normal * sqrt(R_eff * overlap) * overlap (k_normal = 4/3 E_*, R_eff =
 R_i R_j / (R_i + R_j), a wall counting as a grain of infinite radius: R_eff = R_i), with
-overlap = R_i + R_j - r (grain-grain) or R_i - d (grain to a planar wall at distance d).  Run it with the python of the LAMMPS venv made by
+overlap = R_i + R_j - r (grain-grain) or R_i - d (grain to a planar wall at distance d).
+Run it with the python of the LAMMPS venv made by
 install_lammps_env.sh (default /tmp/venv-lammps); it preloads the venv's libmpi, so no
 LD_LIBRARY_PATH is needed (it re-executes itself with it set if the preload fails).
 
@@ -21,6 +22,7 @@ Sub-commands (each prints ONE JSON line on stdout, LAMMPS's own output goes to a
 Input .npz: positions (N,D), radii (N,), box_lo (D,), box_hi (D,), k_normal (scalar),
 mass (N,).  Reduced units (LAMMPS `units lj` performs no conversion for these styles).
 """
+
 from __future__ import annotations
 
 import argparse
@@ -58,6 +60,7 @@ def _import_lammps():
                 pass
     try:
         import lammps  # noqa: F401
+
         lammps.lammps  # noqa: B018
         return lammps
     except (ImportError, OSError):
@@ -130,14 +133,15 @@ def make_packing(dim, n, phi, rmin, rmax, jitter, k, density, seed, random_centr
     dmean = rmin + rmax
     pos += rng.uniform(-jitter, jitter, size=pos.shape) * dmean
     pos = np.clip(pos, box_lo + 0.5 * radii[:, None], box_hi - 0.5 * radii[:, None])
-    return dict(positions=pos, radii=radii, box_lo=box_lo, box_hi=box_hi,
-                k_normal=np.float64(k), mass=density * vol)
+    return dict(positions=pos, radii=radii, box_lo=box_lo, box_hi=box_hi, k_normal=np.float64(k), mass=density * vol)
 
 
 def load_packing(path):
     z = np.load(path)
-    d = {key: np.asarray(z[key], dtype=np.float64) for key in
-         ("positions", "radii", "box_lo", "box_hi", "k_normal", "mass")}
+    d = {
+        key: np.asarray(z[key], dtype=np.float64)
+        for key in ("positions", "radii", "box_lo", "box_hi", "k_normal", "mass")
+    }
     d["k_normal"] = float(d["k_normal"])
     n, dim = d["positions"].shape
     assert dim in (2, 3), "positions must be (N,2) or (N,3)"
@@ -155,14 +159,16 @@ def _pairs(pos, radii, chunk=2048):
     out_i, out_j = [], []
     rmax = radii.max()
     for a in range(0, n, chunk):
-        d = pos[a:a + chunk, None, :] - pos[None, :, :]
+        d = pos[a : a + chunk, None, :] - pos[None, :, :]
         r2 = np.einsum("ijk,ijk->ij", d, d)
-        cut = (radii[a:a + chunk, None] + radii[None, :]) ** 2
+        cut = (radii[a : a + chunk, None] + radii[None, :]) ** 2
         ii, jj = np.nonzero((r2 < cut) & (r2 < (2 * rmax) ** 2))
         ii = ii + a
         m = ii < jj
-        out_i.append(ii[m]); out_j.append(jj[m])
-    i = np.concatenate(out_i); j = np.concatenate(out_j)
+        out_i.append(ii[m])
+        out_j.append(jj[m])
+    i = np.concatenate(out_i)
+    j = np.concatenate(out_j)
     rij = pos[i] - pos[j]
     return i, j, rij, np.linalg.norm(rij, axis=1)
 
@@ -181,10 +187,14 @@ def reference_forces(d, walls=True, law="hooke"):
     fij = (k * _law_factor(law, ov, reff) / r)[:, None] * rij  # on i, pointing away from j
     np.add.at(f, i, fij)
     np.add.at(f, j, -fij)
-    stats = {"n_contacts": int(len(i)), "max_overlap": float(ov.max()) if len(ov) else 0.0,
-             "mean_overlap": float(ov.mean()) if len(ov) else 0.0}
+    stats = {
+        "n_contacts": int(len(i)),
+        "max_overlap": float(ov.max()) if len(ov) else 0.0,
+        "mean_overlap": float(ov.mean()) if len(ov) else 0.0,
+    }
     if walls:
-        lo = pos - d["box_lo"]; hi = d["box_hi"] - pos
+        lo = pos - d["box_lo"]
+        hi = d["box_hi"] - pos
         R = radii[:, None]
         f += k * _law_factor(law, np.clip(R - lo, 0, None), R)
         f -= k * _law_factor(law, np.clip(R - hi, 0, None), R)
@@ -200,20 +210,21 @@ def normal_model(k, pair, law="hooke"):
         if pair != "granular":
             raise SystemExit("--law hertz needs --pair granular (gran/hooke is Hookean only)")
         m = f"hertz {_g(k)} 0.0 damping mass_velocity tangential linear_nohistory 0.0 0.0"
-        return {"pair_style": "pair_style granular", "pair_coeff": f"pair_coeff * * {m}",
-                "wall_model": f"granular {m}"}
+        return {"pair_style": "pair_style granular", "pair_coeff": f"pair_coeff * * {m}", "wall_model": f"granular {m}"}
     if pair == "granular":
         m = f"hooke {_g(k)} 0.0 damping mass_velocity tangential linear_nohistory 0.0 0.0"
-        return {"pair_style": "pair_style granular", "pair_coeff": f"pair_coeff * * {m}",
-                "wall_model": f"granular {m}"}
+        return {"pair_style": "pair_style granular", "pair_coeff": f"pair_coeff * * {m}", "wall_model": f"granular {m}"}
     if pair == "gran/hooke":
         # kn kt gamma_n gamma_t xmu dampflag
         m = f"{_g(k)} 0.0 0.0 0.0 0.0 0"
         # NB walls use the granular-model hooke: the classic `fix wall/gran hooke kn kt 0 ...`
         # (gamma_n = 0) gives NaN forces on first contact in LAMMPS 22 Jul 2025 (checked).
         w = f"hooke {_g(k)} 0.0 damping mass_velocity tangential linear_nohistory 0.0 0.0"
-        return {"pair_style": f"pair_style gran/hooke {m}", "pair_coeff": "pair_coeff * *",
-                "wall_model": f"granular {w}"}
+        return {
+            "pair_style": f"pair_style gran/hooke {m}",
+            "pair_coeff": "pair_coeff * *",
+            "wall_model": f"granular {w}",
+        }
     raise ValueError(pair)
 
 
@@ -276,8 +287,9 @@ class Sim:
         self.cmd("neigh_modify delay 0 every 1 check yes")
         if self.walls == "gran":
             for a in range(dim):
-                self.cmd(f"fix wall{AXES[a]} all wall/gran {self.model['wall_model']} "
-                         f"{AXES[a]}plane {_g(lo[a])} {_g(hi[a])}")
+                self.cmd(
+                    f"fix wall{AXES[a]} all wall/gran {self.model['wall_model']} {AXES[a]}plane {_g(lo[a])} {_g(hi[a])}"
+                )
         elif self.walls == "addforce" and self.law != "hooke":
             raise SystemExit("--walls addforce implements the hooke law only; use --walls external")
         elif self.walls == "addforce":
@@ -303,8 +315,10 @@ class Sim:
             self._hi_col = np.asarray(hi, dtype=float)[:, None]
             self.cmd("fix walls all external pf/callback 1 1")
             self.lmp.set_fix_external_callback("walls", self._wall_callback, None)
-            self.commands.append("# fix walls: python callback f = k*(g(max(R-(x-lo),0)) - g(max(x+R-hi,0))) per"
-                                 " axis, g(o) = o (hooke) or sqrt(R o) o (hertz)")
+            self.commands.append(
+                "# fix walls: python callback f = k*(g(max(R-(x-lo),0)) - g(max(x+R-hi,0))) per"
+                " axis, g(o) = o (hooke) or sqrt(R o) o (hertz)"
+            )
         elif self.walls != "none":
             raise ValueError(self.walls)
         if dim == 2:
@@ -347,10 +361,10 @@ class Sim:
         return out
 
     def forces(self):
-        return self.gather("f")[:, :self.dim]
+        return self.gather("f")[:, : self.dim]
 
     def positions(self):
-        return self.gather("x")[:, :self.dim]
+        return self.gather("x")[:, : self.dim]
 
     def log_text(self):
         self.lmp.flush_buffers()
@@ -359,17 +373,28 @@ class Sim:
 
     def info(self):
         head = self.log_text().splitlines()[0] if self.log_text() else ""
-        return {"lammps_version": head.strip() or str(self.version), "lammps_version_int": self.version,
-                "pair_style": self.model["pair_style"], "pair_coeff": self.model["pair_coeff"],
-                "walls": self.walls, "suffix": self.suffix, "threads": self.threads, "mpi_ranks": 1,
-                "N": self.n, "dim": self.dim, "k_normal": self.d["k_normal"], "law": self.law,
-                "log": self.logfile if getattr(self.args, "keep_log", False) else None,
-                "input_commands": self.commands}
+        return {
+            "lammps_version": head.strip() or str(self.version),
+            "lammps_version_int": self.version,
+            "pair_style": self.model["pair_style"],
+            "pair_coeff": self.model["pair_coeff"],
+            "walls": self.walls,
+            "suffix": self.suffix,
+            "threads": self.threads,
+            "mpi_ranks": 1,
+            "N": self.n,
+            "dim": self.dim,
+            "k_normal": self.d["k_normal"],
+            "law": self.law,
+            "log": self.logfile if getattr(self.args, "keep_log", False) else None,
+            "input_commands": self.commands,
+        }
 
     def close(self):
         self.lmp.close()
         if not getattr(self.args, "keep_log", False):
             import shutil
+
             shutil.rmtree(self.logdir, ignore_errors=True)
 
 
@@ -388,17 +413,20 @@ def parse_run_log(text):
     last = text.rfind("Loop time of")
     block = text[last:] if last >= 0 else text
     br = {}
-    for m in re.finditer(rf"^(Pair|Neigh|Comm|Output|Modify|Other|Bond|Kspace)\s*\|\s*({_FLOAT})\s*\|\s*({_FLOAT})",
-                         block, re.M):
+    for m in re.finditer(
+        rf"^(Pair|Neigh|Comm|Output|Modify|Other|Bond|Kspace)\s*\|\s*({_FLOAT})\s*\|\s*({_FLOAT})", block, re.M
+    ):
         br[m.group(1).lower()] = float(m.group(3))  # avg over ranks
     m = re.search(r"^Other\s*\|\s*\|\s*({_F})".replace("{_F}", _FLOAT), block, re.M)
     if m:
         br["other"] = float(m.group(1))
     if br:
         out["breakdown_s"] = br
-    for key, pat in (("neighbor_list_builds", r"Neighbor list builds = (\d+)"),
-                     ("dangerous_builds", r"Dangerous builds = (\d+)"),
-                     ("total_neighbors", r"Total # of neighbors = (\d+)")):
+    for key, pat in (
+        ("neighbor_list_builds", r"Neighbor list builds = (\d+)"),
+        ("dangerous_builds", r"Dangerous builds = (\d+)"),
+        ("total_neighbors", r"Total # of neighbors = (\d+)"),
+    ):
         m = re.search(pat, block)
         if m:
             out[key] = int(m.group(1))
@@ -407,10 +435,12 @@ def parse_run_log(text):
         out["stopping_criterion"] = m.group(1).strip()
     m = re.search(r"Iterations, force evaluations = (\d+) (\d+)", text)
     if m:
-        out["iterations"] = int(m.group(1)); out["force_evaluations"] = int(m.group(2))
+        out["iterations"] = int(m.group(1))
+        out["force_evaluations"] = int(m.group(2))
     m = re.search(rf"Force max component initial, final = ({_FLOAT}) ({_FLOAT})", text)
     if m:
-        out["fmax_component_initial"] = float(m.group(1)); out["fmax_component_final"] = float(m.group(2))
+        out["fmax_component_initial"] = float(m.group(1))
+        out["fmax_component_final"] = float(m.group(2))
     return out
 
 
@@ -429,12 +459,21 @@ def emit(obj):
 
 # --------------------------------------------------------------------------- modes
 def mode_make_packing(a):
-    d = make_packing(a.dim, a.n, a.phi, a.rmin, a.rmax, a.jitter, a.k, a.density, a.seed,
-                     random_centres=a.random)
+    d = make_packing(a.dim, a.n, a.phi, a.rmin, a.rmax, a.jitter, a.k, a.density, a.seed, random_centres=a.random)
     np.savez(a.output, **d)
-    out = {"mode": "make-packing", "output": a.output, "N": a.n, "dim": a.dim, "phi": a.phi,
-           "box_hi": d["box_hi"].tolist(), "radii": [a.rmin, a.rmax], "jitter": a.jitter,
-           "k_normal": a.k, "seed": a.seed, "random_centres": a.random}
+    out = {
+        "mode": "make-packing",
+        "output": a.output,
+        "N": a.n,
+        "dim": a.dim,
+        "phi": a.phi,
+        "box_hi": d["box_hi"].tolist(),
+        "radii": [a.rmin, a.rmax],
+        "jitter": a.jitter,
+        "k_normal": a.k,
+        "seed": a.seed,
+        "random_centres": a.random,
+    }
     if a.n <= 20000:
         _, st = reference_forces(d)
         out.update(st)
@@ -447,33 +486,44 @@ def mode_steps(a):
     dt = a.dt or default_dt(d)
     s.cmd(f"fix integrate all {a.integrator}")
     s.cmd(f"timestep {_g(dt)}")
-    s.cmd("run 0 post no")               # setup: neighbour list + first forces (not timed)
+    s.cmd("run 0 post no")  # setup: neighbour list + first forces (not timed)
     t0 = time.perf_counter()
     s.cmd(f"run {a.nsteps} pre no post yes")
     wall = time.perf_counter() - t0
     log = parse_run_log(s.log_text())
     loop = log.get("loop_time_s", wall)
-    out = {"mode": "steps", "nsteps": a.nsteps, "dt": dt, "integrator": f"fix {a.integrator}",
-           "wall_time_s": wall, **log,
-           "grain_steps_per_s": s.n * a.nsteps / loop,
-           "grain_steps_per_s_wall": s.n * a.nsteps / wall,
-           "fmax_final": max_force_norm(s.forces()), **s.info()}
+    out = {
+        "mode": "steps",
+        "nsteps": a.nsteps,
+        "dt": dt,
+        "integrator": f"fix {a.integrator}",
+        "wall_time_s": wall,
+        **log,
+        "grain_steps_per_s": s.n * a.nsteps / loop,
+        "grain_steps_per_s_wall": s.n * a.nsteps / wall,
+        "fmax_final": max_force_norm(s.forces()),
+        **s.info(),
+    }
     s.close()
     emit(out)
 
 
 def mode_fire(a):
     if a.walls == "gran":
-        raise SystemExit("--walls gran is wrong for fire: fix wall/gran has no min_post_force hook, "
-                         "LAMMPS silently drops the walls during minimisation (see selftest); "
-                         "use --walls external or --walls addforce")
+        raise SystemExit(
+            "--walls gran is wrong for fire: fix wall/gran has no min_post_force hook, "
+            "LAMMPS silently drops the walls during minimisation (see selftest); "
+            "use --walls external or --walls addforce"
+        )
     d = load_packing(a.input)
     s = Sim(d, a, walls=a.walls)
     dt = a.dt or default_dt(d)
     s.cmd(f"timestep {_g(dt)}")
     s.cmd("min_style fire")
-    s.cmd(f"min_modify norm max dmax {_g(a.dmax)} integrator {a.fire_integrator} tmax {_g(a.tmax)} "
-          f"halfstepback {'yes' if a.halfstepback else 'no'}")
+    s.cmd(
+        f"min_modify norm max dmax {_g(a.dmax)} integrator {a.fire_integrator} tmax {_g(a.tmax)} "
+        f"halfstepback {'yes' if a.halfstepback else 'no'}"
+    )
     s.cmd("run 0 post no")
     f0 = max_force_norm(s.forces())
     maxeval = a.maxeval or 10 * a.maxiter
@@ -483,17 +533,35 @@ def mode_fire(a):
     log = parse_run_log(s.log_text())
     f = s.forces()
     fin = max_force_norm(f)
-    out = {"mode": "fire", "ftol": a.ftol, "etol": 0.0, "maxiter": a.maxiter, "maxeval": maxeval,
-           "dt0": dt, "fire": {"min_style": "fire", "norm": "max", "dmax": a.dmax, "tmax": a.tmax,
-                               "integrator": a.fire_integrator, "halfstepback": a.halfstepback},
-           "wall_time_s": wall, "fmax_initial": f0, "fmax_final": fin,
-           "converged": bool(fin < a.ftol), **log, **s.info()}
+    out = {
+        "mode": "fire",
+        "ftol": a.ftol,
+        "etol": 0.0,
+        "maxiter": a.maxiter,
+        "maxeval": maxeval,
+        "dt0": dt,
+        "fire": {
+            "min_style": "fire",
+            "norm": "max",
+            "dmax": a.dmax,
+            "tmax": a.tmax,
+            "integrator": a.fire_integrator,
+            "halfstepback": a.halfstepback,
+        },
+        "wall_time_s": wall,
+        "fmax_initial": f0,
+        "fmax_final": fin,
+        "converged": bool(fin < a.ftol),
+        **log,
+        **s.info(),
+    }
     br = log.get("breakdown_s", {})
     if "loop_time_s" in log and "modify" in br:
         # fix time = walls (+ enforce2d); with --walls external it is mostly python-callback overhead
         out["loop_minus_modify_s"] = log["loop_time_s"] - br["modify"]
     if a.check_final and s.n <= 20000:
-        dd = dict(d); dd["positions"] = s.positions()
+        dd = dict(d)
+        dd["positions"] = s.positions()
         fref, st = reference_forces(dd, law=s.law)
         out["final_check_max_abs_diff"] = float(np.abs(fref - f).max())
         out["final_fmax_reference"] = max_force_norm(fref)
@@ -511,19 +579,24 @@ def mode_neigh(a):
     s.cmd("neigh_modify delay 0 every 1 check no")  # rebuild on every step
     s.cmd("run 0 post no")
     t0 = time.perf_counter()
-    s.cmd(f"run {a.nsteps} pre no post yes")          # no integrator: grains stay put
+    s.cmd(f"run {a.nsteps} pre no post yes")  # no integrator: grains stay put
     wall = time.perf_counter() - t0
     log = parse_run_log(s.log_text())
     br = log.get("breakdown_s", {})
     builds = log.get("neighbor_list_builds", a.nsteps) or a.nsteps
-    out = {"mode": "neigh", "nsteps": a.nsteps, "wall_time_s": wall, **log,
-           "neigh_rebuild_s": br.get("neigh", float("nan")) / builds,
-           "neigh_rebuild_per_grain_s": br.get("neigh", float("nan")) / builds / s.n,
-           "comm_per_rebuild_s": br.get("comm", float("nan")) / builds,
-           "force_eval_s": br.get("pair", float("nan")) / a.nsteps,
-           "note": "Neigh = binning + half neighbour list build (skin %g) per rebuild; grains frozen"
-                   " (no integrator), rebuild forced each step with neigh_modify check no" % a.skin,
-           **s.info()}
+    out = {
+        "mode": "neigh",
+        "nsteps": a.nsteps,
+        "wall_time_s": wall,
+        **log,
+        "neigh_rebuild_s": br.get("neigh", float("nan")) / builds,
+        "neigh_rebuild_per_grain_s": br.get("neigh", float("nan")) / builds / s.n,
+        "comm_per_rebuild_s": br.get("comm", float("nan")) / builds,
+        "force_eval_s": br.get("pair", float("nan")) / a.nsteps,
+        "note": f"Neigh = binning + half neighbour list build (skin {a.skin:g}) per rebuild; grains frozen"
+        " (no integrator), rebuild forced each step with neigh_modify check no",
+        **s.info(),
+    }
     s.close()
     emit(out)
 
@@ -536,10 +609,17 @@ def mode_check(a):
     f = s.forces()
     diff = np.abs(f - fref).max()
     scale = np.abs(fref).max()
-    out = {"mode": "check", "max_abs_diff": float(diff), "max_abs_ref": float(scale),
-           "rel_diff": float(diff / scale) if scale else 0.0,
-           "fmax_lammps": max_force_norm(f), "fmax_reference": max_force_norm(fref),
-           "pass": bool(diff <= 1e-9 * max(scale, 1.0)), **st, **s.info()}
+    out = {
+        "mode": "check",
+        "max_abs_diff": float(diff),
+        "max_abs_ref": float(scale),
+        "rel_diff": float(diff / scale) if scale else 0.0,
+        "fmax_lammps": max_force_norm(f),
+        "fmax_reference": max_force_norm(fref),
+        "pass": bool(diff <= 1e-9 * max(scale, 1.0)),
+        **st,
+        **s.info(),
+    }
     del out["input_commands"]
     s.close()
     emit(out)
@@ -552,32 +632,46 @@ def _dynamic_checks(dim, pair, walls, k):
     (NVE, zero damping => velocities reverse), and whether the walls act in FIRE minimisation."""
     L, v0 = 10.0, 0.1
     pos = np.full((3, dim), 5.0)
-    pos[0, 0] = 4.45; pos[1, 0] = 5.55          # gap 0.1 between radius-0.5 grains
-    pos[2, 0] = 0.6; pos[2, 1] = 2.0            # 0.1 from the x=0 wall
-    d = dict(positions=pos, radii=np.full(3, 0.5), box_lo=np.zeros(dim), box_hi=np.full(dim, L),
-             k_normal=k, mass=np.ones(3))
+    pos[0, 0] = 4.45
+    pos[1, 0] = 5.55  # gap 0.1 between radius-0.5 grains
+    pos[2, 0] = 0.6
+    pos[2, 1] = 2.0  # 0.1 from the x=0 wall
+    d = dict(
+        positions=pos, radii=np.full(3, 0.5), box_lo=np.zeros(dim), box_hi=np.full(dim, L), k_normal=k, mass=np.ones(3)
+    )
     ns = argparse.Namespace(skin=0.3, threads=1, pair=pair, omp=False)
     s = Sim(d, ns, walls=walls, pair=pair)
-    v = s.lmp.numpy.extract_atom("v"); ids = s.lmp.numpy.extract_atom("id")
-    v0s = np.zeros((3, 3)); v0s[0, 0] = v0; v0s[1, 0] = -v0; v0s[2, 0] = -v0
+    v = s.lmp.numpy.extract_atom("v")
+    ids = s.lmp.numpy.extract_atom("id")
+    v0s = np.zeros((3, 3))
+    v0s[0, 0] = v0
+    v0s[1, 0] = -v0
+    v0s[2, 0] = -v0
     v[:3] = v0s[ids[:3] - 1]
     dt = 0.01 * math.sqrt(1.0 / k)
     s.cmd("fix integrate all nve")
     s.cmd(f"timestep {_g(dt)}")
-    s.cmd(f"run {int(round(4.0 / v0 / dt))}")   # 4 length units of travel: contact over
+    s.cmd(f"run {int(round(4.0 / v0 / dt))}")  # 4 length units of travel: contact over
     vf = s.gather("v")[:, :dim]
     s.close()
     err = float(np.abs(vf + v0s[:, :dim]).max() / v0)
     # minimisation: grain 2 pressed 0.1 into the wall; do the walls push it out?
-    pos2 = pos.copy(); pos2[2, 0] = 0.4
+    pos2 = pos.copy()
+    pos2[2, 0] = 0.4
     d2 = dict(d, positions=pos2)
     s = Sim(d2, ns, walls=walls, pair=pair)
-    s.cmd("min_style fire"); s.cmd("min_modify norm max"); s.cmd(f"timestep {_g(dt * 5)}")
+    s.cmd("min_style fire")
+    s.cmd("min_modify norm max")
+    s.cmd(f"timestep {_g(dt * 5)}")
     s.cmd("minimize 0.0 1e-10 10000 100000")
     x2 = s.positions()[2, 0]
     s.close()
-    return {"elastic_rel_velocity_err": err, "elastic_pass": err < 1e-3,
-            "walls_act_in_minimize": bool(x2 >= 0.5 - 1e-6), "x_after_min_wall_grain": float(x2)}
+    return {
+        "elastic_rel_velocity_err": err,
+        "elastic_pass": err < 1e-3,
+        "walls_act_in_minimize": bool(x2 >= 0.5 - 1e-6),
+        "x_after_min_wall_grain": float(x2),
+    }
 
 
 def mode_selftest(a):
@@ -592,19 +686,28 @@ def mode_selftest(a):
                 R1, R2 = 0.5, 0.4
                 delta = 0.03
                 c = np.full(dim, 5.0)
-                p1 = c.copy(); p2 = c.copy(); p2[0] += R1 + R2 - delta
+                p1 = c.copy()
+                p2 = c.copy()
+                p2[0] += R1 + R2 - delta
                 # grains at each wall (lo and hi), overlap 0.02 with the wall
                 extra, rad = [], []
                 for ax in range(dim):
                     for side, w in ((+1, 0.0), (-1, L)):
-                        p = np.full(dim, 2.0 + ax); p[ax] = w + side * (0.3 - 0.02)
-                        extra.append(p); rad.append(0.3)
+                        p = np.full(dim, 2.0 + ax)
+                        p[ax] = w + side * (0.3 - 0.02)
+                        extra.append(p)
+                        rad.append(0.3)
                 pos = np.vstack([p1, p2] + extra)
                 radii = np.array([R1, R2] + rad)
-                d = dict(positions=pos, radii=radii, box_lo=np.zeros(dim), box_hi=np.full(dim, L),
-                         k_normal=k, mass=np.ones(len(radii)))
-                s = Sim(d, argparse.Namespace(skin=0.3, threads=1, pair=pair, omp=False),
-                        walls=walls, pair=pair)
+                d = dict(
+                    positions=pos,
+                    radii=radii,
+                    box_lo=np.zeros(dim),
+                    box_hi=np.full(dim, L),
+                    k_normal=k,
+                    mass=np.ones(len(radii)),
+                )
+                s = Sim(d, argparse.Namespace(skin=0.3, threads=1, pair=pair, omp=False), walls=walls, pair=pair)
                 # compute pair/local for the grain-grain pair (force magnitude)
                 s.cmd("compute pl all pair/local dist force")
                 s.cmd("run 0")
@@ -616,11 +719,20 @@ def mode_selftest(a):
                 except Exception as e:  # pragma: no cover
                     pl_force = repr(e)
                 err = float(np.abs(f - fref).max())
-                r = {"dim": dim, "pair": pair, "walls": walls, "k": k, "delta": delta,
-                     "F_pair_lammps": float(-f[0, 0]), "F_pair_expected_k_delta": k * delta,
-                     "F_wall_lammps": [float(f[2 + 2 * ax, ax]) for ax in range(dim)],
-                     "F_wall_expected": k * 0.02, "pair_local_force": pl_force,
-                     "max_abs_err_all_atoms": err, "pass": err < 1e-9}
+                r = {
+                    "dim": dim,
+                    "pair": pair,
+                    "walls": walls,
+                    "k": k,
+                    "delta": delta,
+                    "F_pair_lammps": float(-f[0, 0]),
+                    "F_pair_expected_k_delta": k * delta,
+                    "F_wall_lammps": [float(f[2 + 2 * ax, ax]) for ax in range(dim)],
+                    "F_wall_expected": k * 0.02,
+                    "pair_local_force": pl_force,
+                    "max_abs_err_all_atoms": err,
+                    "pass": err < 1e-9,
+                }
                 s.close()
                 r.update(_dynamic_checks(dim, pair, walls, k))
                 r["pass"] = bool(r["pass"] and r["elastic_pass"])
@@ -632,22 +744,42 @@ def mode_selftest(a):
         R1, R2, delta, L = 0.5, 0.4, 0.03, 10.0
         pos = np.full((4, dim), 5.0)
         pos[1, 0] += R1 + R2 - delta
-        pos[2] = 2.0; pos[2, 0] = 0.3 - 0.02          # 0.02 into the x-lo wall
-        pos[3] = 3.0; pos[3, 1] = L - (0.3 - 0.02)    # 0.02 into the y-hi wall
-        d = dict(positions=pos, radii=np.array([R1, R2, 0.3, 0.3]), box_lo=np.zeros(dim),
-                 box_hi=np.full(dim, L), k_normal=k, mass=np.ones(4))
-        s = Sim(d, argparse.Namespace(skin=0.3, threads=1, pair="granular", omp=False, law="hertz"),
-                walls="external", pair="granular")
+        pos[2] = 2.0
+        pos[2, 0] = 0.3 - 0.02  # 0.02 into the x-lo wall
+        pos[3] = 3.0
+        pos[3, 1] = L - (0.3 - 0.02)  # 0.02 into the y-hi wall
+        d = dict(
+            positions=pos,
+            radii=np.array([R1, R2, 0.3, 0.3]),
+            box_lo=np.zeros(dim),
+            box_hi=np.full(dim, L),
+            k_normal=k,
+            mass=np.ones(4),
+        )
+        s = Sim(
+            d,
+            argparse.Namespace(skin=0.3, threads=1, pair="granular", omp=False, law="hertz"),
+            walls="external",
+            pair="granular",
+        )
         s.cmd("run 0")
         f = s.forces()
         s.close()
         f_pair = k * math.sqrt(R1 * R2 / (R1 + R2) * delta) * delta
         f_wall = k * math.sqrt(0.3 * 0.02) * 0.02
         err = max(abs(-f[0, 0] - f_pair), abs(f[1, 0] - f_pair), abs(f[2, 0] - f_wall), abs(-f[3, 1] - f_wall))
-        r = {"dim": dim, "pair": "granular", "law": "hertz", "walls": "external",
-             "F_pair_lammps": float(-f[0, 0]), "F_pair_expected": f_pair,
-             "F_wall_lammps": [float(f[2, 0]), float(-f[3, 1])], "F_wall_expected": f_wall,
-             "max_abs_err": float(err), "pass": bool(err < 1e-9 * k)}
+        r = {
+            "dim": dim,
+            "pair": "granular",
+            "law": "hertz",
+            "walls": "external",
+            "F_pair_lammps": float(-f[0, 0]),
+            "F_pair_expected": f_pair,
+            "F_wall_lammps": [float(f[2, 0]), float(-f[3, 1])],
+            "F_wall_expected": f_wall,
+            "max_abs_err": float(err),
+            "pass": bool(err < 1e-9 * k),
+        }
         ok &= r["pass"]
         results.append(r)
     emit({"mode": "selftest", "pass": bool(ok), "results": results})
@@ -662,17 +794,29 @@ def build_parser():
 
     def common(sp, walls_default):
         sp.add_argument("input", help=".npz with positions, radii, box_lo, box_hi, k_normal, mass")
-        sp.add_argument("--threads", type=int, default=1,
-                        help="OpenMP threads, 1 MPI rank (>1 adds -sf omp -pk omp N; pair granular has no"
-                             " /omp variant, gran/hooke has)")
+        sp.add_argument(
+            "--threads",
+            type=int,
+            default=1,
+            help="OpenMP threads, 1 MPI rank (>1 adds -sf omp -pk omp N; pair granular has no"
+            " /omp variant, gran/hooke has)",
+        )
         sp.add_argument("--omp", action="store_true", help="use the /omp styles even with 1 thread")
         sp.add_argument("--pair", choices=("granular", "gran/hooke"), default="granular")
-        sp.add_argument("--walls", choices=("gran", "external", "addforce", "none"), default=walls_default,
-                        help="gran: fix wall/gran granular hooke (NOT applied during minimisation);"
-                             " external: fix external + numpy callback; addforce: fix addforce with"
-                             " atom-style k*overlap variables (both also work in minimisation)")
-        sp.add_argument("--law", choices=("hooke", "hertz"), default="hooke",
-                        help="hooke: F = k delta; hertz: F = k sqrt(R_eff delta) delta (pair granular only)")
+        sp.add_argument(
+            "--walls",
+            choices=("gran", "external", "addforce", "none"),
+            default=walls_default,
+            help="gran: fix wall/gran granular hooke (NOT applied during minimisation);"
+            " external: fix external + numpy callback; addforce: fix addforce with"
+            " atom-style k*overlap variables (both also work in minimisation)",
+        )
+        sp.add_argument(
+            "--law",
+            choices=("hooke", "hertz"),
+            default="hooke",
+            help="hooke: F = k delta; hertz: F = k sqrt(R_eff delta) delta (pair granular only)",
+        )
         sp.add_argument("--skin", type=float, default=0.3, help="neighbour skin (LAMMPS lj default 0.3)")
         sp.add_argument("--keep-log", action="store_true", help="keep the LAMMPS log (path in the JSON)")
 
@@ -703,8 +847,9 @@ def build_parser():
     sp.add_argument("--dt", type=float, default=None, help="initial FIRE dt, default 0.05*sqrt(min mass/k)")
     sp.add_argument("--tmax", type=float, default=10.0, help="dtmax = tmax*dt (LAMMPS default 10)")
     sp.add_argument("--dmax", type=float, default=0.1, help="max displacement per iteration (LAMMPS default 0.1)")
-    sp.add_argument("--fire-integrator", default="eulerimplicit",
-                    choices=("eulerimplicit", "verlet", "leapfrog", "eulerexplicit"))
+    sp.add_argument(
+        "--fire-integrator", default="eulerimplicit", choices=("eulerimplicit", "verlet", "leapfrog", "eulerexplicit")
+    )
     sp.add_argument("--no-halfstepback", dest="halfstepback", action="store_false")
     sp.add_argument("--check-final", action="store_true", help="recompute final forces in numpy")
     sp.add_argument("--save-final", default=None, help="write the relaxed packing to this .npz")
@@ -728,8 +873,13 @@ def main(argv=None):
             if getattr(a, name) is None:
                 setattr(a, name, v)
         return mode_make_packing(a)
-    return {"steps": mode_steps, "fire": mode_fire, "neigh": mode_neigh,
-            "check": mode_check, "selftest": mode_selftest}[a.mode](a)
+    return {
+        "steps": mode_steps,
+        "fire": mode_fire,
+        "neigh": mode_neigh,
+        "check": mode_check,
+        "selftest": mode_selftest,
+    }[a.mode](a)
 
 
 if __name__ == "__main__":

@@ -14,15 +14,16 @@ tests/test_layers.py checks the import graph):
                  psi6 / q6 (``order``), one table row (``packing``)
 - ``dem``        the engine: contact laws (``contact``: Eqs. 6, 9, textbook Hertz), cell and
                  Verlet lists (``neighbours``), force assembly (``forces``), the FIRE 2.0
-                 minimiser with force-controlled walls (``minimize``), velocity Verlet
-                 (``integrate``), packings (``deposition``: Sec. III A), compactions with
-                 checkpoints (``compaction``)
+                 static solver with force-controlled walls (``minimize``: the driver; what it
+                 minimises in ``problem``, the compiled step in ``fire_kernels``), velocity
+                 Verlet (``integrate``), packings (``deposition``: Sec. III A), compactions with
+                 checkpoints (``compaction``), closed-form starting states (``states``)
 - ``analysis``   force histograms (``histogram``), kappa fits (``fit``: least squares, maximum
                  likelihood, bootstrap), summary table and theta (``summary``), Figs. 3-9
                  (``figures``), the paper's numbers beside ours (``comparison``), export for
                  OVITO / ParaView (``export``)
 - ``config``     the config checked at the door, every bad key named (a module)
-- ``studies``    stiff and extreme cases (``stability``), DEM error against run time
+- ``studies``    stiff and extreme cases (``stability`` and its ``stability_*``), DEM error against run time
                  (``convergence``), the kappa sensitivity budget (``sensitivity``)
 """
 

@@ -11,22 +11,26 @@ rule kappa_fit:
         compactions=lambda wc: compactions_of(wc.scene),
         histograms="results/{scene}/histograms.nc",
     output:
-        csv=report("results/{scene}/kappa_fits.csv", caption="../report/kappa_fits.rst", category="{scene}",
-                   subcategory="tables"),
+        csv=report(
+            "results/{scene}/kappa_fits.csv",
+            caption="../report/kappa_fits.rst",
+            category="{scene}",
+            subcategory="tables",
+        ),
         provenance="results/{scene}/kappa_fits.csv.json",
+    log:
+        "logs/kappa_fit/{scene}.log",
+    benchmark:
+        "benchmarks/kappa_fit/{scene}.tsv"
+    threads: 1
+    resources:
+        mem_mb=scene_mem_mb,
+        runtime=10,
     params:
         fit=lambda wc: config["fit"],
         dim=lambda wc: scene(wc.scene)["dim"],
         pooled_max=lambda wc: pooled_max_pressure(wc.scene),
         code=code_version("analysis_kappa_fit.py"),
-    threads: 1
-    resources:
-        mem_mb=scene_mem_mb,
-        runtime=10,
-    log:
-        "logs/kappa_fit/{scene}.log",
-    benchmark:
-        "benchmarks/kappa_fit/{scene}.tsv"
     script:
         "../scripts/analysis_kappa_fit.py"
 
@@ -38,9 +42,18 @@ rule summary:
         measurements="results/{scene}/measurements.csv",
         fits="results/{scene}/kappa_fits.csv",
     output:
-        csv=report("results/{scene}/summary.csv", caption="../report/summary.rst", category="{scene}",
-                   subcategory="tables"),
+        csv=report(
+            "results/{scene}/summary.csv", caption="../report/summary.rst", category="{scene}", subcategory="tables"
+        ),
         provenance="results/{scene}/summary.csv.json",
+    log:
+        "logs/summary/{scene}.log",
+    benchmark:
+        "benchmarks/summary/{scene}.tsv"
+    threads: 1
+    resources:
+        mem_mb=1000,
+        runtime=5,
     params:
         dim=lambda wc: scene(wc.scene)["dim"],
         law=lambda wc: scene(wc.scene)["law"],
@@ -48,14 +61,6 @@ rule summary:
         prefactor_2d=config["theory"]["work_prefactor_2d"],
         primary=config["fit"]["primary"],
         code=code_version("analysis_summary.py"),
-    threads: 1
-    resources:
-        mem_mb=1000,
-        runtime=5,
-    log:
-        "logs/summary/{scene}.log",
-    benchmark:
-        "benchmarks/summary/{scene}.tsv"
     script:
         "../scripts/analysis_summary.py"
 
@@ -65,11 +70,25 @@ rule scene_figure:
     input:
         unpack(scene_figure_inputs),
     output:
-        png=report("results/{scene}/figures/fig{fig}.png", caption="../report/scene_figure.rst",
-                   category="{scene}", subcategory="figures"),
+        png=report(
+            "results/{scene}/figures/fig{fig}.png",
+            caption="../report/scene_figure.rst",
+            category="{scene}",
+            subcategory="figures",
+        ),
         pdf="results/{scene}/figures/fig{fig}.pdf",
         png_provenance="results/{scene}/figures/fig{fig}.png.json",
         pdf_provenance="results/{scene}/figures/fig{fig}.pdf.json",
+    log:
+        "logs/scene_figure/{scene}_fig{fig}.log",
+    benchmark:
+        "benchmarks/scene_figure/{scene}_fig{fig}.tsv"
+    wildcard_constraints:
+        fig="[3-9]",
+    threads: 1
+    resources:
+        mem_mb=scene_mem_mb,
+        runtime=5,
     params:
         meta=lambda wc: scene_meta(wc.scene),
         figures=config["figures"],
@@ -77,16 +96,6 @@ rule scene_figure:
         d_length_units=config["material"]["d_length_units"],
         prefactor_2d=config["theory"]["work_prefactor_2d"],
         code=code_version("analysis_figure.py"),
-    wildcard_constraints:
-        fig="[3-9]",
-    threads: 1
-    resources:
-        mem_mb=scene_mem_mb,
-        runtime=5,
-    log:
-        "logs/scene_figure/{scene}_fig{fig}.log",
-    benchmark:
-        "benchmarks/scene_figure/{scene}_fig{fig}.tsv"
     script:
         "../scripts/analysis_figure.py"
 
@@ -99,6 +108,8 @@ rule paper_figure:
     output:
         figure="results/figures/fig{fig}.{ext}",
         provenance="results/figures/fig{fig}.{ext}.json",
+    log:
+        "logs/paper_figure/fig{fig}_{ext}.log",
     wildcard_constraints:
         fig="[3-9]",
         ext="png|pdf",
@@ -106,8 +117,6 @@ rule paper_figure:
     resources:
         mem_mb=100,
         runtime=5,
-    log:
-        "logs/paper_figure/fig{fig}_{ext}.log",
     shell:
         "(cp {input.figure} {output.figure} && cp {input.provenance} {output.provenance}) > {log} 2>&1"
 
@@ -121,20 +130,31 @@ rule comparison:
         md=report("results/comparison.md", caption="../report/comparison.rst", category="comparison"),
         csv_provenance="results/comparison.csv.json",
         md_provenance="results/comparison.md.json",
-    params:
-        scenes=[config["comparison"]["scene_2d"], config["comparison"]["scene_3d"]],
-        meta=[scene_meta(config["comparison"]["scene_2d"]) if config["comparison"]["scene_2d"] in config["scenes"] else {},
-              scene_meta(config["comparison"]["scene_3d"]) if config["comparison"]["scene_3d"] in config["scenes"] else {}],
-        n_table_rows=config["comparison"]["n_table_rows"],
-        code=code_version("analysis_comparison.py"),
-    threads: 1
-    resources:
-        mem_mb=1000,
-        runtime=5,
     log:
         "logs/comparison/comparison.log",
     benchmark:
         "benchmarks/comparison/comparison.tsv"
+    threads: 1
+    resources:
+        mem_mb=1000,
+        runtime=5,
+    params:
+        scenes=[config["comparison"]["scene_2d"], config["comparison"]["scene_3d"]],
+        meta=[
+            (
+                scene_meta(config["comparison"]["scene_2d"])
+                if config["comparison"]["scene_2d"] in config["scenes"]
+                else {}
+            ),
+            (
+                scene_meta(config["comparison"]["scene_3d"])
+                if config["comparison"]["scene_3d"] in config["scenes"]
+                else {}
+            ),
+        ],
+        n_table_rows=config["comparison"]["n_table_rows"],
+        budget=budget_param(config["comparison"]["scene_2d"], config["comparison"]["scene_3d"]),
+        code=code_version("analysis_comparison.py"),
     script:
         "../scripts/analysis_comparison.py"
 
@@ -148,11 +168,10 @@ rule comparison_pair:
         md="results/comparisons/{scene2d}-vs-{scene3d}.md",
         csv_provenance="results/comparisons/{scene2d}-vs-{scene3d}.csv.json",
         md_provenance="results/comparisons/{scene2d}-vs-{scene3d}.md.json",
-    params:
-        scenes=lambda wc: [wc.scene2d, wc.scene3d],
-        meta=lambda wc: [scene_meta(wc.scene2d), scene_meta(wc.scene3d)],
-        n_table_rows=config["comparison"]["n_table_rows"],
-        code=code_version("analysis_comparison.py"),
+    log:
+        "logs/comparison/{scene2d}-vs-{scene3d}.log",
+    benchmark:
+        "benchmarks/comparison/{scene2d}-vs-{scene3d}.tsv"
     wildcard_constraints:
         scene2d="[A-Za-z][A-Za-z0-9_]*",
         scene3d="[A-Za-z][A-Za-z0-9_]*",
@@ -160,9 +179,10 @@ rule comparison_pair:
     resources:
         mem_mb=1000,
         runtime=5,
-    log:
-        "logs/comparison/{scene2d}-vs-{scene3d}.log",
-    benchmark:
-        "benchmarks/comparison/{scene2d}-vs-{scene3d}.tsv"
+    params:
+        scenes=lambda wc: [wc.scene2d, wc.scene3d],
+        meta=lambda wc: [scene_meta(wc.scene2d), scene_meta(wc.scene3d)],
+        n_table_rows=config["comparison"]["n_table_rows"],
+        code=code_version("analysis_comparison.py"),
     script:
         "../scripts/analysis_comparison.py"

@@ -11,6 +11,7 @@
 # history and checkpoint intervals, mechtemp.dem.compaction.RUN_CONTROL) are no params: the
 # compaction script reads them from the config (snakemake.config), which triggers nothing.
 import json
+import os
 from pathlib import Path
 from types import SimpleNamespace
 
@@ -48,8 +49,9 @@ def config_json(*keys):
 # ------------------------------------------------------------------ scenes
 def scene(name):
     if name not in config["scenes"]:
-        raise ValueError(f"scene {name!r} is not defined under 'scenes:' in the config "
-                         f"(defined: {sorted(config['scenes'])})")
+        raise ValueError(
+            f"scene {name!r} is not defined under 'scenes:' in the config " f"(defined: {sorted(config['scenes'])})"
+        )
     return config["scenes"][name]
 
 
@@ -63,8 +65,9 @@ def scene_pressure(scene_name, label):
     for p in scene(scene_name)["pressures"]:
         if pressure_label(p) == label:
             return p
-    raise ValueError(f"pressure {label!r} is not in scene {scene_name!r}'s pressures "
-                     f"{scene(scene_name)['pressures']}")
+    raise ValueError(
+        f"pressure {label!r} is not in scene {scene_name!r}'s pressures " f"{scene(scene_name)['pressures']}"
+    )
 
 
 def packing_params(wc):
@@ -72,10 +75,14 @@ def packing_params(wc):
     sc = scene(wc.scene)
     if wc.packing not in sc["packings"]:
         raise ValueError(f"packing {wc.packing!r} is not defined in scene {wc.scene!r}")
-    return {"dim": sc["dim"], "law": sc["law"], "polydispersity": sc["polydispersity"],
-            "material": {"nu": config["material"]["nu"]},
-            "deposition": {**config["deposition"], **sc.get("deposition", {})},
-            **sc["packings"][wc.packing]}
+    return {
+        "dim": sc["dim"],
+        "law": sc["law"],
+        "polydispersity": sc["polydispersity"],
+        "material": {"nu": config["material"]["nu"]},
+        "deposition": {**config["deposition"], **sc.get("deposition", {})},
+        **sc["packings"][wc.packing],
+    }
 
 
 def compaction_params(wc):
@@ -84,10 +91,15 @@ def compaction_params(wc):
     engine keys other than RUN_CONTROL (tol_force, tol_stress, skin)."""
     sc = scene(wc.scene)
     p = scene_pressure(wc.scene, wc.pressure)
-    out = {"dim": sc["dim"], "law": sc["law"], "pressure": p,
-           "pressure_unit": units.pressure_unit_name(sc["dim"], config["pressure_unit_2d"]),
-           "pressure_over_E": pressure_over_E(wc.scene, p), "nu": config["material"]["nu"],
-           "engine": {k: v for k, v in config["engine"].items() if k not in RUN_CONTROL}}
+    out = {
+        "dim": sc["dim"],
+        "law": sc["law"],
+        "pressure": p,
+        "pressure_unit": units.pressure_unit_name(sc["dim"], config["pressure_unit_2d"]),
+        "pressure_over_E": pressure_over_E(wc.scene, p),
+        "nu": config["material"]["nu"],
+        "engine": {k: v for k, v in config["engine"].items() if k not in RUN_CONTROL},
+    }
     if sc.get("protocol", "fresh") != "fresh":  # (absent for 'fresh': its runs stay valid)
         out["protocol"] = sc["protocol"]
     return out
@@ -114,8 +126,9 @@ def compaction_inputs(wc):
 
 def compactions_of(scene_name):
     sc = scene(scene_name)
-    return [f"results/{scene_name}/compactions/{k}/p{pressure_label(p)}.nc"
-            for k in sc["packings"] for p in sc["pressures"]]
+    return [
+        f"results/{scene_name}/compactions/{k}/p{pressure_label(p)}.nc" for k in sc["packings"] for p in sc["pressures"]
+    ]
 
 
 # ------------------------------------------------------------------ analysis (Figs. 3-9)
@@ -132,8 +145,10 @@ def declared_figure(scene_name, fig):
     """Check that `scene_name` declares fig{fig} and that its dimension fits; return the scene."""
     sc = scene(scene_name)
     if f"fig{fig}" not in scene_outputs(scene_name):
-        raise ValueError(f"scene {scene_name!r} does not declare fig{fig} in its outputs "
-                         f"{scene_outputs(scene_name)}: a scene builds only what it declares")
+        raise ValueError(
+            f"scene {scene_name!r} does not declare fig{fig} in its outputs "
+            f"{scene_outputs(scene_name)}: a scene builds only what it declares"
+        )
     if FIGURE_DIM.get(str(fig)) not in (None, sc["dim"]):
         raise ValueError(f"fig{fig} is a {FIGURE_DIM[str(fig)]}D figure; scene {scene_name!r} is {sc['dim']}D")
     return sc
@@ -148,8 +163,9 @@ def paper_figure_scene(fig):
     """The reproduce scene that makes results/figures/fig{fig}.* (exactly one must declare it)."""
     owners = [s for s in config.get("reproduce", []) if f"fig{fig}" in scene_outputs(s)]
     if len(owners) != 1:
-        raise ValueError(f"results/figures/fig{fig}: need exactly one scene in 'reproduce' declaring "
-                         f"fig{fig}, found {owners}")
+        raise ValueError(
+            f"results/figures/fig{fig}: need exactly one scene in 'reproduce' declaring " f"fig{fig}, found {owners}"
+        )
     return owners[0]
 
 
@@ -175,24 +191,51 @@ def scene_meta(scene_name):
     sc = scene(scene_name)
     counts = [str(p["n_grains"]) for p in sc["packings"].values()]
     n_grains = "/".join(counts)
-    return {"n_grains": n_grains, "n_packings": len(sc["packings"]), "dim": sc["dim"], "law": sc["law"],
-            "pooled_max": pooled_max_pressure(scene_name)}
+    return {
+        "n_grains": n_grains,
+        "n_packings": len(sc["packings"]),
+        "dim": sc["dim"],
+        "law": sc["law"],
+        "pooled_max": pooled_max_pressure(scene_name),
+    }
 
 
 def scene_figure_inputs(wc):
     declared_figure(wc.scene, wc.fig)
     if wc.fig in ("3", "7"):
-        return {"histograms": f"results/{wc.scene}/histograms.nc", "fits": f"results/{wc.scene}/kappa_fits.csv",
-                "summary": f"results/{wc.scene}/summary.csv", "paper": PAPER_VALUES}
+        return {
+            "histograms": f"results/{wc.scene}/histograms.nc",
+            "fits": f"results/{wc.scene}/kappa_fits.csv",
+            "summary": f"results/{wc.scene}/summary.csv",
+            "paper": PAPER_VALUES,
+        }
     if wc.fig in ("4", "5", "8"):
         return {"summary": f"results/{wc.scene}/summary.csv", "compactions": compactions_of(wc.scene)}
     return {"summary": f"results/{wc.scene}/summary.csv"}
 
 
 def comparison_inputs(scene_2d, scene_3d):
-    return {"summary_2d": f"results/{scene_2d}/summary.csv", "fits_2d": f"results/{scene_2d}/kappa_fits.csv",
-            "summary_3d": f"results/{scene_3d}/summary.csv", "fits_3d": f"results/{scene_3d}/kappa_fits.csv",
-            "disagreements": "results/tables/table_disagreements.csv", "paper": PAPER_VALUES}
+    return {
+        "summary_2d": f"results/{scene_2d}/summary.csv",
+        "fits_2d": f"results/{scene_2d}/kappa_fits.csv",
+        "summary_3d": f"results/{scene_3d}/summary.csv",
+        "fits_3d": f"results/{scene_3d}/kappa_fits.csv",
+        "disagreements": "results/tables/table_disagreements.csv",
+        "paper": PAPER_VALUES,
+    }
+
+
+def budget_param(scene_2d, scene_3d):
+    """The kappa sensitivity budget the comparison cites: {"path", "sha256"} if it has been built
+    (its own target, too long for `all`) and its systems are the compared scenes, else None.
+    A param, not an input: the comparison reruns when the file's content changes, but asking for
+    the comparison never schedules the (hour-long) budget."""
+    path = config["comparison"].get("sensitivity_budget")
+    systems = config.get("sensitivity", {}).get("systems", {})
+    same = {s.get("scene") for s in systems.values()} <= {scene_2d, scene_3d}
+    if not (path and same and os.path.isfile(path)):
+        return None
+    return {"path": path, "sha256": provenance.sha256_file(path)}
 
 
 # ------------------------------------------------------------------ cluster resources
@@ -225,8 +268,12 @@ def comparison_inputs(scene_2d, scene_3d):
 SAFETY = 3.0
 SAFETY_MEM = 2.0
 RUNTIME_MIN_MIN = 5
-COMPACTION_COST = {(2, "dynamic"): (74.0, 11112, 0.55), (3, "dynamic"): (29.0, 5000, 0.45),
-                   (2, "quasistatic"): (40.0, 11112, 0.2), (3, "quasistatic"): (29.0, 5000, 0.45)}
+COMPACTION_COST = {
+    (2, "dynamic"): (74.0, 11112, 0.55),
+    (3, "dynamic"): (29.0, 5000, 0.45),
+    (2, "quasistatic"): (40.0, 11112, 0.2),
+    (3, "quasistatic"): (29.0, 5000, 0.45),
+}
 PACKING_COST = {2: 1250.0, 3: 600.0}
 
 
@@ -242,8 +289,9 @@ def _n_grains(wc):
 
 def pressure_over_E(scene_name, p):
     """A scene's pressure (paper units) in units of E."""
-    return units.pressure_to_reduced(p, scene(scene_name)["dim"], E_GPa=config["material"]["E_GPa"],
-                                     pressure_unit_2d=config["pressure_unit_2d"])
+    return units.pressure_to_reduced(
+        p, scene(scene_name)["dim"], E_GPa=config["material"]["E_GPa"], pressure_unit_2d=config["pressure_unit_2d"]
+    )
 
 
 # Job order on a few cores (Snakemake's `priority`, highest first): packings before anything
@@ -292,15 +340,16 @@ config["scenes"].update(sweep_scenes(config))
 def sweep_size_scenes(name):
     """The scene of each size of sweep `name`, in the config's order: {size: scene name}."""
     if name not in (config.get("sweeps") or {}):
-        raise ValueError(f"sweep {name!r} is not defined under 'sweeps:' in the config "
-                         f"(defined: {sorted(config.get('sweeps') or {})})")
+        raise ValueError(
+            f"sweep {name!r} is not defined under 'sweeps:' in the config "
+            f"(defined: {sorted(config.get('sweeps') or {})})"
+        )
     return {size: f"{name}_{size}" for size in config["sweeps"][name]["sizes"]}
 
 
 def job_estimate(job, scene, packing=None, pressure=None):
     """mem_mb and runtime [min] of one job by the resource model of workflow/rules/common.smk."""
-    wc = SimpleNamespace(scene=scene, packing=packing,
-                         pressure=None if pressure is None else pressure_label(pressure))
+    wc = SimpleNamespace(scene=scene, packing=packing, pressure=None if pressure is None else pressure_label(pressure))
     if job == "scene":
         return {"mem_mb": scene_mem_mb(wc), "runtime": 0}
     return {"mem_mb": dem_mem_mb(wc), "runtime": (packing_runtime if job == "packing" else compaction_runtime)(wc)}
@@ -328,6 +377,8 @@ def sensitivity_budget_jobs():
 def sensitivity_study(wc):
     """Everything a (dim, factor) job depends on (its params: a change reruns that job only)."""
     if (wc.dim, wc.factor) not in sensitivity_jobs():
-        raise ValueError(f"results/sensitivity/{wc.dim}/{wc.factor}.csv: no sensitivity.factors.{wc.factor}.{wc.dim} "
-                         f"levels in the config (configured: {sorted(set(f for _, f in sensitivity_jobs()))})")
+        raise ValueError(
+            f"results/sensitivity/{wc.dim}/{wc.factor}.csv: no sensitivity.factors.{wc.factor}.{wc.dim} "
+            f"levels in the config (configured: {sorted(set(f for _, f in sensitivity_jobs()))})"
+        )
     return SENS.study_config(config, int(wc.dim[0]), wc.factor)

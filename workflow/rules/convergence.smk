@@ -15,6 +15,14 @@ rule convergence_dem:
         sizes_provenance="results/convergence/dem_size_summary.csv.json",
         png_provenance="results/convergence/dem_error_vs_runtime.png.json",
         pdf_provenance="results/convergence/dem_error_vs_runtime.pdf.json",
+    log:
+        "logs/convergence_dem.log",
+    benchmark:
+        "benchmarks/convergence_dem.tsv"
+    threads: 1
+    resources:
+        mem_mb=1000,
+        runtime=15,
     params:
         study=lambda wc: config["convergence_dem"],
         material={k: config["material"][k] for k in ("nu", "E_GPa")},
@@ -23,13 +31,5 @@ rule convergence_dem:
         engine={k: config["engine"][k] for k in ("tol_force", "tol_stress", "skin")},
         kappa_bounds=config["fit"]["kappa_bounds"],
         code=code_version("convergence_dem.py"),
-    threads: 1
-    resources:
-        mem_mb=1000,
-        runtime=15,
-    log:
-        "logs/convergence_dem.log",
-    benchmark:
-        "benchmarks/convergence_dem.tsv"
     script:
         "../scripts/convergence_dem.py"

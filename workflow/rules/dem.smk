@@ -7,18 +7,18 @@ rule packing:
     config and seed)."""
     output:
         "results/{scene}/packings/{packing}.nc",
-    params:
-        packing=packing_params,
-        code=code_version("packing.py"),
-    threads: 1
-    priority: PACKING_PRIORITY
-    resources:
-        mem_mb=dem_mem_mb,
-        runtime=packing_runtime,
     log:
         "logs/packing/{scene}_{packing}.log",
     benchmark:
         "benchmarks/packing/{scene}_{packing}.tsv"
+    priority: PACKING_PRIORITY
+    threads: 1
+    resources:
+        mem_mb=dem_mem_mb,
+        runtime=packing_runtime,
+    params:
+        packing=packing_params,
+        code=code_version("packing.py"),
     script:
         "../scripts/packing.py"
 
@@ -31,19 +31,19 @@ rule compaction:
         unpack(compaction_inputs),
     output:
         "results/{scene}/compactions/{packing}/p{pressure}.nc",
-    params:
-        compaction=compaction_params,
-        code=code_version("compaction.py"),
-        checkpoint=lambda wc: f"results/{wc.scene}/compactions/{wc.packing}/.p{wc.pressure}.checkpoint.npz",
-    threads: 1
-    priority: compaction_runtime
-    resources:
-        mem_mb=dem_mem_mb,
-        runtime=compaction_runtime,
     log:
         "logs/compaction/{scene}_{packing}_p{pressure}.log",
     benchmark:
         "benchmarks/compaction/{scene}_{packing}_p{pressure}.tsv"
+    priority: compaction_runtime
+    threads: 1
+    resources:
+        mem_mb=dem_mem_mb,
+        runtime=compaction_runtime,
+    params:
+        compaction=compaction_params,
+        code=code_version("compaction.py"),
+        checkpoint=lambda wc: f"results/{wc.scene}/compactions/{wc.packing}/.p{wc.pressure}.checkpoint.npz",
     script:
         "../scripts/compaction.py"
 
@@ -56,16 +56,16 @@ rule measurements:
     output:
         csv="results/{scene}/measurements.csv",
         provenance="results/{scene}/measurements.csv.json",
-    params:
-        code=code_version("measurements.py"),
-    threads: 1
-    resources:
-        mem_mb=scene_mem_mb,
-        runtime=10,
     log:
         "logs/measurements/{scene}.log",
     benchmark:
         "benchmarks/measurements/{scene}.tsv"
+    threads: 1
+    resources:
+        mem_mb=scene_mem_mb,
+        runtime=10,
+    params:
+        code=code_version("measurements.py"),
     script:
         "../scripts/measurements.py"
 
@@ -76,18 +76,18 @@ rule histograms:
         lambda wc: compactions_of(wc.scene),
     output:
         "results/{scene}/histograms.nc",
+    log:
+        "logs/histograms/{scene}.log",
+    benchmark:
+        "benchmarks/histograms/{scene}.tsv"
+    threads: 1
+    resources:
+        mem_mb=scene_mem_mb,
+        runtime=10,
     params:
         dim=lambda wc: scene(wc.scene)["dim"],
         packings=lambda wc: list(scene(wc.scene)["packings"]),
         bins=config["histogram"],
         code=code_version("histograms.py"),
-    threads: 1
-    resources:
-        mem_mb=scene_mem_mb,
-        runtime=10,
-    log:
-        "logs/histograms/{scene}.log",
-    benchmark:
-        "benchmarks/histograms/{scene}.tsv"
     script:
         "../scripts/histograms.py"

@@ -14,17 +14,17 @@ rule export_compaction:
         vtp="results/{scene}/export/{packing}/p{pressure}.vtp",
         xyz_provenance="results/{scene}/export/{packing}/p{pressure}.xyz.json",
         vtp_provenance="results/{scene}/export/{packing}/p{pressure}.vtp.json",
-    params:
-        what="compaction",
-        code=code_version("export.py"),
-    threads: 1
-    resources:
-        mem_mb=dem_mem_mb,
-        runtime=5,
     log:
         "logs/export/{scene}_{packing}_p{pressure}.log",
     benchmark:
         "benchmarks/export/{scene}_{packing}_p{pressure}.tsv"
+    threads: 1
+    resources:
+        mem_mb=dem_mem_mb,
+        runtime=5,
+    params:
+        what="compaction",
+        code=code_version("export.py"),
     script:
         "../scripts/export.py"
 
@@ -39,16 +39,16 @@ rule export_packing:
         vtp="results/{scene}/export/{packing}/strain_free.vtp",
         xyz_provenance="results/{scene}/export/{packing}/strain_free.xyz.json",
         vtp_provenance="results/{scene}/export/{packing}/strain_free.vtp.json",
-    params:
-        what="strain-free packing",
-        code=code_version("export.py"),
-    threads: 1
-    resources:
-        mem_mb=dem_mem_mb,
-        runtime=5,
     log:
         "logs/export/{scene}_{packing}_strain_free.log",
     benchmark:
         "benchmarks/export/{scene}_{packing}_strain_free.tsv"
+    threads: 1
+    resources:
+        mem_mb=dem_mem_mb,
+        runtime=5,
+    params:
+        what="strain-free packing",
+        code=code_version("export.py"),
     script:
         "../scripts/export.py"

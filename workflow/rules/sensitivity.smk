@@ -17,21 +17,21 @@ rule sensitivity_factor:
         packings="results/sensitivity/{dim}/packings/{factor}.csv",
         provenance="results/sensitivity/{dim}/{factor}.csv.json",
         packings_provenance="results/sensitivity/{dim}/packings/{factor}.csv.json",
-    wildcard_constraints:
-        dim="[23]d",
-        factor="[a-z][a-z_]*",
-    params:
-        study=sensitivity_study,
-        cache=SENSITIVITY_CACHE,
-        code=code_version("sensitivity_factor.py"),
-    threads: 1
-    resources:
-        mem_mb=1000,
-        runtime=600,
     log:
         "logs/sensitivity/{dim}/{factor}.log",
     benchmark:
         "benchmarks/sensitivity/{dim}/{factor}.tsv"
+    wildcard_constraints:
+        dim="[23]d",
+        factor="[a-z][a-z_]*",
+    threads: 1
+    resources:
+        mem_mb=1000,
+        runtime=600,
+    params:
+        study=sensitivity_study,
+        cache=SENSITIVITY_CACHE,
+        code=code_version("sensitivity_factor.py"),
     script:
         "../scripts/sensitivity_factor.py"
 
@@ -49,15 +49,15 @@ rule sensitivity_budget:
         csv_provenance="results/sensitivity/kappa_budget.csv.json",
         png_provenance="results/sensitivity/kappa_budget.png.json",
         pdf_provenance="results/sensitivity/kappa_budget.pdf.json",
-    params:
-        code=code_version("sensitivity_budget.py"),
-    threads: 1
-    resources:
-        mem_mb=1000,
-        runtime=5,
     log:
         "logs/sensitivity/budget.log",
     benchmark:
         "benchmarks/sensitivity/budget.tsv"
+    threads: 1
+    resources:
+        mem_mb=1000,
+        runtime=5,
+    params:
+        code=code_version("sensitivity_budget.py"),
     script:
         "../scripts/sensitivity_budget.py"

@@ -12,19 +12,19 @@ rule sweep_pool:
     output:
         csv="results/sweeps/{sweep}/pooled.csv",
         provenance="results/sweeps/{sweep}/pooled.csv.json",
-    params:
-        sweep=lambda wc: config["sweeps"][wc.sweep],
-        scenes=lambda wc: sweep_size_scenes(wc.sweep),
-        code=code_version("sweep_pool.py"),
+    log:
+        "logs/sweep_pool/{sweep}.log",
+    benchmark:
+        "benchmarks/sweep_pool/{sweep}.tsv"
     wildcard_constraints:
         sweep="[A-Za-z][A-Za-z0-9]*",
     threads: 1
     resources:
         mem_mb=1000,
         runtime=5,
-    log:
-        "logs/sweep_pool/{sweep}.log",
-    benchmark:
-        "benchmarks/sweep_pool/{sweep}.tsv"
+    params:
+        sweep=lambda wc: config["sweeps"][wc.sweep],
+        scenes=lambda wc: sweep_size_scenes(wc.sweep),
+        code=code_version("sweep_pool.py"),
     script:
         "../scripts/sweep_pool.py"

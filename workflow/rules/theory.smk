@@ -14,20 +14,20 @@ rule theory_table:
         csv="results/tables/table{table}.csv",
         nc="results/tables/table{table}.nc",
         provenance="results/tables/table{table}.csv.json",
-    params:
-        dim=lambda wc: TABLE_DIM[wc.table],
-        theory=lambda wc: config["theory"],
-        code=code_version("theory_tables.py"),
+    log:
+        "logs/theory_table_{table}.log",
+    benchmark:
+        "benchmarks/theory_table_{table}.tsv"
     wildcard_constraints:
         table="1|2",
     threads: 1
     resources:
         mem_mb=1000,
         runtime=5,
-    log:
-        "logs/theory_table_{table}.log",
-    benchmark:
-        "benchmarks/theory_table_{table}.tsv"
+    params:
+        dim=lambda wc: TABLE_DIM[wc.table],
+        theory=lambda wc: config["theory"],
+        code=code_version("theory_tables.py"),
     script:
         "../scripts/theory_tables.py"
 
@@ -40,17 +40,17 @@ rule theory_disagreements:
         md="results/tables/table_disagreements.md",
         csv="results/tables/table_disagreements.csv",
         provenance="results/tables/table_disagreements.csv.json",
-    params:
-        theory=config["theory"],
-        code=code_version("theory_disagreements.py"),
-    threads: 1
-    resources:
-        mem_mb=1000,
-        runtime=5,
     log:
         "logs/theory_disagreements.log",
     benchmark:
         "benchmarks/theory_disagreements.tsv"
+    threads: 1
+    resources:
+        mem_mb=1000,
+        runtime=5,
+    params:
+        theory=config["theory"],
+        code=code_version("theory_disagreements.py"),
     script:
         "../scripts/theory_disagreements.py"
 
@@ -62,20 +62,20 @@ rule theory_figure:
         pdf="results/figures/fig{fig}.pdf",
         png_provenance="results/figures/fig{fig}.png.json",
         pdf_provenance="results/figures/fig{fig}.pdf.json",
-    params:
-        dim=lambda wc: FIGURE_DIM[wc.fig],
-        theory=config["theory"],
-        code=code_version("theory_figures.py"),
+    log:
+        "logs/theory_figure_{fig}.log",
+    benchmark:
+        "benchmarks/theory_figure_{fig}.tsv"
     wildcard_constraints:
         fig="1|2",
     threads: 1
     resources:
         mem_mb=1000,
         runtime=5,
-    log:
-        "logs/theory_figure_{fig}.log",
-    benchmark:
-        "benchmarks/theory_figure_{fig}.tsv"
+    params:
+        dim=lambda wc: FIGURE_DIM[wc.fig],
+        theory=config["theory"],
+        code=code_version("theory_figures.py"),
     script:
         "../scripts/theory_figures.py"
 
@@ -87,16 +87,16 @@ rule theory_convergence:
         png="results/convergence/theory_error_vs_runtime.png",
         csv_provenance="results/convergence/theory_error_vs_runtime.csv.json",
         png_provenance="results/convergence/theory_error_vs_runtime.png.json",
-    params:
-        theory=config["theory"],
-        code=code_version("theory_convergence.py"),
-    threads: 1
-    resources:
-        mem_mb=1000,
-        runtime=5,
     log:
         "logs/theory_convergence.log",
     benchmark:
         "benchmarks/theory_convergence.tsv"
+    threads: 1
+    resources:
+        mem_mb=1000,
+        runtime=5,
+    params:
+        theory=config["theory"],
+        code=code_version("theory_convergence.py"),
     script:
         "../scripts/theory_convergence.py"

@@ -210,6 +210,7 @@ properties:
   stability:
     type: object
     additionalProperties: false
+    description: "stiff and extreme cases (rule stability, mechtemp.studies.stability); not part of all"
     properties:
       table:
         type: object
@@ -222,6 +223,84 @@ properties:
           lattice: {type: integer, minimum: 3, default: 6}
           max_iter: {type: integer, minimum: 1, default: 3000000}
         default: {}
+      packings:
+        type: object
+        additionalProperties: false
+        properties:
+          scene_2d: {type: string, pattern: "^[A-Za-z][A-Za-z0-9_]*$", default: paper2d, description: "law, polydispersity, pressures of this 2D scene"}
+          scene_3d: {type: string, pattern: "^[A-Za-z][A-Za-z0-9_]*$", default: paper3d, description: "... of this 3D scene"}
+          seed: {type: integer, minimum: 0, default: 1}
+          below_lowest: {type: number, exclusiveMinimum: 1, default: 10.0, description: "2D also at the lowest pressure / this"}
+          above_highest: {type: number, exclusiveMinimum: 1, default: 3.0, description: "also at this x the highest pressure"}
+          mid_pressure_2d: {type: number, exclusiveMinimum: 0, default: 1.0, description: "[units of pressure_unit_2d E]"}
+          high_polydispersity: {type: number, minimum: 0, exclusiveMaximum: 1, default: 0.3}
+        default: {}
+      enthalpy_every: {type: integer, minimum: 1, default: 100, description: "[FIRE iterations]"}
+      single_grain:
+        type: object
+        additionalProperties: false
+        properties:
+          pressure: {type: number, exclusiveMinimum: 0, default: 1.0e-3, description: "[E]"}
+          box: {type: number, exclusiveMinimum: 1, default: 2.0, description: "starting box side [d] (holds the grain)"}
+          max_iter: {type: integer, minimum: 1, default: 200000}
+        default: {}
+      wall_onto_grain:
+        type: object
+        additionalProperties: false
+        properties:
+          pressure: {type: number, exclusiveMinimum: 0, default: 0.5, description: "[E]"}
+          box: {type: number, exclusiveMinimum: 1, default: 10.0, description: "starting box side [d]"}
+          max_iter: {type: integer, minimum: 1, default: 200000}
+        default: {}
+      few_grains:
+        type: object
+        additionalProperties: false
+        properties:
+          n_grains: {type: array, minItems: 1, uniqueItems: true, items: {type: integer, minimum: 2}, default: [2, 3]}
+          pressure: {type: number, exclusiveMinimum: 0, default: 1.0e-3, description: "[E]"}
+          max_iter: {type: integer, minimum: 1, default: 200000}
+        default: {}
+      initial_overlap:
+        type: object
+        additionalProperties: false
+        properties:
+          overlap: {type: number, exclusiveMinimum: 0, exclusiveMaximum: 1, default: 0.3, description: "[d]"}
+          pressure: {type: number, exclusiveMinimum: 0, default: 1.0e-3, description: "[E]"}
+          max_iter: {type: integer, minimum: 1, default: 500000}
+        default: {}
+      dt_safety:
+        type: object
+        additionalProperties: false
+        properties:
+          slightly_above: {type: number, minimum: 2, default: 2.5, description: "at or above FIRE's stability limit 2"}
+          far_above: {type: number, minimum: 2, default: 50.0}
+          far_dt_start: {type: number, exclusiveMinimum: 0, maximum: 1, default: 1.0, description: "fraction of dt_max"}
+          n_grains: {type: integer, minimum: 2, default: 64}
+          pressure: {type: number, exclusiveMinimum: 0, default: 1.0e-2, description: "[E]"}
+          max_iter: {type: integer, minimum: 1, default: 20000}
+        default: {}
+      stiffness_ratio:
+        type: object
+        additionalProperties: false
+        properties:
+          n_grains: {type: integer, minimum: 2, default: 4, description: "grains per chain"}
+          overlap: {type: number, exclusiveMinimum: 0, exclusiveMaximum: 0.25, default: 1.0e-2, description: "chain A [d]"}
+          decades: {type: integer, minimum: 1, default: 12, description: "chain B's overlaps this many decades smaller"}
+          max_iter: {type: integer, minimum: 1, default: 500000}
+        default: {}
+      precision_floor:
+        type: object
+        additionalProperties: false
+        properties:
+          offset: {type: number, minimum: 0, default: 100.0, description: "[d]"}
+          overlap: {type: number, exclusiveMinimum: 0, exclusiveMaximum: 0.25, default: 1.0e-9, description: "[d]"}
+          max_iter: {type: integer, minimum: 1, default: 500000}
+        default: {}
+      maxent_kappas:
+        type: array
+        minItems: 1
+        items: {type: number, exclusiveMinimum: 0}
+        default: [1.0e-4, 1.0e+4]
     default: {}
   fit:
     type: object
@@ -258,6 +337,7 @@ properties:
       scene_2d: {type: string, pattern: "^[A-Za-z][A-Za-z0-9_]*$", default: paper2d}
       scene_3d: {type: string, pattern: "^[A-Za-z][A-Za-z0-9_]*$", default: paper3d}
       n_table_rows: {type: integer, minimum: 0, default: 3}
+      sensitivity_budget: {type: ["string", "null"], description: "kappa budget cited when the file exists (null: never)"}
     default: {}
   sweeps:
     type: object

@@ -1,4 +1,5 @@
 """Rule scene_figure: Figs. 3-9 of one scene (results/{scene}/figures/fig{fig}.{png,pdf})."""
+
 from pathlib import Path
 
 import matplotlib
@@ -35,8 +36,20 @@ def load_pictures():
     out = []
     for p in chosen:
         d = ds[p]
-        c = {k: d[k].values for k in ("positions", "radii", "box_lo", "box_hi", "contact_i", "contact_j",
-                                      "contact_force", "contact_branch", "wall_grain")}
+        c = {
+            k: d[k].values
+            for k in (
+                "positions",
+                "radii",
+                "box_lo",
+                "box_hi",
+                "contact_i",
+                "contact_j",
+                "contact_force",
+                "contact_branch",
+                "wall_grain",
+            )
+        }
         c.update(pressure=p, pressure_over_E=float(d.attrs["pressure_over_E"]), packing=first)
         out.append(c)
     return out
@@ -49,26 +62,64 @@ if fig_no in ("3", "7"):
     sim = yaml.safe_load(open(sm.input.paper))["simulation"][f"{dim}d"]
     top = "10 units" if dim == 2 else "10 GPa"
     paper_k = {"invariant range": sim["kappa_invariant"], top: sim["kappa_highest"]}
-    fig = FG.plot_force_distribution(hist, fits, dim, paper_k, n_grains=meta["n_grains"], pressure_unit=unit,
-                                     z_by_pressure=z_by_p, primary=sm.params.primary, **common)
+    fig = FG.plot_force_distribution(
+        hist,
+        fits,
+        dim,
+        paper_k,
+        n_grains=meta["n_grains"],
+        pressure_unit=unit,
+        z_by_pressure=z_by_p,
+        primary=sm.params.primary,
+        **common,
+    )
 elif fig_no == "4":
-    fig = FG.plot_packings(load_pictures(), region_size=cfg["region_size_d"], pressure_unit=unit,
-                           z_by_pressure=z_by_p, **common)
+    fig = FG.plot_packings(
+        load_pictures(), region_size=cfg["region_size_d"], pressure_unit=unit, z_by_pressure=z_by_p, **common
+    )
 elif fig_no == "5":
-    fig = FG.plot_force_networks(load_pictures(), region_size=cfg["region_size_d"], pressure_unit=unit,
-                                 linewidth=cfg["network_linewidth"], z_by_pressure=z_by_p, **common)
+    fig = FG.plot_force_networks(
+        load_pictures(),
+        region_size=cfg["region_size_d"],
+        pressure_unit=unit,
+        linewidth=cfg["network_linewidth"],
+        z_by_pressure=z_by_p,
+        **common,
+    )
 elif fig_no == "6":
-    fig = FG.plot_mean_force(summary, dim=dim, scene=scene, n_grains=meta["n_grains"], pooled_max=meta["pooled_max"],
-                             d_length_units=sm.params.d_length_units)
+    fig = FG.plot_mean_force(
+        summary,
+        dim=dim,
+        scene=scene,
+        n_grains=meta["n_grains"],
+        pooled_max=meta["pooled_max"],
+        d_length_units=sm.params.d_length_units,
+    )
 elif fig_no == "8":
-    fig = FG.plot_slabs_3d(load_pictures(), region_size=cfg["region_size_d"], slab_thickness=cfg["slab_thickness_d"],
-                           pressure_unit=unit, linewidth=cfg["network_linewidth"], z_by_pressure=z_by_p, **common)
+    fig = FG.plot_slabs_3d(
+        load_pictures(),
+        region_size=cfg["region_size_d"],
+        slab_thickness=cfg["slab_thickness_d"],
+        pressure_unit=unit,
+        linewidth=cfg["network_linewidth"],
+        z_by_pressure=z_by_p,
+        **common,
+    )
 elif fig_no == "9":
-    fig = FG.plot_theta(summary, dim=dim, scene=scene, n_grains=meta["n_grains"], pooled_max=meta["pooled_max"],
-                        prefactor_2d=sm.params.prefactor_2d)
+    fig = FG.plot_theta(
+        summary,
+        dim=dim,
+        scene=scene,
+        n_grains=meta["n_grains"],
+        pooled_max=meta["pooled_max"],
+        prefactor_2d=sm.params.prefactor_2d,
+    )
 else:
     raise ValueError(f"no figure {fig_no}")
-attrs = provenance.provenance_attrs({"scene": scene, "meta": meta, "figures": cfg, "primary": sm.params.primary},
-                                    list(sm.input), title=f"Ngan (2003) Fig. {fig_no}, scene {scene}")
+attrs = provenance.provenance_attrs(
+    {"scene": scene, "meta": meta, "figures": cfg, "primary": sm.params.primary},
+    list(sm.input),
+    title=f"Ngan (2003) Fig. {fig_no}, scene {scene}",
+)
 io.save_figure(fig, [sm.output.png, sm.output.pdf], provenance=attrs)
 log.info("wrote %s", sm.output.png)

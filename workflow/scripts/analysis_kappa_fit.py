@@ -1,10 +1,11 @@
 """Rule kappa_fit: kappa (LSQ and MLE, bootstrap CIs) per pressure and pooled (results/{scene}/kappa_fits.csv)."""
+
 import time
 
 import numpy as np
 
-from mechtemp.core import io, provenance, runtime
 from mechtemp.analysis.summary import kappa_fit_table, read_force_sets
+from mechtemp.core import io, provenance, runtime
 
 sm = snakemake  # noqa: F821
 log = runtime.snakemake_job(sm)
@@ -14,11 +15,28 @@ edges = np.append(hist["x_lower"].values, hist["x_upper"].values[-1])  # the his
 sets = read_force_sets(sm.input.compactions)
 table = kappa_fit_table(sets, sm.params.dim, edges, dict(sm.params.fit), sm.params.pooled_max)
 for r in table.itertuples():
-    log.info("%s: kappa_MLE = %.4f [%.4f, %.4f], kappa_LSQ = %.4f [%.4f, %.4f], %d forces", r.label, r.kappa_mle,
-             r.kappa_mle_lo, r.kappa_mle_hi, r.kappa_lsq, r.kappa_lsq_lo, r.kappa_lsq_hi, r.n_forces)
-io.write_csv(table, sm.output.csv, sidecar=provenance.provenance_attrs(
-    {"fit": dict(sm.params.fit), "dim": sm.params.dim, "pooled_max_pressure": sm.params.pooled_max},
-    list(sm.input), title=f"kappa fits {sm.wildcards.scene}",
-    extra={"bootstrap": "contacts resampled with replacement per packing x pressure, each resample "
-                        "renormalised by its own mean force; percentile interval"}))
+    log.info(
+        "%s: kappa_MLE = %.4f [%.4f, %.4f], kappa_LSQ = %.4f [%.4f, %.4f], %d forces",
+        r.label,
+        r.kappa_mle,
+        r.kappa_mle_lo,
+        r.kappa_mle_hi,
+        r.kappa_lsq,
+        r.kappa_lsq_lo,
+        r.kappa_lsq_hi,
+        r.n_forces,
+    )
+io.write_csv(
+    table,
+    sm.output.csv,
+    sidecar=provenance.provenance_attrs(
+        {"fit": dict(sm.params.fit), "dim": sm.params.dim, "pooled_max_pressure": sm.params.pooled_max},
+        list(sm.input),
+        title=f"kappa fits {sm.wildcards.scene}",
+        extra={
+            "bootstrap": "contacts resampled with replacement per packing x pressure, each resample "
+            "renormalised by its own mean force; percentile interval"
+        },
+    ),
+)
 log.info("done in %.1f s", time.perf_counter() - t0)

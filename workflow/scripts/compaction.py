@@ -1,4 +1,5 @@
 """Rule compaction: packing x pressure -> static equilibrium under hydrostatic stress p."""
+
 import os
 
 from mechtemp.core import io, provenance, runtime, units
@@ -20,27 +21,54 @@ if "start" in sm.input.keys():  # protocol 'unload': start from the next higher 
 p_paper, p = cfg["pressure"], cfg["pressure_over_E"]
 Es = units.reduced_modulus(1.0, cfg["nu"])
 prm = CompactionParams(**cfg["engine"], **run_control)
-log.info("compaction %s: p = %g %s = %.6g E, %d grains, %s", sm.output[0], p_paper, cfg["pressure_unit"], p,
-         ds.sizes["grain"], prm)
+log.info(
+    "compaction %s: p = %g %s = %.6g E, %d grains, %s",
+    sm.output[0],
+    p_paper,
+    cfg["pressure_unit"],
+    p,
+    ds.sizes["grain"],
+    prm,
+)
 # the checkpoint is keyed on the trajectory (mechtemp.dem.compaction.trajectory_key), not on the config
-res = compact(ds["positions"].values, ds["radii"].values, ds["box_lo"].values, ds["box_hi"].values,
-              pressure=p, law=law_id(cfg["law"], dim), Es=Es, params=prm, checkpoint=sm.params.checkpoint)
+res = compact(
+    ds["positions"].values,
+    ds["radii"].values,
+    ds["box_lo"].values,
+    ds["box_hi"].values,
+    pressure=p,
+    law=law_id(cfg["law"], dim),
+    Es=Es,
+    params=prm,
+    checkpoint=sm.params.checkpoint,
+)
 rec = res.record
 if not rec["converged"]:
-    kept = (f"the checkpoint {sm.params.checkpoint} is kept, so a rerun with a larger engine.max_iter resumes"
-            if os.path.exists(sm.params.checkpoint) else
-            "no checkpoint was written, so a rerun with a larger engine.max_iter starts again")
-    raise RuntimeError(f"compaction {sm.output[0]} did not converge ({rec['reason']}) after "
-                       f"{rec['iterations']} iterations: residual {rec['max_residual']:.3e}, stress error "
-                       f"{rec['stress_error']:.3e}; {kept}")
+    kept = (
+        f"the checkpoint {sm.params.checkpoint} is kept, so a rerun with a larger engine.max_iter resumes"
+        if os.path.exists(sm.params.checkpoint)
+        else "no checkpoint was written, so a rerun with a larger engine.max_iter starts again"
+    )
+    raise RuntimeError(
+        f"compaction {sm.output[0]} did not converge ({rec['reason']}) after "
+        f"{rec['iterations']} iterations: residual {rec['max_residual']:.3e}, stress error "
+        f"{rec['stress_error']:.3e}; {kept}"
+    )
 failures = result_errors(res, prm)
 if failures:
     raise RuntimeError(f"compaction {sm.output[0]} is no result, nothing written: " + "; ".join(failures))
 out = compaction_dataset(res, pressure_paper=p_paper, pressure_unit=cfg["pressure_unit"])
-attrs = provenance.provenance_attrs(cfg, list(sm.input), title=f"hydrostatic compaction at p = {p_paper:g}",
-                                    extra={"protocol": cfg.get("protocol", "fresh"),
-                                           "started_from": sm.input.get("start", sm.input.packing),
-                                           "run_control": run_control, "code_hash": sm.params.code})
+attrs = provenance.provenance_attrs(
+    cfg,
+    list(sm.input),
+    title=f"hydrostatic compaction at p = {p_paper:g}",
+    extra={
+        "protocol": cfg.get("protocol", "fresh"),
+        "started_from": sm.input.get("start", sm.input.packing),
+        "run_control": run_control,
+        "code_hash": sm.params.code,
+    },
+)
 io.write_netcdf(out, sm.output[0], attrs)
 if os.path.exists(sm.params.checkpoint):
     os.unlink(sm.params.checkpoint)

@@ -1,6 +1,7 @@
 """Rule histograms: P(f / fbar) per pressure, per packing and pooled (results/{scene}/histograms.nc)."""
-from mechtemp.core import io, provenance, runtime
+
 from mechtemp.analysis.histogram import histogram_dataset
+from mechtemp.core import io, provenance, runtime
 
 sm = snakemake  # noqa: F821
 log = runtime.snakemake_job(sm)
@@ -11,12 +12,24 @@ for path in sm.input:
     by_pressure.setdefault(float(ds.attrs["pressure"]), []).append(ds["contact_force"].values)
     unit = ds.attrs["pressure_unit"]
 pressures = sorted(by_pressure)
-out = histogram_dataset([by_pressure[p] for p in pressures], pressures, x_max=sm.params.bins["x_max"],
-                        n_bins=sm.params.bins["n_bins"], dim=sm.params.dim, pressure_units=unit)
+out = histogram_dataset(
+    [by_pressure[p] for p in pressures],
+    pressures,
+    x_max=sm.params.bins["x_max"],
+    n_bins=sm.params.bins["n_bins"],
+    dim=sm.params.dim,
+    pressure_units=unit,
+)
 out = out.assign_coords(packing=list(sm.params.packings)) if "packing" in out.dims else out
-attrs = provenance.provenance_attrs({"scene": sm.wildcards.scene, "dim": sm.params.dim,
-                                     "packings": list(sm.params.packings), "histogram": sm.params.bins},
-                                    list(sm.input),
-                                    title=f"contact-force histograms {sm.wildcards.scene}")
+attrs = provenance.provenance_attrs(
+    {
+        "scene": sm.wildcards.scene,
+        "dim": sm.params.dim,
+        "packings": list(sm.params.packings),
+        "histogram": sm.params.bins,
+    },
+    list(sm.input),
+    title=f"contact-force histograms {sm.wildcards.scene}",
+)
 io.write_netcdf(out, sm.output[0], attrs)
 log.info("wrote %s: %d pressures", sm.output[0], len(pressures))

@@ -1,4 +1,5 @@
 """Fig. 1 (2D) or Fig. 2 (3D): P(x) for several kappa on a log axis (rule theory_figure)."""
+
 import logging
 
 import matplotlib

@@ -1,4 +1,5 @@
 """Table I or II: our solution, the printed values beside it, CSV + netCDF (rule theory_table)."""
+
 import logging
 
 import yaml
@@ -17,8 +18,9 @@ frame = theory_report.compare_with_print(frame, printed, dim)
 logging.info("%s (dim=%d): %d kappas, max rel_error %.2e", name, dim, len(frame), frame.rel_error.max())
 
 title = f"Ngan (2003) Table {'I' if dim == 2 else 'II'}: maximum-entropy constants, {dim}D"
-attrs = provenance.provenance_attrs({"theory": theory}, [sm.input.paper], title=title,
-                                    extra={"dim": dim, "n_quad_3d": theory.get("n_quad_3d")})
+attrs = provenance.provenance_attrs(
+    {"theory": theory}, [sm.input.paper], title=title, extra={"dim": dim, "n_quad_3d": theory.get("n_quad_3d")}
+)
 io.write_csv(frame, sm.output.csv, sidecar=attrs)
 io.write_netcdf(theory_report.table_dataset(frame, dim), sm.output.nc, attrs)
 logging.info("wrote %s and %s", sm.output.csv, sm.output.nc)

@@ -34,9 +34,17 @@ from mechtemp.core.io import atomic_path
 
 __all__ = ["state_arrays", "grain_table", "contact_table", "write_extxyz", "write_vtp", "export_state"]
 
-XYZ_PROPERTIES = (("species", "S", 1), ("pos", "R", 3), ("radius", "R", 1), ("grain", "I", 1),
-                  ("contacts", "I", 1), ("wall_contacts", "I", 1), ("force", "R", 3), ("force_sum", "R", 1),
-                  ("rattler", "L", 1))
+XYZ_PROPERTIES = (
+    ("species", "S", 1),
+    ("pos", "R", 3),
+    ("radius", "R", 1),
+    ("grain", "I", 1),
+    ("contacts", "I", 1),
+    ("wall_contacts", "I", 1),
+    ("force", "R", 3),
+    ("force_sum", "R", 1),
+    ("rattler", "L", 1),
+)
 
 
 def _pad3(a):
@@ -59,11 +67,34 @@ def state_arrays(ds, contact_gap: float = PACKING_CONTACT_GAP) -> dict:
     equilibrium).  A packing stores none: the quasi-static route ends with a dilation that
     leaves every gap positive, ~5e-6 d (the dynamic route, overlaps of at most 1e-9 d), so its
     contacts here are the pairs closer than ``contact_gap`` [d], with the contact law's force
-    (0 where they do not overlap) and ``overlap`` = R_i + R_j - |x_j - x_i| (negative: a gap)."""
+    (0 where they do not overlap) and ``overlap`` = R_i + R_j - |x_j - x_i| (negative: a gap).
+
+    Parameters
+    ----------
+    ds : xarray.Dataset
+        A compaction (with contacts) or a packing (attributes ``law`` and ``Es_over_E``).
+    contact_gap : float
+        Largest gap [d] of a packing's contacts (grain-grain and grain-wall).
+
+    Returns
+    -------
+    dict
+        positions (N, D), radii (N,), box_lo and box_hi (D,) [d]; contact_i, contact_j (Nc,);
+        contact_force (Nc,) [E d (2D), E d^2 (3D)]; contact_overlap (Nc,) [d]; contact_branch
+        (Nc, D) [d]; wall_grain, wall_id, wall_contact_force (Nw,).
+    """
     out = {k: np.asarray(ds[k].values) for k in ("positions", "radii", "box_lo", "box_hi")}
     if "contact_i" in ds.variables:
-        for k in ("contact_i", "contact_j", "contact_force", "contact_overlap", "contact_branch", "wall_grain",
-                  "wall_id", "wall_contact_force"):
+        for k in (
+            "contact_i",
+            "contact_j",
+            "contact_force",
+            "contact_overlap",
+            "contact_branch",
+            "wall_grain",
+            "wall_id",
+            "wall_contact_force",
+        ):
             out[k] = np.asarray(ds[k].values)
         return out
     from mechtemp.dem.contact import law_id, pair_force_energy, wall_force_energy
@@ -84,15 +115,33 @@ def state_arrays(ds, contact_gap: float = PACKING_CONTACT_GAP) -> dict:
                 w.append(2 * k + side)
                 fw.append(wall_force_energy(law, h[a], r[a], Es)[0])
     worder = np.lexsort((np.asarray(w, dtype=np.int64), np.asarray(g, dtype=np.int64)))
-    out.update(contact_i=i.astype(np.int64), contact_j=j.astype(np.int64), contact_force=f,
-               contact_overlap=r[i] + r[j] - dist, contact_branch=branch.reshape(-1, dim),
-               wall_grain=np.asarray(g, dtype=np.int64)[worder], wall_id=np.asarray(w, dtype=np.int64)[worder],
-               wall_contact_force=np.asarray(fw, dtype=float)[worder])
+    out.update(
+        contact_i=i.astype(np.int64),
+        contact_j=j.astype(np.int64),
+        contact_force=f,
+        contact_overlap=r[i] + r[j] - dist,
+        contact_branch=branch.reshape(-1, dim),
+        wall_grain=np.asarray(g, dtype=np.int64)[worder],
+        wall_id=np.asarray(w, dtype=np.int64)[worder],
+        wall_contact_force=np.asarray(fw, dtype=float)[worder],
+    )
     return out
 
 
 def grain_table(s: dict) -> dict:
-    """Per-grain columns of the XYZ file from :func:`state_arrays` output."""
+    """Per-grain columns of the XYZ file from :func:`state_arrays` output.
+
+    Parameters
+    ----------
+    s : dict
+        From :func:`state_arrays`.
+
+    Returns
+    -------
+    dict
+        pos (N, 3) [d], radius (N,) [d], grain (N,), contacts (N,), wall_contacts (N,),
+        force (N, 3) and force_sum (N,) [E d (2D), E d^2 (3D)], rattler (N,) bool.
+    """
     from mechtemp.measure.network import find_rattlers
 
     x = np.asarray(s["positions"], dtype=float)
@@ -126,7 +175,20 @@ def grain_table(s: dict) -> dict:
 
 
 def contact_table(s: dict) -> dict:
-    """Per-contact (line) columns of the VTP file."""
+    """Per-contact (line) columns of the VTP file.
+
+    Parameters
+    ----------
+    s : dict
+        From :func:`state_arrays`.
+
+    Returns
+    -------
+    dict
+        grain_i, grain_j (Nc,); force (Nc,) [E d (2D), E d^2 (3D)]; force_over_mean (Nc,)
+        (f / f-bar; zeros if f-bar is 0); overlap (Nc,) [d]; normal (Nc, 3) unit vectors;
+        branch (Nc, 3) [d].
+    """
     dim = np.asarray(s["positions"]).shape[1]
     f = np.asarray(s["contact_force"], dtype=float)
     br = np.asarray(s["contact_branch"], dtype=float).reshape(-1, dim)
@@ -159,7 +221,20 @@ def _info_value(v) -> str:
 
 
 def box_cell(box_lo, box_hi):
-    """(Lattice 3x3, Origin 3) of the box; a 2D box gets thickness 1 d in z, centred on z = 0."""
+    """(Lattice 3x3, Origin 3) of the box; a 2D box gets thickness 1 d in z, centred on z = 0.
+
+    Parameters
+    ----------
+    box_lo, box_hi : array_like, shape (D,)
+        Wall planes [d].
+
+    Returns
+    -------
+    lattice : ndarray, shape (3, 3)
+        Diagonal matrix of the box edges [d].
+    origin : ndarray, shape (3,)
+        Lower corner [d].
+    """
     lo, hi = np.asarray(box_lo, float), np.asarray(box_hi, float)
     L = np.ones(3)
     L[: lo.size] = hi - lo
@@ -169,12 +244,28 @@ def box_cell(box_lo, box_hi):
 
 
 def write_extxyz(path, grains: dict, box_lo, box_hi, info: dict | None = None):
-    """Write the per-grain table (:func:`grain_table`) as extended XYZ, atomically."""
+    """Write the per-grain table (:func:`grain_table`) as extended XYZ, atomically.
+
+    Parameters
+    ----------
+    path : str or Path
+        The XYZ file.
+    grains : dict
+        From :func:`grain_table`.
+    box_lo, box_hi : array_like, shape (D,)
+        Wall planes [d].
+    info : dict, optional
+        Scalars for the comment line (key=value).
+    """
     cell, origin = box_cell(box_lo, box_hi)
     n = len(grains["radius"])
     props = ":".join(f"{name}:{t}:{k}" for name, t, k in XYZ_PROPERTIES)
-    head = [f'Lattice="{" ".join(_num(v) for v in cell.ravel())}"', f'Origin="{" ".join(_num(v) for v in origin)}"',
-            f"Properties={props}", 'pbc="F F F"']
+    head = [
+        f'Lattice="{" ".join(_num(v) for v in cell.ravel())}"',
+        f'Origin="{" ".join(_num(v) for v in origin)}"',
+        f"Properties={props}",
+        'pbc="F F F"',
+    ]
     head += [f"{k}={_info_value(v)}" for k, v in (info or {}).items()]
     cols = []
     for name, _, k in XYZ_PROPERTIES:
@@ -206,46 +297,72 @@ def _data_array(name, a, vtk_type, comps=1, indent="        "):
 def write_vtp(path, grains: dict, contacts: dict, box_lo, box_hi, field: dict | None = None, comment: str = ""):
     """Write the grains as points and the grain-grain contacts as lines (VTK XML PolyData),
     atomically.  ``field``: scalars stored as FieldData (one tuple each); ``comment``: text
-    put in an XML comment after the declaration (provenance)."""
+    put in an XML comment after the declaration (provenance).
+
+    Parameters
+    ----------
+    path : str or Path
+        The VTP file.
+    grains : dict
+        From :func:`grain_table`.
+    contacts : dict
+        From :func:`contact_table`.
+    box_lo, box_hi : array_like, shape (D,)
+        Wall planes [d].
+    field : dict, optional
+        Numeric scalars stored as FieldData.
+    comment : str
+        Text of an XML comment after the declaration.
+    """
     n, m = len(grains["radius"]), len(contacts["force"])
     lo, hi = np.zeros(3), np.zeros(3)
     lo[: np.size(box_lo)], hi[: np.size(box_hi)] = box_lo, box_hi
     conn = np.column_stack([contacts["grain_i"], contacts["grain_j"]]).ravel()
-    fd = [_data_array("box_lo", lo[None], "Float64", 3, "      "),
-          _data_array("box_hi", hi[None], "Float64", 3, "      ")]
+    fd = [
+        _data_array("box_lo", lo[None], "Float64", 3, "      "),
+        _data_array("box_hi", hi[None], "Float64", 3, "      "),
+    ]
     fd += [_data_array(k, [v], "Float64", 1, "      ") for k, v in (field or {}).items()]
-    fd = [s.replace(' format=', ' NumberOfTuples="1" format=') for s in fd]
+    fd = [s.replace(" format=", ' NumberOfTuples="1" format=') for s in fd]
     txt = ['<?xml version="1.0"?>']
     if comment:
         txt.append("<!-- " + comment.replace("--", "- -") + " -->")
-    txt += ['<VTKFile type="PolyData" version="1.0" byte_order="LittleEndian" header_type="UInt64">',
-            "  <PolyData>", "    <FieldData>", *fd, "    </FieldData>",
-            f'    <Piece NumberOfPoints="{n}" NumberOfVerts="0" NumberOfLines="{m}" NumberOfStrips="0" '
-            f'NumberOfPolys="0">',
-            '      <PointData Scalars="radius" Vectors="force">',
-            _data_array("radius", grains["radius"], "Float64"),
-            _data_array("grain", grains["grain"], "Int64"),
-            _data_array("contacts", grains["contacts"], "Int64"),
-            _data_array("wall_contacts", grains["wall_contacts"], "Int64"),
-            _data_array("rattler", np.asarray(grains["rattler"], dtype=np.uint8), "UInt8"),
-            _data_array("force", grains["force"], "Float64", 3),
-            _data_array("force_sum", grains["force_sum"], "Float64"),
-            "      </PointData>",
-            '      <CellData Scalars="force" Vectors="normal">',
-            _data_array("force", contacts["force"], "Float64"),
-            _data_array("force_over_mean", contacts["force_over_mean"], "Float64"),
-            _data_array("overlap", contacts["overlap"], "Float64"),
-            _data_array("normal", contacts["normal"], "Float64", 3),
-            _data_array("branch", contacts["branch"], "Float64", 3),
-            _data_array("grain_i", contacts["grain_i"], "Int64"),
-            _data_array("grain_j", contacts["grain_j"], "Int64"),
-            "      </CellData>",
-            "      <Points>", _data_array("", grains["pos"], "Float64", 3), "      </Points>",
-            "      <Lines>",
-            _data_array("connectivity", conn, "Int64"),
-            _data_array("offsets", 2 * np.arange(1, m + 1), "Int64"),
-            "      </Lines>",
-            "    </Piece>", "  </PolyData>", "</VTKFile>"]
+    txt += [
+        '<VTKFile type="PolyData" version="1.0" byte_order="LittleEndian" header_type="UInt64">',
+        "  <PolyData>",
+        "    <FieldData>",
+        *fd,
+        "    </FieldData>",
+        f'    <Piece NumberOfPoints="{n}" NumberOfVerts="0" NumberOfLines="{m}" NumberOfStrips="0" NumberOfPolys="0">',
+        '      <PointData Scalars="radius" Vectors="force">',
+        _data_array("radius", grains["radius"], "Float64"),
+        _data_array("grain", grains["grain"], "Int64"),
+        _data_array("contacts", grains["contacts"], "Int64"),
+        _data_array("wall_contacts", grains["wall_contacts"], "Int64"),
+        _data_array("rattler", np.asarray(grains["rattler"], dtype=np.uint8), "UInt8"),
+        _data_array("force", grains["force"], "Float64", 3),
+        _data_array("force_sum", grains["force_sum"], "Float64"),
+        "      </PointData>",
+        '      <CellData Scalars="force" Vectors="normal">',
+        _data_array("force", contacts["force"], "Float64"),
+        _data_array("force_over_mean", contacts["force_over_mean"], "Float64"),
+        _data_array("overlap", contacts["overlap"], "Float64"),
+        _data_array("normal", contacts["normal"], "Float64", 3),
+        _data_array("branch", contacts["branch"], "Float64", 3),
+        _data_array("grain_i", contacts["grain_i"], "Int64"),
+        _data_array("grain_j", contacts["grain_j"], "Int64"),
+        "      </CellData>",
+        "      <Points>",
+        _data_array("", grains["pos"], "Float64", 3),
+        "      </Points>",
+        "      <Lines>",
+        _data_array("connectivity", conn, "Int64"),
+        _data_array("offsets", 2 * np.arange(1, m + 1), "Int64"),
+        "      </Lines>",
+        "    </Piece>",
+        "  </PolyData>",
+        "</VTKFile>",
+    ]
     with atomic_path(path) as tmp:
         tmp.write_text("\n".join(txt) + "\n")
 
@@ -253,13 +370,42 @@ def write_vtp(path, grains: dict, contacts: dict, box_lo, box_hi, field: dict | 
 def export_state(ds, xyz_path, vtp_path, *, info: dict | None = None, provenance: dict | None = None):
     """Write a compaction or packing Dataset as extended XYZ + VTP.  ``info``: scalars for the
     XYZ comment line and the VTP field data (numbers only there); ``provenance``: the JSON put
-    in the VTP's XML comment."""
+    in the VTP's XML comment.
+
+    Parameters
+    ----------
+    ds : xarray.Dataset
+        A compaction or packing (see :func:`state_arrays`).
+    xyz_path, vtp_path : str or Path
+        The two output files.
+    info : dict, optional
+        Scalars for the XYZ comment line and (numeric ones) the VTP field data.
+    provenance : dict, optional
+        Provenance, as JSON in the VTP's XML comment.
+
+    Returns
+    -------
+    grains : dict
+        The per-grain table (:func:`grain_table`).
+    contacts : dict
+        The per-contact table (:func:`contact_table`).
+    """
     s = state_arrays(ds)
     grains, contacts = grain_table(s), contact_table(s)
     info = dict(info or {})
     write_extxyz(xyz_path, grains, s["box_lo"], s["box_hi"], info)
-    numeric = {k: v for k, v in info.items() if isinstance(v, (int, float, np.integer, np.floating))
-               and not isinstance(v, bool)}
-    write_vtp(vtp_path, grains, contacts, s["box_lo"], s["box_hi"], numeric,
-              comment="mechtemp provenance " + json.dumps(provenance or {}, sort_keys=True, default=str))
+    numeric = {
+        k: v
+        for k, v in info.items()
+        if isinstance(v, (int, float, np.integer, np.floating)) and not isinstance(v, bool)
+    }
+    write_vtp(
+        vtp_path,
+        grains,
+        contacts,
+        s["box_lo"],
+        s["box_hi"],
+        numeric,
+        comment="mechtemp provenance " + json.dumps(provenance or {}, sort_keys=True, default=str),
+    )
     return grains, contacts

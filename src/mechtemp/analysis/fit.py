@@ -69,10 +69,22 @@ from scipy.stats import bootstrap
 
 from mechtemp.theory import maxent
 
-__all__ = ["KappaFit", "energy_statistic", "sufficient_statistics", "neg_log_likelihood", "score_root",
-           "fit_mle",
-           "bin_model", "lsq_objective", "fit_lsq", "pool_normalised", "bootstrap_kappa", "fit_kappa",
-           "sample_model", "WEIGHTINGS"]
+__all__ = [
+    "KappaFit",
+    "energy_statistic",
+    "sufficient_statistics",
+    "neg_log_likelihood",
+    "score_root",
+    "fit_mle",
+    "bin_model",
+    "lsq_objective",
+    "fit_lsq",
+    "pool_normalised",
+    "bootstrap_kappa",
+    "fit_kappa",
+    "sample_model",
+    "WEIGHTINGS",
+]
 
 WEIGHTINGS = ("poisson", "pearson", "none", "log")
 #: default search interval of kappa (inside the solver's tested range 1e-4 .. 1e4)
@@ -89,13 +101,34 @@ BOOT_BATCH = 16
 class KappaFit:
     """One kappa estimate.
 
-    kappa : the estimate; method : "mle" or "lsq:<weighting>"; dim : 2 or 3;
-    n : number of forces (MLE) or of bins used (LSQ); objective : -ln L / n (MLE) or the sum
-    of squared (weighted) residuals (LSQ) at the estimate; at_bound : True if the estimate lies
-    on an end of ``bounds`` (the data prefer a kappa outside it); n_eval : objective
-    evaluations (MLE: of U(kappa)).  After :func:`fit_kappa`: kappa_lo, kappa_hi (bootstrap percentile interval at
-    ``ci_level``), kappa_se (bootstrap standard deviation of ln kappa, times kappa), boot (the
-    replicate estimates).
+    The interval fields are set by :func:`fit_kappa` (NaN, and ``boot`` empty, before).
+
+    Attributes
+    ----------
+    kappa : float
+        The estimate (dimensionless).
+    method : str
+        "mle" or "lsq:<weighting>".
+    dim : int
+        2 or 3.
+    n : int
+        Number of forces (MLE) or of bins used (LSQ).
+    objective : float
+        -ln L / n (MLE) or the sum of squared (weighted) residuals (LSQ) at the estimate.
+    at_bound : bool
+        True if the estimate lies on an end of ``bounds`` (the data prefer a kappa outside it).
+    n_eval : int
+        Objective evaluations (MLE: of U(kappa)).
+    bounds : tuple of float
+        The search interval (kappa_lo, kappa_hi).
+    kappa_lo, kappa_hi : float
+        Bootstrap percentile interval at ``ci_level``.
+    kappa_se : float
+        Bootstrap standard deviation of ln kappa, times kappa.
+    ci_level : float
+        Confidence level of the interval.
+    boot : ndarray, shape (n_boot,)
+        The replicate estimates.
     """
 
     kappa: float
@@ -113,7 +146,18 @@ class KappaFit:
     boot: np.ndarray = field(default_factory=lambda: np.zeros(0), repr=False)
 
     def covers(self, kappa: float) -> bool:
-        """True if ``kappa`` lies inside the bootstrap interval."""
+        """True if ``kappa`` lies inside the bootstrap interval.
+
+        Parameters
+        ----------
+        kappa : float
+            The value to test (e.g. the kappa that generated synthetic data).
+
+        Returns
+        -------
+        bool
+            ``kappa_lo <= kappa <= kappa_hi`` (False while the interval is NaN).
+        """
         return bool(self.kappa_lo <= kappa <= self.kappa_hi)
 
 
@@ -123,14 +167,52 @@ def _check_dim(dim):
 
 
 def energy_statistic(x, dim: int) -> np.ndarray:
-    """T(x) = x^2 (2D) or x^(5/3) (3D): the small-force work W(f) / W-unit of Eqs. (7), (10)."""
+    """T(x) = x^2 (2D) or x^(5/3) (3D): the small-force work W(f) / W-unit of Eqs. (7), (10).
+
+    Parameters
+    ----------
+    x : array_like
+        Normalised forces x = f/f-bar.
+    dim : int
+        Dimension, 2 or 3.
+
+    Returns
+    -------
+    ndarray, shape of ``x``
+        T(x), dimensionless.
+
+    Raises
+    ------
+    ValueError
+        If ``dim`` is neither 2 nor 3.
+    """
     _check_dim(dim)
     x = np.asarray(x, dtype=float)
     return x * x if dim == 2 else np.cbrt(x) ** 5
 
 
 def sufficient_statistics(x, dim: int):
-    """(n, sum x, sum T(x)) of normalised forces x ((M,) >= 0)."""
+    """(n, sum x, sum T(x)) of normalised forces x ((M,) >= 0).
+
+    Parameters
+    ----------
+    x : array_like, shape (M,)
+        Normalised forces x = f/f-bar, finite and >= 0.
+    dim : int
+        Dimension, 2 or 3 (sets T).
+
+    Returns
+    -------
+    n : int
+        Number of forces M.
+    sum_x, sum_T : float
+        Sums of x and of T(x) (:func:`energy_statistic`).
+
+    Raises
+    ------
+    ValueError
+        If ``x`` is empty, negative or not finite, or ``dim`` is neither 2 nor 3.
+    """
     x = np.asarray(x, dtype=float).ravel()
     if x.size == 0:
         raise ValueError("no forces to fit")
@@ -144,6 +226,22 @@ def neg_log_likelihood(kappa: float, stats, dim: int, n_quad: int | None = None)
 
     2D uses ln P = ln P(0) - kappa x (x - 2 f0) (no cancellation of ln A against kappa f0^2
     at small kappa); 3D ln P = ln A - kappa (x^(5/3) - lambda x).
+
+    Parameters
+    ----------
+    kappa : float
+        Inverse mechanical temperature, > 0.
+    stats : tuple
+        (n, sum x, sum T) of :func:`sufficient_statistics`.
+    dim : int
+        Dimension, 2 or 3.
+    n_quad : int, optional
+        Gauss-Legendre nodes of the 3D solver.
+
+    Returns
+    -------
+    float
+        The negative log-likelihood per force.
     """
     n, s1, sT = stats
     sol = maxent.solve(kappa, dim, n_quad)
@@ -158,8 +256,9 @@ def _minimise_log_kappa(obj, bounds):
     lo, hi = (math.log(float(b)) for b in bounds)
     if not (lo < hi):
         raise ValueError(f"bounds must be increasing and positive, got {bounds}")
-    res = minimize_scalar(lambda u: obj(math.exp(u)), bounds=(lo, hi), method="bounded",
-                          options={"xatol": _XATOL, "maxiter": 500})
+    res = minimize_scalar(
+        lambda u: obj(math.exp(u)), bounds=(lo, hi), method="bounded", options={"xatol": _XATOL, "maxiter": 500}
+    )
     u = float(res.x)
     at_bound = (u - lo) < _AT_BOUND or (hi - u) < _AT_BOUND
     return math.exp(u), float(res.fun), at_bound, int(res.nfev)
@@ -172,6 +271,34 @@ def score_root(mean_T: float, dim: int, bounds=KAPPA_BOUNDS, n_quad: int | None 
     ends and fall across them (U decreases with kappa), else ``ValueError``.  mean_T outside
     [U(kappa_hi), U(kappa_lo)]: no root inside, the likelihood is monotone on the interval and
     the estimate is the end it rises towards (``at_bound`` True).
+
+    Parameters
+    ----------
+    mean_T : float
+        Sample mean of T(x) (:func:`energy_statistic`).
+    dim : int
+        Dimension, 2 or 3.
+    bounds : tuple of float
+        Search interval (kappa_lo, kappa_hi), increasing and positive.
+    n_quad : int, optional
+        Gauss-Legendre nodes of the 3D solver.
+
+    Returns
+    -------
+    kappa : float
+        The maximum-likelihood kappa.
+    at_bound : bool
+        Whether it lies on (within 1e-4 in ln kappa of) an end of ``bounds``.
+    n_eval : int
+        Evaluations of U(kappa).
+
+    Raises
+    ------
+    ValueError
+        If ``bounds`` are not increasing and positive, ``mean_T`` is not finite, or U(kappa)
+        is not finite or does not fall across ``bounds``.
+    RuntimeError
+        If the bracketed root search does not converge.
     """
     lo, hi = (math.log(float(b)) for b in bounds)
     if not (lo < hi):
@@ -184,12 +311,16 @@ def score_root(mean_T: float, dim: int, bounds=KAPPA_BOUNDS, n_quad: int | None 
 
     g_lo, g_hi = g(lo), g(hi)
     if not (math.isfinite(g_lo) and math.isfinite(g_hi)):
-        raise ValueError(f"cannot bracket the MLE: U(kappa) - mean T is {g_lo} at kappa = {bounds[0]:g} and "
-                         f"{g_hi} at kappa = {bounds[1]:g} (not finite)")
+        raise ValueError(
+            f"cannot bracket the MLE: U(kappa) - mean T is {g_lo} at kappa = {bounds[0]:g} and "
+            f"{g_hi} at kappa = {bounds[1]:g} (not finite)"
+        )
     if g_lo < g_hi:
-        raise ValueError(f"cannot bracket the MLE: U(kappa) rises from {g_lo + mean_T:.12g} at kappa = "
-                         f"{bounds[0]:g} to {g_hi + mean_T:.12g} at kappa = {bounds[1]:g}, but the model "
-                         f"energy falls monotonically with kappa (maxent solver outside its range?)")
+        raise ValueError(
+            f"cannot bracket the MLE: U(kappa) rises from {g_lo + mean_T:.12g} at kappa = "
+            f"{bounds[0]:g} to {g_hi + mean_T:.12g} at kappa = {bounds[1]:g}, but the model "
+            f"energy falls monotonically with kappa (maxent solver outside its range?)"
+        )
     if g_lo <= 0.0:  # mean T >= U(kappa_lo): data as broad as the model at the lower bound, or broader
         return math.exp(lo), True, 2
     if g_hi >= 0.0:  # mean T <= U(kappa_hi): narrower than the model at the upper bound
@@ -209,16 +340,49 @@ def fit_mle(x, dim: int, *, bounds=KAPPA_BOUNDS, n_quad: int | None = None, stat
     likelihood equation U(kappa) = mean T(x) (:func:`score_root`); ``objective`` is -ln L / n there.
     A sample whose mean is not 1 (to 1e-6) is refused: the likelihood equation is U = mean T only
     for mean x = 1 (normalise by the sample's own mean, :func:`pool_normalised`).
+
+    Parameters
+    ----------
+    x : array_like, shape (M,)
+        Normalised forces f/f-bar (ignored when ``stats`` is given).
+    dim : int
+        Dimension, 2 or 3.
+    bounds : tuple of float
+        Search interval of kappa.
+    n_quad : int, optional
+        Gauss-Legendre nodes of the 3D solver.
+    stats : tuple, optional
+        (n, sum x, sum T) of :func:`sufficient_statistics`, instead of ``x``.
+
+    Returns
+    -------
+    KappaFit
+        The estimate, method "mle", without an interval.
+
+    Raises
+    ------
+    ValueError
+        If the sample's mean is not 1, the forces are invalid, or the MLE cannot be bracketed
+        (see :func:`score_root`).
     """
     _check_dim(dim)
     stats = sufficient_statistics(x, dim) if stats is None else stats
     n, s1, sT = stats
     if not abs(s1 / n - 1.0) <= 1e-6:
-        raise ValueError(f"normalised forces must have mean 1 (x = f / f-bar of the same forces), "
-                         f"got mean {s1 / n:.9g}")
+        raise ValueError(
+            f"normalised forces must have mean 1 (x = f / f-bar of the same forces), got mean {s1 / n:.9g}"
+        )
     k, at_b, nev = score_root(sT / n, dim, bounds, n_quad)
-    return KappaFit(kappa=k, method="mle", dim=dim, n=int(n), objective=neg_log_likelihood(k, stats, dim, n_quad),
-                    at_bound=at_b, n_eval=nev, bounds=tuple(bounds))
+    return KappaFit(
+        kappa=k,
+        method="mle",
+        dim=dim,
+        n=int(n),
+        objective=neg_log_likelihood(k, stats, dim, n_quad),
+        at_bound=at_b,
+        n_eval=nev,
+        bounds=tuple(bounds),
+    )
 
 
 def _gl_nodes(edges, n_gl):
@@ -233,6 +397,24 @@ def bin_model(edges, kappa: float, dim: int, *, n_gl: int = 8, n_quad: int | Non
 
     ``n_gl`` Gauss-Legendre nodes per bin (8: exact to < 1e-9 relative for bins of width 0.2
     at kappa <= 10 in 2D; the 3D first bin, where x^(5/3) is not smooth at 0, to ~1e-5).
+
+    Parameters
+    ----------
+    edges : array_like, shape (n_bins + 1,)
+        Bin edges of x = f/f-bar.
+    kappa : float
+        Inverse mechanical temperature, > 0.
+    dim : int
+        Dimension, 2 or 3.
+    n_gl : int
+        Gauss-Legendre nodes per bin.
+    n_quad : int, optional
+        Gauss-Legendre nodes of the 3D solver.
+
+    Returns
+    -------
+    ndarray, shape (n_bins,)
+        The model's mean density on each bin.
     """
     e = np.asarray(edges, dtype=float)
     xs, w = _gl_nodes(e, n_gl)
@@ -244,6 +426,35 @@ def lsq_objective(kappa, counts, edges, n_total, dim, *, weighting="poisson", n_
 
     counts : (n_bins,) int; edges : (n_bins + 1,); n_total : all forces (including those outside
     the bins, so that the density estimates P on each bin).  ``weighting`` see module docstring.
+
+    Parameters
+    ----------
+    kappa : float
+        Inverse mechanical temperature, > 0.
+    counts : array_like of int, shape (n_bins,)
+        Histogram counts.
+    edges : array_like, shape (n_bins + 1,)
+        Bin edges of x = f/f-bar.
+    n_total : int
+        All forces, including those outside the bins.
+    dim : int
+        Dimension, 2 or 3.
+    weighting : {"poisson", "pearson", "none", "log"}
+        Residual weights (module docstring).
+    n_gl : int
+        Gauss-Legendre nodes per bin of :func:`bin_model`.
+    n_quad : int, optional
+        Gauss-Legendre nodes of the 3D solver.
+
+    Returns
+    -------
+    float
+        The sum of squared residuals.
+
+    Raises
+    ------
+    ValueError
+        If ``weighting`` is unknown.
     """
     counts = np.asarray(counts, dtype=float)
     width = np.diff(np.asarray(edges, dtype=float))
@@ -265,9 +476,48 @@ def lsq_objective(kappa, counts, edges, n_total, dim, *, weighting="poisson", n_
     return float(r @ r)
 
 
-def fit_lsq(counts, edges, n_total, dim: int, *, weighting: str = "poisson", bounds=KAPPA_BOUNDS,
-            n_gl: int = 8, n_quad: int | None = None) -> KappaFit:
-    """Least-squares kappa of the normalised histogram (the paper's fits of Figs. 3 and 7)."""
+def fit_lsq(
+    counts,
+    edges,
+    n_total,
+    dim: int,
+    *,
+    weighting: str = "poisson",
+    bounds=KAPPA_BOUNDS,
+    n_gl: int = 8,
+    n_quad: int | None = None,
+) -> KappaFit:
+    """Least-squares kappa of the normalised histogram (the paper's fits of Figs. 3 and 7).
+
+    Parameters
+    ----------
+    counts : array_like of int, shape (n_bins,)
+        Histogram counts.
+    edges : array_like, shape (n_bins + 1,)
+        Bin edges of x = f/f-bar.
+    n_total : int
+        All forces, including those outside the bins.
+    dim : int
+        Dimension, 2 or 3.
+    weighting : {"poisson", "pearson", "none", "log"}
+        Residual weights (module docstring).
+    bounds : tuple of float
+        Search interval of kappa.
+    n_gl : int
+        Gauss-Legendre nodes per bin.
+    n_quad : int, optional
+        Gauss-Legendre nodes of the 3D solver.
+
+    Returns
+    -------
+    KappaFit
+        The estimate, method "lsq:<weighting>", without an interval.
+
+    Raises
+    ------
+    ValueError
+        If ``dim``, ``weighting`` or ``bounds`` is invalid, or the histogram is empty.
+    """
     _check_dim(dim)
     if weighting not in WEIGHTINGS:
         raise ValueError(f"weighting must be one of {WEIGHTINGS}, got {weighting!r}")
@@ -275,16 +525,40 @@ def fit_lsq(counts, edges, n_total, dim: int, *, weighting: str = "poisson", bou
     if counts.sum() == 0:
         raise ValueError("empty histogram")
     k, f, at_b, nev = _minimise_log_kappa(
-        lambda k: lsq_objective(k, counts, edges, n_total, dim, weighting=weighting, n_gl=n_gl,
-                                n_quad=n_quad), bounds)
+        lambda k: lsq_objective(k, counts, edges, n_total, dim, weighting=weighting, n_gl=n_gl, n_quad=n_quad), bounds
+    )
     n_used = int(np.sum(counts > 0)) if weighting in ("poisson", "log") else int(counts.size)
-    return KappaFit(kappa=k, method=f"lsq:{weighting}", dim=dim, n=n_used, objective=f, at_bound=at_b,
-                    n_eval=nev, bounds=tuple(bounds))
+    return KappaFit(
+        kappa=k,
+        method=f"lsq:{weighting}",
+        dim=dim,
+        n=n_used,
+        objective=f,
+        at_bound=at_b,
+        n_eval=nev,
+        bounds=tuple(bounds),
+    )
 
 
 # --------------------------------------------------------------------------- pooling, bootstrap
 def pool_normalised(force_sets: Sequence) -> np.ndarray:
-    """Concatenate force sets, each divided by its own mean (as :func:`mechtemp.analysis.histogram.pool_packings`)."""
+    """Concatenate force sets, each divided by its own mean (as :func:`mechtemp.analysis.histogram.pool_packings`).
+
+    Parameters
+    ----------
+    force_sets : sequence of array_like
+        Raw contact forces (any units), one array per set.
+
+    Returns
+    -------
+    ndarray, shape (sum of the set sizes,)
+        Normalised forces x, each set of mean 1.
+
+    Raises
+    ------
+    ValueError
+        If a set is empty or its mean is not positive.
+    """
     out = []
     for f in force_sets:
         f = np.asarray(f, dtype=float).ravel()
@@ -326,9 +600,17 @@ def _bootstrap(force_sets, estimator, n_boot, seed, ci_level):
         one = np.asarray(estimator(pool_normalised(sets)), dtype=float)
         reps = np.repeat(one[..., None], n_boot, axis=-1)
         return reps, one, one
-    res = bootstrap([sets[k] for k in varying], statistic, n_resamples=n_boot, batch=BOOT_BATCH,
-                    vectorized=True, paired=False, confidence_level=ci_level, method="percentile",
-                    rng=np.random.default_rng(seed))
+    res = bootstrap(
+        [sets[k] for k in varying],
+        statistic,
+        n_resamples=n_boot,
+        batch=BOOT_BATCH,
+        vectorized=True,
+        paired=False,
+        confidence_level=ci_level,
+        method="percentile",
+        rng=np.random.default_rng(seed),
+    )
     return res.bootstrap_distribution, res.confidence_interval.low, res.confidence_interval.high
 
 
@@ -338,6 +620,22 @@ def bootstrap_kappa(force_sets: Sequence, estimator, *, n_boot: int = 200, seed=
     ``estimator(x) -> float`` is applied to each replicate: contacts of every set in
     ``force_sets`` resampled with replacement (``scipy.stats.bootstrap``, one sample per set,
     ``numpy.random.default_rng(seed)``), each set renormalised by its resample's mean.
+
+    Parameters
+    ----------
+    force_sets : sequence of array_like
+        Raw contact forces, one array per set.
+    estimator : callable
+        ``estimator(x) -> float``, applied to each pooled replicate.
+    n_boot : int
+        Number of replicates (none if <= 0).
+    seed : int or sequence of int
+        Seed of ``numpy.random.default_rng``.
+
+    Returns
+    -------
+    ndarray, shape (n_boot,)
+        The replicate estimates (empty for ``n_boot`` <= 0).
     """
     reps, _, _ = _bootstrap(force_sets, estimator, n_boot, seed, 0.95)
     return np.zeros(0) if reps is None else np.asarray(reps, dtype=float).ravel()
@@ -345,13 +643,31 @@ def bootstrap_kappa(force_sets: Sequence, estimator, *, n_boot: int = 200, seed=
 
 def _with_ci(fit: KappaFit, boot: np.ndarray, lo: float, hi: float, level: float) -> KappaFit:
     se = float(np.std(np.log(boot), ddof=1) * fit.kappa) if boot.size > 1 else float("nan")
-    return KappaFit(**{**fit.__dict__, "kappa_lo": float(lo), "kappa_hi": float(hi), "kappa_se": se,
-                       "ci_level": float(level), "boot": boot})
+    return KappaFit(
+        **{
+            **fit.__dict__,
+            "kappa_lo": float(lo),
+            "kappa_hi": float(hi),
+            "kappa_se": se,
+            "ci_level": float(level),
+            "boot": boot,
+        }
+    )
 
 
-def fit_kappa(force_sets: Sequence, dim: int, edges, *, weighting: str = "poisson", n_boot: int = 200,
-              seed=0, ci_level: float = 0.95, bounds=KAPPA_BOUNDS, n_gl: int = 8,
-              n_quad: int | None = None) -> dict:
+def fit_kappa(
+    force_sets: Sequence,
+    dim: int,
+    edges,
+    *,
+    weighting: str = "poisson",
+    n_boot: int = 200,
+    seed=0,
+    ci_level: float = 0.95,
+    bounds=KAPPA_BOUNDS,
+    n_gl: int = 8,
+    n_quad: int | None = None,
+) -> dict:
     """Both estimators with bootstrap intervals for one pool of force sets.
 
     force_sets : sequence of (Nc_k,) raw contact forces (any units), one per packing x pressure
@@ -360,6 +676,35 @@ def fit_kappa(force_sets: Sequence, dim: int, edges, *, weighting: str = "poisso
     [fit.seed, row]).  Returns ``{"mle": KappaFit, "lsq": KappaFit, "n_forces": int,
     "mean_T": float}``; the same replicates serve both estimators (percentile intervals at
     ``ci_level`` from ``scipy.stats.bootstrap``, module docstring).
+
+    Parameters
+    ----------
+    force_sets : sequence of array_like
+        Raw contact forces, one array per packing x pressure.
+    dim : int
+        Dimension, 2 or 3.
+    edges : array_like, shape (n_bins + 1,)
+        Histogram bin edges of x for the LSQ fit.
+    weighting : {"poisson", "pearson", "none", "log"}
+        Residual weights of the LSQ fit.
+    n_boot : int
+        Bootstrap replicates (none if <= 0: NaN intervals).
+    seed : int or sequence of int
+        Seed of ``numpy.random.default_rng``.
+    ci_level : float
+        Confidence level of the intervals.
+    bounds : tuple of float
+        Search interval of kappa.
+    n_gl : int
+        Gauss-Legendre nodes per bin (LSQ).
+    n_quad : int, optional
+        Gauss-Legendre nodes of the 3D solver.
+
+    Returns
+    -------
+    dict
+        ``mle`` and ``lsq`` (:class:`KappaFit` with intervals), ``n_forces`` (int) and
+        ``mean_T`` (float, mean of T(x) over the pool).
     """
     sets = [np.asarray(f, dtype=float).ravel() for f in force_sets]
     x = pool_normalised(sets)
@@ -377,18 +722,51 @@ def fit_kappa(force_sets: Sequence, dim: int, edges, *, weighting: str = "poisso
     if reps is None:
         reps, lo, hi = np.zeros((2, 0)), np.full(2, np.nan), np.full(2, np.nan)
     reps, lo, hi = np.asarray(reps, dtype=float), np.broadcast_to(lo, 2), np.broadcast_to(hi, 2)
-    return {"mle": _with_ci(f_mle, reps[0].copy(), lo[0], hi[0], ci_level),
-            "lsq": _with_ci(f_lsq, reps[1].copy(), lo[1], hi[1], ci_level),
-            "n_forces": int(x.size), "mean_T": float(energy_statistic(x, dim).mean())}
+    return {
+        "mle": _with_ci(f_mle, reps[0].copy(), lo[0], hi[0], ci_level),
+        "lsq": _with_ci(f_lsq, reps[1].copy(), lo[1], hi[1], ci_level),
+        "n_forces": int(x.size),
+        "mean_T": float(energy_statistic(x, dim).mean()),
+    }
 
 
 # --------------------------------------------------------------------------- synthetic data
-def sample_model(kappa: float, dim: int, size: int, rng, *, x_max: float | None = None,
-                 n_grid: int = 20001, n_quad: int | None = None) -> np.ndarray:
+def sample_model(
+    kappa: float,
+    dim: int,
+    size: int,
+    rng,
+    *,
+    x_max: float | None = None,
+    n_grid: int = 20001,
+    n_quad: int | None = None,
+) -> np.ndarray:
     """Draw ``size`` samples of x from Eq. (8) / (11) by inverse-CDF on a fine grid.
 
     The CDF is the cumulative trapezoid of P on ``n_grid`` points of [0, x_max] (default: where
     ln P has fallen 40 below its maximum), inverted by linear interpolation.  For tests.
+
+    Parameters
+    ----------
+    kappa : float
+        Inverse mechanical temperature, > 0.
+    dim : int
+        Dimension, 2 or 3.
+    size : int
+        Number of samples.
+    rng : numpy.random.Generator
+        Source of the uniform variates.
+    x_max : float, optional
+        Upper end of the grid (default 1 + 40 max(sd, 1)).
+    n_grid : int
+        Grid points of the CDF.
+    n_quad : int, optional
+        Gauss-Legendre nodes of the 3D solver.
+
+    Returns
+    -------
+    ndarray, shape (size,)
+        Samples of x = f/f-bar.
     """
     if x_max is None:
         sd = math.sqrt(maxent.solve(kappa, dim, n_quad).variance)

@@ -31,7 +31,28 @@ __all__ = ["bin_edges", "ForceHistogram", "force_histogram", "pool_packings", "h
 
 
 def bin_edges(edges=None, *, x_max: float | None = None, n_bins: int | None = None) -> np.ndarray:
-    """Bin edges: either ``edges`` ((n_bins + 1,) increasing) or ``n_bins`` equal bins on ``[0, x_max]``."""
+    """Bin edges: either ``edges`` ((n_bins + 1,) increasing) or ``n_bins`` equal bins on ``[0, x_max]``.
+
+    Parameters
+    ----------
+    edges : array_like, shape (n_bins + 1,), optional
+        Finite, strictly increasing edges of x = f/f-bar.
+    x_max : float, optional
+        Upper end of equal bins on [0, x_max], > 0 (with ``n_bins``).
+    n_bins : int, optional
+        Number of equal bins, >= 1 (with ``x_max``).
+
+    Returns
+    -------
+    ndarray, shape (n_bins + 1,)
+        The edges (dimensionless).
+
+    Raises
+    ------
+    ValueError
+        If both or neither of ``edges`` and (``x_max``, ``n_bins``) are given, or either is
+        invalid.
+    """
     if edges is not None:
         if x_max is not None or n_bins is not None:
             raise ValueError("give either edges or (x_max, n_bins), not both")
@@ -50,8 +71,18 @@ def bin_edges(edges=None, *, x_max: float | None = None, n_bins: int | None = No
 class ForceHistogram:
     """A histogram of x = f / f-bar and everything needed to normalise it.
 
-    edges : (n_bins + 1,) ; counts : (n_bins,) int ; n_total : all data, in range or not ;
-    n_underflow / n_overflow : data below edges[0] / above edges[-1] ; mean_x : mean of all x.
+    Attributes
+    ----------
+    edges : ndarray, shape (n_bins + 1,)
+        Bin edges of x (dimensionless).
+    counts : ndarray of int, shape (n_bins,)
+        Data in each bin.
+    n_total : int
+        All data, in range or not.
+    n_underflow, n_overflow : int
+        Data below edges[0] / above edges[-1].
+    mean_x : float
+        Mean of all x.
     """
 
     edges: np.ndarray
@@ -91,6 +122,27 @@ def force_histogram(x, edges=None, *, x_max: float | None = None, n_bins: int | 
     """Histogram of normalised forces x ((M,) float, x = f / f-bar) on the given bins.
 
     Bins: ``edges`` or ``(x_max, n_bins)`` (see :func:`bin_edges`).  Same in 2D and 3D.
+
+    Parameters
+    ----------
+    x : array_like, shape (M,)
+        Normalised forces x = f / f-bar.
+    edges : array_like, shape (n_bins + 1,), optional
+        Bin edges.
+    x_max : float, optional
+        Upper end of equal bins on [0, x_max].
+    n_bins : int, optional
+        Number of equal bins.
+
+    Returns
+    -------
+    ForceHistogram
+        Counts, under- and overflow and mean of ``x``.
+
+    Raises
+    ------
+    ValueError
+        If ``x`` is empty or not finite, or the bins are invalid (see :func:`bin_edges`).
     """
     e = bin_edges(edges, x_max=x_max, n_bins=n_bins)
     x = np.asarray(x, dtype=float).ravel()
@@ -112,12 +164,28 @@ def force_histogram(x, edges=None, *, x_max: float | None = None, n_bins: int | 
 def pool_packings(forces: Sequence, *, normalise: str = "each"):
     """Pool several packings' contact forces at one pressure into one array of x = f / f-bar.
 
-    forces : sequence of (Nc_k,) raw force arrays, one per packing [E d^(D-1)].
-    normalise : ``"each"`` (default) divides packing k by its own mean f-bar_k;
-        ``"pooled"`` divides all by the mean of the concatenated forces.
-
     Returns ``(x, fbar)``: x (sum Nc_k,) dimensionless, fbar (n_packings,) the per-packing mean
     forces (whatever ``normalise`` is).  Either way ``mean(x) = 1`` over the pool.
+
+    Parameters
+    ----------
+    forces : sequence of array_like, each shape (Nc_k,)
+        Raw force arrays, one per packing [E d^(D-1)].
+    normalise : {"each", "pooled"}
+        ``"each"`` (default) divides packing k by its own mean f-bar_k;
+        ``"pooled"`` divides all by the mean of the concatenated forces.
+
+    Returns
+    -------
+    x : ndarray, shape (sum Nc_k,)
+        Normalised forces, dimensionless.
+    fbar : ndarray, shape (n_packings,)
+        Mean force of each packing [E d^(D-1)].
+
+    Raises
+    ------
+    ValueError
+        If a packing has no force, a mean force is not positive, or ``normalise`` is unknown.
     """
     arrays = [np.asarray(f, dtype=float).ravel() for f in forces]
     if not arrays or any(a.size == 0 for a in arrays):
@@ -154,8 +222,6 @@ def histogram_dataset(
 ):
     """Force histograms at every pressure as an ``xarray.Dataset``.
 
-    forces : ``forces[p][k]`` = (Nc,) raw contact forces of packing k at pressure p.
-    pressures : (n_pressure,) applied pressures, in ``pressure_units`` (default reduced, E).
     Bins: ``edges`` or ``(x_max, n_bins)``.  ``dim`` (2 or 3) only sets the force units.
 
     Variables on dims (pressure, bin), pooled over packings (see :func:`pool_packings` for
@@ -167,6 +233,40 @@ def histogram_dataset(
     ``n_overflow_packing``; a pressure with fewer packings is padded with NaN.
     Coordinates: ``pressure``, ``packing``, and on ``bin``: ``x`` (centre), ``x_lower``, ``x_upper``.
     Every variable and coordinate has ``units`` and ``long_name``.
+
+    Parameters
+    ----------
+    forces : sequence of sequence of array_like
+        ``forces[p][k]`` = (Nc,) raw contact forces of packing k at pressure p [E d^(D-1)].
+    pressures : array_like, shape (n_pressure,)
+        Applied pressures, in ``pressure_units`` (default reduced, E).
+    edges : array_like, shape (n_bins + 1,), optional
+        Bin edges of x.
+    x_max : float, optional
+        Upper end of equal bins on [0, x_max].
+    n_bins : int, optional
+        Number of equal bins.
+    normalise : {"each", "pooled"}
+        Normalisation of the pooled forces (see :func:`pool_packings`).
+    per_packing : bool
+        Whether to add the per-packing variables.
+    dim : int, optional
+        Dimension, 2 or 3; only sets the force units.
+    pressure_units : str
+        ``units`` attribute of the ``pressure`` coordinate.
+    pressure_long_name : str
+        ``long_name`` attribute of the ``pressure`` coordinate.
+
+    Returns
+    -------
+    xarray.Dataset
+        The histograms, with the variables and coordinates above.
+
+    Raises
+    ------
+    ValueError
+        If the number of force sets differs from the number of pressures, or as
+        :func:`bin_edges` and :func:`pool_packings` do.
     """
     import xarray as xr
 
@@ -201,13 +301,17 @@ def histogram_dataset(
     def var(dims, data, units, long_name, **extra):
         return xr.Variable(dims, data, attrs={"units": units, "long_name": long_name, **extra})
 
-    norm_text = ("each packing's forces divided by its own mean force" if normalise == "each"
-                 else "all packings' forces divided by the mean of the pooled forces")
+    norm_text = (
+        "each packing's forces divided by its own mean force"
+        if normalise == "each"
+        else "all packings' forces divided by the mean of the pooled forces"
+    )
     dens_note = "counts / (n_forces * bin width); n_forces includes underflow and overflow"
     data_vars = {
         "count": var(("pressure", "bin"), count, "1", "number of contact forces in bin (pooled over packings)"),
-        "density": var(("pressure", "bin"), dens, "1", "probability density P(x) of x = f/fbar (pooled)",
-                       comment=dens_note),
+        "density": var(
+            ("pressure", "bin"), dens, "1", "probability density P(x) of x = f/fbar (pooled)", comment=dens_note
+        ),
         "density_error": var(("pressure", "bin"), derr, "1", "Poisson error of P(x): sqrt(count)/(n_forces*width)"),
         "n_forces": var(("pressure",), n_forces, "1", "number of grain-grain contact forces (pooled)"),
         "n_overflow": var(("pressure",), n_over, "1", "contact forces with x above the last bin edge"),
@@ -217,15 +321,30 @@ def histogram_dataset(
         "n_packings": var(("pressure",), n_pk, "1", "number of packings at this pressure"),
     }
     if per_packing:
-        data_vars.update({
-            "count_packing": var(("pressure", "packing", "bin"), c_k, "1", "number of contact forces in bin, per packing"),
-            "density_packing": var(("pressure", "packing", "bin"), d_k, "1",
-                                   "probability density P(x) of x = f/fbar, per packing (own fbar)", comment=dens_note),
-            "density_error_packing": var(("pressure", "packing", "bin"), e_k, "1", "Poisson error of P(x), per packing"),
-            "mean_force": var(("pressure", "packing"), fbar_k, fu, "mean grain-grain contact force fbar, per packing"),
-            "n_forces_packing": var(("pressure", "packing"), nf_k, "1", "number of contact forces, per packing"),
-            "n_overflow_packing": var(("pressure", "packing"), no_k, "1", "contact forces above the last bin edge, per packing"),
-        })
+        data_vars.update(
+            {
+                "count_packing": var(
+                    ("pressure", "packing", "bin"), c_k, "1", "number of contact forces in bin, per packing"
+                ),
+                "density_packing": var(
+                    ("pressure", "packing", "bin"),
+                    d_k,
+                    "1",
+                    "probability density P(x) of x = f/fbar, per packing (own fbar)",
+                    comment=dens_note,
+                ),
+                "density_error_packing": var(
+                    ("pressure", "packing", "bin"), e_k, "1", "Poisson error of P(x), per packing"
+                ),
+                "mean_force": var(
+                    ("pressure", "packing"), fbar_k, fu, "mean grain-grain contact force fbar, per packing"
+                ),
+                "n_forces_packing": var(("pressure", "packing"), nf_k, "1", "number of contact forces, per packing"),
+                "n_overflow_packing": var(
+                    ("pressure", "packing"), no_k, "1", "contact forces above the last bin edge, per packing"
+                ),
+            }
+        )
     coords = {
         "pressure": var(("pressure",), P, pressure_units, pressure_long_name),
         "x": var(("bin",), 0.5 * (e[1:] + e[:-1]), "1", "bin centre of normalised contact force x = f/fbar"),
@@ -235,10 +354,12 @@ def histogram_dataset(
     if per_packing:
         coords["packing"] = var(("packing",), np.arange(npk), "1", "packing index at a given pressure")
     ds = xr.Dataset(data_vars, coords=coords)
-    ds.attrs.update({
-        "normalisation": norm_text,
-        "overflow_handling": "forces outside the bins count in n_forces (so sum(density*width) = "
-                             "1 - (n_overflow + n_underflow)/n_forces) and are reported in n_overflow/n_underflow",
-        "last_bin": "closed on the right (x == x_upper[-1] counted in it)",
-    })
+    ds.attrs.update(
+        {
+            "normalisation": norm_text,
+            "overflow_handling": "forces outside the bins count in n_forces (so sum(density*width) = "
+            "1 - (n_overflow + n_underflow)/n_forces) and are reported in n_overflow/n_underflow",
+            "last_bin": "closed on the right (x == x_upper[-1] counted in it)",
+        }
+    )
     return ds

@@ -17,7 +17,7 @@ import platform
 import socket
 import subprocess
 import sys
-from datetime import datetime, timezone
+from datetime import UTC, datetime
 from importlib import metadata
 from pathlib import Path
 
@@ -27,7 +27,20 @@ PACKAGES = ("numpy", "scipy", "numba", "llvmlite", "xarray", "netCDF4", "matplot
 
 
 def sha256_file(path, chunk=1 << 20) -> str:
-    """Hex SHA-256 of a file's bytes."""
+    """Hex SHA-256 of a file's bytes.
+
+    Parameters
+    ----------
+    path : str or Path
+        The file.
+    chunk : int
+        Bytes read at a time.
+
+    Returns
+    -------
+    str
+        The hex digest (64 characters).
+    """
     h = hashlib.sha256()
     with open(path, "rb") as fh:
         for block in iter(lambda: fh.read(chunk), b""):
@@ -39,6 +52,16 @@ def code_version(root: str | Path | None = None) -> dict:
     """Git commit of the source tree and whether it has uncommitted changes.
 
     Returns ``{"commit": <sha or "unknown">, "dirty": bool | None}``.
+
+    Parameters
+    ----------
+    root : str or Path, optional
+        A directory in the git work tree (default: this package's).
+
+    Returns
+    -------
+    dict
+        ``commit`` (str) and ``dirty`` (bool; None when git or the repository is not there).
     """
     root = Path(root) if root else Path(__file__).resolve().parent
     try:
@@ -47,7 +70,10 @@ def code_version(root: str | Path | None = None) -> dict:
         ).stdout.strip()
         status = subprocess.run(
             ["git", "status", "--porcelain", "--untracked-files=no"],
-            cwd=root, capture_output=True, text=True, check=True,
+            cwd=root,
+            capture_output=True,
+            text=True,
+            check=True,
         ).stdout
         return {"commit": commit, "dirty": bool(status.strip())}
     except (OSError, subprocess.CalledProcessError):
@@ -56,9 +82,17 @@ def code_version(root: str | Path | None = None) -> dict:
 
 # Modules that read, write, log and describe results but compute none of them: no part of any
 # code version, so editing them reruns nothing.
-PLUMBING = frozenset({"mechtemp", "mechtemp.config", "mechtemp.core", "mechtemp.core.io", "mechtemp.core.provenance",
-                      "mechtemp.core.runtime"})
-PACKAGE_DIR = Path(__file__).resolve().parent.parent   # src/mechtemp
+PLUMBING = frozenset(
+    {
+        "mechtemp",
+        "mechtemp.config",
+        "mechtemp.core",
+        "mechtemp.core.io",
+        "mechtemp.core.provenance",
+        "mechtemp.core.runtime",
+    }
+)
+PACKAGE_DIR = Path(__file__).resolve().parent.parent  # src/mechtemp
 
 
 def _module_file(module: str) -> Path | None:
@@ -68,7 +102,7 @@ def _module_file(module: str) -> Path | None:
         return None
     base = PACKAGE_DIR.joinpath(*parts[1:])
     for f in (base.with_suffix(".py"), base / "__init__.py") if len(parts) > 1 else (base / "__init__.py",):
-        if f.is_file():   # a module, or a (sub)package
+        if f.is_file():  # a module, or a (sub)package
             return f
     return None
 
@@ -99,16 +133,31 @@ def _normalised_source(path: Path) -> str:
     for node in ast.walk(tree):
         if isinstance(node, (ast.Module, ast.ClassDef, ast.FunctionDef, ast.AsyncFunctionDef)):
             body = node.body
-            if body and isinstance(body[0], ast.Expr) and isinstance(body[0].value, ast.Constant) \
-                    and isinstance(body[0].value.value, str):
+            if (
+                body
+                and isinstance(body[0], ast.Expr)
+                and isinstance(body[0].value, ast.Constant)
+                and isinstance(body[0].value.value, str)
+            ):
                 node.body = body[1:] or [ast.Pass()]
     return ast.dump(tree)
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def module_closure(*roots: str) -> tuple[str, ...]:
     """``roots`` and every ``mechtemp`` module they import, directly or through each other,
-    less :data:`PLUMBING`; sorted.  A root may be a module name or the path of a script."""
+    less :data:`PLUMBING`; sorted.  A root may be a module name or the path of a script.
+
+    Parameters
+    ----------
+    *roots : str
+        Module names (``mechtemp.dem.forces``) or paths of scripts (ending in ``.py``).
+
+    Returns
+    -------
+    tuple of str
+        The module names, sorted.
+    """
     seen, todo = set(), []
     for r in roots:
         if r.endswith(".py"):  # a workflow script: start from what it imports
@@ -124,12 +173,23 @@ def module_closure(*roots: str) -> tuple[str, ...]:
     return tuple(sorted(seen - PLUMBING))
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def code_hash(*roots: str) -> str:
     """Version of the code behind ``roots`` (see :func:`module_closure`): SHA-256 over each
     module's name and docstring-free syntax tree.  Changes exactly when the code that computes
     a result changes, whatever the git state; comments, docstrings, layout and the plumbing
-    modules do not count.  (The syntax tree's printed form may change with the Python version.)"""
+    modules do not count.  (The syntax tree's printed form may change with the Python version.)
+
+    Parameters
+    ----------
+    *roots : str
+        Module names or paths of scripts, as for :func:`module_closure`.
+
+    Returns
+    -------
+    str
+        The hex SHA-256 digest.
+    """
     h = hashlib.sha256()
     for m in module_closure(*roots):
         h.update(f"{m}\n{_normalised_source(_module_file(m))}\n".encode())
@@ -137,7 +197,13 @@ def code_hash(*roots: str) -> str:
 
 
 def software_versions() -> dict:
-    """Versions of Python, this package and the numerical stack."""
+    """Versions of Python, this package and the numerical stack.
+
+    Returns
+    -------
+    dict
+        Name -> version string (``"not installed"`` for a missing package), and the platform.
+    """
     out = {"python": sys.version.split()[0], "mechtemp": __version__, "platform": platform.platform()}
     for name in PACKAGES:
         try:
@@ -152,6 +218,22 @@ def provenance_attrs(config: dict, inputs=(), *, title: str = "", extra: dict | 
 
     ``config`` is the resolved config subset that produced the file; ``inputs`` the input
     file paths, hashed with SHA-256.
+
+    Parameters
+    ----------
+    config : dict
+        The resolved config subset, stored as the ``config_json`` attribute.
+    inputs : sequence of str or Path
+        Input files, hashed into ``inputs_sha256``.
+    title : str
+        The file's ``title`` attribute.
+    extra : dict, optional
+        Further attributes; values that are not str, int or float are stored as JSON.
+
+    Returns
+    -------
+    dict
+        Attribute name -> str, int or float.
     """
     cv = code_version()
     attrs = {
@@ -159,7 +241,7 @@ def provenance_attrs(config: dict, inputs=(), *, title: str = "", extra: dict | 
         "title": title,
         "source": f"mechtemp {__version__}",
         "references": REFERENCE,
-        "history": f"{datetime.now(timezone.utc).isoformat(timespec='seconds')} created by mechtemp",
+        "history": f"{datetime.now(UTC).isoformat(timespec='seconds')} created by mechtemp",
         "config_json": json.dumps(config, sort_keys=True, default=_jsonable),
         "code_version": json.dumps(cv, sort_keys=True),
         "git_commit": cv["commit"],
@@ -171,8 +253,9 @@ def provenance_attrs(config: dict, inputs=(), *, title: str = "", extra: dict | 
     if os.environ.get("SLURM_JOB_ID"):  # written by a SLURM job (profiles/slurm)
         attrs["slurm_job_id"] = os.environ["SLURM_JOB_ID"]
     if extra:
-        attrs.update({k: (v if isinstance(v, (str, int, float)) else json.dumps(v, default=_jsonable))
-                      for k, v in extra.items()})
+        attrs.update(
+            {k: (v if isinstance(v, (str, int, float)) else json.dumps(v, default=_jsonable)) for k, v in extra.items()}
+        )
     return attrs
 
 

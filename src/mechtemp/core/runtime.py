@@ -27,6 +27,18 @@ def setup(log_path=None, threads: int | None = None) -> logging.Logger:
 
     numba's OpenMP layer spins while waiting, so running more threads than the cores a
     job was given slows everything badly: the count follows the rule's ``threads``.
+
+    Parameters
+    ----------
+    log_path : str or Path, optional
+        Log file (overwritten); without it the log goes to stderr.
+    threads : int, optional
+        numba threads to use (at most the pool's size); left as they are if not given.
+
+    Returns
+    -------
+    logging.Logger
+        The ``mechtemp`` logger.
     """
     handlers = []
     if log_path:
@@ -34,8 +46,9 @@ def setup(log_path=None, threads: int | None = None) -> logging.Logger:
         handlers.append(logging.FileHandler(log_path, mode="w"))
     if sys.stderr.isatty() or not handlers:
         handlers.append(logging.StreamHandler())
-    logging.basicConfig(level=logging.INFO, format="%(asctime)s %(levelname)s %(name)s: %(message)s",
-                        handlers=handlers, force=True)
+    logging.basicConfig(
+        level=logging.INFO, format="%(asctime)s %(levelname)s %(name)s: %(message)s", handlers=handlers, force=True
+    )
     logger = logging.getLogger("mechtemp")
 
     def excepthook(exc_type, exc, tb):  # the traceback goes to the rule's log too
@@ -49,12 +62,27 @@ def setup(log_path=None, threads: int | None = None) -> logging.Logger:
         import numba
 
         numba.set_num_threads(max(1, min(int(threads), numba.config.NUMBA_NUM_THREADS)))
-        logger.info("numba threads: %d (rule threads %s, pool %d)", numba.get_num_threads(), threads,
-                    numba.config.NUMBA_NUM_THREADS)
+        logger.info(
+            "numba threads: %d (rule threads %s, pool %d)",
+            numba.get_num_threads(),
+            threads,
+            numba.config.NUMBA_NUM_THREADS,
+        )
     return logger
 
 
 def snakemake_job(snakemake) -> logging.Logger:
-    """`setup` from a Snakemake ``script:`` object (its log and threads)."""
+    """`setup` from a Snakemake ``script:`` object (its log and threads).
+
+    Parameters
+    ----------
+    snakemake : snakemake.script.Snakemake
+        The ``snakemake`` object of a rule's script.
+
+    Returns
+    -------
+    logging.Logger
+        The ``mechtemp`` logger, writing to the rule's first log file.
+    """
     log = snakemake.log[0] if len(snakemake.log) else None
     return setup(log, snakemake.threads)

@@ -45,7 +45,18 @@ RC = {
 
 def styled(build):
     """Decorator: build the figure inside the shared rc settings (fonts are fixed when each
-    artist is made, so the saved figure keeps them)."""
+    artist is made, so the saved figure keeps them).
+
+    Parameters
+    ----------
+    build : callable
+        A function that builds and returns a figure.
+
+    Returns
+    -------
+    callable
+        ``build`` run inside ``matplotlib.pyplot.rc_context(RC)``, same signature and result.
+    """
 
     @functools.wraps(build)
     def wrapper(*args, **kwargs):
@@ -58,14 +69,43 @@ def styled(build):
 
 
 def wrap(text: str, width_in: float, fontsize: float = SMALL_PT) -> str:
-    """``text`` broken into lines that fit ``width_in`` inches at ``fontsize`` points."""
+    """``text`` broken into lines that fit ``width_in`` inches at ``fontsize`` points.
+
+    Parameters
+    ----------
+    text : str
+        The text.
+    width_in : float
+        Width available, in inches.
+    fontsize : float
+        Font size, in points (a character taken as 0.53 of it wide; at least 20 per line).
+
+    Returns
+    -------
+    str
+        ``text`` with newlines between the lines.
+    """
     per_line = max(20, int(width_in * 72.0 / (0.53 * fontsize)))
     return "\n".join(textwrap.wrap(text, per_line, break_on_hyphens=False))
 
 
 def caption(fig, text: str, width_in: float | None = None):
     """A caption under the figure (wrapped to its width, grey, :data:`SMALL_PT` pt).  It is
-    placed below the canvas; saving with ``bbox_inches='tight'`` takes it in."""
+    placed below the canvas; saving with ``bbox_inches='tight'`` takes it in.
+
+    Parameters
+    ----------
+    fig : matplotlib.figure.Figure
+        The figure.
+    text : str
+        The caption.
+    width_in : float, optional
+        Width to wrap to, in inches (default: the figure's width).
+
+    Returns
+    -------
+    matplotlib.text.Text
+        The caption's text artist.
+    """
     w = width_in or fig.get_figwidth()
-    return fig.text(0.5, -0.01, wrap(text, w), ha="center", va="top", fontsize=SMALL_PT, color="0.25",
-                    linespacing=1.25)
+    return fig.text(0.5, -0.01, wrap(text, w), ha="center", va="top", fontsize=SMALL_PT, color="0.25", linespacing=1.25)

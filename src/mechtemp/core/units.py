@@ -14,14 +14,54 @@ from __future__ import annotations
 
 
 def reduced_modulus(E: float = 1.0, nu: float = 0.3) -> float:
-    """E_* = E / (2 (1 - nu^2)) for two grains of the same material (below Eq. 6)."""
+    """E_* = E / (2 (1 - nu^2)) for two grains of the same material (below Eq. 6).
+
+    Parameters
+    ----------
+    E : float
+        Young's modulus of the grains (1 in reduced units).
+    nu : float
+        Poisson's ratio, in (-1, 0.5).
+
+    Returns
+    -------
+    float
+        The reduced modulus E_*, in the units of ``E``.
+
+    Raises
+    ------
+    ValueError
+        If ``nu`` lies outside (-1, 0.5).
+    """
     if not (-1.0 < nu < 0.5):
         raise ValueError(f"Poisson's ratio must lie in (-1, 0.5), got {nu}")
     return E / (2.0 * (1.0 - nu * nu))
 
 
 def pressure_to_reduced(p: float, dim: int, *, E_GPa: float = 200.0, pressure_unit_2d: float = 5e-3) -> float:
-    """Pressure in the paper's units (2D: 'units'; 3D: GPa) -> p / E."""
+    """Pressure in the paper's units (2D: 'units'; 3D: GPa) -> p / E.
+
+    Parameters
+    ----------
+    p : float
+        Pressure in the paper's units: 2D 'units' of ``pressure_unit_2d`` E, 3D GPa.
+    dim : int
+        Dimension, 2 or 3.
+    E_GPa : float
+        Young's modulus in GPa (3D only; 200 GPa in the paper).
+    pressure_unit_2d : float
+        The paper's 2D pressure unit, in E (2D only).
+
+    Returns
+    -------
+    float
+        The reduced pressure p / E.
+
+    Raises
+    ------
+    ValueError
+        If ``dim`` is neither 2 nor 3.
+    """
     if dim == 2:
         return p * pressure_unit_2d
     if dim == 3:
@@ -30,7 +70,29 @@ def pressure_to_reduced(p: float, dim: int, *, E_GPa: float = 200.0, pressure_un
 
 
 def pressure_from_reduced(p_over_E: float, dim: int, *, E_GPa: float = 200.0, pressure_unit_2d: float = 5e-3) -> float:
-    """Inverse of :func:`pressure_to_reduced`."""
+    """Inverse of :func:`pressure_to_reduced`.
+
+    Parameters
+    ----------
+    p_over_E : float
+        Reduced pressure p / E.
+    dim : int
+        Dimension, 2 or 3.
+    E_GPa : float
+        Young's modulus in GPa (3D only; 200 GPa in the paper).
+    pressure_unit_2d : float
+        The paper's 2D pressure unit, in E (2D only).
+
+    Returns
+    -------
+    float
+        Pressure in the paper's units: 2D 'units' of ``pressure_unit_2d`` E, 3D GPa.
+
+    Raises
+    ------
+    ValueError
+        If ``dim`` is neither 2 nor 3.
+    """
     if dim == 2:
         return p_over_E / pressure_unit_2d
     if dim == 3:
@@ -39,5 +101,18 @@ def pressure_from_reduced(p_over_E: float, dim: int, *, E_GPa: float = 200.0, pr
 
 
 def pressure_unit_name(dim: int, pressure_unit_2d: float = 5e-3) -> str:
-    """Name of the paper's pressure unit: 2D 'unit (5e-3 E)', 3D 'GPa'."""
+    """Name of the paper's pressure unit: 2D 'unit (5e-3 E)', 3D 'GPa'.
+
+    Parameters
+    ----------
+    dim : int
+        Dimension, 2 or 3.
+    pressure_unit_2d : float
+        The paper's 2D pressure unit, in E.
+
+    Returns
+    -------
+    str
+        The unit's name, for axis labels and tables.
+    """
     return f"unit ({pressure_unit_2d:g} E)" if dim == 2 else "GPa"

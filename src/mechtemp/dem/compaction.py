@@ -30,11 +30,11 @@ from pathlib import Path
 
 import numpy as np
 
-from mechtemp.dem.forces import contact_list, wall_contact_list
 from mechtemp.core.io import atomic_path
+from mechtemp.core.provenance import code_hash, software_versions
+from mechtemp.dem.forces import contact_list, wall_contact_list
 from mechtemp.dem.minimize import FireParams, FireState, Problem, relax
 from mechtemp.dem.neighbours import cell_order
-from mechtemp.core.provenance import code_hash, software_versions
 
 log = logging.getLogger(__name__)
 
@@ -43,17 +43,39 @@ log = logging.getLogger(__name__)
 class CompactionParams:
     """Engine settings of a compaction.  The defaults are the config schema's (``engine:`` in
     workflow/schemas/config.schema.yaml; tests/test_reruns.py checks that they agree);
-    ``sort_above`` is not a config key."""
+    ``sort_above`` is not a config key.
 
-    tol_force: float = 1e-8        # max per-grain force imbalance / f-bar
-    tol_stress: float = 1e-6       # max |sigma_wall - p| / p
-    max_iter: int = 20_000_000     # FIRE iteration cap
-    skin: float = 0.3              # Verlet skin [d]
-    log_every: int = 50_000        # progress line every this many iterations
-    history_every: int = 1_000     # residual history sampling
+    Attributes
+    ----------
+    tol_force : float
+        Largest per-grain force imbalance / f-bar at equilibrium.
+    tol_stress : float
+        Largest |sigma_wall - p| / p at equilibrium.
+    max_iter : int
+        FIRE iteration cap.
+    skin : float
+        Verlet skin [d].
+    log_every : int
+        A progress line every this many iterations.
+    history_every : int
+        Residual history sampled every this many iterations.
+    checkpoint_every : int
+        A checkpoint every this many iterations.
+    overlap_warn : float
+        Warn if the largest overlap exceeds this [d] (the contact law's validity).
+    sort_above : int
+        Renumber grains in cell order from this N (cache locality).
+    """
+
+    tol_force: float = 1e-8  # max per-grain force imbalance / f-bar
+    tol_stress: float = 1e-6  # max |sigma_wall - p| / p
+    max_iter: int = 20_000_000  # FIRE iteration cap
+    skin: float = 0.3  # Verlet skin [d]
+    log_every: int = 50_000  # progress line every this many iterations
+    history_every: int = 1_000  # residual history sampling
     checkpoint_every: int = 200_000
-    overlap_warn: float = 0.1      # warn if the largest overlap exceeds this [d] (law validity)
-    sort_above: int = 20_000       # renumber grains in cell order from this N (cache locality)
+    overlap_warn: float = 0.1  # warn if the largest overlap exceeds this [d] (law validity)
+    sort_above: int = 20_000  # renumber grains in cell order from this N (cache locality)
 
 
 # How a run stops and reports itself, not where it goes: no part of the checkpoint key, and in
@@ -65,17 +87,48 @@ ENGINE_LIBRARIES = ("numpy", "numba", "llvmlite")
 
 @dataclass
 class CompactionResult:
+    """A compaction at equilibrium (or where it stopped), in the input's grain order.
+
+    Attributes
+    ----------
+    positions : ndarray, shape (N, D)
+        Grain centres [d].
+    radii : ndarray, shape (N,)
+        Grain radii [d].
+    box_lo, box_hi : ndarray, shape (D,)
+        Wall planes [d].
+    pressure : float
+        Applied hydrostatic stress [E].
+    law : int
+        Contact law id.
+    Es : float
+        Reduced modulus E_* [E].
+    contacts : dict
+        Grain-grain contacts: i, j (Nc,), force (Nc,) [E d (2D), E d^2 (3D)], overlap (Nc,)
+        [d], branch (Nc, D) [d].
+    wall_contacts : dict
+        Grain-wall contacts: grain, wall (Nw,), force (Nw,), overlap (Nw,) [d].
+    wall_load : ndarray, shape (2D,)
+        Total force on each wall [E d (2D), E d^2 (3D)].
+    wall_area : ndarray, shape (2D,)
+        Length (2D) or area (3D) of each wall [d^(D-1)].
+    record : dict
+        Convergence, residuals, energies, timings and overlap of the run (:func:`compact`).
+    history : dict
+        Sampled iteration, residual, stress_error and enthalpy.
+    """
+
     positions: np.ndarray
     radii: np.ndarray
     box_lo: np.ndarray
     box_hi: np.ndarray
-    pressure: float                  # applied, units of E
+    pressure: float  # applied, units of E
     law: int
     Es: float
-    contacts: dict                   # i, j, force, overlap, branch
-    wall_contacts: dict              # grain, wall, force, overlap
-    wall_load: np.ndarray            # (2D,) total force on each wall
-    wall_area: np.ndarray            # (2D,)
+    contacts: dict  # i, j, force, overlap, branch
+    wall_contacts: dict  # grain, wall, force, overlap
+    wall_load: np.ndarray  # (2D,) total force on each wall
+    wall_area: np.ndarray  # (2D,)
     record: dict = field(default_factory=dict)
     history: dict = field(default_factory=dict)
 
@@ -83,28 +136,72 @@ class CompactionResult:
 def _save_checkpoint(path: Path, state: FireState, history: dict, key: str, n_rebuilds: int = 0):
     with atomic_path(path, suffix=".npz") as tmp:
         with open(tmp, "wb") as fh:
-            np.savez(fh, q=state.q, v=state.v, dt=state.dt, alpha=state.alpha, omega=state.omega,
-                     n_pos=state.n_pos,
-                     n_neg=state.n_neg, it=state.it, key=key, n_rebuilds=n_rebuilds,
-                     **{f"history_{k}": np.asarray(v) for k, v in history.items()})
+            np.savez(
+                fh,
+                q=state.q,
+                v=state.v,
+                dt=state.dt,
+                alpha=state.alpha,
+                omega=state.omega,
+                n_pos=state.n_pos,
+                n_neg=state.n_neg,
+                it=state.it,
+                key=key,
+                n_rebuilds=n_rebuilds,
+                **{f"history_{k}": np.asarray(v) for k, v in history.items()},
+            )
 
 
-def trajectory_key(positions, radii, box_lo, box_hi, *, pressure: float, law: int, Es: float,
-                   params: CompactionParams, extra: str = "") -> str:
+def trajectory_key(
+    positions, radii, box_lo, box_hi, *, pressure: float, law: int, Es: float, params: CompactionParams, extra: str = ""
+) -> str:
     """SHA-256 of exactly what determines a compaction's trajectory: the start (positions,
     radii, walls), law, pressure (units of E), E*, tolerances, skin, grain order, the FIRE
     parameters, the engine's code (:func:`mechtemp.core.provenance.code_hash` of this module and what
     it imports) and the versions of :data:`ENGINE_LIBRARIES`; ``extra`` is the caller's.  Not in
-    it: :data:`RUN_CONTROL`."""
+    it: :data:`RUN_CONTROL`.
+
+    Parameters
+    ----------
+    positions : array_like, shape (N, D)
+        Grain centres of the start [d].
+    radii : array_like, shape (N,)
+        Grain radii [d].
+    box_lo, box_hi : array_like, shape (D,)
+        Wall planes of the start [d].
+    pressure : float
+        Applied hydrostatic stress [E].
+    law : int
+        Contact law id.
+    Es : float
+        Reduced modulus E_* [E].
+    params : CompactionParams
+        Engine settings (those outside :data:`RUN_CONTROL` count).
+    extra : str
+        The caller's addition.
+
+    Returns
+    -------
+    str
+        The hex digest.
+    """
     h = hashlib.sha256()
     for a in (positions, radii, box_lo, box_hi):
         h.update(np.ascontiguousarray(a, dtype=np.float64).tobytes())
     versions = software_versions()
-    what = {"pressure": float(pressure), "law": int(law), "Es": float(Es),
-            "tol_force": params.tol_force, "tol_stress": params.tol_stress, "skin": params.skin,
-            "cell_sorted": len(radii) >= params.sort_above, "fire": asdict(FireParams()),
-            "engine_code": code_hash(__name__), "libraries": {k: versions[k] for k in ENGINE_LIBRARIES},
-            "extra": extra}
+    what = {
+        "pressure": float(pressure),
+        "law": int(law),
+        "Es": float(Es),
+        "tol_force": params.tol_force,
+        "tol_stress": params.tol_stress,
+        "skin": params.skin,
+        "cell_sorted": len(radii) >= params.sort_above,
+        "fire": asdict(FireParams()),
+        "engine_code": code_hash(__name__),
+        "libraries": {k: versions[k] for k in ENGINE_LIBRARIES},
+        "extra": extra,
+    }
     h.update(json.dumps(what, sort_keys=True).encode())
     return h.hexdigest()
 
@@ -114,13 +211,23 @@ def _load_checkpoint(path: Path, key: str):
     try:
         with np.load(path) as z:
             if str(z["key"]) != key:
-                log.warning("checkpoint %s was made by another trajectory (start, physics parameters, "
-                            "engine code or library versions differ); ignoring it", path)
+                log.warning(
+                    "checkpoint %s was made by another trajectory (start, physics parameters, "
+                    "engine code or library versions differ); ignoring it",
+                    path,
+                )
                 return None, None, 0
-            state = FireState(q=z["q"].copy(), v=z["v"].copy(), dt=float(z["dt"]), alpha=float(z["alpha"]),
-                              omega=float(z["omega"]),
-                              n_pos=int(z["n_pos"]), n_neg=int(z["n_neg"]), it=int(z["it"]))
-            hist = {k[len("history_"):]: list(z[k]) for k in z.files if k.startswith("history_")}
+            state = FireState(
+                q=z["q"].copy(),
+                v=z["v"].copy(),
+                dt=float(z["dt"]),
+                alpha=float(z["alpha"]),
+                omega=float(z["omega"]),
+                n_pos=int(z["n_pos"]),
+                n_neg=int(z["n_neg"]),
+                it=int(z["it"]),
+            )
+            hist = {k[len("history_") :]: list(z[k]) for k in z.files if k.startswith("history_")}
             rebuilds = int(z["n_rebuilds"]) if "n_rebuilds" in z.files else 0
         return state, hist, rebuilds
     except Exception as exc:  # a damaged checkpoint is never fatal: start again
@@ -132,13 +239,24 @@ def _renumbered(where: str, order) -> str:
     """``"grains 3-17"`` / ``"grain 5 - wall y hi"`` of the cell-sorted run in input numbering."""
     import re
 
-    return re.sub(r"\d+(?= - wall)|(?<=grains )\d+|(?<=-)\d+|(?<=grain )\d+",
-                  lambda m: str(int(order[int(m.group())])), where)
+    return re.sub(
+        r"\d+(?= - wall)|(?<=grains )\d+|(?<=-)\d+|(?<=grain )\d+", lambda m: str(int(order[int(m.group())])), where
+    )
 
 
-def compact(positions, radii, box_lo, box_hi, *, pressure: float, law: int, Es: float,
-            params: CompactionParams | None = None, checkpoint: str | Path | None = None,
-            checkpoint_key: str = "") -> CompactionResult:
+def compact(
+    positions,
+    radii,
+    box_lo,
+    box_hi,
+    *,
+    pressure: float,
+    law: int,
+    Es: float,
+    params: CompactionParams | None = None,
+    checkpoint: str | Path | None = None,
+    checkpoint_key: str = "",
+) -> CompactionResult:
     """Press the packing with hydrostatic stress ``pressure`` (units of E) to equilibrium.
 
     Returns the result whether or not it converged: ``record["converged"]`` and
@@ -148,6 +266,39 @@ def compact(positions, radii, box_lo, box_hi, *, pressure: float, law: int, Es: 
     iterations and on stopping at ``max_iter``; the caller deletes the file once the result is
     kept.  Raises ValueError for a bad pressure or start and
     :class:`mechtemp.dem.minimize.DivergenceError` if the minimiser blows up.
+
+    Parameters
+    ----------
+    positions : array_like, shape (N, D)
+        Grain centres of the strain-free start [d].
+    radii : array_like, shape (N,)
+        Grain radii [d].
+    box_lo, box_hi : array_like, shape (D,)
+        Wall planes of the start [d].
+    pressure : float
+        Applied hydrostatic stress [E], > 0.
+    law : int
+        Contact law id (:func:`mechtemp.dem.contact.law_id`).
+    Es : float
+        Reduced modulus E_* [E].
+    params : CompactionParams, optional
+        Engine settings (default :class:`CompactionParams`).
+    checkpoint : str or Path, optional
+        Checkpoint file to resume from and write.
+    checkpoint_key : str
+        Folded into the checkpoint's :func:`trajectory_key`.
+
+    Returns
+    -------
+    CompactionResult
+        Positions, walls, contacts and the run's record.
+
+    Raises
+    ------
+    ValueError
+        If ``pressure`` is not positive or the start is invalid.
+    mechtemp.dem.minimize.DivergenceError
+        If the minimiser blows up.
     """
     prm = params or CompactionParams()
     if not pressure > 0:
@@ -158,13 +309,17 @@ def compact(positions, radii, box_lo, box_hi, *, pressure: float, law: int, Es: 
     dim = positions.shape[1]
     walls = np.ravel(np.stack([np.asarray(box_lo, float), np.asarray(box_hi, float)], axis=1))
     ckpt = Path(checkpoint) if checkpoint else None
-    key = trajectory_key(positions, radii, box_lo, box_hi, pressure=pressure, law=law, Es=Es, params=prm,
-                         extra=checkpoint_key) if ckpt is not None else ""
+    key = (
+        trajectory_key(
+            positions, radii, box_lo, box_hi, pressure=pressure, law=law, Es=Es, params=prm, extra=checkpoint_key
+        )
+        if ckpt is not None
+        else ""
+    )
     order = cell_order(positions) if len(radii) >= prm.sort_above else None
     if order is not None:
         positions, radii = positions[order], radii[order]
-    prob = Problem(ref=positions, rad=radii, wall_ref=walls, law=law, Es=Es, pressure=pressure,
-                   skin=prm.skin)
+    prob = Problem(ref=positions, rad=radii, wall_ref=walls, law=law, Es=Es, pressure=pressure, skin=prm.skin)
     state = prev_hist = None
     prev_rebuilds = 0  # Verlet rebuilds before the checkpoint resumed from: n_rebuilds is cumulative
     if ckpt is not None and ckpt.exists():
@@ -177,15 +332,23 @@ def compact(positions, radii, box_lo, box_hi, *, pressure: float, law: int, Es: 
         _save_checkpoint(ckpt, s, hist, key, prev_rebuilds + n_rebuilds)
         log.info("checkpoint written at iteration %d", s.it)
 
-    res = relax(prob, tol_force=prm.tol_force, tol_stress=prm.tol_stress, max_iter=prm.max_iter,
-                log_every=prm.log_every, history_every=prm.history_every, state=state,
-                history=prev_hist, callback=on_checkpoint if ckpt else None,
-                callback_every=prm.checkpoint_every, overlap_warn=prm.overlap_warn)
+    res = relax(
+        prob,
+        tol_force=prm.tol_force,
+        tol_stress=prm.tol_stress,
+        max_iter=prm.max_iter,
+        log_every=prm.log_every,
+        history_every=prm.history_every,
+        state=state,
+        history=prev_hist,
+        callback=on_checkpoint if ckpt else None,
+        callback_every=prm.checkpoint_every,
+        overlap_warn=prm.overlap_warn,
+    )
     if ckpt is not None and res.reason == "max_iter":
         # so that a rerun with a larger max_iter goes on from here; relax appends one record
         # after its loop, which an uninterrupted run does not have at this iteration
-        on_checkpoint(res.state, res.evaluation, {k: list(v[:-1]) for k, v in res.history.items()},
-                      res.n_rebuilds)
+        on_checkpoint(res.state, res.evaluation, {k: list(v[:-1]) for k, v in res.history.items()}, res.n_rebuilds)
     ev = res.evaluation
     x = prob.ref + res.state.q[: prob.n * dim].reshape(-1, dim)
     rad = prob.rad
@@ -193,54 +356,106 @@ def compact(positions, radii, box_lo, box_hi, *, pressure: float, law: int, Es: 
         inverse = np.empty_like(order)
         inverse[order] = np.arange(len(order))
         x, rad = x[inverse], rad[inverse]
-    w = prob.wall_ref + res.state.q[prob.n * dim:]
+    w = prob.wall_ref + res.state.q[prob.n * dim :]
     lo, hi = w[0::2].copy(), w[1::2].copy()
     ci, cj, cf, co, cb = contact_list(x, rad, law, Es)
     wg, wi, wf, wo = wall_contact_list(x, rad, lo, hi, law, Es)
     record = {
-        "converged": bool(res.converged), "reason": res.reason, "iterations": int(res.iterations),
-        "max_residual": float(ev.residual), "stress_error": float(ev.stress_error),
+        "converged": bool(res.converged),
+        "reason": res.reason,
+        "iterations": int(res.iterations),
+        "max_residual": float(ev.residual),
+        "stress_error": float(ev.stress_error),
         "stress_error_signed": float(np.mean(ev.wall_load / ev.wall_area) / pressure - 1.0),
-        "mean_force": float(ev.mean_force), "enthalpy": float(ev.enthalpy),
-        "elastic_energy": float(ev.energy), "n_rebuilds": prev_rebuilds + int(res.n_rebuilds),
+        "mean_force": float(ev.mean_force),
+        "enthalpy": float(ev.enthalpy),
+        "elastic_energy": float(ev.energy),
+        "n_rebuilds": prev_rebuilds + int(res.n_rebuilds),
         "wall_time": time.perf_counter() - t0,
         "resumed_from_iteration": int(resumed_from),
         # largest overlap (grain-grain or grain-wall) over the mean diameter, where, and whether
         # it is past the contact law's small-strain validity (``overlap_warn``, logged by relax)
         "max_overlap_over_d": res.overlaps["max_overlap_over_d"],
-        "max_overlap_contact": (res.overlaps["max_overlap_contact"] if order is None
-                                else _renumbered(res.overlaps["max_overlap_contact"], order)),
+        "max_overlap_contact": (
+            res.overlaps["max_overlap_contact"]
+            if order is None
+            else _renumbered(res.overlaps["max_overlap_contact"], order)
+        ),
         "overlap_warning": bool(res.overlaps["max_overlap_over_d"] > prm.overlap_warn),
         "overlap_warn": float(prm.overlap_warn),
         "grain_order": "cell-sorted" if order is not None else "input",
     }
-    return CompactionResult(x, rad, lo, hi, pressure, law, Es,
-                            {"i": ci, "j": cj, "force": cf, "overlap": co, "branch": cb},
-                            {"grain": wg, "wall": wi, "force": wf, "overlap": wo},
-                            ev.wall_load.copy(), ev.wall_area.copy(), record, res.history)
+    return CompactionResult(
+        x,
+        rad,
+        lo,
+        hi,
+        pressure,
+        law,
+        Es,
+        {"i": ci, "j": cj, "force": cf, "overlap": co, "branch": cb},
+        {"grain": wg, "wall": wi, "force": wf, "overlap": wo},
+        ev.wall_load.copy(),
+        ev.wall_area.copy(),
+        record,
+        res.history,
+    )
 
 
 def result_errors(r: CompactionResult, params: CompactionParams) -> list[str]:
     """Why a converged compaction is still no result ([] if none), each naming the config key
     to change: a wall stress off the applied pressure by more than ``tol_stress``, or no
-    load-bearing network (every grain a rattler: the walls press nothing jammed)."""
+    load-bearing network (every grain a rattler: the walls press nothing jammed).
+
+    Parameters
+    ----------
+    r : CompactionResult
+        A converged compaction.
+    params : CompactionParams
+        The settings it ran with (``tol_stress``).
+
+    Returns
+    -------
+    list of str
+        One message per reason; empty if the result is good.
+    """
     from mechtemp.measure.network import find_rattlers
 
     out = []
     err = r.record["stress_error"]
     if not err <= params.tol_stress:
-        out.append(f"the wall stress is off the applied pressure by {err:.3g} (relative), more than "
-                   f"engine.tol_stress = {params.tol_stress:g}; tighten engine.tol_stress")
+        out.append(
+            f"the wall stress is off the applied pressure by {err:.3g} (relative), more than "
+            f"engine.tol_stress = {params.tol_stress:g}; tighten engine.tol_stress"
+        )
     dim, n = r.positions.shape[1], len(r.radii)
     if find_rattlers(n, r.contacts["i"], r.contacts["j"], dim, wall_grain=r.wall_contacts["grain"]).all():
-        out.append(f"no load-bearing network: all {n} grains are rattlers (fewer than {dim + 1} contacts; "
-                   f"{len(r.contacts['i'])} grain-grain contacts in all); tighten engine.tol_force and "
-                   f"engine.tol_stress so that the walls jam the packing")
+        out.append(
+            f"no load-bearing network: all {n} grains are rattlers (fewer than {dim + 1} contacts; "
+            f"{len(r.contacts['i'])} grain-grain contacts in all); tighten engine.tol_force and "
+            f"engine.tol_stress so that the walls jam the packing"
+        )
     return out
 
 
 def compaction_dataset(r: CompactionResult, *, pressure_paper: float, pressure_unit: str):
-    """The compaction as a self-describing xarray Dataset (units and long names on all)."""
+    """The compaction as a self-describing xarray Dataset (units and long names on all).
+
+    Parameters
+    ----------
+    r : CompactionResult
+        The compaction.
+    pressure_paper : float
+        The applied pressure in the paper's unit (attribute ``pressure``).
+    pressure_unit : str
+        The name of that unit (attribute ``pressure_unit``).
+
+    Returns
+    -------
+    xarray.Dataset
+        Grains, contacts, walls and history (the data contract of :mod:`mechtemp.measure`),
+        with the run's record as attributes.
+    """
     import xarray as xr
 
     dim = r.positions.shape[1]
@@ -254,42 +469,80 @@ def compaction_dataset(r: CompactionResult, *, pressure_paper: float, pressure_u
             "radii": (("grain",), r.radii, {"units": L, "long_name": "grain radius"}),
             "contact_i": (("contact",), r.contacts["i"], {"long_name": "first grain (i < j)"}),
             "contact_j": (("contact",), r.contacts["j"], {"long_name": "second grain"}),
-            "contact_force": (("contact",), r.contacts["force"],
-                              {"units": F, "long_name": "normal contact force (repulsive > 0)"}),
-            "contact_overlap": (("contact",), r.contacts["overlap"],
-                                {"units": L, "long_name": "overlap R_i + R_j - |x_j - x_i|"}),
-            "contact_branch": (("contact", "axis"), r.contacts["branch"],
-                               {"units": L, "long_name": "branch vector x_j - x_i"}),
+            "contact_force": (
+                ("contact",),
+                r.contacts["force"],
+                {"units": F, "long_name": "normal contact force (repulsive > 0)"},
+            ),
+            "contact_overlap": (
+                ("contact",),
+                r.contacts["overlap"],
+                {"units": L, "long_name": "overlap R_i + R_j - |x_j - x_i|"},
+            ),
+            "contact_branch": (
+                ("contact", "axis"),
+                r.contacts["branch"],
+                {"units": L, "long_name": "branch vector x_j - x_i"},
+            ),
             "wall_grain": (("wall_contact",), r.wall_contacts["grain"], {"long_name": "grain touching a wall"}),
-            "wall_id": (("wall_contact",), r.wall_contacts["wall"],
-                        {"long_name": "wall index: 2k lower, 2k+1 upper wall of axis k"}),
-            "wall_contact_force": (("wall_contact",), r.wall_contacts["force"],
-                                   {"units": F, "long_name": "grain-wall normal force"}),
-            "wall_contact_overlap": (("wall_contact",), r.wall_contacts["overlap"],
-                                     {"units": L, "long_name": "grain-wall overlap R - h"}),
+            "wall_id": (
+                ("wall_contact",),
+                r.wall_contacts["wall"],
+                {"long_name": "wall index: 2k lower, 2k+1 upper wall of axis k"},
+            ),
+            "wall_contact_force": (
+                ("wall_contact",),
+                r.wall_contacts["force"],
+                {"units": F, "long_name": "grain-wall normal force"},
+            ),
+            "wall_contact_overlap": (
+                ("wall_contact",),
+                r.wall_contacts["overlap"],
+                {"units": L, "long_name": "grain-wall overlap R - h"},
+            ),
             "box_lo": (("axis",), r.box_lo, {"units": L, "long_name": "lower wall positions"}),
             "box_hi": (("axis",), r.box_hi, {"units": L, "long_name": "upper wall positions"}),
             "wall_load": (("wall",), r.wall_load, {"units": F, "long_name": "total force on each wall"}),
-            "wall_area": (("wall",), r.wall_area,
-                          {"units": L if dim == 2 else "d^2", "long_name": "wall length (2D) / area (3D)"}),
-            "history_residual": (("record",), np.asarray(r.history.get("residual", [])),
-                                 {"long_name": "max per-grain force imbalance / mean contact force"}),
-            "history_stress_error": (("record",), np.asarray(r.history.get("stress_error", [])),
-                                     {"long_name": "max relative wall-stress error"}),
-            "history_enthalpy": (("record",), np.asarray(r.history.get("enthalpy", [])),
-                                 {"units": F + " d", "long_name": "enthalpy U + pV"}),
+            "wall_area": (
+                ("wall",),
+                r.wall_area,
+                {"units": L if dim == 2 else "d^2", "long_name": "wall length (2D) / area (3D)"},
+            ),
+            "history_residual": (
+                ("record",),
+                np.asarray(r.history.get("residual", [])),
+                {"long_name": "max per-grain force imbalance / mean contact force"},
+            ),
+            "history_stress_error": (
+                ("record",),
+                np.asarray(r.history.get("stress_error", [])),
+                {"long_name": "max relative wall-stress error"},
+            ),
+            "history_enthalpy": (
+                ("record",),
+                np.asarray(r.history.get("enthalpy", [])),
+                {"units": F + " d", "long_name": "enthalpy U + pV"},
+            ),
         },
         coords={
             "axis": ("axis", axes),
             "wall": ("wall", wall_names),
-            "record": ("record", np.asarray(r.history.get("iteration", []), dtype=np.int64),
-                       {"long_name": "FIRE iteration"}),
+            "record": (
+                "record",
+                np.asarray(r.history.get("iteration", []), dtype=np.int64),
+                {"long_name": "FIRE iteration"},
+            ),
         },
     )
-    ds.attrs.update({
-        "dim": dim, "law": int(r.law), "Es_over_E": r.Es,
-        "pressure": pressure_paper, "pressure_unit": pressure_unit,
-        "pressure_over_E": r.pressure,
-        **{k: (int(v) if isinstance(v, bool) else v) for k, v in r.record.items()},
-    })
+    ds.attrs.update(
+        {
+            "dim": dim,
+            "law": int(r.law),
+            "Es_over_E": r.Es,
+            "pressure": pressure_paper,
+            "pressure_unit": pressure_unit,
+            "pressure_over_E": r.pressure,
+            **{k: (int(v) if isinstance(v, bool) else v) for k, v in r.record.items()},
+        }
+    )
     return ds

@@ -52,7 +52,25 @@ LAW_DIM = {PAPER2D: 2, LINEAR2D: 2, PAPER3D: 3, HERTZ3D: 3}
 
 
 def law_id(name: str, dim: int) -> int:
-    """Integer id of a contact law by name; checks it belongs to ``dim``."""
+    """Integer id of a contact law by name; checks it belongs to ``dim``.
+
+    Parameters
+    ----------
+    name : {"paper2d", "linear2d", "paper3d", "hertz3d"}
+        The law's name.
+    dim : int
+        The scene's dimension, 2 or 3.
+
+    Returns
+    -------
+    int
+        The law's id (:data:`PAPER2D`, :data:`LINEAR2D`, :data:`PAPER3D` or :data:`HERTZ3D`).
+
+    Raises
+    ------
+    ValueError
+        If the name is unknown or the law is not a ``dim``-D law.
+    """
     if name not in LAWS:
         raise ValueError(f"unknown contact law {name!r}; choose one of {sorted(LAWS)}")
     lid = LAWS[name]
@@ -64,7 +82,20 @@ def law_id(name: str, dim: int) -> int:
 # --------------------------------------------------------------------------- geometry
 @njit(cache=True)
 def lens_a2(r, R1, R2):
-    """Squared half-width a^2 of the intersection of two disks/spheres at distance r."""
+    """Squared half-width a^2 of the intersection of two disks/spheres at distance r.
+
+    Parameters
+    ----------
+    r : float
+        Centre distance [d].
+    R1, R2 : float
+        Radii [d].
+
+    Returns
+    -------
+    float
+        a^2 [d^2] (negative when the grains do not overlap).
+    """
     delta = R1 + R2 - r
     return delta * (r + R2 - R1) * (r + R1 - R2) * (r + R1 + R2) / (4.0 * r * r)
 
@@ -102,6 +133,24 @@ def pair_force_energy(law, r, R1, R2, Es):
     """Repulsive normal force magnitude and energy of a grain pair at centre distance r.
 
     Returns ``(f, W)``; (0, 0) when the grains do not overlap.
+
+    Parameters
+    ----------
+    law : int
+        Contact law id (:func:`law_id`).
+    r : float
+        Centre distance [d].
+    R1, R2 : float
+        Radii [d].
+    Es : float
+        Reduced modulus E_* [E].
+
+    Returns
+    -------
+    f : float
+        Force [E d (2D, per unit thickness), E d^2 (3D)].
+    W : float
+        Energy [E d^2 (2D, per unit thickness), E d^3 (3D)].
     """
     delta = R1 + R2 - r
     if delta <= 0.0:
@@ -118,13 +167,29 @@ def pair_force_energy(law, r, R1, R2, Es):
         return c * a2, c * (_paper2d_energy_term(a2, R1) + _paper2d_energy_term(a2, R2))
     # PAPER3D
     c = 4.0 * Es / (3.0 * Rs)
-    return (c * a2 * np.sqrt(a2),
-            c * (_paper3d_energy_term(a2, R1) + _paper3d_energy_term(a2, R2)))
+    return (c * a2 * np.sqrt(a2), c * (_paper3d_energy_term(a2, R1) + _paper3d_energy_term(a2, R2)))
 
 
 @njit(cache=True)
 def pair_force(law, r, R1, R2, Es):
-    """Force of :func:`pair_force_energy` without the energy (the minimiser's hot loop)."""
+    """Force of :func:`pair_force_energy` without the energy (the minimiser's hot loop).
+
+    Parameters
+    ----------
+    law : int
+        Contact law id (:func:`law_id`).
+    r : float
+        Centre distance [d].
+    R1, R2 : float
+        Radii [d].
+    Es : float
+        Reduced modulus E_* [E].
+
+    Returns
+    -------
+    float
+        Force [E d (2D), E d^2 (3D)]; 0 without overlap.
+    """
     delta = R1 + R2 - r
     if delta <= 0.0:
         return 0.0
@@ -144,6 +209,24 @@ def wall_force_energy(law, h, R, Es):
     """Force and energy of a grain of radius R whose centre is at distance h from a wall.
 
     The wall is a flat of the grains' material (a grain of infinite radius, R_* = R).
+
+    Parameters
+    ----------
+    law : int
+        Contact law id (:func:`law_id`).
+    h : float
+        Distance of the grain's centre from the wall plane [d].
+    R : float
+        Grain radius [d].
+    Es : float
+        Reduced modulus E_* [E].
+
+    Returns
+    -------
+    f : float
+        Force [E d (2D), E d^2 (3D)]; 0 without overlap.
+    W : float
+        Energy [E d^2 (2D), E d^3 (3D)]; 0 without overlap.
     """
     delta = R - h
     if delta <= 0.0:
@@ -163,7 +246,24 @@ def wall_force_energy(law, h, R, Es):
 
 @njit(cache=True)
 def pair_stiffness(law, r, R1, R2, Es):
-    """Contact stiffness k = df/d(delta) at the current distance (for the time step)."""
+    """Contact stiffness k = df/d(delta) at the current distance (for the time step).
+
+    Parameters
+    ----------
+    law : int
+        Contact law id (:func:`law_id`).
+    r : float
+        Centre distance [d].
+    R1, R2 : float
+        Radii [d].
+    Es : float
+        Reduced modulus E_* [E].
+
+    Returns
+    -------
+    float
+        Stiffness [E (2D, per unit thickness), E d (3D)].
+    """
     delta = R1 + R2 - r
     Rs = R1 * R2 / (R1 + R2)
     if law == LINEAR2D:
@@ -181,7 +281,24 @@ def pair_stiffness(law, r, R1, R2, Es):
 
 @njit(cache=True)
 def wall_stiffness(law, h, R, Es):
-    """Stiffness df/d(delta) of a grain-wall contact at centre-wall distance h."""
+    """Stiffness df/d(delta) of a grain-wall contact at centre-wall distance h.
+
+    Parameters
+    ----------
+    law : int
+        Contact law id (:func:`law_id`).
+    h : float
+        Distance of the grain's centre from the wall plane [d].
+    R : float
+        Grain radius [d].
+    Es : float
+        Reduced modulus E_* [E].
+
+    Returns
+    -------
+    float
+        Stiffness [E (2D), E d (3D)].
+    """
     delta = R - h
     if law == LINEAR2D:
         return 0.5 * np.pi * Es
@@ -195,10 +312,27 @@ def wall_stiffness(law, h, R, Es):
 
 
 def max_stiffness(law: int, Rs: float, Es: float, delta_max: float) -> float:
-    """Upper bound of the contact stiffness over overlaps up to ``delta_max`` (Python side)."""
+    """Upper bound of the contact stiffness over overlaps up to ``delta_max`` (Python side).
+
+    Parameters
+    ----------
+    law : int
+        Contact law id (:func:`law_id`).
+    Rs : float
+        Effective radius R_* of the contact [d].
+    Es : float
+        Reduced modulus E_* [E].
+    delta_max : float
+        Largest overlap considered [d].
+
+    Returns
+    -------
+    float
+        The bound [E (2D), E d (3D)].
+    """
     if law in (LINEAR2D, PAPER2D):
         # paper2d softens with overlap: its stiffness is largest at touching, pi E_* / 2
         return 0.5 * np.pi * Es
     if law == HERTZ3D:
         return 2.0 * Es * np.sqrt(Rs * max(delta_max, 0.0))
-    return 2.0 ** 1.5 * 2.0 * Es * np.sqrt(Rs * max(delta_max, 0.0))
+    return 2.0**1.5 * 2.0 * Es * np.sqrt(Rs * max(delta_max, 0.0))

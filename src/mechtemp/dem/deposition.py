@@ -41,40 +41,103 @@ from dataclasses import dataclass, field
 import numpy as np
 from numba import njit
 
+from mechtemp.core.units import reduced_modulus
 from mechtemp.dem.integrate import MDState, VelocityVerlet
 from mechtemp.dem.minimize import FireParams, Problem, relax
-from mechtemp.core.units import reduced_modulus
 
 log = logging.getLogger(__name__)
 
 
 @dataclass
 class PackingParams:
+    """Parameters of :func:`make_packing` (reduced units: length d, stress E, density rho = 1,
+    time tau = d sqrt(rho / E)).
+
+    Attributes
+    ----------
+    dim : int
+        Dimension, 2 or 3.
+    n_grains : int
+        Number of grains.
+    width : tuple of float
+        Container extent along the non-vertical axes [d] (D - 1 entries).
+    polydispersity : float
+        Half-width w of the uniform diameter distribution, in [0, 1).
+    phi_start : float
+        Packing fraction of the random initial gas.
+    gravity : float
+        Acceleration of gravity [E / (rho d)].
+    restitution : float
+        Normal restitution coefficient of the dashpot.
+    drag : float
+        Viscous drag rate [1/tau].
+    ke_tol : float
+        The fall stops when the kinetic energy per grain is below ``ke_tol`` x m g d.
+    max_time : float
+        Longest fall [tau].
+    overlap_tol : float
+        Strain-free: largest overlap left [d].
+    law : str
+        Contact law name (:data:`mechtemp.dem.contact.LAWS`).
+    Es : float
+        Reduced modulus E_* / E (paper: nu = 0.3).
+    seed : int
+        Seed of numpy's PCG64 generator.
+    block_steps : int
+        Steps between rest checks / progress lines.
+    dt_safety : float
+        Time step dt = dt_safety * sqrt(m_min / k_max).
+    strain_free : {"quasistatic", "dynamic"}
+        The strain-free route (module doc, step 5, or step 4 only).
+    jam_pressure : float
+        Quasistatic: hydrostatic stress of the jamming press [E].
+    unload_pressure : float
+        Quasistatic: lowest stress of the unloading [E].
+    unload_tol : float
+        Quasistatic: FIRE tolerance (force and stress) of every stage.
+    unload_max_iter : int
+        Quasistatic: FIRE iteration cap of one stage.
+    """
+
     dim: int = 2
     n_grains: int = 300
-    width: tuple = (15.0,)          # container extent along the non-vertical axes [d]
-    polydispersity: float = 0.1     # half-width of the uniform diameter distribution [-]
-    phi_start: float = 0.35         # packing fraction of the random initial gas [-]
-    gravity: float = 1e-4           # [E / (rho d)]
-    restitution: float = 0.2        # normal restitution coefficient of the dashpot [-]
-    drag: float = 1e-3              # viscous drag rate [1/tau], tau = d sqrt(rho / E)
-    ke_tol: float = 1e-3            # stop when KE per grain < ke_tol * m g d
-    max_time: float = 1e5           # [tau]
-    overlap_tol: float = 1e-9       # strain-free: largest overlap left [d]
+    width: tuple = (15.0,)  # container extent along the non-vertical axes [d]
+    polydispersity: float = 0.1  # half-width of the uniform diameter distribution [-]
+    phi_start: float = 0.35  # packing fraction of the random initial gas [-]
+    gravity: float = 1e-4  # [E / (rho d)]
+    restitution: float = 0.2  # normal restitution coefficient of the dashpot [-]
+    drag: float = 1e-3  # viscous drag rate [1/tau], tau = d sqrt(rho / E)
+    ke_tol: float = 1e-3  # stop when KE per grain < ke_tol * m g d
+    max_time: float = 1e5  # [tau]
+    overlap_tol: float = 1e-9  # strain-free: largest overlap left [d]
     law: str = "paper2d"
     Es: float = reduced_modulus(1.0, 0.3)  # E_* / E (paper: nu = 0.3)
     seed: int = 0
-    block_steps: int = 500          # steps between rest checks / progress lines
-    dt_safety: float = 0.15         # dt = dt_safety * sqrt(m_min / k_max)
+    block_steps: int = 500  # steps between rest checks / progress lines
+    dt_safety: float = 0.15  # dt = dt_safety * sqrt(m_min / k_max)
     strain_free: str = "quasistatic"  # "quasistatic" (module doc, step 5) or "dynamic" (step 4 only)
-    jam_pressure: float = 5e-5      # quasistatic: hydrostatic stress of the jamming press [E]
-    unload_pressure: float = 5e-7   # quasistatic: lowest stress of the unloading [E]
-    unload_tol: float = 1e-6        # quasistatic: FIRE tolerance (force and stress) of every stage [-]
+    jam_pressure: float = 5e-5  # quasistatic: hydrostatic stress of the jamming press [E]
+    unload_pressure: float = 5e-7  # quasistatic: lowest stress of the unloading [E]
+    unload_tol: float = 1e-6  # quasistatic: FIRE tolerance (force and stress) of every stage [-]
     unload_max_iter: int = 2_000_000  # quasistatic: FIRE iteration cap of one stage
 
 
 @dataclass
 class Packing:
+    """A static packing in its container.
+
+    Attributes
+    ----------
+    positions : ndarray, shape (N, D)
+        Grain centres [d].
+    radii : ndarray, shape (N,)
+        Grain radii [d].
+    box_lo, box_hi : ndarray, shape (D,)
+        Wall planes [d].
+    diagnostics : dict
+        How it was made (times, steps, iterations, overlaps; see :func:`make_packing`).
+    """
+
     positions: np.ndarray
     radii: np.ndarray
     box_lo: np.ndarray
@@ -83,13 +146,34 @@ class Packing:
 
     @property
     def packing_fraction(self) -> float:
+        """Grain volume over box volume (overlaps ignored), dimensionless."""
         dim = self.positions.shape[1]
         vol = np.pi * self.radii**2 if dim == 2 else 4.0 / 3.0 * np.pi * self.radii**3
         return float(vol.sum() / np.prod(self.box_hi - self.box_lo))
 
 
 def draw_radii(n: int, polydispersity: float, rng) -> np.ndarray:
-    """Diameters uniform within +-polydispersity of the mean, mean diameter exactly 1."""
+    """Diameters uniform within +-polydispersity of the mean, mean diameter exactly 1.
+
+    Parameters
+    ----------
+    n : int
+        Number of grains.
+    polydispersity : float
+        Half-width w of the uniform diameter distribution, in [0, 1).
+    rng : numpy.random.Generator
+        Source of the draws (none for w = 0).
+
+    Returns
+    -------
+    ndarray, shape (n,)
+        Radii [d].
+
+    Raises
+    ------
+    ValueError
+        If ``polydispersity`` lies outside [0, 1).
+    """
     if not 0.0 <= polydispersity < 1.0:
         raise ValueError(f"polydispersity must lie in [0, 1), got {polydispersity}")
     d = rng.uniform(1.0 - polydispersity, 1.0 + polydispersity, n) if polydispersity else np.ones(n)
@@ -123,7 +207,7 @@ def _rsa(rad, lo, hi, u, max_tries):
             ci[k] = min(int((x[k] - lo[k]) / cell), ncell[k] - 1)
         t += 1
         ok = True
-        for s in range(3 ** dim):
+        for s in range(3**dim):
             q = s
             c = 0
             stride = 1
@@ -163,7 +247,31 @@ def _rsa(rad, lo, hi, u, max_tries):
 
 
 def random_gas(rad, width, phi, rng):
-    """Non-overlapping random positions in a box of the given width, height set by phi."""
+    """Non-overlapping random positions in a box of the given width, height set by phi.
+
+    Parameters
+    ----------
+    rad : ndarray, shape (N,)
+        Grain radii [d].
+    width : sequence of float
+        Box extent along the non-vertical axes [d] (D - 1 entries).
+    phi : float
+        Packing fraction of the gas.
+    rng : numpy.random.Generator
+        Source of the draws.
+
+    Returns
+    -------
+    pos : ndarray, shape (N, D)
+        Grain centres [d].
+    hi : ndarray, shape (D,)
+        Upper corner of the box [d] (the lower corner is the origin).
+
+    Raises
+    ------
+    RuntimeError
+        If random sequential addition cannot place every grain.
+    """
     dim = len(width) + 1
     vol = np.pi * rad**2 if dim == 2 else 4.0 / 3.0 * np.pi * rad**3
     height = vol.sum() / (phi * np.prod(width))
@@ -172,13 +280,36 @@ def random_gas(rad, width, phi, rng):
     tries = 200 * len(rad) + 1000
     pos, placed = _rsa(rad, lo, hi, rng.random((tries, dim)), tries)
     if placed < len(rad):
-        raise RuntimeError(f"random sequential addition placed only {placed} of {len(rad)} grains "
-                           f"at phi = {phi}: lower phi_start")
+        raise RuntimeError(
+            f"random sequential addition placed only {placed} of {len(rad)} grains at phi = {phi}: lower phi_start"
+        )
     return pos, hi
 
 
 def make_packing(prm: PackingParams, progress=None) -> Packing:
-    """Deposit, come to rest, switch gravity off, relax strain-free (module doc)."""
+    """Deposit, come to rest, switch gravity off, relax strain-free (module doc).
+
+    Parameters
+    ----------
+    prm : PackingParams
+        The protocol's parameters.
+    progress : callable, optional
+        ``progress(state, ke)`` after every block of the fall (the MD state and the kinetic
+        energy per grain).
+
+    Returns
+    -------
+    Packing
+        The strain-free packing, with its diagnostics.
+
+    Raises
+    ------
+    ValueError
+        If ``strain_free``, ``width``, the law or the unloading pressures are invalid.
+    RuntimeError
+        If the fall does not come to rest within ``max_time``, or the strain-free
+        relaxation leaves an overlap above ``overlap_tol``.
+    """
     from mechtemp.dem.contact import law_id
 
     t0 = time.perf_counter()
@@ -207,8 +338,7 @@ def make_packing(prm: PackingParams, progress=None) -> Packing:
     lne = np.log(prm.restitution)
     zeta = -lne / np.sqrt(np.pi**2 + lne**2)
     gamma_n = 2.0 * zeta * np.sqrt(k / meff)
-    md = VelocityVerlet(rad, walls, law, prm.Es, gravity=prm.gravity, gamma=prm.drag,
-                        gamma_n=gamma_n, mass=mass)
+    md = VelocityVerlet(rad, walls, law, prm.Es, gravity=prm.gravity, gamma=prm.drag, gamma_n=gamma_n, mass=mass)
     s = MDState(pos.copy(), np.zeros_like(pos))
     f = np.zeros_like(pos)
     md.forces(s.x, f)
@@ -225,21 +355,28 @@ def make_packing(prm: PackingParams, progress=None) -> Packing:
             break
     settled = ke < ke_stop
     t_fall = time.perf_counter() - t0
-    log.info("deposition: t=%.1f tau, %d steps, KE/grain=%.3e (%s)", s.t, s.steps, ke,
-             "at rest" if settled else "max_time reached")
+    log.info(
+        "deposition: t=%.1f tau, %d steps, KE/grain=%.3e (%s)",
+        s.t,
+        s.steps,
+        ke,
+        "at rest" if settled else "max_time reached",
+    )
     if not settled:
         raise RuntimeError(
             f"deposition did not come to rest within deposition.max_time = {prm.max_time:g} tau: kinetic "
             f"energy per grain {ke:.3e} > deposition.ke_tol x m g d = {ke_stop:.3e}; raise deposition.max_time "
-            f"(or deposition.ke_tol); nothing was written")
+            f"(or deposition.ke_tol); nothing was written"
+        )
     # gravity off: relax overlaps with the lid open
     prob = Problem(ref=s.x, rad=rad, wall_ref=walls, law=law, Es=prm.Es, pressure=None, mass=mass)
     from mechtemp.dem.contact import pair_force_energy
 
     rmin = float(rad.min())
     e_tol = pair_force_energy(law, 2.0 * rmin - prm.overlap_tol, rmin, rmin, prm.Es)[1]
-    res = relax(prob, tol_force=0.0, tol_stress=1.0, max_iter=500_000, log_every=0,
-                params=FireParams(), tol_energy=e_tol)
+    res = relax(
+        prob, tol_force=0.0, tol_stress=1.0, max_iter=500_000, log_every=0, params=FireParams(), tol_energy=e_tol
+    )
     x = prob.ref + res.state.q[: rad.size * dim].reshape(-1, dim)
     from mechtemp.dem.forces import contact_list, wall_contact_list
 
@@ -250,17 +387,25 @@ def make_packing(prm: PackingParams, progress=None) -> Packing:
     _, _, _, wov = wall_contact_list(x, rad, lo, hi, law, prm.Es)
     max_ov = float(max(ov.max(initial=0.0), wov.max(initial=0.0)))
     diag = {
-        "deposition_time": s.t, "deposition_steps": s.steps, "deposition_dt": dt, "deposition_wall_time": t_fall,
-        "kinetic_energy_per_grain_at_stop": ke, "settled": bool(settled),
-        "relax_iterations": res.iterations, "relax_reason": res.reason,
-        "max_overlap": max_ov, "n_overlaps": int((ov > prm.overlap_tol).sum()),
-        "wall_time": time.perf_counter() - t0, "gamma_n": gamma_n,
+        "deposition_time": s.t,
+        "deposition_steps": s.steps,
+        "deposition_dt": dt,
+        "deposition_wall_time": t_fall,
+        "kinetic_energy_per_grain_at_stop": ke,
+        "settled": bool(settled),
+        "relax_iterations": res.iterations,
+        "relax_reason": res.reason,
+        "max_overlap": max_ov,
+        "n_overlaps": int((ov > prm.overlap_tol).sum()),
+        "wall_time": time.perf_counter() - t0,
+        "gamma_n": gamma_n,
     }
     if prm.strain_free == "dynamic" and max_ov > prm.overlap_tol:
         raise RuntimeError(
             f"strain-free relaxation stalled ({res.reason} after {res.iterations} FIRE iterations) with a "
             f"largest overlap of {max_ov:.3e} d > deposition.overlap_tol = {prm.overlap_tol:g} d; raise "
-            f"deposition.overlap_tol or use deposition.strain_free: quasistatic; nothing was written")
+            f"deposition.overlap_tol or use deposition.strain_free: quasistatic; nothing was written"
+        )
     if prm.strain_free == "quasistatic":
         x, lo, hi, qdiag = quasistatic_strain_free(x, rad, lo, hi, law=law, Es=prm.Es, prm=prm)
         diag.update(qdiag)
@@ -270,7 +415,25 @@ def make_packing(prm: PackingParams, progress=None) -> Packing:
 
 def unload_stages(jam_pressure: float, unload_pressure: float) -> list:
     """Stresses of the quasi-static route: the press, then one stage per decade down to
-    ``unload_pressure`` (the last stage may be less than a decade)."""
+    ``unload_pressure`` (the last stage may be less than a decade).
+
+    Parameters
+    ----------
+    jam_pressure : float
+        Stress of the press [E].
+    unload_pressure : float
+        Lowest stress [E], in (0, jam_pressure].
+
+    Returns
+    -------
+    list of float
+        The stresses [E], decreasing.
+
+    Raises
+    ------
+    ValueError
+        Unless 0 < unload_pressure <= jam_pressure.
+    """
     if not (0 < unload_pressure <= jam_pressure):
         raise ValueError(f"need 0 < unload_pressure <= jam_pressure, got {unload_pressure!r}, {jam_pressure!r}")
     stages = [float(jam_pressure)]
@@ -286,6 +449,30 @@ def dilate_strain_free(x, rad, lo, hi, *, law: int, Es: float, margin: float = 1
     x -> c + (1 + eps)(x - c) (walls likewise) multiplies every centre distance r and every
     centre-wall distance h by 1 + eps, so eps = (1 + margin) max(delta / r, delta_w / h) opens
     every grain-grain and grain-wall contact.  Returns (x, lo, hi, eps).
+
+    Parameters
+    ----------
+    x : ndarray, shape (N, D)
+        Grain centres [d].
+    rad : ndarray, shape (N,)
+        Grain radii [d].
+    lo, hi : ndarray, shape (D,)
+        Wall planes [d].
+    law : int
+        Contact law id.
+    Es : float
+        Reduced modulus E_* [E].
+    margin : float
+        Relative margin of the dilation.
+
+    Returns
+    -------
+    x : ndarray, shape (N, D)
+        Dilated centres [d].
+    lo, hi : ndarray, shape (D,)
+        Dilated wall planes [d].
+    eps : float
+        The dilation.
     """
     from mechtemp.dem.forces import contact_list, wall_contact_list
 
@@ -302,13 +489,49 @@ def dilate_strain_free(x, rad, lo, hi, *, law: int, Es: float, margin: float = 1
 
 
 def quasistatic_strain_free(x, rad, lo, hi, *, law: int, Es: float, prm: PackingParams):
-    """Step 5 of the module doc: press, unload by decades, dilate.  Returns (x, lo, hi, diagnostics)."""
+    """Step 5 of the module doc: press, unload by decades, dilate.  Returns (x, lo, hi, diagnostics).
+
+    Parameters
+    ----------
+    x : ndarray, shape (N, D)
+        Grain centres of the released deposit [d].
+    rad : ndarray, shape (N,)
+        Grain radii [d].
+    lo, hi : ndarray, shape (D,)
+        Wall planes [d].
+    law : int
+        Contact law id.
+    Es : float
+        Reduced modulus E_* [E].
+    prm : PackingParams
+        Supplies jam_pressure, unload_pressure, unload_tol, unload_max_iter and overlap_tol.
+
+    Returns
+    -------
+    x : ndarray, shape (N, D)
+        Strain-free grain centres [d].
+    lo, hi : ndarray, shape (D,)
+        Wall planes [d].
+    diagnostics : dict
+        FIRE iterations per stage and in all, the dilation, the largest overlap left [d] and
+        the number of overlaps.
+
+    Raises
+    ------
+    RuntimeError
+        If a stage does not converge, or the dilation leaves an overlap above ``overlap_tol``.
+    """
     from mechtemp.dem.compaction import CompactionParams, compact
     from mechtemp.dem.forces import contact_list, wall_contact_list
 
-    cp = CompactionParams(tol_force=prm.unload_tol, tol_stress=prm.unload_tol,
-                          max_iter=prm.unload_max_iter, log_every=50_000, history_every=10_000,
-                          checkpoint_every=10**12)
+    cp = CompactionParams(
+        tol_force=prm.unload_tol,
+        tol_stress=prm.unload_tol,
+        max_iter=prm.unload_max_iter,
+        log_every=50_000,
+        history_every=10_000,
+        checkpoint_every=10**12,
+    )
     its = []
     for p in unload_stages(prm.jam_pressure, prm.unload_pressure):
         r = compact(x, rad, lo, hi, pressure=p, law=law, Es=Es, params=cp)
@@ -317,7 +540,8 @@ def quasistatic_strain_free(x, rad, lo, hi, *, law: int, Es: float, prm: Packing
                 f"quasi-static strain-free route: the stage at {p:.3g} E did not converge "
                 f"({r.record['reason']}) within {prm.unload_max_iter} FIRE iterations (residual "
                 f"{r.record['max_residual']:.3e}, stress error {r.record['stress_error']:.3e}); raise "
-                f"deposition.unload_max_iter or loosen deposition.unload_tol")
+                f"deposition.unload_max_iter or loosen deposition.unload_tol"
+            )
         x, lo, hi = r.positions, r.box_lo, r.box_hi
         its.append(int(r.record["iterations"]))
         log.info("quasi-static route: %.3g E converged in %d FIRE iterations", p, its[-1])
@@ -326,15 +550,43 @@ def quasistatic_strain_free(x, rad, lo, hi, *, law: int, Es: float, prm: Packing
     _, _, _, wov = wall_contact_list(x, rad, lo, hi, law, Es)
     max_ov = float(max(ov.max(initial=0.0), wov.max(initial=0.0)))
     if max_ov > prm.overlap_tol:
-        raise RuntimeError(f"quasi-static strain-free route: the dilation by {eps:.3e} left an overlap "
-                           f"of {max_ov:.3e} d > deposition.overlap_tol = {prm.overlap_tol:g} d")
-    return x, lo, hi, {"strain_free": "quasistatic", "unload_iterations": its,
-                       "unload_iterations_total": int(sum(its)), "dilation": eps,
-                       "max_overlap": max_ov, "n_overlaps": int((ov > 0).sum())}
+        raise RuntimeError(
+            f"quasi-static strain-free route: the dilation by {eps:.3e} left an overlap "
+            f"of {max_ov:.3e} d > deposition.overlap_tol = {prm.overlap_tol:g} d"
+        )
+    return (
+        x,
+        lo,
+        hi,
+        {
+            "strain_free": "quasistatic",
+            "unload_iterations": its,
+            "unload_iterations_total": int(sum(its)),
+            "dilation": eps,
+            "max_overlap": max_ov,
+            "n_overlaps": int((ov > 0).sum()),
+        },
+    )
 
 
 def packing_dataset(pk: Packing, *, law: str, Es: float):
-    """A packing as a self-describing xarray Dataset."""
+    """A packing as a self-describing xarray Dataset.
+
+    Parameters
+    ----------
+    pk : Packing
+        The packing.
+    law : str
+        Its contact law's name (stored as an attribute).
+    Es : float
+        Reduced modulus E_* / E (stored as ``Es_over_E``).
+
+    Returns
+    -------
+    xarray.Dataset
+        positions, radii, box_lo, box_hi [d]; attributes: dim, law, Es_over_E, n_grains,
+        packing_fraction and the diagnostics.
+    """
     import xarray as xr
 
     dim = pk.positions.shape[1]
@@ -350,13 +602,36 @@ def packing_dataset(pk: Packing, *, law: str, Es: float):
         coords={"axis": ("axis", axes)},
     )
     diag = {k: (int(v) if isinstance(v, (bool, np.bool_)) else v) for k, v in pk.diagnostics.items()}
-    ds.attrs.update({"dim": dim, "law": law, "Es_over_E": Es, "n_grains": int(len(pk.radii)),
-                     "packing_fraction": pk.packing_fraction,
-                     **{k: (float(v) if isinstance(v, (np.floating,)) else v) for k, v in diag.items()}})
+    ds.attrs.update(
+        {
+            "dim": dim,
+            "law": law,
+            "Es_over_E": Es,
+            "n_grains": int(len(pk.radii)),
+            "packing_fraction": pk.packing_fraction,
+            **{k: (float(v) if isinstance(v, (np.floating,)) else v) for k, v in diag.items()},
+        }
+    )
     return ds
 
 
 def packing_from_dataset(ds) -> Packing:
-    return Packing(np.asarray(ds["positions"].values, float), np.asarray(ds["radii"].values, float),
-                   np.asarray(ds["box_lo"].values, float), np.asarray(ds["box_hi"].values, float),
-                   dict(ds.attrs))
+    """The :class:`Packing` of a :func:`packing_dataset` Dataset.
+
+    Parameters
+    ----------
+    ds : xarray.Dataset
+        A packing file's contents.
+
+    Returns
+    -------
+    Packing
+        Its arrays; the diagnostics are the Dataset's attributes.
+    """
+    return Packing(
+        np.asarray(ds["positions"].values, float),
+        np.asarray(ds["radii"].values, float),
+        np.asarray(ds["box_lo"].values, float),
+        np.asarray(ds["box_hi"].values, float),
+        dict(ds.attrs),
+    )

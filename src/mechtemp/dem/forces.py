@@ -21,27 +21,104 @@ depend on the thread count.
 
 from __future__ import annotations
 
-import numpy as np
+from typing import NamedTuple
+
 import numba
+import numpy as np
 from numba import njit, prange
 
 from mechtemp.dem.contact import pair_force, pair_force_energy, pair_stiffness, wall_force_energy, wall_stiffness
 from mechtemp.dem.neighbours import half_starts
 
-QUANTUM = 2.0 ** -40
+QUANTUM = 2.0**-40
 SCATTER = 4  # mode bit of compute_forces: use the serial half-list scatter (see kernel_mode)
 WALL_NAMES = ("x lo", "x hi", "y lo", "y hi", "z lo", "z hi")  # wall 2k: lower, 2k+1: upper of axis k
 
 
+class VerletList(NamedTuple):
+    """A Verlet list as the compiled loops carry it (a numba-compatible named tuple).
+
+    Attributes
+    ----------
+    offsets : ndarray of int64, shape (N + 1,)
+        CSR row starts (:func:`mechtemp.dem.neighbours.build_verlet`): grain i's neighbours are
+        ``neigh[offsets[i]:offsets[i + 1]]``.
+    neigh : ndarray of int64, shape (offsets[N],)
+        The neighbours, each row sorted ascending.
+    half : ndarray of int64, shape (N,)
+        Where each row's neighbours j > i begin (:func:`mechtemp.dem.neighbours.half_starts`).
+    at_build : ndarray of float64
+        The coordinates the list was built at, in the caller's layout (the minimiser's grain
+        displacements, shape (N*D,); the dynamics' positions, shape (N, D)) [d].
+    skin : float
+        The list's skin [d]: it stays valid while twice the largest displacement since the
+        build is below it.
+    """
+
+    offsets: np.ndarray
+    neigh: np.ndarray
+    half: np.ndarray
+    at_build: np.ndarray
+    skin: float
+
+
+class ContactSums(NamedTuple):
+    """The per-grain outputs of :func:`compute_forces` besides the force (the work arrays of
+    :class:`ForceField`; a numba-compatible named tuple).
+
+    Attributes
+    ----------
+    energy : ndarray of float64, shape (N,)
+        Grain i's wall-contact energy plus half its grain-contact energy [E d^D].
+    fsum : ndarray of float64, shape (N,)
+        Sum of its grain-contact force magnitudes [E d^(D-1)].
+    nc : ndarray of int64, shape (N,)
+        Its number of grain-grain contacts.
+    ksum : ndarray of float64, shape (N,)
+        Sum of the stiffnesses of all its contacts, walls included [E d^(D-2)].
+    wall_f : ndarray of float64, shape (N, 2D)
+        The force it exerts on each wall [E d^(D-1)].
+    """
+
+    energy: np.ndarray
+    fsum: np.ndarray
+    nc: np.ndarray
+    ksum: np.ndarray
+    wall_f: np.ndarray
+
+
 def kernel_mode(mode: int = 3) -> int:
-    """``mode`` plus the :data:`SCATTER` bit when numba runs on one thread: the half-list
-    scatter is then the faster kernel (each pair once); with more threads the parallel gather.
-    Either gives the same bits.  Decided in Python (numba's thread query is not cacheable)."""
+    """The force-kernel mode for the current numba thread count.
+
+    Parameters
+    ----------
+    mode : int
+        Bits of :func:`compute_forces`: 1 energy, 2 stiffness.
+
+    Returns
+    -------
+    int
+        ``mode`` plus the :data:`SCATTER` bit when numba runs on one thread (the half-list
+        scatter is then the faster kernel, each pair once); with more threads ``mode`` as it
+        is (the parallel gather).  Either gives the same bits.  Decided in Python (numba's
+        thread query is not cacheable).
+    """
     return mode | (SCATTER if numba.get_num_threads() == 1 else 0)
 
 
 def quantise(x):
-    """Round to multiples of 2^-40 so that differences of values < 2^12 are exact in float64."""
+    """Round to multiples of 2^-40, so that differences of values below 2^12 are exact in float64.
+
+    Parameters
+    ----------
+    x : array_like
+        Coordinates [d], any shape.
+
+    Returns
+    -------
+    ndarray of float64
+        ``x`` rounded to the nearest multiple of :data:`QUANTUM`, same shape.
+    """
     return np.round(np.asarray(x, dtype=np.float64) / QUANTUM) * QUANTUM
 
 
@@ -66,42 +143,143 @@ def _wall_pair(ref, disp, wall_ref, wall_disp, i, k, Ri, law, Es, with_stiffness
 
 
 @njit(cache=True)
-def compute_forces(ref, disp, rad, offsets, neighbours, half, law, Es, wall_ref, wall_disp, use_walls,
-                   force, energy, fsum, nc, ksum, wall_f, mode=3):
-    """All contact forces on every grain: the serial half-list scatter if ``mode`` has the
-    :data:`SCATTER` bit (:func:`kernel_mode` sets it on one thread), else the parallel
-    full-list gather; both give identical results.
+def compute_forces(
+    ref,
+    disp,
+    rad,
+    offsets,
+    neighbours,
+    half,
+    law,
+    Es,
+    wall_ref,
+    wall_disp,
+    use_walls,
+    force,
+    energy,
+    fsum,
+    nc,
+    ksum,
+    wall_f,
+    mode=3,
+):
+    """All contact forces on every grain, grain-grain and grain-wall.
 
-    Inputs: ``ref``/``disp`` (N, D) reference positions and displacements, ``rad`` (N,),
-    the full Verlet list (``offsets``, ``neighbours``; rows sorted) and ``half`` (N,), where
-    each row's neighbours j > i begin (:func:`mechtemp.dem.neighbours.half_starts`; the scatter
-    reads only those, the gather ignores it), contact law id and E_*,
-    the wall reference positions and displacements (2D,), ``use_walls``.
-    Outputs (overwritten): ``force`` (N, D) total contact force on each grain,
-    ``energy`` (N,) its wall contacts' energy plus half its grain contacts' energy (so
-    energy.sum() is the total elastic energy), ``fsum`` (N,) sum of its grain-contact force
-    magnitudes, ``nc`` (N,) its grain-contact count, ``ksum`` (N,) the sum of all its contact
-    stiffnesses (for the stable time step), ``wall_f`` (N, 2D) the force it exerts on each wall.
-    ``mode`` bit 1: compute ``energy`` (else it is left at 0); bit 2: compute ``ksum``
-    (else left at 0).  The minimiser needs neither on most iterations.
+    The serial half-list scatter (:func:`forces_scatter`) if ``mode`` has the :data:`SCATTER`
+    bit (:func:`kernel_mode` sets it on one thread), else the parallel full-list gather
+    (:func:`forces_gather`); both give identical results.
+
+    Parameters
+    ----------
+    ref, disp : ndarray of float64, shape (N, D)
+        Reference positions (quantised, :func:`quantise`) and displacements [d].
+    rad : ndarray of float64, shape (N,)
+        Radii [d].
+    offsets, neighbours : ndarray of int64
+        The full Verlet list, CSR, rows sorted (:func:`mechtemp.dem.neighbours.build_verlet`).
+    half : ndarray of int64, shape (N,)
+        Where each row's neighbours j > i begin (:func:`mechtemp.dem.neighbours.half_starts`;
+        the scatter reads only those, the gather ignores it).
+    law : int
+        Contact-law id (:mod:`mechtemp.dem.contact`).
+    Es : float
+        Reduced modulus E_* [E].
+    wall_ref, wall_disp : ndarray of float64, shape (2D,)
+        Wall reference positions and displacements [d], ordered [lo_0, hi_0, lo_1, hi_1, ...].
+    use_walls : bool
+        Include the grain-wall contacts.
+    force : ndarray of float64, shape (N, D)
+        Output: total contact force on each grain [E d^(D-1)].
+    energy, fsum, nc, ksum, wall_f : ndarray
+        Outputs, as :class:`ContactSums` describes them; ``energy.sum()`` is the total elastic
+        energy.
+    mode : int
+        Bit 1: compute ``energy`` (else it is left at 0); bit 2: compute ``ksum`` (else left
+        at 0); :data:`SCATTER`: the serial scatter.  The minimiser needs neither energy nor
+        stiffness on most iterations.
+
+    Returns
+    -------
+    None
+        Everything is written into the output arrays.
     """
     if mode & SCATTER:
-        forces_scatter(ref, disp, rad, offsets, neighbours, half, law, Es, wall_ref, wall_disp, use_walls,
-                       force, energy, fsum, nc, ksum, wall_f, mode)
+        forces_scatter(
+            ref,
+            disp,
+            rad,
+            offsets,
+            neighbours,
+            half,
+            law,
+            Es,
+            wall_ref,
+            wall_disp,
+            use_walls,
+            force,
+            energy,
+            fsum,
+            nc,
+            ksum,
+            wall_f,
+            mode,
+        )
     else:
-        forces_gather(ref, disp, rad, offsets, neighbours, half, law, Es, wall_ref, wall_disp, use_walls,
-                      force, energy, fsum, nc, ksum, wall_f, mode)
+        forces_gather(
+            ref,
+            disp,
+            rad,
+            offsets,
+            neighbours,
+            half,
+            law,
+            Es,
+            wall_ref,
+            wall_disp,
+            use_walls,
+            force,
+            energy,
+            fsum,
+            nc,
+            ksum,
+            wall_f,
+            mode,
+        )
 
 
 @njit(cache=True)
-def forces_scatter(ref, disp, rad, offsets, neighbours, half, law, Es, wall_ref, wall_disp, use_walls,
-                   force, energy, fsum, nc, ksum, wall_f, mode=3):
+def forces_scatter(
+    ref,
+    disp,
+    rad,
+    offsets,
+    neighbours,
+    half,
+    law,
+    Es,
+    wall_ref,
+    wall_disp,
+    use_walls,
+    force,
+    energy,
+    fsum,
+    nc,
+    ksum,
+    wall_f,
+    mode=3,
+):
     """:func:`compute_forces` by a serial scatter over the pairs j > i of each sorted row.
 
     Grain k receives the pairs (i, k), i < k, while rows i < k are processed (ascending i),
     then its own pairs (k, j), j > k, ascending: the gather's order.  Separations are
     evaluated once per pair (x_i - x_j is exactly -(x_j - x_i) in floating point); the law
-    is evaluated with the radii in each grain's own order, as the gather does."""
+    is evaluated with the radii in each grain's own order, as the gather does.
+
+    Parameters
+    ----------
+    ref, disp, rad, offsets, neighbours, half, law, Es, wall_ref, wall_disp, use_walls : see compute_forces
+    force, energy, fsum, nc, ksum, wall_f, mode : see compute_forces
+    """
     with_energy = (mode & 1) != 0
     with_stiffness = (mode & 2) != 0
     n, dim = ref.shape
@@ -172,8 +350,9 @@ def forces_scatter(ref, disp, rad, offsets, neighbours, half, law, Es, wall_ref,
     if use_walls:
         for i in range(n):
             for k in range(dim):
-                f_lo, f_hi, w, k_lo, k_hi = _wall_pair(ref, disp, wall_ref, wall_disp, i, k, rad[i], law, Es,
-                                                       with_stiffness)
+                f_lo, f_hi, w, k_lo, k_hi = _wall_pair(
+                    ref, disp, wall_ref, wall_disp, i, k, rad[i], law, Es, with_stiffness
+                )
                 wall_f[i, 2 * k] = f_lo
                 wall_f[i, 2 * k + 1] = f_hi
                 if with_stiffness:
@@ -185,9 +364,34 @@ def forces_scatter(ref, disp, rad, offsets, neighbours, half, law, Es, wall_ref,
 
 
 @njit(parallel=True, cache=True)
-def forces_gather(ref, disp, rad, offsets, neighbours, half, law, Es, wall_ref, wall_disp, use_walls,
-                  force, energy, fsum, nc, ksum, wall_f, mode=3):
-    """:func:`compute_forces` gathered per grain over the full list (no write races)."""
+def forces_gather(
+    ref,
+    disp,
+    rad,
+    offsets,
+    neighbours,
+    half,
+    law,
+    Es,
+    wall_ref,
+    wall_disp,
+    use_walls,
+    force,
+    energy,
+    fsum,
+    nc,
+    ksum,
+    wall_f,
+    mode=3,
+):
+    """:func:`compute_forces` gathered per grain over the full list (no write races); parallel.
+
+    Parameters
+    ----------
+    ref, disp, rad, offsets, neighbours, half, law, Es, wall_ref, wall_disp, use_walls : see compute_forces
+        ``half`` is ignored.
+    force, energy, fsum, nc, ksum, wall_f, mode : see compute_forces
+    """
     with_energy = (mode & 1) != 0
     with_stiffness = (mode & 2) != 0
     n, dim = ref.shape
@@ -227,8 +431,9 @@ def forces_gather(ref, disp, rad, offsets, neighbours, half, law, Es, wall_ref, 
             c += 1
         if use_walls:
             for k in range(dim):
-                f_lo, f_hi, w, k_lo, k_hi = _wall_pair(ref, disp, wall_ref, wall_disp, i, k, Ri, law, Es,
-                                                       with_stiffness)
+                f_lo, f_hi, w, k_lo, k_hi = _wall_pair(
+                    ref, disp, wall_ref, wall_disp, i, k, Ri, law, Es, with_stiffness
+                )
                 wall_f[i, 2 * k] = f_lo
                 wall_f[i, 2 * k + 1] = f_hi
                 if with_stiffness:
@@ -254,7 +459,15 @@ def forces_gather(ref, disp, rad, offsets, neighbours, half, law, Es, wall_ref, 
 
 @njit(cache=True)
 def wall_loads(wall_f, out):
-    """Total force of the grains on each wall, summed in grain order (deterministic)."""
+    """Total force of the grains on each wall, summed in grain order (deterministic).
+
+    Parameters
+    ----------
+    wall_f : ndarray of float64, shape (N, 2D)
+        Force of each grain on each wall (:func:`compute_forces`) [E d^(D-1)].
+    out : ndarray of float64, shape (2D,)
+        Output: their sums over the grains.
+    """
     out[:] = 0.0
     for i in range(wall_f.shape[0]):
         for w in range(wall_f.shape[1]):
@@ -285,10 +498,16 @@ def _dashpot(x, v, rad, mass, i, j, gamma_n):
 
 @njit(cache=True)
 def contact_damping_scatter(x, v, rad, mass, offsets, neighbours, half, gamma_n, force):
-    """:func:`contact_damping` by a serial scatter over the pairs j > i of each sorted row
-    (``half``: :func:`mechtemp.dem.neighbours.half_starts`): each pair's dashpot once, added to i
-    and, negated, to j; each grain receives its pairs in ascending neighbour order, the
-    gather's: the same bits."""
+    """:func:`contact_damping` by a serial scatter over the pairs j > i of each sorted row:
+    each pair's dashpot once, added to i and, negated, to j; each grain receives its pairs in
+    ascending neighbour order, the gather's: the same bits.
+
+    Parameters
+    ----------
+    x, v, rad, mass, offsets, neighbours, gamma_n, force : see contact_damping
+    half : ndarray of int64, shape (N,)
+        Where each row's neighbours j > i begin (:func:`mechtemp.dem.neighbours.half_starts`).
+    """
     n, dim = x.shape
     for i in range(n):
         for m in range(half[i], offsets[i + 1]):
@@ -304,8 +523,22 @@ def contact_damping_scatter(x, v, rad, mass, offsets, neighbours, half, gamma_n,
 
 @njit(parallel=True, cache=True)
 def contact_damping(x, v, rad, mass, offsets, neighbours, gamma_n, force):
-    """Add a normal dashpot -gamma_n m_eff (v_rel . n) n to every overlapping pair
-    (deposition only; the static solver never sees it).  ``gamma_n`` in 1/time."""
+    """Add a normal dashpot -gamma_n m_eff (v_rel . n) n to every overlapping pair, gathered
+    per grain (parallel).  Deposition only; the static solver never sees it.
+
+    Parameters
+    ----------
+    x, v : ndarray of float64, shape (N, D)
+        Positions [d] and velocities.
+    rad, mass : ndarray of float64, shape (N,)
+        Radii [d] and masses.
+    offsets, neighbours : ndarray of int64
+        The full Verlet list, rows sorted.
+    gamma_n : float
+        Damping rate [1/time]; m_eff = m_i m_j / (m_i + m_j).
+    force : ndarray of float64, shape (N, D)
+        The dashpot forces are ADDED to it.
+    """
     n, dim = x.shape
     for i in prange(n):
         for m in range(offsets[i], offsets[i + 1]):
@@ -320,8 +553,25 @@ def contact_damping(x, v, rad, mass, offsets, neighbours, gamma_n, force):
 class ForceField:
     """All forces on grains and walls for one configuration; owns the work arrays.
 
-    Parameters: ``rad`` (N,) radii, ``law`` integer contact-law id (:mod:`mechtemp.dem.contact`),
-    ``Es`` reduced modulus (units of E), ``walls`` True to include the 2D container walls.
+    Parameters
+    ----------
+    rad : array_like, shape (N,)
+        Radii [d].
+    law : int
+        Contact-law id (:mod:`mechtemp.dem.contact`).
+    Es : float
+        Reduced modulus E_* [E].
+    walls : bool
+        Include the 2D container walls.
+    dim : int, optional
+        Dimension D (sizes ``wall_f``; default 3, resized by :meth:`compute` if needed).
+
+    Attributes
+    ----------
+    energy, fsum, nc, ksum, wall_f : ndarray
+        The per-grain outputs of the last :meth:`compute` (:class:`ContactSums`).
+    wall_load : ndarray of float64, shape (2D,)
+        The grains' total force on each wall.
     """
 
     def __init__(self, rad, law: int, Es: float, walls: bool = True, dim: int | None = None):
@@ -337,31 +587,98 @@ class ForceField:
         self.wall_f = np.zeros((n, 2 * (dim or 3)))
         self.wall_load = np.zeros(2 * (dim or 3))
 
+    @property
+    def sums(self) -> ContactSums:
+        """The work arrays as one :class:`ContactSums` (the same arrays, not copies)."""
+        return ContactSums(self.energy, self.fsum, self.nc, self.ksum, self.wall_f)
+
     def compute(self, ref, disp, offsets, neighbours, wall_ref, wall_disp, force, half=None):
-        """Fill ``force`` (N, D); return (total elastic energy, wall loads (2D,)).  ``half``:
-        the list's :func:`~mechtemp.dem.neighbours.half_starts` (computed here when not given)."""
+        """Contact forces, energy and wall loads (:func:`compute_forces`, energy and stiffness on).
+
+        Parameters
+        ----------
+        ref, disp : ndarray of float64, shape (N, D)
+            Reference positions and displacements [d].
+        offsets, neighbours : ndarray of int64
+            The full Verlet list, rows sorted.
+        wall_ref, wall_disp : ndarray of float64, shape (2D,)
+            Wall reference positions and displacements [d].
+        force : ndarray of float64, shape (N, D)
+            Output: the contact force on each grain.
+        half : ndarray of int64, shape (N,), optional
+            The list's :func:`~mechtemp.dem.neighbours.half_starts` (computed here when not given).
+
+        Returns
+        -------
+        energy : float
+            Total elastic energy [E d^D].
+        wall_load : ndarray of float64, shape (2D,)
+            A copy of the grains' total force on each wall.
+        """
         if half is None:
             half = half_starts(offsets, neighbours)
         dim = ref.shape[1]
         if self.wall_f.shape[1] != 2 * dim:
             self.wall_f = np.zeros((len(self.rad), 2 * dim))
             self.wall_load = np.zeros(2 * dim)
-        compute_forces(ref, disp, self.rad, offsets, neighbours, half, self.law, self.Es,
-                       wall_ref, wall_disp, self.walls, force, self.energy, self.fsum,
-                       self.nc, self.ksum, self.wall_f, kernel_mode(3))
+        compute_forces(
+            ref,
+            disp,
+            self.rad,
+            offsets,
+            neighbours,
+            half,
+            self.law,
+            self.Es,
+            wall_ref,
+            wall_disp,
+            self.walls,
+            force,
+            self.energy,
+            self.fsum,
+            self.nc,
+            self.ksum,
+            self.wall_f,
+            kernel_mode(3),
+        )
         wall_loads(self.wall_f, self.wall_load)
         return float(self.energy.sum()), self.wall_load.copy()
 
     def mean_contact_force(self) -> float:
-        """f-bar over grain-grain contacts of the last :meth:`compute` (0 if none)."""
+        """f-bar of the last :meth:`compute`.
+
+        Returns
+        -------
+        float
+            The mean grain-grain contact force [E d^(D-1)] (0 if there is no contact).
+        """
         n = int(self.nc.sum())
         return float(self.fsum.sum() / n) if n else 0.0
 
 
 def close_pairs(x, rad, gap: float = 0.0, skin: float = 0.0):
-    """Grain pairs of configuration ``x`` whose surfaces are closer than ``gap`` [d] (overlap
-    R_i + R_j - r > -gap; gap 0: the overlapping pairs): arrays (i, j, r, overlap, branch), i < j,
-    branch = x_j - x_i, sorted by (i, j).  ``skin``: of the neighbour list searched (at least gap)."""
+    """Grain pairs of configuration ``x`` whose surfaces are closer than ``gap``.
+
+    Parameters
+    ----------
+    x : ndarray of float64, shape (N, D)
+        Positions [d].
+    rad : ndarray of float64, shape (N,)
+        Radii [d].
+    gap : float
+        Largest surface gap [d]: pairs with overlap R_i + R_j - r > -gap (0: the overlapping pairs).
+    skin : float
+        Skin of the neighbour list searched [d] (at least ``gap`` is used).
+
+    Returns
+    -------
+    i, j : ndarray of int64, shape (M,)
+        The pairs, i < j, sorted by (i, j).
+    r, overlap : ndarray of float64, shape (M,)
+        Centre distance and overlap [d].
+    branch : ndarray of float64, shape (M, D)
+        x_j - x_i [d].
+    """
     from mechtemp.dem.neighbours import build_verlet
 
     offsets, neigh = build_verlet(x, rad, max(gap, skin))
@@ -377,15 +694,62 @@ def close_pairs(x, rad, gap: float = 0.0, skin: float = 0.0):
 
 
 def contact_list(x, rad, law: int, Es: float, skin: float = 0.0):
-    """Every grain-grain contact of configuration ``x``: arrays (i, j, force, overlap, branch),
-    i < j, branch = x_j - x_i, sorted by (i, j)."""
+    """Every grain-grain contact of configuration ``x``.
+
+    Parameters
+    ----------
+    x : ndarray of float64, shape (N, D)
+        Positions [d].
+    rad : ndarray of float64, shape (N,)
+        Radii [d].
+    law : int
+        Contact-law id (:mod:`mechtemp.dem.contact`).
+    Es : float
+        Reduced modulus E_* [E].
+    skin : float
+        Skin of the neighbour list searched [d].
+
+    Returns
+    -------
+    i, j : ndarray of int64, shape (M,)
+        The contacts, i < j, sorted by (i, j).
+    force : ndarray of float64, shape (M,)
+        Normal force magnitude [E d^(D-1)].
+    overlap : ndarray of float64, shape (M,)
+        R_i + R_j - r [d].
+    branch : ndarray of float64, shape (M, D)
+        x_j - x_i [d].
+    """
     i, j, r, overlap, branch = close_pairs(x, rad, 0.0, skin)
     f = np.array([pair_force_energy(law, r[k], rad[i[k]], rad[j[k]], Es)[0] for k in range(len(r))])
     return i, j, f if len(f) else np.zeros(0), overlap, branch
 
 
 def wall_contact_list(x, rad, lo, hi, law: int, Es: float):
-    """Every grain-wall contact: arrays (grain, wall, force, overlap)."""
+    """Every grain-wall contact.
+
+    Parameters
+    ----------
+    x : ndarray of float64, shape (N, D)
+        Positions [d].
+    rad : ndarray of float64, shape (N,)
+        Radii [d].
+    lo, hi : ndarray of float64, shape (D,)
+        Lower and upper wall of each axis [d].
+    law : int
+        Contact-law id (:mod:`mechtemp.dem.contact`).
+    Es : float
+        Reduced modulus E_* [E].
+
+    Returns
+    -------
+    grain, wall : ndarray of int64, shape (M,)
+        The contacts, sorted by (grain, wall); wall 2k is axis k's lower, 2k+1 its upper wall.
+    force : ndarray of float64, shape (M,)
+        Normal force magnitude [E d^(D-1)].
+    overlap : ndarray of float64, shape (M,)
+        R - h, h the centre's distance to the wall plane [d].
+    """
     dim = x.shape[1]
     g, w, f, ov = [], [], [], []
     for k in range(dim):
@@ -397,17 +761,34 @@ def wall_contact_list(x, rad, lo, hi, law: int, Es: float):
                 f.append(wall_force_energy(law, h[i], rad[i], Es)[0])
                 ov.append(rad[i] - h[i])
     order = np.lexsort((np.asarray(w, dtype=np.int64), np.asarray(g, dtype=np.int64)))
-    return (np.asarray(g, dtype=np.int64)[order], np.asarray(w, dtype=np.int64)[order],
-            np.asarray(f, dtype=float)[order], np.asarray(ov, dtype=float)[order])
+    return (
+        np.asarray(g, dtype=np.int64)[order],
+        np.asarray(w, dtype=np.int64)[order],
+        np.asarray(f, dtype=float)[order],
+        np.asarray(ov, dtype=float)[order],
+    )
 
 
 @njit(cache=True)
 def overlap_extremes(ref, disp, rad, offsets, neighbours, law, wall_ref, wall_disp, out):
     """Largest overlaps and contacts beyond the contact law's range (validity checks).
 
-    Writes ``out`` (10,) float: [largest grain-grain overlap, its i, its j, largest grain-wall
-    overlap, its grain, its wall, first collapsed pair's i (-1 if none), its j, first grain
-    whose centre is on or beyond a wall plane (-1 if none), that wall].  Overlaps in length d.
+    Parameters
+    ----------
+    ref, disp : ndarray of float64, shape (N, D)
+        Reference positions and displacements [d].
+    rad : ndarray of float64, shape (N,)
+        Radii [d].
+    offsets, neighbours : ndarray of int64
+        The full Verlet list, rows sorted.
+    law : int
+        Contact-law id.
+    wall_ref, wall_disp : ndarray of float64, shape (2D,)
+        Wall reference positions and displacements [d].
+    out : ndarray of float64, shape (10,)
+        Output: [largest grain-grain overlap, its i, its j, largest grain-wall overlap, its
+        grain, its wall, first collapsed pair's i (-1 if none), its j, first grain whose centre
+        is on or beyond a wall plane (-1 if none), that wall].  Overlaps in d.
 
     A contact is *collapsed* when the centre of one body lies inside the other: a pair at
     r <= max(R1, R2), a grain-wall contact at h <= 0 (centre on or beyond the wall plane).

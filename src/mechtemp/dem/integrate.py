@@ -6,43 +6,133 @@ Equation of motion of grain i (mass m_i, reduced units):
            - \gamma\, m_i \dot x_i,
 
 with an optional normal dashpot on every contact, F = -gamma_n m_eff (v_rel . n) n
-(:func:`mechtemp.dem.forces.contact_damping`), integrated with velocity Verlet; the damping term is applied in the usual half-step
-form (implicit in the second half-kick) so it never changes sign.  With ``gamma = 0`` and
-``g = 0`` the total energy (kinetic + elastic) is conserved with an error O(dt^2).
+(:func:`mechtemp.dem.forces.contact_damping`), integrated with velocity Verlet; the damping
+term is applied in the usual half-step form (implicit in the second half-kick) so it never
+changes sign.  With ``gamma = 0`` and ``g = 0`` the total energy (kinetic + elastic) is
+conserved with an error O(dt^2).
+
+The steps run in numba (:func:`_verlet_chunk`), which reads the run's constants as one named
+tuple (:class:`Dynamics`), the neighbour list as another
+(:class:`mechtemp.dem.forces.VerletList`) and the force kernel's per-grain outputs as a third
+(:class:`mechtemp.dem.forces.ContactSums`).
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
-
 from numba import njit
 
-from mechtemp.dem.forces import (SCATTER, ForceField, compute_forces, contact_damping, contact_damping_scatter, kernel_mode,
-                     quantise)
+from mechtemp.dem.contact import max_stiffness
+from mechtemp.dem.forces import (
+    SCATTER,
+    ForceField,
+    VerletList,
+    compute_forces,
+    contact_damping,
+    contact_damping_scatter,
+    kernel_mode,
+    quantise,
+)
 from mechtemp.dem.neighbours import build_verlet, half_starts, needs_rebuild
 
 
 @dataclass
 class MDState:
-    x: np.ndarray   # (N, D) positions
-    v: np.ndarray   # (N, D) velocities
+    """The state of a dynamics run.
+
+    Parameters
+    ----------
+    x : ndarray of float64, shape (N, D)
+        Positions [d]; updated in place by :meth:`VelocityVerlet.run`.
+    v : ndarray of float64, shape (N, D)
+        Velocities [d / tau]; updated in place.
+    t : float
+        Time [tau], tau the time unit of the reduced units (d, E, density 1).
+    steps : int
+        Steps taken.
+    """
+
+    x: np.ndarray  # (N, D) positions
+    v: np.ndarray  # (N, D) velocities
     t: float = 0.0
     steps: int = 0
 
 
-class VelocityVerlet:
-    """Fixed-wall dynamics. ``walls`` (2D,) = [lo_0, hi_0, lo_1, hi_1, ...]."""
+class Dynamics(NamedTuple):
+    """The constants of a run as :func:`_verlet_chunk` reads them.
 
-    def __init__(self, rad, walls, law: int, Es: float, *, gravity: float = 0.0,
-                 gamma: float = 0.0, gamma_n: float = 0.0, skin: float = 0.3, mass=None):
+    Attributes
+    ----------
+    mass, rad : ndarray of float64, shape (N,)
+        Masses and radii [d].
+    law : int
+    Es : float
+    walls : ndarray of float64, shape (2D,)
+        [lo_0, hi_0, ...] [d].
+    zero_w : ndarray of float64, shape (2D,)
+        Zeros: the walls' displacement.
+    gravity, gamma, gamma_n : float
+        As in :class:`VelocityVerlet`.
+    """
+
+    mass: np.ndarray
+    rad: np.ndarray
+    law: int
+    Es: float
+    walls: np.ndarray
+    zero_w: np.ndarray
+    gravity: float
+    gamma: float
+    gamma_n: float
+
+
+class VelocityVerlet:
+    """Fixed-wall dynamics of grains with gravity, viscous drag and an optional contact dashpot.
+
+    Parameters
+    ----------
+    rad : array_like, shape (N,)
+        Radii [d].
+    walls : array_like, shape (2D,)
+        Fixed walls [lo_0, hi_0, lo_1, hi_1, ...] [d] (quantised,
+        :func:`mechtemp.dem.forces.quantise`).
+    law : int
+        Contact-law id (:mod:`mechtemp.dem.contact`).
+    Es : float
+        Reduced modulus E_* [E].
+    gravity : float
+        g [d / tau^2], along -e_D (the last axis).
+    gamma : float
+        Viscous drag rate [1 / tau]: force -gamma m v on every grain.
+    gamma_n : float
+        Normal contact dashpot rate [1 / tau] (0: none).
+    skin : float
+        Verlet-list skin [d].
+    mass : array_like, shape (N,), optional
+        Masses (default density 1: area in 2D, volume in 3D).
+    """
+
+    def __init__(
+        self,
+        rad,
+        walls,
+        law: int,
+        Es: float,
+        *,
+        gravity: float = 0.0,
+        gamma: float = 0.0,
+        gamma_n: float = 0.0,
+        skin: float = 0.3,
+        mass=None,
+    ):
         self.rad = np.ascontiguousarray(rad, dtype=np.float64)
         self.walls = quantise(walls)
         self.zero_w = np.zeros_like(self.walls)
         dim = len(self.walls) // 2
-        self.mass = (mass if mass is not None else
-                     (np.pi * self.rad**2 if dim == 2 else 4.0 / 3.0 * np.pi * self.rad**3))
+        self.mass = mass if mass is not None else (np.pi * self.rad**2 if dim == 2 else 4.0 / 3.0 * np.pi * self.rad**3)
         self.g, self.gamma, self.skin = float(gravity), float(gamma), float(skin)
         self.gamma_n = float(gamma_n)
         self.ff = ForceField(self.rad, law, Es, walls=True)
@@ -50,47 +140,94 @@ class VelocityVerlet:
         self.n_rebuilds = 0
 
     def forces(self, x, out, v=None):
-        """Contact + gravity force on every grain into ``out``; returns elastic energy."""
+        """Contact, gravity and (with ``v``) dashpot forces on every grain; rebuilds the list if needed.
+
+        Parameters
+        ----------
+        x : ndarray of float64, shape (N, D)
+            Positions [d].
+        out : ndarray of float64, shape (N, D)
+            Output: the force on each grain.
+        v : ndarray of float64, shape (N, D), optional
+            Velocities, for the dashpot (without them it is left out).
+
+        Returns
+        -------
+        float
+            The elastic energy [E d^D].
+        """
         if self._x_build is None or needs_rebuild(x, self._x_build, self.skin):
             self.offsets, self.neigh = build_verlet(x, self.rad, self.skin)
             self.half = half_starts(self.offsets, self.neigh)
             self._x_build = x.copy()
+            self.nl = VerletList(self.offsets, self.neigh, self.half, self._x_build, self.skin)
             self.n_rebuilds += 1
         zero = np.zeros_like(x)
-        energy, self.wall_load = self.ff.compute(x, zero, self.offsets, self.neigh,
-                                                 self.walls, self.zero_w, out, self.half)
+        energy, self.wall_load = self.ff.compute(
+            x, zero, self.offsets, self.neigh, self.walls, self.zero_w, out, self.half
+        )
         if self.g:
             out[:, -1] -= self.mass * self.g
         if self.gamma_n and v is not None:
             if kernel_mode(0) & SCATTER:
-                contact_damping_scatter(x, v, self.rad, self.mass, self.offsets, self.neigh, self.half,
-                                        self.gamma_n, out)
+                contact_damping_scatter(
+                    x, v, self.rad, self.mass, self.offsets, self.neigh, self.half, self.gamma_n, out
+                )
             else:
                 contact_damping(x, v, self.rad, self.mass, self.offsets, self.neigh, self.gamma_n, out)
         return energy
 
     def energy(self, s: MDState, elastic: float) -> dict:
+        """The energies of a state.
+
+        Parameters
+        ----------
+        s : MDState
+        elastic : float
+            Its elastic energy [E d^D] (returned by :meth:`run` or :meth:`forces`).
+
+        Returns
+        -------
+        dict
+            ``kinetic``, ``elastic``, ``gravity`` (m g x_D summed) and their ``total`` [E d^D].
+        """
         kin = 0.5 * float(np.sum(self.mass[:, None] * s.v**2))
         pot = float(np.sum(self.mass * self.g * s.x[:, -1])) if self.g else 0.0
         return {"kinetic": kin, "elastic": elastic, "gravity": pot, "total": kin + elastic + pot}
 
     def run(self, s: MDState, dt: float, n_steps: int, f=None):
-        """Advance ``n_steps`` of velocity Verlet; returns (state, force, elastic energy).
+        """Advance ``n_steps`` steps of velocity Verlet.
 
         The steps run in numba (:func:`_verlet_chunk`), which returns early only when the
         Verlet list must be rebuilt.
+
+        Parameters
+        ----------
+        s : MDState
+            Updated in place (and returned).
+        dt : float
+            Time step [tau] (:meth:`stable_dt`).
+        n_steps : int
+            Steps to take (0: only the forces at ``s``).
+        f : ndarray of float64, shape (N, D), optional
+            The forces at ``s`` from the previous call (computed when not given); updated in place.
+
+        Returns
+        -------
+        state : MDState
+        f : ndarray of float64, shape (N, D)
+            The forces at the new state.
+        elastic : float
+            Its elastic energy [E d^D].
         """
         if f is None:
             f = np.zeros_like(s.x)
             self.forces(s.x, f, s.v)
         done = 0
         ff = self.ff
+        dyn = Dynamics(self.mass, self.rad, ff.law, ff.Es, self.walls, self.zero_w, self.g, self.gamma, self.gamma_n)
         while done < n_steps:
-            k = _verlet_chunk(s.x, s.v, f, self.mass, self.rad, self.offsets, self.neigh, self.half,
-                              ff.law, ff.Es,
-                              self.walls, self.zero_w, self.g, self.gamma, self.gamma_n, dt,
-                              n_steps - done, self._x_build, self.skin,
-                              ff.energy, ff.fsum, ff.nc, ff.ksum, ff.wall_f, kernel_mode(0))
+            k = _verlet_chunk(s.x, s.v, f, dyn, self.nl, ff.sums, dt, n_steps - done, kernel_mode(0))
             done += k
             s.steps += k
             s.t += k * dt
@@ -108,20 +245,34 @@ class VelocityVerlet:
         return self._buf
 
     def stable_dt(self, safety: float = 0.1) -> float:
-        """safety x sqrt(m_min / k_max) with the current contacts' stiffness bound."""
-        k = float(np.max(self.ff.ksum)) if self.ff.ksum.any() else 0.0
-        from mechtemp.dem.contact import max_stiffness
+        """A stable time step from the current contacts.
 
+        Parameters
+        ----------
+        safety : float
+            Fraction of the time scale sqrt(m_min / k_max).
+
+        Returns
+        -------
+        float
+            safety x sqrt(m_min / k_max) [tau], k_max the largest per-grain stiffness sum of the
+            last force evaluation, at least the law's stiffness at an overlap of 1e-4 d.
+        """
+        k = float(np.max(self.ff.ksum)) if self.ff.ksum.any() else 0.0
         k = max(k, max_stiffness(self.ff.law, float(self.rad.min()) / 2, self.ff.Es, 1e-4))
         return safety * np.sqrt(float(self.mass.min()) / k)
 
 
 @njit(cache=True)
-def _verlet_chunk(x, v, f, mass, rad, offsets, neigh, half, law, Es, walls, zero_w, g, gamma, gamma_n,
-                  dt, n_steps, x_build, skin, energy, fsum, nc, ksum, wall_f, kmode):
-    """Up to n_steps velocity-Verlet steps; stops early (returning the steps done) once
-    the Verlet list could expire during the next step."""
+def _verlet_chunk(x, v, f, dyn, nl, sums, dt, n_steps, kmode):
+    """Up to ``n_steps`` velocity-Verlet steps of positions ``x`` and velocities ``v`` (N, D),
+    with the forces ``f`` (N, D) at ``x`` (all three updated in place); ``dyn``: :class:`Dynamics`,
+    ``nl``: the :class:`~mechtemp.dem.forces.VerletList` (``at_build``: positions (N, D)),
+    ``sums``: the force kernel's :class:`~mechtemp.dem.forces.ContactSums`, ``kmode``: its mode.
+    Returns the steps done: fewer than ``n_steps`` once the list could expire during the next step."""
     n, dim = x.shape
+    mass, rad, walls, g, gamma, gamma_n = dyn.mass, dyn.rad, dyn.walls, dyn.gravity, dyn.gamma, dyn.gamma_n
+    offsets, neigh, half, x_build, skin = nl.offsets, nl.neigh, nl.half, nl.at_build, nl.skin
     damp = 1.0 / (1.0 + 0.5 * gamma * dt)
     zero = np.zeros_like(x)
     for step in range(n_steps):
@@ -131,8 +282,26 @@ def _verlet_chunk(x, v, f, mass, rad, offsets, neigh, half, law, Es, walls, zero
                 x[i, k] += dt * v[i, k]
         # forces only (kmode: mode 0 +- the scatter bit): the energy and stiffness are
         # evaluated once per chunk by run()
-        compute_forces(x, zero, rad, offsets, neigh, half, law, Es, walls, zero_w, True,
-                       f, energy, fsum, nc, ksum, wall_f, kmode)
+        compute_forces(
+            x,
+            zero,
+            rad,
+            offsets,
+            neigh,
+            half,
+            dyn.law,
+            dyn.Es,
+            walls,
+            dyn.zero_w,
+            True,
+            f,
+            sums.energy,
+            sums.fsum,
+            sums.nc,
+            sums.ksum,
+            sums.wall_f,
+            kmode,
+        )
         if g != 0.0:
             for i in range(n):
                 f[i, dim - 1] -= mass[i] * g

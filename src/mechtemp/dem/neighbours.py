@@ -66,7 +66,7 @@ def _sort_into_cells(cell, ncells):
 
 @njit(cache=True)
 def _stencil(dim):
-    m = 3 ** dim
+    m = 3**dim
     st = np.empty((m, dim), dtype=np.int64)
     for s in range(m):
         q = s
@@ -137,6 +137,22 @@ def build_verlet(pos: np.ndarray, rad: np.ndarray, skin: float):
     Parameters: ``pos`` (N, D) positions, ``rad`` (N,) radii, ``skin`` >= 0 (length d).
     Returns ``(offsets, neighbours)``: int64 arrays of shapes (N+1,) and (offsets[-1],);
     the neighbours of grain i are ``neighbours[offsets[i]:offsets[i+1]]``, in ascending order.
+
+    Parameters
+    ----------
+    pos : ndarray, shape (N, D)
+        Grain centres [d].
+    rad : ndarray, shape (N,)
+        Grain radii [d].
+    skin : float
+        Skin [d], >= 0.
+
+    Returns
+    -------
+    offsets : ndarray of int64, shape (N+1,)
+        Row starts of the CSR list.
+    neighbours : ndarray of int64, shape (offsets[-1],)
+        Neighbour indices, each row ascending.
     """
     pos = np.ascontiguousarray(pos, dtype=np.float64)
     rad = np.ascontiguousarray(rad, dtype=np.float64)
@@ -164,7 +180,20 @@ def build_verlet(pos: np.ndarray, rad: np.ndarray, skin: float):
 def half_starts(offsets, neighbours):
     """For every row i of a full, row-sorted list, the index of its first neighbour j > i:
     row i's upper half is ``neighbours[half[i]:offsets[i + 1]]``.  Computed once per rebuild
-    for the one-thread force kernel, which visits each pair from its lower grain only."""
+    for the one-thread force kernel, which visits each pair from its lower grain only.
+
+    Parameters
+    ----------
+    offsets : ndarray of int64, shape (N+1,)
+        Row starts of the full list (:func:`build_verlet`).
+    neighbours : ndarray of int64, shape (offsets[-1],)
+        Neighbour indices, each row ascending.
+
+    Returns
+    -------
+    ndarray of int64, shape (N,)
+        Index into ``neighbours`` of each row's first j > i.
+    """
     n = offsets.shape[0] - 1
     half = np.empty(n, dtype=np.int64)
     for i in range(n):
@@ -177,7 +206,22 @@ def half_starts(offsets, neighbours):
 
 
 def brute_force_pairs(pos: np.ndarray, rad: np.ndarray, skin: float) -> set:
-    """Reference O(N^2) set of pairs (i, j), i < j, closer than R_i + R_j + skin."""
+    """Reference O(N^2) set of pairs (i, j), i < j, closer than R_i + R_j + skin.
+
+    Parameters
+    ----------
+    pos : ndarray, shape (N, D)
+        Grain centres [d].
+    rad : ndarray, shape (N,)
+        Grain radii [d].
+    skin : float
+        Skin [d].
+
+    Returns
+    -------
+    set of tuple of int
+        The pairs (i, j), i < j.
+    """
     d = np.linalg.norm(pos[:, None, :] - pos[None, :, :], axis=-1)
     cut = rad[:, None] + rad[None, :] + skin
     i, j = np.nonzero(np.triu(d < cut, k=1))
@@ -185,10 +229,23 @@ def brute_force_pairs(pos: np.ndarray, rad: np.ndarray, skin: float) -> set:
 
 
 def pairs_of(offsets: np.ndarray, neighbours: np.ndarray) -> set:
-    """The set of pairs (i, j), i < j, in a full Verlet list."""
+    """The set of pairs (i, j), i < j, in a full Verlet list.
+
+    Parameters
+    ----------
+    offsets : ndarray of int, shape (N+1,)
+        Row starts of the list.
+    neighbours : ndarray of int, shape (offsets[-1],)
+        Neighbour indices.
+
+    Returns
+    -------
+    set of tuple of int
+        The pairs (i, j), i < j.
+    """
     out = set()
     for i in range(len(offsets) - 1):
-        for j in neighbours[offsets[i]:offsets[i + 1]]:
+        for j in neighbours[offsets[i] : offsets[i + 1]]:
             if i < j:
                 out.add((i, int(j)))
     return out
@@ -196,7 +253,20 @@ def pairs_of(offsets: np.ndarray, neighbours: np.ndarray) -> set:
 
 @njit(cache=True)
 def max_displacement(x, x_at_build):
-    """Largest displacement of any grain since the list was built."""
+    """Largest displacement of any grain since the list was built.
+
+    Parameters
+    ----------
+    x : ndarray, shape (N, D)
+        Current grain centres [d].
+    x_at_build : ndarray, shape (N, D)
+        Grain centres when the list was built [d].
+
+    Returns
+    -------
+    float
+        The largest displacement [d].
+    """
     n, dim = x.shape
     m = 0.0
     for i in range(n):
@@ -209,14 +279,42 @@ def max_displacement(x, x_at_build):
 
 
 def needs_rebuild(x, x_at_build, skin: float) -> bool:
-    """True once two grains may have closed the skin: 2 * max displacement > skin."""
+    """True once two grains may have closed the skin: 2 * max displacement > skin.
+
+    Parameters
+    ----------
+    x : ndarray, shape (N, D)
+        Current grain centres [d].
+    x_at_build : ndarray, shape (N, D)
+        Grain centres when the list was built [d].
+    skin : float
+        The list's skin [d].
+
+    Returns
+    -------
+    bool
+        Whether the list must be rebuilt.
+    """
     return 2.0 * max_displacement(x, x_at_build) > skin
 
 
 def cell_order(x, cell: float = 1.3):
     """Permutation putting grains in cell-major order (cells of side ``cell`` d): neighbours
     then sit close in memory, so a force evaluation misses the cache less (LAMMPS sorts its
-    atoms the same way).  A pure function of the positions (stable sort)."""
+    atoms the same way).  A pure function of the positions (stable sort).
+
+    Parameters
+    ----------
+    x : array_like, shape (N, D)
+        Grain centres [d].
+    cell : float
+        Cell side [d].
+
+    Returns
+    -------
+    ndarray of int, shape (N,)
+        The permutation (grain indices in cell-major order).
+    """
     x = np.asarray(x, dtype=float)
     c = np.floor((x - x.min(axis=0)) / cell).astype(np.int64)
     return np.lexsort(tuple(c[:, k] for k in range(x.shape[1] - 1, -1, -1)))

@@ -45,15 +45,37 @@ Choices (see each function for the details)
 
 from __future__ import annotations
 
-from mechtemp.measure.geometry import (box_volume, bulk_mask, deformation, deformation_from_mean_force, grain_volumes,
-                                       packing_fraction, region_volume_fraction, shrink_box, wall_areas)
-from mechtemp.measure.network import (contact_numbers, coordination_number, coordination_summary, find_rattlers,
-                                      mean_force, normalised_forces, wall_contact_numbers)
-from mechtemp.measure.order import (neighbour_pairs, psi6, psi6_summary, q6_summary, steinhardt_q, steinhardt_qlm,
-                                    ten_wolde_crystalline)
+from mechtemp.measure.geometry import (
+    box_volume,
+    bulk_mask,
+    deformation,
+    deformation_from_mean_force,
+    grain_volumes,
+    packing_fraction,
+    region_volume_fraction,
+    shrink_box,
+    wall_areas,
+)
+from mechtemp.measure.network import (
+    contact_numbers,
+    coordination_number,
+    coordination_summary,
+    find_rattlers,
+    mean_force,
+    normalised_forces,
+    wall_contact_numbers,
+)
+from mechtemp.measure.order import (
+    neighbour_pairs,
+    psi6,
+    psi6_summary,
+    q6_summary,
+    steinhardt_q,
+    steinhardt_qlm,
+    ten_wolde_crystalline,
+)
 from mechtemp.measure.packing import measure_packing
 from mechtemp.measure.stress import boundary_stress, love_weber_stress, pressure_from_stress, wall_stress
-
 
 __all__ = [
     "grain_volumes",

@@ -40,7 +40,22 @@ def _box(box_lo, box_hi, dim=None):
 def grain_volumes(radii, dim: int) -> np.ndarray:
     """Volume of each grain: ``pi R^2`` (2D: area per unit thickness) or ``4/3 pi R^3`` (3D).
 
-    radii : (N,) [d].  Returns (N,) [d^D].
+    Parameters
+    ----------
+    radii : array_like, shape (N,)
+        Grain radii [d].
+    dim : int
+        Dimension D, 2 or 3.
+
+    Returns
+    -------
+    ndarray, shape (N,)
+        Grain volumes [d^D].
+
+    Raises
+    ------
+    ValueError
+        If ``dim`` is neither 2 nor 3.
     """
     r = np.asarray(radii, dtype=float)
     if dim == 2:
@@ -51,7 +66,23 @@ def grain_volumes(radii, dim: int) -> np.ndarray:
 
 
 def box_volume(box_lo, box_hi) -> float:
-    """``prod(box_hi - box_lo)``: area in 2D, volume in 3D [d^D]."""
+    """``prod(box_hi - box_lo)``: area in 2D, volume in 3D [d^D].
+
+    Parameters
+    ----------
+    box_lo, box_hi : array_like, shape (D,)
+        Wall planes [d].
+
+    Returns
+    -------
+    float
+        The box volume [d^D].
+
+    Raises
+    ------
+    ValueError
+        If the corners are not both of shape (2,) or (3,), or ``box_hi <= box_lo`` on an axis.
+    """
     lo, hi = _box(box_lo, box_hi)
     return float(np.prod(hi - lo))
 
@@ -61,6 +92,21 @@ def wall_areas(box_lo, box_hi) -> np.ndarray:
 
     The area of a wall normal to axis ``k`` is the product of the box extents along the other
     axes (2D: a length; 3D: an area).
+
+    Parameters
+    ----------
+    box_lo, box_hi : array_like, shape (D,)
+        Wall planes [d].
+
+    Returns
+    -------
+    ndarray, shape (2D,)
+        Wall areas [d^(D-1)], lower and upper wall of each axis in turn.
+
+    Raises
+    ------
+    ValueError
+        If the box is malformed (see :func:`box_volume`).
     """
     lo, hi = _box(box_lo, box_hi)
     L = hi - lo
@@ -72,6 +118,23 @@ def shrink_box(box_lo, box_hi, margin: float):
     """Region ``[box_lo + margin, box_hi - margin]`` (a box shrunk by ``margin`` [d] from every wall).
 
     Raises ``ValueError`` if the region would be empty.
+
+    Parameters
+    ----------
+    box_lo, box_hi : array_like, shape (D,)
+        Wall planes [d].
+    margin : float
+        Distance from every wall [d], >= 0.
+
+    Returns
+    -------
+    region_lo, region_hi : ndarray, shape (D,)
+        Corners of the region [d].
+
+    Raises
+    ------
+    ValueError
+        If the box is malformed, ``margin`` < 0 or the region would be empty.
     """
     lo, hi = _box(box_lo, box_hi)
     if margin < 0:
@@ -86,6 +149,25 @@ def bulk_mask(positions, box_lo, box_hi, margin: float = 2.0) -> np.ndarray:
     """Grains whose centres lie farther than ``margin`` [d] from every wall: (N,) bool.
 
     Default ``margin = 2`` mean diameters.  ``margin = 0`` selects every grain inside the box.
+
+    Parameters
+    ----------
+    positions : array_like, shape (N, D)
+        Grain centres [d].
+    box_lo, box_hi : array_like, shape (D,)
+        Wall planes [d].
+    margin : float
+        Distance from every wall [d], >= 0.
+
+    Returns
+    -------
+    ndarray of bool, shape (N,)
+        True for the bulk grains.
+
+    Raises
+    ------
+    ValueError
+        If the shapes do not match, the box is malformed or ``margin`` < 0.
     """
     x = np.asarray(positions, dtype=float)
     lo, hi = _box(box_lo, box_hi, _dim(x))
@@ -97,7 +179,6 @@ def bulk_mask(positions, box_lo, box_hi, margin: float = 2.0) -> np.ndarray:
 def _in_region(positions, region_lo, region_hi) -> np.ndarray:
     x = np.asarray(positions, dtype=float)
     return np.all((x >= region_lo) & (x <= region_hi), axis=1)
-
 
 
 # ----------------------------------------------------------------------------- geometry
@@ -121,6 +202,25 @@ def region_volume_fraction(positions, radii, region_lo, region_hi) -> np.ndarray
     sphere, ``(1 + s)^2 (2 - s) / 4``, below a plane at ``s`` radii from its centre.  Exact
     for a grain cut by one face of the region; for a grain cut by two or more faces (at an
     edge or corner) the product is an approximation.
+
+    Parameters
+    ----------
+    positions : array_like, shape (N, D)
+        Grain centres [d].
+    radii : array_like, shape (N,)
+        Grain radii [d].
+    region_lo, region_hi : array_like, shape (D,)
+        Corners of the region [d].
+
+    Returns
+    -------
+    ndarray, shape (N,)
+        The fractions w_i, in [0, 1].
+
+    Raises
+    ------
+    ValueError
+        If the shapes do not match or the region is malformed.
     """
     x = np.asarray(positions, dtype=float)
     D = _dim(x)
@@ -129,8 +229,9 @@ def region_volume_fraction(positions, radii, region_lo, region_hi) -> np.ndarray
     return np.prod(_below_fraction((rhi - x) / R, D) - _below_fraction((rlo - x) / R, D), axis=1)
 
 
-def packing_fraction(positions, radii, box_lo, box_hi, *, region_lo=None, region_hi=None,
-                     method: str = "slab") -> float:
+def packing_fraction(
+    positions, radii, box_lo, box_hi, *, region_lo=None, region_hi=None, method: str = "slab"
+) -> float:
     r"""Packing (area/volume) fraction phi, overlaps ignored.
 
     .. math::  \phi = \frac{1}{V} \sum_i w_i v_i,
@@ -143,6 +244,29 @@ def packing_fraction(positions, radii, box_lo, box_hi, *, region_lo=None, region
     at the faces; ``method="centre"`` takes the whole volumes of the grains whose centres lie
     in the region (exact for a crystal only in a region of whole lattice periods).  Overlap
     volumes are counted twice, so phi is slightly overestimated under load.
+
+    Parameters
+    ----------
+    positions : array_like, shape (N, D)
+        Grain centres [d].
+    radii : array_like, shape (N,)
+        Grain radii [d].
+    box_lo, box_hi : array_like, shape (D,)
+        Wall planes [d].
+    region_lo, region_hi : array_like, shape (D,), optional
+        Corners of a measuring region [d]; without them, the whole box.
+    method : {"slab", "centre"}
+        How grains cut by the region's faces count (region only).
+
+    Returns
+    -------
+    float
+        The packing fraction phi (dimensionless).
+
+    Raises
+    ------
+    ValueError
+        If the shapes do not match, a box is malformed or ``method`` is unknown.
     """
     x = np.asarray(positions, dtype=float)
     D = _dim(x)
@@ -164,6 +288,19 @@ def deformation(contact_overlap, radii) -> dict:
 
     Returns ``{"max": max(delta)/(2 R_mean), "mean": mean(delta)/(2 R_mean), "mean_diameter": 2 R_mean}``.
     ``delta`` is the total overlap of a contact (the sum of both grains' indentations).
+
+    Parameters
+    ----------
+    contact_overlap : array_like, shape (Nc,)
+        Overlap delta of each contact [d].
+    radii : array_like, shape (N,)
+        Grain radii [d].
+
+    Returns
+    -------
+    dict
+        ``max`` and ``mean`` (float, dimensionless; NaN without contacts) and
+        ``mean_diameter`` (float, [d]).
     """
     delta = np.asarray(contact_overlap, dtype=float)
     dm = 2.0 * float(np.mean(radii))
@@ -172,11 +309,27 @@ def deformation(contact_overlap, radii) -> dict:
     return {"max": float(delta.max() / dm), "mean": float(delta.mean() / dm), "mean_diameter": dm}
 
 
-def deformation_from_mean_force(fbar: float, overlap_from_force: Callable[[float], float], mean_diameter: float = 1.0) -> float:
+def deformation_from_mean_force(
+    fbar: float, overlap_from_force: Callable[[float], float], mean_diameter: float = 1.0
+) -> float:
     """Deformation computed from the mean force: ``delta(f-bar) / d``.
 
     The paper's 8.8 % (3D, 10 GPa) is "particle deformation calculated from the observed mean
     force"; ``overlap_from_force`` is the inverse contact law delta(f) of the engine (e.g.
     3D Hertz ``delta = (3 f / (4 E_* sqrt(R*)))^(2/3)``), ``mean_diameter`` in the same units.
+
+    Parameters
+    ----------
+    fbar : float
+        Mean contact force [E d (2D), E d^2 (3D)].
+    overlap_from_force : callable
+        delta(f): overlap [d] of a contact carrying the force f.
+    mean_diameter : float
+        Mean grain diameter [d].
+
+    Returns
+    -------
+    float
+        delta(fbar) / mean_diameter (dimensionless).
     """
     return float(overlap_from_force(fbar)) / float(mean_diameter)

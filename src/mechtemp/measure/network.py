@@ -16,6 +16,29 @@ def contact_numbers(n_grains: int, contact_i, contact_j, *, active=None, wall_gr
     Counts the grain-grain contacts in ``active`` ((Nc,) bool, default all); if
     ``wall_grain`` is given, the grain-wall contacts are added (for pictures only: Z never
     counts wall contacts).
+
+    Parameters
+    ----------
+    n_grains : int
+        Number of grains N.
+    contact_i, contact_j : array_like of int, shape (Nc,)
+        Grains of each grain-grain contact.
+    active : array_like of bool, shape (Nc,), optional
+        Contacts to count (default all).
+    wall_grain : array_like of int, shape (Nw,), optional
+        Grain of each grain-wall contact, added to the counts if given.
+
+    Returns
+    -------
+    ndarray of int, shape (N,)
+        Contacts per grain.
+
+    Raises
+    ------
+    TypeError
+        If an index array is not of integer type.
+    ValueError
+        If a grain index is >= ``n_grains``.
     """
     ci, cj = _int_array(contact_i, "contact_i"), _int_array(contact_j, "contact_j")
     if active is not None:
@@ -30,7 +53,29 @@ def contact_numbers(n_grains: int, contact_i, contact_j, *, active=None, wall_gr
 
 
 def wall_contact_numbers(n_grains: int, wall_grain, *, active=None) -> np.ndarray:
-    """Number of grain-wall contacts of each grain: (N,) int."""
+    """Number of grain-wall contacts of each grain: (N,) int.
+
+    Parameters
+    ----------
+    n_grains : int
+        Number of grains N.
+    wall_grain : array_like of int, shape (Nw,)
+        Grain of each grain-wall contact.
+    active : array_like of bool, shape (Nw,), optional
+        Wall contacts to count (default all).
+
+    Returns
+    -------
+    ndarray of int, shape (N,)
+        Wall contacts per grain.
+
+    Raises
+    ------
+    TypeError
+        If ``wall_grain`` is not of integer type.
+    ValueError
+        If a grain index is >= ``n_grains``.
+    """
     wg = _int_array(wall_grain, "wall_grain")
     if active is not None:
         wg = wg[np.asarray(active, dtype=bool)]
@@ -71,11 +116,35 @@ def find_rattlers(
 
     Parameters
     ----------
-    n_grains : N
-    contact_i, contact_j : (Nc,) int
-    dim : D, 2 or 3
-    wall_grain : (Nw,) int, optional
-    contact_force : (Nc,) float, optional;  wall_contact_force : (Nw,) float, optional
+    n_grains : int
+        Number of grains N.
+    contact_i, contact_j : array_like of int, shape (Nc,)
+        Grains of each grain-grain contact.
+    dim : int
+        Dimension D, 2 or 3.
+    wall_grain : array_like of int, shape (Nw,), optional
+        Grain of each grain-wall contact.
+    count_wall_contacts : bool
+        Whether wall contacts count towards a grain's ``D + 1``.
+    contact_force : array_like of float, shape (Nc,), optional
+        Grain-grain contact forces [E d (2D), E d^2 (3D)].
+    wall_contact_force : array_like of float, shape (Nw,), optional
+        Grain-wall contact forces, same units.
+    force_tol : float
+        Contacts with a force ``<= force_tol`` are ignored (only where forces are passed).
+    min_contacts : int, optional
+        Contacts a grain needs to be stable (default ``D + 1``).
+
+    Returns
+    -------
+    ndarray of bool, shape (N,)
+        True for a rattler.
+
+    Raises
+    ------
+    ValueError
+        If ``dim`` is neither 2 nor 3, ``contact_i`` and ``contact_j`` differ in length, or an
+        index is out of range.
     """
     if dim not in (2, 3):
         raise ValueError(f"dim must be 2 or 3, got {dim}")
@@ -112,6 +181,22 @@ def coordination_number(n_grains: int, contact_i, contact_j, *, rattlers=None, g
     partner may lie outside ``S``).  With neither ``rattlers`` nor ``grain_mask`` this is
     the raw ``2 Nc / N``; with ``rattlers`` only it is ``2 Nc' / N'`` over the non-rattlers.
     Wall contacts never count.  Same formula in 2D and 3D.  NaN if ``S`` is empty.
+
+    Parameters
+    ----------
+    n_grains : int
+        Number of grains N.
+    contact_i, contact_j : array_like of int, shape (Nc,)
+        Grains of each grain-grain contact.
+    rattlers : array_like of bool, shape (N,), optional
+        Rattlers (e.g. :func:`find_rattlers`), excluded with their contacts.
+    grain_mask : array_like of bool, shape (N,), optional
+        Grains to average over.
+
+    Returns
+    -------
+    float
+        Z (contacts per grain); NaN if no grain is selected.
     """
     ci, cj = _int_array(contact_i, "contact_i"), _int_array(contact_j, "contact_j")
     keep = np.ones(n_grains, dtype=bool)
@@ -146,6 +231,28 @@ def coordination_summary(
     farther than ``bulk_margin`` [d] from every wall), ``n_grains``, ``n_rattlers``,
     ``rattler_fraction``, ``n_bulk``; arrays ``rattlers`` (N,) bool and ``n_contacts`` (N,) int
     (grain-grain contacts among non-rattlers; for colouring pictures).
+
+    Parameters
+    ----------
+    positions : array_like, shape (N, D)
+        Grain centres [d].
+    radii : array_like, shape (N,)
+        Grain radii [d] (unused by the counts; part of the data contract).
+    box_lo, box_hi : array_like, shape (D,)
+        Wall planes [d].
+    contact_i, contact_j : array_like of int, shape (Nc,)
+        Grains of each grain-grain contact.
+    wall_grain : array_like of int, shape (Nw,), optional
+        Grain of each grain-wall contact (for the rattler test).
+    count_wall_contacts : bool
+        Whether wall contacts count towards a grain's stability (see :func:`find_rattlers`).
+    bulk_margin : float
+        Distance from every wall [d] of the bulk grains.
+
+    Returns
+    -------
+    dict
+        The keys above: scalars (float or int) and the two (N,) arrays.
     """
     x = np.asarray(positions, dtype=float)
     D, N = _dim(x), x.shape[0]
@@ -175,6 +282,23 @@ def mean_force(contact_force, *, mask=None) -> float:
     contact_force : (Nc,) [E d in 2D, E d^2 in 3D].  Grain-wall contacts are not included.
     The default includes contacts touching rattlers (their forces are ~0 in equilibrium);
     pass a mask to exclude them.
+
+    Parameters
+    ----------
+    contact_force : array_like, shape (Nc,)
+        Grain-grain contact forces [E d (2D), E d^2 (3D)].
+    mask : array_like of bool, shape (Nc,), optional
+        Contacts to average over (default all).
+
+    Returns
+    -------
+    float
+        f-bar, in the units of ``contact_force``.
+
+    Raises
+    ------
+    ValueError
+        If no contact is selected.
     """
     f = np.asarray(contact_force, dtype=float)
     if mask is not None:
@@ -188,6 +312,25 @@ def normalised_forces(contact_force, *, fbar: float | None = None, mask=None) ->
     """x = f / f-bar, the variable of P(x) (Eqs. 8, 11): (Nc',) dimensionless.
 
     ``fbar`` defaults to :func:`mean_force` of the same (masked) forces, so ``mean(x) = 1``.
+
+    Parameters
+    ----------
+    contact_force : array_like, shape (Nc,)
+        Grain-grain contact forces [E d (2D), E d^2 (3D)].
+    fbar : float, optional
+        The mean force to divide by, same units.
+    mask : array_like of bool, shape (Nc,), optional
+        Contacts to keep (default all).
+
+    Returns
+    -------
+    ndarray, shape (Nc',)
+        x of the selected contacts.
+
+    Raises
+    ------
+    ValueError
+        If no contact is selected or ``fbar`` is not positive.
     """
     f = np.asarray(contact_force, dtype=float)
     if mask is not None:

@@ -3,7 +3,6 @@ criterion (data contract: :mod:`mechtemp.measure`)."""
 
 from __future__ import annotations
 
-
 import numpy as np
 from scipy.spatial import cKDTree
 
@@ -32,6 +31,33 @@ def neighbour_pairs(
     every grain within the distance cutoff.  ``mode="cutoff"``: every pair with centre distance
     ``< cutoff * 2 mean(R)`` (default 1.2 mean diameters, inside the first minimum of g(r) of a
     dense packing, below the fcc second shell at sqrt(2) d).  Returns two (M,) int arrays.
+
+    Parameters
+    ----------
+    positions : array_like, shape (N, D)
+        Grain centres [d].
+    radii : array_like, shape (N,)
+        Grain radii [d] (their mean sets the cutoff distance).
+    contact_i, contact_j : array_like of int, shape (Nc,), optional
+        Grain-grain contacts; required with ``mode="contacts"``.
+    mode : {"contacts", "cutoff"}
+        Which neighbours.
+    cutoff : float
+        Cutoff distance, in mean diameters 2 mean(R).
+    fallback_min : int, optional
+        Grains with fewer contacts get the cutoff neighbours (default ``D + 1``).
+    fallback_mask : array_like of bool, shape (N,), optional
+        Further grains that get the cutoff neighbours.
+
+    Returns
+    -------
+    src, dst : ndarray of int, shape (M,)
+        Directed pairs: each neighbour ``dst[k]`` of grain ``src[k]``.
+
+    Raises
+    ------
+    ValueError
+        If ``mode`` is unknown, or is "contacts" without ``contact_i`` and ``contact_j``.
     """
     x = np.asarray(positions, dtype=float)
     D, N = _dim(x), x.shape[0]
@@ -69,6 +95,25 @@ def psi6(positions, src, dst, *, order: int = 6) -> np.ndarray:
     ``theta_ij`` is the angle of ``x_j - x_i`` to the x axis; the neighbours are the directed
     pairs of :func:`neighbour_pairs`.  Triangular lattice: 1 (every bond at a multiple of 60 deg);
     square lattice interior: 0 (bonds 0, 90, 180, 270 deg give 1 - 1 + 1 - 1).  2D only.
+
+    Parameters
+    ----------
+    positions : array_like, shape (N, 2)
+        Grain centres [d].
+    src, dst : array_like of int, shape (M,)
+        Directed neighbour pairs (:func:`neighbour_pairs`).
+    order : int
+        The symmetry order (6: hexatic).
+
+    Returns
+    -------
+    ndarray of complex, shape (N,)
+        psi_6 of each grain (NaN without neighbours).
+
+    Raises
+    ------
+    ValueError
+        If the positions are not 2D.
     """
     x = np.asarray(positions, dtype=float)
     if _dim(x) != 2:
@@ -91,6 +136,21 @@ def psi6_summary(psi, *, mask=None, threshold: float = 0.7) -> dict:
     ``global`` = |<psi6_i>| (phase-coherent, 1 for a single crystal, ~0 for a polycrystal),
     ``local`` = <|psi6_i|>, ``crystalline_fraction`` = fraction with ``|psi6_i| > threshold``
     (default 0.7), over the grains in ``mask`` whose psi6 is defined.
+
+    Parameters
+    ----------
+    psi : array_like of complex, shape (N,)
+        Per-grain psi_6 (:func:`psi6`).
+    mask : array_like of bool, shape (N,), optional
+        Grains to average over (default all with a defined psi_6).
+    threshold : float
+        |psi6_i| above which a grain counts as crystalline.
+
+    Returns
+    -------
+    dict
+        ``global``, ``local``, ``crystalline_fraction`` (float, NaN if no grain) and ``n``
+        (int, grains averaged).
     """
     psi = np.asarray(psi)
     ok = np.isfinite(psi)
@@ -100,8 +160,12 @@ def psi6_summary(psi, *, mask=None, threshold: float = 0.7) -> dict:
     if p.size == 0:
         return {"global": float("nan"), "local": float("nan"), "crystalline_fraction": float("nan"), "n": 0}
     a = np.abs(p)
-    return {"global": float(abs(p.mean())), "local": float(a.mean()),
-            "crystalline_fraction": float(np.mean(a > threshold)), "n": int(p.size)}
+    return {
+        "global": float(abs(p.mean())),
+        "local": float(a.mean()),
+        "crystalline_fraction": float(np.mean(a > threshold)),
+        "n": int(p.size),
+    }
 
 
 def _sph_harm(l, m, polar, azimuth):
@@ -118,6 +182,25 @@ def steinhardt_qlm(positions, src, dst, *, l: int = 6) -> np.ndarray:
     .. math::  q_{lm}(i) = \\frac{1}{n_i} \\sum_{j \\in \\mathcal N(i)} Y_{lm}(\\hat r_{ij})
 
     3D only (Steinhardt, Nelson & Ronchetti, PRB 28, 784 (1983)).
+
+    Parameters
+    ----------
+    positions : array_like, shape (N, 3)
+        Grain centres [d].
+    src, dst : array_like of int, shape (M,)
+        Directed neighbour pairs (:func:`neighbour_pairs`).
+    l : int
+        The harmonic degree.
+
+    Returns
+    -------
+    ndarray of complex, shape (N, 2l+1)
+        q_lm of each grain, m = -l..l (NaN without neighbours).
+
+    Raises
+    ------
+    ValueError
+        If the positions are not 3D.
     """
     x = np.asarray(positions, dtype=float)
     if _dim(x) != 3:
@@ -145,6 +228,16 @@ def steinhardt_q(qlm) -> np.ndarray:
 
     Ideal first shells, l = 6: fcc 0.5745, hcp 0.4848, bcc (8 nn) 0.6285, bcc (8+6) 0.5106,
     sc 0.3536; an ideal gas gives ~ 1/sqrt(n_i)-small values.
+
+    Parameters
+    ----------
+    qlm : array_like of complex, shape (N, 2l+1)
+        Per-grain bond-order vectors (:func:`steinhardt_qlm`).
+
+    Returns
+    -------
+    ndarray, shape (N,)
+        q_l of each grain (NaN where q_lm is).
     """
     qlm = np.asarray(qlm)
     l = (qlm.shape[1] - 1) // 2
@@ -160,6 +253,24 @@ def ten_wolde_crystalline(qlm, src, dst, *, dot_threshold: float = 0.7, min_conn
     A bond i-j is "connected" if ``d_ij > dot_threshold`` (default 0.7); a grain with at
     least ``min_connections`` (default 7) connected bonds is crystalline (ten Wolde, Ruiz-Montero
     & Frenkel, J. Chem. Phys. 104, 9932 (1996)).
+
+    Parameters
+    ----------
+    qlm : array_like of complex, shape (N, 13)
+        Per-grain q_6m (:func:`steinhardt_qlm` with l = 6).
+    src, dst : array_like of int, shape (M,)
+        Directed neighbour pairs (:func:`neighbour_pairs`).
+    dot_threshold : float
+        d_ij above which a bond is connected.
+    min_connections : int
+        Connected bonds a crystalline grain needs.
+
+    Returns
+    -------
+    crystalline : ndarray of bool, shape (N,)
+        True for a crystalline grain.
+    connections : ndarray of int, shape (N,)
+        Connected bonds of each grain.
     """
     qlm = np.asarray(qlm)
     N = qlm.shape[0]
@@ -175,7 +286,28 @@ def ten_wolde_crystalline(qlm, src, dst, *, dot_threshold: float = 0.7, min_conn
 def q6_summary(positions, src, dst, *, mask=None, dot_threshold: float = 0.7, min_connections: int = 7) -> dict:
     """3D crystallinity: ``q6_mean`` (<q6_i>), ``q6_global`` (q6 of the averaged q_6m, phase
     coherent), ``crystalline_fraction`` (ten Wolde), over grains in ``mask`` with neighbours;
-    also per-grain ``q6`` (N,) and ``crystalline`` (N,) bool."""
+    also per-grain ``q6`` (N,) and ``crystalline`` (N,) bool.
+
+    Parameters
+    ----------
+    positions : array_like, shape (N, 3)
+        Grain centres [d].
+    src, dst : array_like of int, shape (M,)
+        Directed neighbour pairs (:func:`neighbour_pairs`).
+    mask : array_like of bool, shape (N,), optional
+        Grains to average over (default all with neighbours).
+    dot_threshold : float
+        d_ij above which a bond is connected (:func:`ten_wolde_crystalline`).
+    min_connections : int
+        Connected bonds a crystalline grain needs.
+
+    Returns
+    -------
+    dict
+        ``q6_mean``, ``q6_global``, ``crystalline_fraction`` (float, NaN if no grain), ``n``
+        (int, grains averaged), ``q6`` (ndarray, shape (N,)) and ``crystalline`` (ndarray of
+        bool, shape (N,)).
+    """
     qlm = steinhardt_qlm(positions, src, dst, l=6)
     q6 = steinhardt_q(qlm)
     cryst, _ = ten_wolde_crystalline(qlm, src, dst, dot_threshold=dot_threshold, min_connections=min_connections)

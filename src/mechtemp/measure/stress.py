@@ -78,15 +78,33 @@ def love_weber_stress(
 
     Parameters
     ----------
-    positions : (N, D) [d];  contact_i : (Nc,) int;  contact_branch : (Nc, D) [d]
-    contact_force : (Nc,) [E d (2D) | E d^2 (3D)]
-    region_lo, region_hi : (D,) [d], e.g. from :func:`shrink_box`
-    wall_grain, wall_id, wall_contact_force : (Nw,), optional;  box_lo, box_hi : (D,)
+    positions : array_like, shape (N, D)
+        Grain centres [d].
+    contact_i : array_like of int, shape (Nc,)
+        First grain of each contact (the bar starts at its centre).
+    contact_branch : array_like, shape (Nc, D)
+        Branch vector ``x_j - x_i`` of each contact [d].
+    contact_force : array_like, shape (Nc,)
+        Normal force of each contact [E d (2D) | E d^2 (3D)].
+    region_lo, region_hi : array_like, shape (D,)
+        Corners of the region [d], e.g. from :func:`shrink_box`.
+    wall_grain, wall_id, wall_contact_force : array_like, shape (Nw,), optional
+        Grain, wall id and normal force of each grain-wall contact.
+    box_lo, box_hi : array_like, shape (D,), optional
+        Wall planes [d]; needed with the wall contacts.
 
     Returns
     -------
-    sigma : (D, D) [E]
-    p : float, trace / D [E]
+    sigma : ndarray, shape (D, D)
+        Stress tensor [E].
+    p : float
+        trace / D [E].
+
+    Raises
+    ------
+    ValueError
+        If the contact arrays differ in length, the region is malformed, or wall contacts come
+        without ``wall_id``, ``wall_contact_force``, ``box_lo`` and ``box_hi``.
     """
     x = np.asarray(positions, dtype=float)
     D = _dim(x)
@@ -115,7 +133,18 @@ def love_weber_stress(
 
 
 def pressure_from_stress(sigma) -> float:
-    """p = tr(sigma) / D, compressive positive [E]."""
+    """p = tr(sigma) / D, compressive positive [E].
+
+    Parameters
+    ----------
+    sigma : array_like, shape (D, D)
+        Stress tensor [E].
+
+    Returns
+    -------
+    float
+        The pressure [E].
+    """
     s = np.asarray(sigma, dtype=float)
     return float(np.trace(s) / s.shape[0])
 
@@ -128,6 +157,25 @@ def wall_stress(box_lo, box_hi, wall_id, wall_contact_force) -> np.ndarray:
     with ``A_w`` from :func:`wall_areas` (2D: the wall's length; 3D: its area).  In
     equilibrium the lower and upper walls of an axis carry the same stress, the ``sigma_kk`` of
     the packing; under hydrostatic compaction all equal the applied p.
+
+    Parameters
+    ----------
+    box_lo, box_hi : array_like, shape (D,)
+        Wall planes [d].
+    wall_id : array_like of int, shape (Nw,)
+        Wall of each grain-wall contact.
+    wall_contact_force : array_like, shape (Nw,)
+        Normal force of each grain-wall contact [E d (2D), E d^2 (3D)].
+
+    Returns
+    -------
+    ndarray, shape (2D,)
+        Normal stress on each wall [E].
+
+    Raises
+    ------
+    ValueError
+        If a wall id is out of range or the box is malformed.
     """
     wid = _int_array(wall_id, "wall_id")
     A = wall_areas(box_lo, box_hi)
@@ -148,6 +196,27 @@ def boundary_stress(positions, box_lo, box_hi, wall_grain, wall_id, wall_contact
     equal to :func:`wall_stress` when the two walls of an axis carry equal total force; the
     off-diagonal part is the first moment of the wall force distribution (nonzero if a wall
     is loaded unevenly).
+
+    Parameters
+    ----------
+    positions : array_like, shape (N, D)
+        Grain centres [d].
+    box_lo, box_hi : array_like, shape (D,)
+        Wall planes [d].
+    wall_grain, wall_id : array_like of int, shape (Nw,)
+        Grain and wall of each grain-wall contact.
+    wall_contact_force : array_like, shape (Nw,)
+        Normal force of each grain-wall contact [E d (2D), E d^2 (3D)].
+
+    Returns
+    -------
+    ndarray, shape (D, D)
+        Stress tensor [E].
+
+    Raises
+    ------
+    ValueError
+        If a wall id is out of range or the box is malformed.
     """
     x = np.asarray(positions, dtype=float)
     D = _dim(x)

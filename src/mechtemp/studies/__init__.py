@@ -1,3 +1,6 @@
-"""Studies around the reproduction: stiff and extreme cases (``stability``), DEM error against
-run time (``convergence``), the kappa sensitivity budget (``sensitivity``, its figure
-``sensitivity_figure``).  The top layer: may use everything, nothing uses it."""
+"""Studies around the reproduction: stiff and extreme cases (``stability``: the case list and
+``run_all``; its settings from the config in ``stability_settings``, table rows in
+``stability_rows``, the engine cases in ``stability_engine`` and ``stability_stiff``, the theory
+and fit cases in ``stability_theory``), DEM error against run time (``convergence``), the kappa
+sensitivity budget (``sensitivity``, its figure ``sensitivity_figure``).  The top layer: may use
+everything, nothing uses it."""

@@ -54,8 +54,7 @@ import pandas as pd
 
 from mechtemp.analysis import fit as F
 from mechtemp.analysis.histogram import bin_edges, force_histogram
-from mechtemp.measure import (box_volume, bulk_mask, coordination_summary, grain_volumes, mean_force,
-                      normalised_forces)
+from mechtemp.measure import box_volume, bulk_mask, coordination_summary, grain_volumes, mean_force, normalised_forces
 
 log = logging.getLogger(__name__)
 
@@ -65,20 +64,48 @@ CI_LEVEL = 0.95
 # ------------------------------------------------------------------ what a level changes
 @dataclass(frozen=True)
 class Choice:
-    """What one level changes against the base protocol."""
+    """What one level changes against the base protocol.
 
-    packing: dict = field(default_factory=dict)   # PackingParams overrides
-    law: str | None = None                         # contact law of the compaction (None: the system's)
-    route: str = "fresh"                           # fresh | unload
-    rattlers: str = "in"                           # rattlers' contacts in the histogram: in | out
-    walls: str = "out"                             # grain-wall contacts in the histogram: in | out
-    region: str = "all"                            # all | bulk (both grains farther than 2 d from every wall)
-    fbar: str = "all"                              # f-bar over all counted contacts | load_bearing (non-rattlers)
-    estimator: str | None = None                   # mle | lsq (None: fit.primary)
-    weighting: str | None = None                   # LSQ weighting (None: fit.weighting)
-    bin_width: float | None = None                 # histogram bin width (None: histogram.x_max / n_bins)
-    x_max: float | None = None                     # histogram range [0, x_max] (None: histogram.x_max)
-    fit_max: float | None = None                   # LSQ on the bins below this x (None: every bin)
+    Attributes
+    ----------
+    packing : dict
+        :class:`~mechtemp.dem.deposition.PackingParams` overrides.
+    law : str or None
+        Contact law of the compaction (None: the system's).
+    route : {"fresh", "unload"}
+        Route to the load.
+    rattlers : {"in", "out"}
+        Rattlers' contacts in the histogram.
+    walls : {"in", "out"}
+        Grain-wall contacts in the histogram.
+    region : {"all", "bulk"}
+        All contacts, or both grains farther than 2 d from every wall.
+    fbar : {"all", "load_bearing"}
+        f-bar over all counted contacts, or over the non-rattlers' contacts.
+    estimator : {"mle", "lsq"} or None
+        The reported kappa (None: fit.primary).
+    weighting : str or None
+        LSQ weighting (None: fit.weighting).
+    bin_width : float or None
+        Histogram bin width in x (None: histogram.x_max / n_bins).
+    x_max : float or None
+        Histogram range [0, x_max] (None: histogram.x_max).
+    fit_max : float or None
+        LSQ on the bins below this x (None: every bin).
+    """
+
+    packing: dict = field(default_factory=dict)  # PackingParams overrides
+    law: str | None = None  # contact law of the compaction (None: the system's)
+    route: str = "fresh"  # fresh | unload
+    rattlers: str = "in"  # rattlers' contacts in the histogram: in | out
+    walls: str = "out"  # grain-wall contacts in the histogram: in | out
+    region: str = "all"  # all | bulk (both grains farther than 2 d from every wall)
+    fbar: str = "all"  # f-bar over all counted contacts | load_bearing (non-rattlers)
+    estimator: str | None = None  # mle | lsq (None: fit.primary)
+    weighting: str | None = None  # LSQ weighting (None: fit.weighting)
+    bin_width: float | None = None  # histogram bin width (None: histogram.x_max / n_bins)
+    x_max: float | None = None  # histogram range [0, x_max] (None: histogram.x_max)
+    fit_max: float | None = None  # LSQ on the bins below this x (None: every bin)
 
 
 def _scaled_width(sysd, factor):
@@ -87,70 +114,206 @@ def _scaled_width(sysd, factor):
 
 @dataclass(frozen=True)
 class Factor:
+    """One protocol choice of the budget and how its levels change the base protocol.
+
+    Attributes
+    ----------
+    name : str
+        The factor's name (config ``sensitivity.factors``).
+    kind : {"packing", "compaction", "analysis"}
+        What a level changes: the deposition, the compaction, or only the counting and fit.
+    what : str
+        One line for the table and the docs.
+    base : callable
+        ``base(study) -> level`` of the base protocol.
+    choice : callable
+        ``choice(level, study) -> Choice``.
+    """
+
     name: str
-    kind: str            # packing | compaction | analysis
-    what: str            # one line for the table and the docs
-    base: object         # callable(study) -> the base protocol's level
-    choice: object       # callable(level, study) -> Choice
+    kind: str  # packing | compaction | analysis
+    what: str  # one line for the table and the docs
+    base: object  # callable(study) -> the base protocol's level
+    choice: object  # callable(level, study) -> Choice
 
 
 def _dep(key):
     return lambda s: s["deposition"][key]
 
 
-FACTORS = {f.name: f for f in [
-    Factor("polydispersity", "packing", "half-width w of the uniform diameter distribution [1-w, 1+w]",
-           lambda s: s["system"]["polydispersity"], lambda v, s: Choice(packing={"polydispersity": float(v)})),
-    Factor("n_grains", "packing", "system size N (container widths scaled as N^(1/D): same aspect)",
-           lambda s: s["system"]["n_grains"],
-           lambda v, s: Choice(packing={"n_grains": int(v), "width": tuple(_scaled_width(
-               s["system"], (int(v) / s["system"]["n_grains"]) ** (1.0 / s["dim"])))})),
-    Factor("aspect", "packing", "container widths times the level at the same N (height / level^(D-1))",
-           lambda s: 1.0, lambda v, s: Choice(packing={"width": tuple(_scaled_width(s["system"], float(v)))})),
-    Factor("restitution", "packing", "normal restitution coefficient of the deposition dashpot",
-           _dep("restitution"), lambda v, s: Choice(packing={"restitution": float(v)})),
-    Factor("drag", "packing", "viscous drag rate of the deposition [1/tau]",
-           _dep("drag"), lambda v, s: Choice(packing={"drag": float(v)})),
-    Factor("gravity", "packing", "gravity of the deposition [E / (rho d)]",
-           _dep("gravity"), lambda v, s: Choice(packing={"gravity": float(v)})),
-    Factor("strain_free", "packing", "strain-free route: quasistatic (press, unload, dilate) or dynamic release",
-           _dep("strain_free"), lambda v, s: Choice(packing={"strain_free": str(v)})),
-    Factor("law", "compaction", "contact law of the compaction (base packings)",
-           lambda s: s["system"]["law"], lambda v, s: Choice(law=str(v))),
-    Factor("route", "compaction", "route to the load: fresh from the strain-free packing, or unload from the highest load",
-           lambda s: "fresh", lambda v, s: Choice(route=str(v))),
-    Factor("rattlers", "analysis", "rattlers' contacts in or out of P(f/fbar)",
-           lambda s: "in", lambda v, s: Choice(rattlers=str(v))),
-    Factor("wall_contacts", "analysis", "grain-wall contacts in or out of P(f/fbar)",
-           lambda s: "out", lambda v, s: Choice(walls=str(v))),
-    Factor("region", "analysis", "all contacts, or the bulk only (both grains > 2 d from every wall)",
-           lambda s: "all", lambda v, s: Choice(region=str(v))),
-    Factor("bin_width", "analysis", "histogram bin width in x (LSQ)",
-           lambda s: s["histogram"]["x_max"] / s["histogram"]["n_bins"],
-           lambda v, s: Choice(bin_width=float(v), estimator="lsq")),
-    Factor("bin_range", "analysis", "histogram range [0, x_max] (LSQ)",
-           lambda s: s["histogram"]["x_max"], lambda v, s: Choice(x_max=float(v), estimator="lsq")),
-    Factor("weighting", "analysis", "LSQ residual weights",
-           lambda s: s["fit"]["weighting"], lambda v, s: Choice(weighting=str(v), estimator="lsq")),
-    Factor("fit_range", "analysis", "LSQ fit on the bins below x = level",
-           lambda s: s["histogram"]["x_max"], lambda v, s: Choice(fit_max=float(v), estimator="lsq")),
-    Factor("estimator", "analysis", "MLE on the raw forces or LSQ on the histogram",
-           lambda s: s["fit"]["primary"], lambda v, s: Choice(estimator=str(v))),
-    Factor("fbar", "analysis", "fbar over all contacts or over the load-bearing ones (LSQ: the mean of x is not 1)",
-           lambda s: "all", lambda v, s: Choice(fbar=str(v), estimator="lsq")),
-]}
+FACTORS = {
+    f.name: f
+    for f in [
+        Factor(
+            "polydispersity",
+            "packing",
+            "half-width w of the uniform diameter distribution [1-w, 1+w]",
+            lambda s: s["system"]["polydispersity"],
+            lambda v, s: Choice(packing={"polydispersity": float(v)}),
+        ),
+        Factor(
+            "n_grains",
+            "packing",
+            "system size N (container widths scaled as N^(1/D): same aspect)",
+            lambda s: s["system"]["n_grains"],
+            lambda v, s: Choice(
+                packing={
+                    "n_grains": int(v),
+                    "width": tuple(_scaled_width(s["system"], (int(v) / s["system"]["n_grains"]) ** (1.0 / s["dim"]))),
+                }
+            ),
+        ),
+        Factor(
+            "aspect",
+            "packing",
+            "container widths times the level at the same N (height / level^(D-1))",
+            lambda s: 1.0,
+            lambda v, s: Choice(packing={"width": tuple(_scaled_width(s["system"], float(v)))}),
+        ),
+        Factor(
+            "restitution",
+            "packing",
+            "normal restitution coefficient of the deposition dashpot",
+            _dep("restitution"),
+            lambda v, s: Choice(packing={"restitution": float(v)}),
+        ),
+        Factor(
+            "drag",
+            "packing",
+            "viscous drag rate of the deposition [1/tau]",
+            _dep("drag"),
+            lambda v, s: Choice(packing={"drag": float(v)}),
+        ),
+        Factor(
+            "gravity",
+            "packing",
+            "gravity of the deposition [E / (rho d)]",
+            _dep("gravity"),
+            lambda v, s: Choice(packing={"gravity": float(v)}),
+        ),
+        Factor(
+            "strain_free",
+            "packing",
+            "strain-free route: quasistatic (press, unload, dilate) or dynamic release",
+            _dep("strain_free"),
+            lambda v, s: Choice(packing={"strain_free": str(v)}),
+        ),
+        Factor(
+            "law",
+            "compaction",
+            "contact law of the compaction (base packings)",
+            lambda s: s["system"]["law"],
+            lambda v, s: Choice(law=str(v)),
+        ),
+        Factor(
+            "route",
+            "compaction",
+            "route to the load: fresh from the strain-free packing, or unload from the highest load",
+            lambda s: "fresh",
+            lambda v, s: Choice(route=str(v)),
+        ),
+        Factor(
+            "rattlers",
+            "analysis",
+            "rattlers' contacts in or out of P(f/fbar)",
+            lambda s: "in",
+            lambda v, s: Choice(rattlers=str(v)),
+        ),
+        Factor(
+            "wall_contacts",
+            "analysis",
+            "grain-wall contacts in or out of P(f/fbar)",
+            lambda s: "out",
+            lambda v, s: Choice(walls=str(v)),
+        ),
+        Factor(
+            "region",
+            "analysis",
+            "all contacts, or the bulk only (both grains > 2 d from every wall)",
+            lambda s: "all",
+            lambda v, s: Choice(region=str(v)),
+        ),
+        Factor(
+            "bin_width",
+            "analysis",
+            "histogram bin width in x (LSQ)",
+            lambda s: s["histogram"]["x_max"] / s["histogram"]["n_bins"],
+            lambda v, s: Choice(bin_width=float(v), estimator="lsq"),
+        ),
+        Factor(
+            "bin_range",
+            "analysis",
+            "histogram range [0, x_max] (LSQ)",
+            lambda s: s["histogram"]["x_max"],
+            lambda v, s: Choice(x_max=float(v), estimator="lsq"),
+        ),
+        Factor(
+            "weighting",
+            "analysis",
+            "LSQ residual weights",
+            lambda s: s["fit"]["weighting"],
+            lambda v, s: Choice(weighting=str(v), estimator="lsq"),
+        ),
+        Factor(
+            "fit_range",
+            "analysis",
+            "LSQ fit on the bins below x = level",
+            lambda s: s["histogram"]["x_max"],
+            lambda v, s: Choice(fit_max=float(v), estimator="lsq"),
+        ),
+        Factor(
+            "estimator",
+            "analysis",
+            "MLE on the raw forces or LSQ on the histogram",
+            lambda s: s["fit"]["primary"],
+            lambda v, s: Choice(estimator=str(v)),
+        ),
+        Factor(
+            "fbar",
+            "analysis",
+            "fbar over all contacts or over the load-bearing ones (LSQ: the mean of x is not 1)",
+            lambda s: "all",
+            lambda v, s: Choice(fbar=str(v), estimator="lsq"),
+        ),
+    ]
+}
 
 #: choices the budget asks for that the engine cannot make yet: (factor, level, why)
 UNAVAILABLE = [
     ("boundaries", "periodic", "not available: the engine has walls only (no periodic boundaries)"),
-    ("diameter_shape", "gaussian / bimodal",
-     "not available: mechtemp.dem.deposition.draw_radii draws uniform diameters only"),
+    (
+        "diameter_shape",
+        "gaussian / bimodal",
+        "not available: mechtemp.dem.deposition.draw_radii draws uniform diameters only",
+    ),
 ]
 
 
 # ------------------------------------------------------------------ the study of one (dim, factor)
 def study_config(config: dict, dim: int, factor: str) -> dict:
-    """Everything one (dim, factor) job depends on, from the resolved config (a rule's params)."""
+    """Everything one (dim, factor) job depends on, from the resolved config (a rule's params).
+
+    Parameters
+    ----------
+    config : dict
+        The resolved config.
+    dim : int
+        Dimension, 2 or 3.
+    factor : str
+        A name of :data:`FACTORS`.
+
+    Returns
+    -------
+    dict
+        dim, factor, levels, n_packings, loads (paper's pressure units), system, deposition,
+        engine, material, pressure_unit_2d, histogram and fit settings.
+
+    Raises
+    ------
+    ValueError
+        If the config has no system for ``dim``, the factor is unknown, or it has no levels
+        for ``dim``.
+    """
     s = config["sensitivity"]
     key = f"{dim}d"
     if key not in s["systems"]:
@@ -161,16 +324,28 @@ def study_config(config: dict, dim: int, factor: str) -> dict:
         raise ValueError(f"sensitivity.factors.{factor} has no {key} levels")
     sysd = s["systems"][key]
     scene = config["scenes"][sysd["scene"]]
-    system = {"scene": sysd["scene"], "law": scene["law"], "polydispersity": scene["polydispersity"],
-              "n_grains": sysd["n_grains"], "width": list(sysd["width"]), "first_seed": sysd["first_seed"]}
-    return {"dim": dim, "factor": factor, "levels": list(s["factors"][factor][key]),
-            "n_packings": sysd.get("n_packings", s["n_packings"]), "loads": list(s["loads"]), "system": system,
-            "deposition": {**config["deposition"], **scene.get("deposition", {})},
-            "engine": {k: config["engine"][k] for k in ("tol_force", "tol_stress", "skin", "max_iter")},
-            "material": {k: config["material"][k] for k in ("nu", "E_GPa")},
-            "pressure_unit_2d": config["pressure_unit_2d"],
-            "histogram": dict(config["histogram"]),
-            "fit": {k: config["fit"][k] for k in ("weighting", "primary", "kappa_bounds", "n_gl")}}
+    system = {
+        "scene": sysd["scene"],
+        "law": scene["law"],
+        "polydispersity": scene["polydispersity"],
+        "n_grains": sysd["n_grains"],
+        "width": list(sysd["width"]),
+        "first_seed": sysd["first_seed"],
+    }
+    return {
+        "dim": dim,
+        "factor": factor,
+        "levels": list(s["factors"][factor][key]),
+        "n_packings": sysd.get("n_packings", s["n_packings"]),
+        "loads": list(s["loads"]),
+        "system": system,
+        "deposition": {**config["deposition"], **scene.get("deposition", {})},
+        "engine": {k: config["engine"][k] for k in ("tol_force", "tol_stress", "skin", "max_iter")},
+        "material": {k: config["material"][k] for k in ("nu", "E_GPa")},
+        "pressure_unit_2d": config["pressure_unit_2d"],
+        "histogram": dict(config["histogram"]),
+        "fit": {k: config["fit"][k] for k in ("weighting", "primary", "kappa_bounds", "n_gl")},
+    }
 
 
 def _hash(obj) -> str:
@@ -190,7 +365,20 @@ def _locked(path: Path):
 
 
 class Cache:
-    """Packings and compactions on disk, keyed by what they depend on; counts what it computed."""
+    """Packings and compactions on disk, keyed by what they depend on; counts what it computed.
+
+    Parameters
+    ----------
+    root : str or Path
+        The cache directory.
+
+    Attributes
+    ----------
+    made : dict
+        Packings and compactions computed (not read from the cache), by kind.
+    seconds : dict
+        Their wall time [s], by kind.
+    """
 
     def __init__(self, root):
         self.root = Path(root)
@@ -198,10 +386,23 @@ class Cache:
         self.seconds = {"packing": 0.0, "compaction": 0.0}
 
     def packing(self, prm):
-        """(dataset, key) of the packing of PackingParams ``prm``."""
-        from mechtemp.dem.deposition import make_packing, packing_dataset
+        """(dataset, key) of the packing of PackingParams ``prm``.
+
+        Parameters
+        ----------
+        prm : PackingParams
+            The packing's parameters.
+
+        Returns
+        -------
+        dataset : xarray.Dataset
+            The packing (:func:`mechtemp.dem.deposition.packing_dataset`), made if not cached.
+        key : str
+            Its cache key.
+        """
         from mechtemp.core.io import read_netcdf, write_netcdf
         from mechtemp.core.provenance import code_hash
+        from mechtemp.dem.deposition import make_packing, packing_dataset
 
         params = dataclasses.asdict(prm)
         key = _hash({"packing": params, "code": code_hash("mechtemp.dem.deposition")})
@@ -210,61 +411,160 @@ class Cache:
             if not path.exists():
                 t0 = time.perf_counter()
                 pk = make_packing(prm)
-                write_netcdf(packing_dataset(pk, law=prm.law, Es=prm.Es), path,
-                             {"params_json": json.dumps(params, sort_keys=True, default=str)})
+                write_netcdf(
+                    packing_dataset(pk, law=prm.law, Es=prm.Es),
+                    path,
+                    {"params_json": json.dumps(params, sort_keys=True, default=str)},
+                )
                 self.made["packing"] += 1
                 self.seconds["packing"] += time.perf_counter() - t0
-                log.info("packing %s (seed %d, %d grains) made in %.1f s", key, prm.seed, prm.n_grains,
-                         time.perf_counter() - t0)
+                log.info(
+                    "packing %s (seed %d, %d grains) made in %.1f s",
+                    key,
+                    prm.seed,
+                    prm.n_grains,
+                    time.perf_counter() - t0,
+                )
             return read_netcdf(path), key
 
-    def compaction(self, start, start_key, *, law: str, pressure_over_E: float, pressure_paper: float,
-                   pressure_unit: str, Es: float, engine: dict):
-        """(dataset, key) of ``start`` (a packing or compaction dataset) pressed at ``pressure_over_E``."""
-        from mechtemp.dem.compaction import CompactionParams, compact, compaction_dataset, result_errors
-        from mechtemp.dem.contact import law_id
+    def compaction(
+        self,
+        start,
+        start_key,
+        *,
+        law: str,
+        pressure_over_E: float,
+        pressure_paper: float,
+        pressure_unit: str,
+        Es: float,
+        engine: dict,
+    ):
+        """(dataset, key) of ``start`` (a packing or compaction dataset) pressed at ``pressure_over_E``.
+
+        Parameters
+        ----------
+        start : xarray.Dataset
+            The starting packing or compaction.
+        start_key : str
+            Its cache key.
+        law : str
+            Contact law name.
+        pressure_over_E : float
+            Applied hydrostatic stress [E].
+        pressure_paper : float
+            The same in the paper's unit.
+        pressure_unit : str
+            The name of that unit.
+        Es : float
+            Reduced modulus E_* [E].
+        engine : dict
+            tol_force, tol_stress, skin and max_iter.
+
+        Returns
+        -------
+        dataset : xarray.Dataset
+            The compaction (:func:`mechtemp.dem.compaction.compaction_dataset`).
+        key : str
+            Its cache key.
+
+        Raises
+        ------
+        RuntimeError
+            If the compaction does not converge or is no result
+            (:func:`mechtemp.dem.compaction.result_errors`).
+        """
         from mechtemp.core.io import read_netcdf, write_netcdf
         from mechtemp.core.provenance import code_hash
+        from mechtemp.dem.compaction import CompactionParams, compact, compaction_dataset, result_errors
+        from mechtemp.dem.contact import law_id
 
         dim = int(start["positions"].shape[1])
-        what = {"start": start_key, "law": law, "p_E": pressure_over_E, "Es": Es,
-                "engine": {k: engine[k] for k in ("tol_force", "tol_stress", "skin")},
-                "code": code_hash("mechtemp.dem.compaction")}
+        what = {
+            "start": start_key,
+            "law": law,
+            "p_E": pressure_over_E,
+            "Es": Es,
+            "engine": {k: engine[k] for k in ("tol_force", "tol_stress", "skin")},
+            "code": code_hash("mechtemp.dem.compaction"),
+        }
         key = _hash(what)
         path = self.root / f"{dim}d" / "compactions" / f"{key}.nc"
         with _locked(path):
             if not path.exists():
-                prm = CompactionParams(**{k: engine[k] for k in ("tol_force", "tol_stress", "skin", "max_iter")},
-                                       log_every=0)
-                r = compact(start["positions"].values, start["radii"].values, start["box_lo"].values,
-                            start["box_hi"].values, pressure=pressure_over_E, law=law_id(law, dim), Es=Es,
-                            params=prm)
-                bad = ([] if r.record["converged"] else [f"not converged ({r.record['reason']})"]) + \
-                    result_errors(r, prm)
+                prm = CompactionParams(
+                    **{k: engine[k] for k in ("tol_force", "tol_stress", "skin", "max_iter")}, log_every=0
+                )
+                r = compact(
+                    start["positions"].values,
+                    start["radii"].values,
+                    start["box_lo"].values,
+                    start["box_hi"].values,
+                    pressure=pressure_over_E,
+                    law=law_id(law, dim),
+                    Es=Es,
+                    params=prm,
+                )
+                bad = ([] if r.record["converged"] else [f"not converged ({r.record['reason']})"]) + result_errors(
+                    r, prm
+                )
                 if bad:
-                    raise RuntimeError(f"sensitivity compaction {key} at {pressure_paper:g} {pressure_unit}: "
-                                       + "; ".join(bad) + " (raise engine.max_iter)")
-                write_netcdf(compaction_dataset(r, pressure_paper=pressure_paper, pressure_unit=pressure_unit),
-                             path, {"params_json": json.dumps(what, sort_keys=True, default=str)})
+                    raise RuntimeError(
+                        f"sensitivity compaction {key} at {pressure_paper:g} {pressure_unit}: "
+                        + "; ".join(bad)
+                        + " (raise engine.max_iter)"
+                    )
+                write_netcdf(
+                    compaction_dataset(r, pressure_paper=pressure_paper, pressure_unit=pressure_unit),
+                    path,
+                    {"params_json": json.dumps(what, sort_keys=True, default=str)},
+                )
                 self.made["compaction"] += 1
                 self.seconds["compaction"] += r.record["wall_time"]
-                log.info("compaction %s at %g %s: %d FIRE iterations, %.1f s", key, pressure_paper, pressure_unit,
-                         r.record["iterations"], r.record["wall_time"])
+                log.info(
+                    "compaction %s at %g %s: %d FIRE iterations, %.1f s",
+                    key,
+                    pressure_paper,
+                    pressure_unit,
+                    r.record["iterations"],
+                    r.record["wall_time"],
+                )
             return read_netcdf(path), key
 
 
 def packing_params(study: dict, seed: int, overrides: dict):
-    """PackingParams of the base protocol with ``overrides`` (a packing factor's level)."""
-    from mechtemp.dem.deposition import PackingParams
+    """PackingParams of the base protocol with ``overrides`` (a packing factor's level).
+
+    Parameters
+    ----------
+    study : dict
+        From :func:`study_config`.
+    seed : int
+        The packing's seed.
+    overrides : dict
+        PackingParams fields to change.
+
+    Returns
+    -------
+    PackingParams
+        The parameters.
+    """
     from mechtemp.core.units import reduced_modulus
+    from mechtemp.dem.deposition import PackingParams
 
     dim, sysd = study["dim"], study["system"]
     names = {f.name for f in dataclasses.fields(PackingParams)}
     dep = {k: v for k, v in study["deposition"].items() if k in names}
-    base = dict(dim=dim, n_grains=sysd["n_grains"], width=tuple(sysd["width"]),
-                polydispersity=sysd["polydispersity"], law=sysd["law"],
-                Es=reduced_modulus(1.0, study["material"]["nu"]), seed=int(seed),
-                phi_start=study["deposition"][f"phi_start_{dim}d"], **dep)
+    base = dict(
+        dim=dim,
+        n_grains=sysd["n_grains"],
+        width=tuple(sysd["width"]),
+        polydispersity=sysd["polydispersity"],
+        law=sysd["law"],
+        Es=reduced_modulus(1.0, study["material"]["nu"]),
+        seed=int(seed),
+        phi_start=study["deposition"][f"phi_start_{dim}d"],
+        **dep,
+    )
     return PackingParams(**{**base, **overrides})
 
 
@@ -272,15 +572,35 @@ def _pressure(study, load):
     from mechtemp.core.units import pressure_to_reduced, pressure_unit_name
 
     dim = study["dim"]
-    return (pressure_to_reduced(load, dim, E_GPa=study["material"]["E_GPa"],
-                                pressure_unit_2d=study["pressure_unit_2d"]),
-            pressure_unit_name(dim, study["pressure_unit_2d"]))
+    return (
+        pressure_to_reduced(load, dim, E_GPa=study["material"]["E_GPa"], pressure_unit_2d=study["pressure_unit_2d"]),
+        pressure_unit_name(dim, study["pressure_unit_2d"]),
+    )
 
 
 # ------------------------------------------------------------------ measurements
 def counted_forces(ds, dim: int, ch: Choice, coordination: dict | None = None):
     """(forces counted in P(f/fbar), fbar that normalises them) of one compaction under ``ch``
-    (``coordination``: its :func:`coordination_summary`, if already computed)."""
+    (``coordination``: its :func:`coordination_summary`, if already computed).
+
+    Parameters
+    ----------
+    ds : xarray.Dataset
+        A compaction.
+    dim : int
+        Dimension, 2 or 3.
+    ch : Choice
+        What is counted (rattlers, walls, region, fbar).
+    coordination : dict, optional
+        Its :func:`~mechtemp.measure.coordination_summary`.
+
+    Returns
+    -------
+    forces : ndarray, shape (M,)
+        The counted forces [E d (2D), E d^2 (3D)].
+    fbar : float
+        The mean force that normalises them, same units.
+    """
     x, rad = ds["positions"].values, ds["radii"].values
     lo, hi = ds["box_lo"].values, ds["box_hi"].values
     ci, cj = ds["contact_i"].values, ds["contact_j"].values
@@ -307,7 +627,25 @@ def counted_forces(ds, dim: int, ch: Choice, coordination: dict | None = None):
 
 
 def fit_choice(x, dim: int, ch: Choice, study: dict) -> dict:
-    """kappa by MLE (NaN when the mean of x is not 1) and by LSQ on the choice's histogram."""
+    """kappa by MLE (NaN when the mean of x is not 1) and by LSQ on the choice's histogram.
+
+    Parameters
+    ----------
+    x : ndarray, shape (M,)
+        Normalised forces f/f-bar.
+    dim : int
+        Dimension, 2 or 3.
+    ch : Choice
+        Histogram, weighting, fit range and estimator of the level.
+    study : dict
+        From :func:`study_config` (fit and histogram settings).
+
+    Returns
+    -------
+    dict
+        ``kappa`` (of the level's estimator), ``kappa_mle``, ``kappa_lsq`` (float) and
+        ``estimator`` (str).
+    """
     fc, hc = study["fit"], study["histogram"]
     bounds = tuple(fc["kappa_bounds"])
     x_max = ch.x_max or hc["x_max"]
@@ -317,37 +655,92 @@ def fit_choice(x, dim: int, ch: Choice, study: dict) -> dict:
     nb = len(h.counts)
     if ch.fit_max is not None:
         nb = int(np.sum(edges[1:] <= ch.fit_max * (1 + 1e-12)))
-    lsq = F.fit_lsq(h.counts[:nb], edges[: nb + 1], h.n_total, dim, weighting=ch.weighting or fc["weighting"],
-                    bounds=bounds, n_gl=int(fc["n_gl"])).kappa
+    lsq = F.fit_lsq(
+        h.counts[:nb],
+        edges[: nb + 1],
+        h.n_total,
+        dim,
+        weighting=ch.weighting or fc["weighting"],
+        bounds=bounds,
+        n_gl=int(fc["n_gl"]),
+    ).kappa
     mle = F.fit_mle(x, dim, bounds=bounds).kappa if abs(np.mean(x) - 1.0) <= 1e-6 else float("nan")
     estimator = ch.estimator or fc["primary"]
     return {"kappa": mle if estimator == "mle" else lsq, "kappa_mle": mle, "kappa_lsq": lsq, "estimator": estimator}
 
 
 def measure_one(ds, dim: int, ch: Choice, study: dict) -> dict:
-    """Z (rattlers out), fbar/p, phi and kappa of one compaction."""
+    """Z (rattlers out), fbar/p, phi and kappa of one compaction.
+
+    Parameters
+    ----------
+    ds : xarray.Dataset
+        A compaction.
+    dim : int
+        Dimension, 2 or 3.
+    ch : Choice
+        The level's choice.
+    study : dict
+        From :func:`study_config`.
+
+    Returns
+    -------
+    dict
+        Z, fbar_over_p [d^(D-1)], phi, n_contacts, iterations, compaction_s [s], and the
+        kappas of :func:`fit_choice`.
+    """
     x, rad = ds["positions"].values, ds["radii"].values
     lo, hi = ds["box_lo"].values, ds["box_hi"].values
-    c = coordination_summary(x, rad, lo, hi, ds["contact_i"].values, ds["contact_j"].values,
-                             wall_grain=ds["wall_grain"].values)
+    c = coordination_summary(
+        x, rad, lo, hi, ds["contact_i"].values, ds["contact_j"].values, wall_grain=ds["wall_grain"].values
+    )
     forces, fbar = counted_forces(ds, dim, ch, coordination=c)
     xn = normalised_forces(forces, fbar=fbar)
-    out = {"Z": c["Z"], "fbar_over_p": mean_force(ds["contact_force"].values) / float(ds.attrs["pressure_over_E"]),
-           "phi": float(grain_volumes(rad, dim).sum() / box_volume(lo, hi)), "n_contacts": int(len(forces)),
-           "iterations": int(ds.attrs["iterations"]), "compaction_s": float(ds.attrs["wall_time"])}
+    out = {
+        "Z": c["Z"],
+        "fbar_over_p": mean_force(ds["contact_force"].values) / float(ds.attrs["pressure_over_E"]),
+        "phi": float(grain_volumes(rad, dim).sum() / box_volume(lo, hi)),
+        "n_contacts": int(len(forces)),
+        "iterations": int(ds.attrs["iterations"]),
+        "compaction_s": float(ds.attrs["wall_time"]),
+    }
     out.update(fit_choice(xn, dim, ch, study))
     return out
 
 
 def same_level(a, b) -> bool:
-    """Levels compare as numbers where both are numbers (0.2 == 6 / 30), else as strings."""
+    """Levels compare as numbers where both are numbers (0.2 == 6 / 30), else as strings.
+
+    Parameters
+    ----------
+    a, b : object
+        Two levels.
+
+    Returns
+    -------
+    bool
+        Whether they are the same level.
+    """
     if isinstance(a, (int, float)) and isinstance(b, (int, float)):
         return math.isclose(float(a), float(b), rel_tol=1e-9, abs_tol=0.0)
     return str(a) == str(b)
 
 
 def t_interval(values, level: float = CI_LEVEL):
-    """(mean, lower, upper): Student-t interval of the mean over packings (NaN ends below 2 values)."""
+    """(mean, lower, upper): Student-t interval of the mean over packings (NaN ends below 2 values).
+
+    Parameters
+    ----------
+    values : array_like
+        One value per packing (non-finite ones are left out).
+    level : float
+        Confidence level.
+
+    Returns
+    -------
+    mean, lower, upper : float
+        The mean and the interval's ends (all NaN without values).
+    """
     from scipy import stats
 
     a = np.asarray(values, float)
@@ -364,7 +757,23 @@ def t_interval(values, level: float = CI_LEVEL):
 # ------------------------------------------------------------------ one factor
 def run_factor(study: dict, cache_dir) -> tuple[pd.DataFrame, pd.DataFrame]:
     """Rows (one per level x load, with means and packing-to-packing intervals) and the
-    per-packing values of one (dim, factor) study (:func:`study_config`)."""
+    per-packing values of one (dim, factor) study (:func:`study_config`).
+
+    Parameters
+    ----------
+    study : dict
+        From :func:`study_config`.
+    cache_dir : str or Path
+        The packing and compaction cache (:class:`Cache`).
+
+    Returns
+    -------
+    rows : pandas.DataFrame
+        One row per level x load: means, t-intervals, paired difference to the base level,
+        and what was computed.
+    per : pandas.DataFrame
+        One row per level x seed x load.
+    """
     dim, name = study["dim"], study["factor"]
     fac = FACTORS[name]
     cache = Cache(cache_dir)
@@ -389,13 +798,30 @@ def run_factor(study: dict, cache_dir) -> tuple[pd.DataFrame, pd.DataFrame]:
                 if ch.route == "unload" and higher is not None:  # the next higher load's converged state
                     start, start_key = states[higher]
                 higher = load
-                states[load] = cache.compaction(start, start_key, law=law, pressure_over_E=p_E, pressure_paper=load,
-                                                pressure_unit=unit, Es=Es, engine=study["engine"])
+                states[load] = cache.compaction(
+                    start,
+                    start_key,
+                    law=law,
+                    pressure_over_E=p_E,
+                    pressure_paper=load,
+                    pressure_unit=unit,
+                    Es=Es,
+                    engine=study["engine"],
+                )
             for load in loads:
                 m = measure_one(states[load][0], dim, ch, study)
-                m.update({"dim": dim, "factor": name, "level": level, "is_base": level == base, "seed": seed,
-                          "load": load, "packing_s": float(pk.attrs.get("wall_time", math.nan)),
-                          "n_grains": int(pk["radii"].size)})
+                m.update(
+                    {
+                        "dim": dim,
+                        "factor": name,
+                        "level": level,
+                        "is_base": level == base,
+                        "seed": seed,
+                        "load": load,
+                        "packing_s": float(pk.attrs.get("wall_time", math.nan)),
+                        "n_grains": int(pk["radii"].size),
+                    }
+                )
                 per.append(m)
     per = pd.DataFrame(per)
     rows = [_row(per, fac, level, load, base) for level in levels for load in loads]
@@ -409,9 +835,18 @@ def run_factor(study: dict, cache_dir) -> tuple[pd.DataFrame, pd.DataFrame]:
 def _row(per, fac, level, load, base):
     sel = per[(per["level"] == level) & (per["load"] == load)].sort_values("seed")
     ref = per[(per["level"] == base) & (per["load"] == load)].sort_values("seed")
-    row = {"dim": int(sel["dim"].iloc[0]), "factor": fac.name, "kind": fac.kind, "level": level,
-           "is_base": level == base, "base_level": base, "load": load, "estimator": sel["estimator"].iloc[0],
-           "n_packings": len(sel), "n_grains": int(sel["n_grains"].iloc[0])}
+    row = {
+        "dim": int(sel["dim"].iloc[0]),
+        "factor": fac.name,
+        "kind": fac.kind,
+        "level": level,
+        "is_base": level == base,
+        "base_level": base,
+        "load": load,
+        "estimator": sel["estimator"].iloc[0],
+        "n_packings": len(sel),
+        "n_grains": int(sel["n_grains"].iloc[0]),
+    }
     for q in ("kappa", "Z", "fbar_over_p", "phi"):
         m, lo, hi = t_interval(sel[q])
         row.update({q: m, f"{q}_lo": lo, f"{q}_hi": hi})
@@ -419,17 +854,37 @@ def _row(per, fac, level, load, base):
     row["kappa_mle"], row["kappa_lsq"] = float(sel["kappa_mle"].mean()), float(sel["kappa_lsq"].mean())
     pair = sel.merge(ref, on="seed", suffixes=("", "_ref"))
     d, dlo, dhi = t_interval(pair["kappa"] - pair["kappa_ref"])
-    row.update({"delta_kappa": d, "delta_kappa_lo": dlo, "delta_kappa_hi": dhi,
-                "n_contacts": float(sel["n_contacts"].mean()), "iterations": float(sel["iterations"].mean()),
-                "packing_s": float(sel["packing_s"].mean()), "compaction_s": float(sel["compaction_s"].mean()),
-                "what": fac.what, "note": ""})
+    row.update(
+        {
+            "delta_kappa": d,
+            "delta_kappa_lo": dlo,
+            "delta_kappa_hi": dhi,
+            "n_contacts": float(sel["n_contacts"].mean()),
+            "iterations": float(sel["iterations"].mean()),
+            "packing_s": float(sel["packing_s"].mean()),
+            "compaction_s": float(sel["compaction_s"].mean()),
+            "what": fac.what,
+            "note": "",
+        }
+    )
     return row
 
 
 # ------------------------------------------------------------------ the budget
 def size_extrapolation(rows: pd.DataFrame) -> list[dict]:
     """kappa against 1/N (factor n_grains), extrapolated to N -> infinity: weighted straight line
-    through the levels' means (weights 1 / their standard errors); intercept +- 1.96 SE."""
+    through the levels' means (weights 1 / their standard errors); intercept +- 1.96 SE.
+
+    Parameters
+    ----------
+    rows : pandas.DataFrame
+        Budget rows (:func:`run_factor`); only those of factor ``n_grains`` are used.
+
+    Returns
+    -------
+    list of dict
+        One budget row (level "inf") per dimension and load with at least two sizes.
+    """
     out = []
     sel = rows[rows["factor"] == "n_grains"]
     for (dim, load), g in sel.groupby(["dim", "load"]):
@@ -446,29 +901,72 @@ def size_extrapolation(rows: pd.DataFrame) -> list[dict]:
             coef, err = np.polyfit(inv_n, g["kappa"].to_numpy(), 1), math.nan
         base = g[g["is_base"]]
         ref = float(base["kappa"].iloc[0]) if len(base) else math.nan
-        out.append({"dim": dim, "factor": "n_grains", "kind": "packing", "level": "inf", "is_base": False,
-                    "load": load, "estimator": g["estimator"].iloc[0], "kappa": coef[1], "kappa_lo": coef[1] - err,
-                    "kappa_hi": coef[1] + err, "delta_kappa": coef[1] - ref, "delta_kappa_lo": coef[1] - err - ref,
-                    "delta_kappa_hi": coef[1] + err - ref, "n_packings": int(g["n_packings"].min()),
-                    "what": "kappa extrapolated to N -> infinity (straight line in 1/N through the levels)",
-                    "note": f"slope {coef[0]:.4g} per 1/N"})
+        out.append(
+            {
+                "dim": dim,
+                "factor": "n_grains",
+                "kind": "packing",
+                "level": "inf",
+                "is_base": False,
+                "load": load,
+                "estimator": g["estimator"].iloc[0],
+                "kappa": coef[1],
+                "kappa_lo": coef[1] - err,
+                "kappa_hi": coef[1] + err,
+                "delta_kappa": coef[1] - ref,
+                "delta_kappa_lo": coef[1] - err - ref,
+                "delta_kappa_hi": coef[1] + err - ref,
+                "n_packings": int(g["n_packings"].min()),
+                "what": "kappa extrapolated to N -> infinity (straight line in 1/N through the levels)",
+                "note": f"slope {coef[0]:.4g} per 1/N",
+            }
+        )
     return out
 
 
 def budget_table(frames) -> pd.DataFrame:
-    """The budget: every factor's rows, the N -> infinity extrapolation, the rows the engine cannot make."""
+    """The budget: every factor's rows, the N -> infinity extrapolation, the rows the engine cannot make.
+
+    Parameters
+    ----------
+    frames : iterable of pandas.DataFrame
+        The rows of every (dim, factor) job.
+
+    Returns
+    -------
+    pandas.DataFrame
+        The budget, sorted by dim, kind, factor and load.
+    """
     rows = pd.concat(list(frames), ignore_index=True)
     extra = size_extrapolation(rows)
     dims = sorted(rows["dim"].unique())
-    na = [{"dim": d, "factor": f, "kind": "unavailable", "level": lv, "note": why}
-          for d in dims for f, lv, why in UNAVAILABLE]
+    na = [
+        {"dim": d, "factor": f, "kind": "unavailable", "level": lv, "note": why}
+        for d in dims
+        for f, lv, why in UNAVAILABLE
+    ]
     out = pd.concat([rows, pd.DataFrame(extra), pd.DataFrame(na)], ignore_index=True)
     return out.sort_values(["dim", "kind", "factor", "load"], kind="stable").reset_index(drop=True)
 
 
 def paper_kappa(paper_sim: dict, dim: int, load: float) -> float:
     """The paper's kappa at a load (config/paper/paper_values.yaml ``simulation:``): the invariant
-    value up to its upper end, the highest-load value at or above 10, else NaN."""
+    value up to its upper end, the highest-load value at or above 10, else NaN.
+
+    Parameters
+    ----------
+    paper_sim : dict
+        The ``simulation:`` mapping (keys "2d", "3d").
+    dim : int
+        Dimension, 2 or 3.
+    load : float
+        Pressure in the paper's unit.
+
+    Returns
+    -------
+    float
+        The paper's kappa, or NaN between the two ranges.
+    """
     s = paper_sim[f"{dim}d"]
     top = s.get("invariant_up_to_units", s.get("invariant_up_to_GPa"))
     if load <= top * (1 + 1e-12):

@@ -102,18 +102,31 @@ class MaxEntSolution:
 
     Attributes
     ----------
-    kappa, dim : the inverse mechanical temperature (Eq. 8 / Eq. 11) and the dimension.
-    shift : f0 (2D, Eq. 8) or lambda (3D, Eq. 11).
-    log_A, A : the normalisation constant; where exp(log_A) is not a normal float64, ``A``
+    kappa, dim : float, int
+        The inverse mechanical temperature (Eq. 8 / Eq. 11), dimensionless (x = f/fbar), and
+        the dimension.
+    shift : float
+        f0 (2D, Eq. 8) or lambda (3D, Eq. 11), in units of fbar.
+    log_A, A : float
+        The normalisation constant; where exp(log_A) is not a normal float64, ``A``
         is ``inf`` (2D, kappa < ~5e-3) or ``0.0`` (3D, kappa > ~1e3) and ``A_out_of_range``
         is True: use ``log_A`` then.
-    S, U : entropy -int P ln P dx and energy int x^2 P dx (2D) / int x^(5/3) P dx (3D).
-    variance : Var(x) = <x^2> - 1.
-    residual_norm, residual_mean : int P dx - 1 and int x P dx - 1 as evaluated by the solver.
-    rel_error : estimated relative error of the returned values (absolute for log_A):
+    A_out_of_range : bool
+        Whether exp(log_A) lies outside float64's normal range (then ``A`` is inf or 0).
+    S, U : float
+        Entropy -int P ln P dx and energy int x^2 P dx (2D) / int x^(5/3) P dx (3D).
+    variance : float
+        Var(x) = <x^2> - 1.
+    residual_norm, residual_mean : float
+        int P dx - 1 and int x P dx - 1 as evaluated by the solver.
+    rel_error : float
+        Estimated relative error of the returned values (absolute for log_A):
         2D from the conditioning of the closed forms, 3D from re-evaluating at the solved
         shift with twice the nodes and a longer tail.
-    n_quad : Gauss-Legendre nodes (3D), None for the closed form (2D).
+    n_quad : int or None
+        Gauss-Legendre nodes (3D), None for the closed form (2D).
+    log_p0 : float
+        ln P(0) (2D: log_A - kappa f0^2, kept for a cancellation-free :func:`log_pdf`).
     """
 
     kappa: float
@@ -133,9 +146,17 @@ class MaxEntSolution:
 
     @property
     def shift_name(self) -> str:
+        """Name of the shift in the paper: ``"f0"`` (2D, Eq. 8) or ``"lambda"`` (3D, Eq. 11)."""
         return "f0" if self.dim == 2 else "lambda"
 
     def as_dict(self) -> dict:
+        """The fields as a dict, with the shift also under its paper name (f0 or lambda).
+
+        Returns
+        -------
+        dict
+            Field name -> value, plus :attr:`shift_name` -> ``shift``.
+        """
         d = asdict(self)
         d[self.shift_name] = d["shift"]
         return d
@@ -196,8 +217,18 @@ def _solve_2d(kappa: float) -> MaxEntSolution:
     # Var(t) loses ~1/(2 Var t) digits to cancellation when t0 >> 1 (kappa -> 0).
     rel_error = 8 * EPS * max(1.0, 0.5 / var_t, abs(log_A), abs(t0 * g) / max(abs(S), 1e-3))
     return MaxEntSolution(
-        kappa=kappa, dim=2, shift=f0, log_A=log_A, A=A, A_out_of_range=over, S=S, U=1.0 + variance,
-        variance=variance, residual_norm=0.0, residual_mean=h / s - 1.0, rel_error=rel_error,
+        kappa=kappa,
+        dim=2,
+        shift=f0,
+        log_A=log_A,
+        A=A,
+        A_out_of_range=over,
+        S=S,
+        U=1.0 + variance,
+        variance=variance,
+        residual_norm=0.0,
+        residual_mean=h / s - 1.0,
+        rel_error=rel_error,
         n_quad=None,
         # ln P(0) = ln A - kappa f0^2; for t0 >= 0 the t0^2 = kappa f0^2 cancels analytically
         log_p0=math.log(2.0 * s / SQRT_PI) - math.log(erfcx(t0)) if t0 >= 0 else log_A - t0 * t0,
@@ -271,15 +302,33 @@ def _solve_3d(kappa: float, n: int) -> MaxEntSolution:
     # ... plus the propagated error of lambda (quadrature noise in <x> - 1):
     # d ln A / d lam = -kappa, dS/d lam = kappa^2 Cov(x^(5/3), x) ~ (5/3) kappa^2 Var(x)
     d_lam = max(abs(m1 - 1.0), abs(m1b - 1.0), 4 * EPS) / (kappa * var) + 4 * EPS * abs(lam)
-    rel_error = max(abs(log_z2 - log_z), abs(m1b - m1), abs(m53b - m53) / m53,
-                    abs(S2 - S) / max(abs(S), 1e-3), abs(m2b - m2) / m2, 4 * EPS,
-                    kappa * d_lam, d_lam / max(abs(lam), 1e-3),
-                    5.0 / 3.0 * kappa**2 * var * d_lam / max(abs(S), 1e-3))
+    rel_error = max(
+        abs(log_z2 - log_z),
+        abs(m1b - m1),
+        abs(m53b - m53) / m53,
+        abs(S2 - S) / max(abs(S), 1e-3),
+        abs(m2b - m2) / m2,
+        4 * EPS,
+        kappa * d_lam,
+        d_lam / max(abs(lam), 1e-3),
+        5.0 / 3.0 * kappa**2 * var * d_lam / max(abs(S), 1e-3),
+    )
     A, over = _exp_or_inf(log_A)
     return MaxEntSolution(
-        kappa=kappa, dim=3, shift=lam, log_A=log_A, A=A, A_out_of_range=over, S=S, U=m53,
-        variance=var, residual_norm=0.0, residual_mean=m1 - 1.0, rel_error=rel_error,
-        n_quad=n, log_p0=log_A,
+        kappa=kappa,
+        dim=3,
+        shift=lam,
+        log_A=log_A,
+        A=A,
+        A_out_of_range=over,
+        S=S,
+        U=m53,
+        variance=var,
+        residual_norm=0.0,
+        residual_mean=m1 - 1.0,
+        rel_error=rel_error,
+        n_quad=n,
+        log_p0=log_A,
     )
 
 
@@ -296,6 +345,26 @@ def solve(kappa: float, dim: int, n_quad: int | None = None) -> MaxEntSolution:
     in 2D).  Results are cached per (kappa, dim, n_quad), so repeated calls (kappa fits) are
     cheap.  Valid and overflow/NaN-free for 1e-4 <= kappa <= 1e4 (tested); outside that range it
     still runs but is untested.
+
+    Parameters
+    ----------
+    kappa : float
+        Inverse mechanical temperature, > 0 (dimensionless: P is a density of x = f/fbar).
+    dim : int
+        Dimension, 2 (Eq. 8) or 3 (Eq. 11).
+    n_quad : int, optional
+        Gauss-Legendre nodes of the 3D quadrature, >= 4 (default :data:`N_QUAD_3D`).
+
+    Returns
+    -------
+    MaxEntSolution
+        Constants, moments and error estimate for this kappa.
+
+    Raises
+    ------
+    ValueError
+        If ``kappa`` is not a positive finite number, ``dim`` is neither 2 nor 3, or
+        ``n_quad`` < 4.
     """
     kappa = _check(kappa, dim)
     n = N_QUAD_3D if n_quad is None else int(n_quad)
@@ -305,7 +374,22 @@ def solve(kappa: float, dim: int, n_quad: int | None = None) -> MaxEntSolution:
 
 
 def solve_table(kappas, dim: int, n_quad: int | None = None) -> list[MaxEntSolution]:
-    """:func:`solve` for each kappa (Tables I and II)."""
+    """:func:`solve` for each kappa (Tables I and II).
+
+    Parameters
+    ----------
+    kappas : iterable of float
+        Inverse mechanical temperatures, each > 0.
+    dim : int
+        Dimension, 2 or 3.
+    n_quad : int, optional
+        Gauss-Legendre nodes of the 3D quadrature (default :data:`N_QUAD_3D`).
+
+    Returns
+    -------
+    list of MaxEntSolution
+        One solution per kappa, in order.
+    """
     return [solve(k, dim, n_quad) for k in kappas]
 
 
@@ -313,6 +397,22 @@ def log_pdf(x, kappa: float, dim: int, n_quad: int | None = None) -> np.ndarray:
     """ln P(x) of Eq. (8)/(11), vectorised over x (array of x = f/fbar); -inf for x < 0.
 
     Written so that nothing overflows: in 2D ln P = ln P(0) - kappa x (x - 2 f0).
+
+    Parameters
+    ----------
+    x : array_like
+        Reduced forces x = f/fbar, any shape.
+    kappa : float
+        Inverse mechanical temperature, > 0.
+    dim : int
+        Dimension, 2 or 3.
+    n_quad : int, optional
+        Gauss-Legendre nodes of the 3D quadrature (default :data:`N_QUAD_3D`).
+
+    Returns
+    -------
+    ndarray, shape of ``x``
+        ln P(x), P a density in x (so in units of 1/fbar for f).
     """
     sol = solve(kappa, dim, n_quad)
     x = np.asarray(x, dtype=float)
@@ -328,17 +428,58 @@ def log_pdf(x, kappa: float, dim: int, n_quad: int | None = None) -> np.ndarray:
 
 
 def pdf(x, kappa: float, dim: int, n_quad: int | None = None) -> np.ndarray:
-    """P(x) of Eq. (8) (dim=2) or Eq. (11) (dim=3), vectorised over x; 0 for x < 0."""
+    """P(x) of Eq. (8) (dim=2) or Eq. (11) (dim=3), vectorised over x; 0 for x < 0.
+
+    Parameters
+    ----------
+    x : array_like
+        Reduced forces x = f/fbar, any shape.
+    kappa : float
+        Inverse mechanical temperature, > 0.
+    dim : int
+        Dimension, 2 or 3.
+    n_quad : int, optional
+        Gauss-Legendre nodes of the 3D quadrature (default :data:`N_QUAD_3D`).
+
+    Returns
+    -------
+    ndarray, shape of ``x``
+        P(x), a density in x (it integrates to 1 over x >= 0).
+    """
     return np.exp(log_pdf(x, kappa, dim, n_quad))
 
 
 def exponential_limit(dim: int) -> dict:
-    """kappa -> 0 limit, P = e^{-x}: S = 1, U = 2 (2D) or Gamma(8/3) (3D)."""
+    """kappa -> 0 limit, P = e^{-x}: S = 1, U = 2 (2D) or Gamma(8/3) (3D).
+
+    Parameters
+    ----------
+    dim : int
+        Dimension, 2 or 3.
+
+    Returns
+    -------
+    dict
+        ``S`` and ``U`` (float) of the limit, in the units of the tables.
+    """
     return {"S": 1.0, "U": 2.0 if dim == 2 else math.exp(gammaln(8.0 / 3.0))}
 
 
 def gaussian_limit_entropy(kappa: float, dim: int) -> float:
-    """kappa -> infinity: S -> 1/2 ln(pi e / kappa_eff), kappa_eff = kappa (2D), 5 kappa / 9 (3D)."""
+    """kappa -> infinity: S -> 1/2 ln(pi e / kappa_eff), kappa_eff = kappa (2D), 5 kappa / 9 (3D).
+
+    Parameters
+    ----------
+    kappa : float
+        Inverse mechanical temperature, > 0.
+    dim : int
+        Dimension, 2 or 3.
+
+    Returns
+    -------
+    float
+        The limiting entropy S.
+    """
     k_eff = kappa if dim == 2 else 5.0 * kappa / 9.0
     return 0.5 * math.log(math.pi * math.e / k_eff)
 
@@ -353,6 +494,28 @@ def reference_solution(kappa: float, dim: int, dps: int = 32) -> dict:
     on c at ``dps`` digits (started from the double-precision solution, converged until the
     step is below 10^-(dps-4)).  Returns a dict of mpmath numbers: shift, log_A, S, U,
     variance, residual_norm, residual_mean.
+
+    Parameters
+    ----------
+    kappa : float
+        Inverse mechanical temperature, > 0.
+    dim : int
+        Dimension, 2 or 3.
+    dps : int
+        Decimal digits of the mpmath arithmetic.
+
+    Returns
+    -------
+    dict
+        ``shift``, ``log_A``, ``S``, ``U``, ``variance``, ``residual_norm``, ``residual_mean``
+        (mpmath numbers) and ``dps``.
+
+    Raises
+    ------
+    ValueError
+        If ``kappa`` is not a positive finite number or ``dim`` is neither 2 nor 3.
+    RuntimeError
+        If the Newton iteration has not converged after 20 steps.
     """
     import mpmath as mp
 
@@ -399,5 +562,13 @@ def reference_solution(kappa: float, dim: int, dps: int = 32) -> dict:
             log_A = log_a_c + k * shift**2  # A exp(-k (x-f0)^2) = A e^{-k f0^2} e^{-k (x^2 - c x)}
         else:
             shift, log_A = c, log_a_c
-        return {"shift": shift, "log_A": log_A, "S": S, "U": mw, "variance": m2 - m1 * m1,
-                "residual_norm": mp.mpf(0), "residual_mean": m1 - 1, "dps": dps}
+        return {
+            "shift": shift,
+            "log_A": log_A,
+            "S": S,
+            "U": mw,
+            "variance": m2 - m1 * m1,
+            "residual_norm": mp.mpf(0),
+            "residual_mean": m1 - 1,
+            "dps": dps,
+        }

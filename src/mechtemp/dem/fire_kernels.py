@@ -1,0 +1,481 @@
+r"""The compiled pieces of FIRE 2.0: one step, the generalised forces, the stopping rule, the loop.
+
+Algorithm: FIRE 2.0 (Guénolé et al., Comput. Mater. Sci. 175, 109584 (2020)), with the
+semi-implicit Euler integrator, the "initial delay", the backtrack x -= dt v / 2 on uphill
+steps, and the velocity mixing done in mass-weighted coordinates (so walls and grains of
+different masses share one metric).  The step bound comes from the stiffest current
+contact: the Gershgorin bound of the mass-weighted Hessian, omega_max^2 <= max_i 2 sum_j
+k_ij / m_i, gives dt_max = dt_safety / omega_max (dt_safety = 1.8 by default), re-evaluated
+every :data:`STIFFNESS_EVERY` iterations as the Hertz stiffness grows with the load.
+
+:func:`fire_step` is one iteration of the algorithm (a state record in, the next one out, as
+jax-md's ``step``); :func:`evaluate` gives the generalised forces and the diagnostics at a
+configuration; :func:`has_converged` is the stopping rule; :func:`run_chunk` is the loop
+that calls them until it must stop or the Verlet list expires.  The Python driver around it
+is :mod:`mechtemp.dem.minimize`.  (The loop lives here, with what it calls, because numba's
+on-disk cache of a function does not follow edits of functions in other files.)  The kernels
+take their arguments as named tuples, which numba compiles as plain structs:
+
+* :class:`Model`: the problem, constant during a run;
+* :class:`mechtemp.dem.forces.VerletList`: the neighbour list, replaced at each rebuild;
+* :class:`Work`: the arrays the evaluation writes;
+* :class:`FireConstants`: the FIRE parameters;
+* :class:`StepState`: what one step changes;
+* :class:`Diagnostics`: the scalars one evaluation returns;
+* :class:`Tolerances`: the stopping rule's thresholds.
+
+Coordinates ``q`` (N*D + 2D,): the grain displacements (grain-major), then the 2D wall
+displacements [lo_0, hi_0, lo_1, ...], all in d; masses and forces in the same layout.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+from numba import njit
+
+from mechtemp.dem.forces import ContactSums, _wall_pair, compute_forces, wall_loads
+
+STIFFNESS_EVERY = 16  # iterations between updates of the stable-step bound omega_max
+
+
+class Model(NamedTuple):
+    """The problem as the kernels read it; built once per minimisation.
+
+    Attributes
+    ----------
+    ref : ndarray of float64, shape (N, D)
+        Reference positions (quantised) [d].
+    rad : ndarray of float64, shape (N,)
+        Radii [d].
+    wall_ref : ndarray of float64, shape (2D,)
+        Reference wall positions [d].
+    law : int
+        Contact-law id (:mod:`mechtemp.dem.contact`).
+    Es : float
+        Reduced modulus E_* [E].
+    pressure : float
+        Hydrostatic stress p [E] (0 for fixed walls).
+    fixed : bool
+        Fixed walls: their forces are zeroed and H = U_el.
+    mass : ndarray of float64, shape (N + 2D,)
+        The N grain masses, then the 2D wall masses.
+    inv_m, sqrt_inv_m : ndarray of float64, shape (N*D + 2D,)
+        1/m and 1/sqrt(m) per coordinate (0 for fixed walls: infinite mass).
+    """
+
+    ref: np.ndarray
+    rad: np.ndarray
+    wall_ref: np.ndarray
+    law: int
+    Es: float
+    pressure: float
+    fixed: bool
+    mass: np.ndarray
+    inv_m: np.ndarray
+    sqrt_inv_m: np.ndarray
+
+
+class Work(NamedTuple):
+    """The arrays :func:`evaluate` overwrites.
+
+    Attributes
+    ----------
+    force : ndarray of float64, shape (N*D + 2D,)
+        Generalised forces -dH/dq: the grains' contact forces, then each wall's
+        p x (its area) minus the grains' load on it, signed along +q.
+    wall_load : ndarray of float64, shape (2D,)
+        Total force of the grains on each wall.
+    area : ndarray of float64, shape (2D,)
+        Each wall's length (2D) or area (3D) [d^(D-1)].
+    sums : ContactSums
+        The per-grain outputs of :func:`mechtemp.dem.forces.compute_forces`.
+    """
+
+    force: np.ndarray
+    wall_load: np.ndarray
+    area: np.ndarray
+    sums: ContactSums
+
+
+class FireConstants(NamedTuple):
+    """FIRE parameters as the step reads them.
+
+    Attributes
+    ----------
+    dt_safety, dt_min, f_inc, f_dec, alpha0, f_alpha, n_delay, initial_delay, n_neg_max
+        As in :class:`mechtemp.dem.problem.FireParams`.
+    omega_floor : float
+        Lower bound of omega_max: the law's stiffness at the overlap the load makes.
+    """
+
+    dt_safety: float
+    dt_min: float
+    f_inc: float
+    f_dec: float
+    alpha0: float
+    f_alpha: float
+    omega_floor: float
+    n_delay: int
+    initial_delay: bool
+    n_neg_max: int
+
+
+class StepState(NamedTuple):
+    """What one FIRE step changes: :class:`mechtemp.dem.problem.FireState` in compiled form.
+
+    Attributes
+    ----------
+    q, v : ndarray of float64, shape (N*D + 2D,)
+        Coordinates [d] and velocities, updated in place: a returned state holds the same arrays.
+    dt, alpha, omega, n_pos, n_neg, it
+        As in :class:`~mechtemp.dem.problem.FireState`.
+    """
+
+    q: np.ndarray
+    v: np.ndarray
+    dt: float
+    alpha: float
+    omega: float
+    n_pos: int
+    n_neg: int
+    it: int
+
+
+class Diagnostics(NamedTuple):
+    """The scalars of one :func:`evaluate`.
+
+    Attributes
+    ----------
+    energy : float
+        Elastic energy U_el [E d^D].
+    enthalpy : float
+        H = U_el + p V [E d^D].
+    mean_force : float
+        f-bar, the mean grain-grain contact force (0 without contacts) [E d^(D-1)].
+    max_force : float
+        Largest per-grain force imbalance |F_i| [E d^(D-1)].
+    stress_error : float
+        max_k |sigma_k - p| / p over the walls (0 for fixed walls).
+    omega_max : float
+        Gershgorin bound of the highest frequency of the mass-weighted Hessian.
+    force_scale : float
+        What the residual divides by: f-bar, or with no grain-grain contact (N = 1, or grains
+        touching only walls) the mean grain-wall contact force (else the residual test could
+        never pass).
+    """
+
+    energy: float
+    enthalpy: float
+    mean_force: float
+    max_force: float
+    stress_error: float
+    omega_max: float
+    force_scale: float
+
+
+@njit(cache=True)
+def evaluate(q, model, nl, work, prev, mode):
+    """Generalised forces and diagnostics at ``q``.
+
+    Parameters
+    ----------
+    q : ndarray of float64, shape (N*D + 2D,)
+        Grain then wall displacements [d].
+    model : Model
+    nl : mechtemp.dem.forces.VerletList
+        A list valid at ``q`` (``nl.at_build``: the grain displacements (N*D,) at the build).
+    work : Work
+        Overwritten: the forces and the per-grain sums.
+    prev : Diagnostics
+        The previous diagnostics: the entries ``mode`` does not ask for are carried over.
+    mode : int
+        As in :func:`mechtemp.dem.forces.compute_forces`: without bit 1 the energy and
+        enthalpy are ``prev``'s, without bit 2 omega_max is.
+
+    Returns
+    -------
+    Diagnostics
+    """
+    ref, wall_ref, rad, mass, pressure, fixed = (
+        model.ref,
+        model.wall_ref,
+        model.rad,
+        model.mass,
+        model.pressure,
+        model.fixed,
+    )
+    force, area, wall_load, s = work.force, work.area, work.wall_load, work.sums
+    n, dim = ref.shape
+    nd = n * dim
+    disp = q[:nd].reshape((n, dim))
+    fg = force[:nd].reshape((n, dim))
+    wd = q[nd:]
+    compute_forces(
+        ref,
+        disp,
+        rad,
+        nl.offsets,
+        nl.neigh,
+        nl.half,
+        model.law,
+        model.Es,
+        wall_ref,
+        wd,
+        True,
+        fg,
+        s.energy,
+        s.fsum,
+        s.nc,
+        s.ksum,
+        s.wall_f,
+        mode,
+    )
+    wall_loads(s.wall_f, wall_load)
+    vol = 1.0  # (no array allocated here: this runs every iteration)
+    for k in range(dim):
+        vol *= (wall_ref[2 * k + 1] - wall_ref[2 * k]) + (wd[2 * k + 1] - wd[2 * k])
+    for k in range(dim):
+        extent = (wall_ref[2 * k + 1] - wall_ref[2 * k]) + (wd[2 * k + 1] - wd[2 * k])
+        area[2 * k] = vol / extent
+        area[2 * k + 1] = vol / extent
+    e = 0.0
+    fs = 0.0
+    ncount = 0
+    fmax2 = 0.0
+    lam = 0.0
+    with_energy = (mode & 1) != 0
+    with_stiffness = (mode & 2) != 0
+    for i in range(n):
+        if with_energy:
+            e += s.energy[i]
+        fs += s.fsum[i]
+        ncount += s.nc[i]
+        f2 = 0.0
+        for k in range(dim):
+            f2 += fg[i, k] * fg[i, k]
+        fmax2 = max(fmax2, f2)
+        if with_stiffness:
+            lam = max(lam, 2.0 * s.ksum[i] / mass[i])
+    if with_stiffness and not fixed:
+        # Gershgorin on the rows of M^-1 H (same eigenvalues as the mass-weighted Hessian):
+        # a grain's row is 2 k_i / m_i above (k_i = ksum, its wall contacts included), a
+        # wall's row 2 k_w / M_w with k_w the sum of its contact stiffnesses.  At the default
+        # wall mass (one layer of grains, each touching the wall at most once) the walls' rows
+        # are below the grains' (Z > 2 contacts each), so nothing changes there; a lighter
+        # wall would otherwise be stepped past its own stability limit and FIRE stalled.
+        for w in range(2 * dim):
+            kw = 0.0
+            for i in range(n):
+                if s.wall_f[i, w] > 0.0:
+                    _, _, _, k_lo, k_hi = _wall_pair(
+                        ref, disp, wall_ref, wd, i, w // 2, rad[i], model.law, model.Es, True
+                    )
+                    kw += k_hi if w % 2 else k_lo
+            lam = max(lam, 2.0 * kw / mass[n + w])
+    serr = 0.0
+    if fixed:
+        for w in range(2 * dim):
+            force[nd + w] = 0.0
+        h = e
+    else:
+        for k in range(dim):
+            # lower walls are pushed to -e_k by the grains, upper walls to +e_k
+            force[nd + 2 * k] = pressure * area[2 * k] - wall_load[2 * k]
+            force[nd + 2 * k + 1] = wall_load[2 * k + 1] - pressure * area[2 * k + 1]
+        for w in range(2 * dim):
+            serr = max(serr, abs(wall_load[w] / area[w] - pressure) / pressure)
+        h = e + pressure * vol
+    fbar = fs / ncount if ncount > 0 else 0.0
+    scale = fbar
+    if ncount == 0:
+        fw = 0.0
+        nw = 0
+        for i in range(n):
+            for w in range(2 * dim):
+                if s.wall_f[i, w] > 0.0:
+                    fw += s.wall_f[i, w]
+                    nw += 1
+        scale = fw / nw if nw > 0 else 0.0
+    return Diagnostics(
+        energy=e if with_energy else prev.energy,
+        enthalpy=h if with_energy else prev.enthalpy,
+        mean_force=fbar,
+        max_force=np.sqrt(fmax2),
+        stress_error=serr,
+        omega_max=np.sqrt(lam) if with_stiffness else prev.omega_max,
+        force_scale=scale,
+    )
+
+
+@njit(cache=True)
+def fire_step(s, force, model, at_build, P):
+    """One FIRE 2.0 iteration from state ``s`` with the forces ``force`` at ``s.q``.
+
+    Parameters
+    ----------
+    s : StepState
+        The state; ``s.q`` and ``s.v`` are updated in place.
+    force : ndarray of float64, shape (N*D + 2D,)
+        Generalised forces at ``s.q`` (:func:`evaluate`).
+    model : Model
+        Masses (``inv_m``, ``sqrt_inv_m``) and shapes.
+    at_build : ndarray of float64, shape (N*D,)
+        Grain displacements when the Verlet list was built.
+    P : FireConstants
+
+    Returns
+    -------
+    state : StepState
+        The next state (the same ``q`` and ``v`` arrays, ``it`` + 1).
+    moved2 : float
+        The largest squared grain displacement since ``at_build`` [d^2] (the list stays valid
+        while twice its square root is below the skin), computed in the position update's pass.
+    """
+    q, v, inv_m, sqrt_inv_m = s.q, s.v, model.inv_m, model.sqrt_inv_m
+    dt, alpha, n_pos, n_neg = s.dt, s.alpha, s.n_pos, s.n_neg
+    ndof = q.shape[0]
+    n, dim = model.ref.shape
+    nd = n * dim
+    dtmax = P.dt_safety / max(s.omega, P.omega_floor)
+    power = 0.0
+    for i in range(ndof):
+        power += force[i] * v[i]
+    if power > 0.0:
+        n_pos += 1
+        n_neg = 0
+        if n_pos > P.n_delay:
+            dt = min(dt * P.f_inc, dtmax)
+            alpha *= P.f_alpha
+    else:
+        n_pos = 0
+        n_neg += 1
+        if not (P.initial_delay and s.it < P.n_delay):
+            dt = max(dt * P.f_dec, P.dt_min * dtmax)
+            alpha = P.alpha0
+        for i in range(ndof):
+            q[i] -= 0.5 * dt * v[i]
+            v[i] = 0.0
+    dt = min(dt, dtmax)
+    # semi-implicit Euler with mixing in mass-weighted coordinates:
+    # v~ <- (1 - alpha) v~ + alpha |v~| F~/|F~|,  v~ = sqrt(m) v, F~ = F / sqrt(m)
+    vv = 0.0
+    ff = 0.0
+    for i in range(ndof):
+        v[i] += dt * force[i] * inv_m[i]
+        vt = v[i] / sqrt_inv_m[i] if sqrt_inv_m[i] > 0.0 else 0.0
+        ft = force[i] * sqrt_inv_m[i]
+        vv += vt * vt
+        ff += ft * ft
+    mix = ff > 0.0 and alpha > 0.0
+    scale = alpha * np.sqrt(vv / ff) if mix else 0.0
+    # one pass: mixing, position update and the largest grain displacement since the list was built
+    dmax2 = 0.0
+    for g in range(n):
+        d2 = 0.0
+        for k in range(dim):
+            i = g * dim + k
+            if mix:
+                v[i] = (1.0 - alpha) * v[i] + scale * force[i] * inv_m[i]
+            q[i] += dt * v[i]
+            d = q[i] - at_build[i]
+            d2 += d * d
+        dmax2 = max(dmax2, d2)
+    for i in range(nd, ndof):  # the walls
+        if mix:
+            v[i] = (1.0 - alpha) * v[i] + scale * force[i] * inv_m[i]
+        q[i] += dt * v[i]
+    return StepState(q, v, dt, alpha, s.omega, n_pos, n_neg, s.it + 1), dmax2
+
+
+class Tolerances(NamedTuple):
+    """The stopping rule's thresholds (:func:`has_converged`); a negative value never stops.
+
+    Attributes
+    ----------
+    force : float
+        Of max_i |F_i| / f-bar.
+    stress : float
+        Of max_k |sigma_k - p| / p.
+    energy : float
+        Of the elastic energy [E d^D]; < 0: not used.
+    """
+
+    force: float
+    stress: float
+    energy: float
+
+
+@njit(cache=True)
+def has_converged(d, tol):
+    """The stopping rule.
+
+    Parameters
+    ----------
+    d : mechtemp.dem.fire_kernels.Diagnostics
+        The current diagnostics (inside a chunk, the energy of the last full evaluation).
+    tol : Tolerances
+
+    Returns
+    -------
+    bool
+        The elastic energy is at most ``tol.energy`` (when >= 0), or the largest force
+        imbalance is below ``tol.force`` x the force scale (f-bar) AND the wall-stress error
+        below ``tol.stress``.
+    """
+    if tol.energy >= 0.0 and d.energy <= tol.energy:
+        return True
+    return d.force_scale > 0.0 and d.max_force < tol.force * d.force_scale and d.stress_error < tol.stress
+
+
+@njit(cache=True)
+def run_chunk(s, diag, P, tol, model, nl, work, n_iter, kbits):
+    """Up to ``n_iter`` FIRE iterations: the stopping rule, the step, the forces, in a loop.
+
+    Inside the loop neither the energy (FIRE needs only F.v) nor, except every
+    :data:`STIFFNESS_EVERY` iterations, the stiffness bound omega_max is evaluated.
+
+    Parameters
+    ----------
+    s : StepState
+    diag : Diagnostics
+        At ``s.q`` (the forces at ``s.q`` are in ``work.force``).
+    P : FireConstants
+    tol : Tolerances
+    model : Model
+    nl : mechtemp.dem.forces.VerletList
+    work : Work
+    n_iter : int
+    kbits : int
+        The force kernel's mode bits (:func:`mechtemp.dem.forces.kernel_mode`).
+
+    Returns
+    -------
+    state : StepState
+    diagnostics : Diagnostics
+    status : int
+        0 the ``n_iter`` iterations done, 1 converged, 2 the Verlet list expired (the step is
+        taken, its forces are not evaluated: rebuild, evaluate and call again), 3 stalled (more
+        than ``n_neg_max`` uphill steps in a row), 4 non-finite forces.
+    """
+    status = 0
+    for _ in range(n_iter):
+        if has_converged(diag, tol):
+            status = 1
+            break
+        if s.n_neg > P.n_neg_max:
+            status = 3
+            break
+        s, moved2 = fire_step(s, work.force, model, nl.at_build, P)
+        if 4.0 * moved2 > nl.skin * nl.skin:
+            status = 2
+            break
+        stiff = s.it % STIFFNESS_EVERY == 0
+        diag = evaluate(s.q, model, nl, work, diag, (2 if stiff else 0) | kbits)
+        if stiff:
+            s = StepState(s.q, s.v, s.dt, s.alpha, diag.omega_max, s.n_pos, s.n_neg, s.it)
+        if not (np.isfinite(diag.max_force) and np.isfinite(diag.stress_error)):
+            status = 4
+            break
+    return s, diag, status
