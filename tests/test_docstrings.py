@@ -47,6 +47,8 @@ MODULES = [
     "mechtemp.dem.compaction",
     "mechtemp.config",
     "mechtemp.studies.sensitivity",
+    "mechtemp.studies.sensitivity_cache",
+    "mechtemp.studies.sensitivity_budget",
     "mechtemp.studies.sensitivity_figure",
     "mechtemp.studies.convergence",
 ]

@@ -16,6 +16,7 @@ from scipy import stats
 
 from mechtemp.config import config_errors, load_config
 from mechtemp.studies import sensitivity as S
+from mechtemp.studies import sensitivity_budget as SB
 
 SCHEMA = ROOT / "workflow/schemas/config.schema.yaml"
 TIMING = ["packing_s", "compaction_s", "new_packing_s", "new_compaction_s", "new_packings", "new_compactions"]
@@ -197,9 +198,9 @@ def test_the_rule_family_runs_end_to_end(base, tmp_path):
     assert {"config_json", "code_version", "software_versions", "inputs_sha256"} <= set(side)
     # the paper's kappa comes from config/paper/paper_values.yaml
     paper = yaml.safe_load((ROOT / "config/paper/paper_values.yaml").read_text())["simulation"]
-    assert S.paper_kappa(paper, 2, 1e-3) == paper["2d"]["kappa_invariant"]
-    assert S.paper_kappa(paper, 2, 10.0) == paper["2d"]["kappa_highest"]
-    assert np.isnan(S.paper_kappa(paper, 2, 3.0))
+    assert SB.paper_kappa(paper, 2, 1e-3) == paper["2d"]["kappa_invariant"]
+    assert SB.paper_kappa(paper, 2, 10.0) == paper["2d"]["kappa_highest"]
+    assert np.isnan(SB.paper_kappa(paper, 2, 3.0))
     # the budget is a param of the comparison (its hash), never an input: asking for the comparison
     # does not schedule the hour-long study, even when its files are out of date
     (out / "2d/rattlers.csv").touch()
@@ -225,7 +226,7 @@ def test_size_extrapolation_recovers_the_intercept_in_one_over_n():
             "n_packings": 10,
         }
     )
-    (row,) = S.size_extrapolation(rows)
+    (row,) = SB.size_extrapolation(rows)
     assert row["level"] == "inf" and row["kappa"] == pytest.approx(0.3, abs=1e-12)
     assert row["delta_kappa"] == pytest.approx(0.3 - kappa[2], abs=1e-12)
     assert row["kappa_lo"] < 0.3 < row["kappa_hi"]

@@ -8,7 +8,7 @@ import pandas as pd  # noqa: E402
 import yaml  # noqa: E402
 
 from mechtemp.core import io, provenance, runtime  # noqa: E402
-from mechtemp.studies.sensitivity import budget_table  # noqa: E402
+from mechtemp.studies.sensitivity_budget import budget_table  # noqa: E402
 from mechtemp.studies.sensitivity_figure import plot_budget  # noqa: E402
 
 sm = snakemake  # noqa: F821

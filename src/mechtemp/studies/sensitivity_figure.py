@@ -10,7 +10,7 @@ import numpy as np
 import pandas as pd
 
 from mechtemp.core.style import PAGE_IN, SMALL_PT, caption, styled
-from mechtemp.studies.sensitivity import paper_kappa
+from mechtemp.studies.sensitivity_budget import paper_kappa
 
 
 def plot_budget(table: pd.DataFrame, paper_sim: dict, caption_text: str = ""):
