@@ -223,7 +223,7 @@ def test_figure_captions_on_the_built_smoke2d_state(exported):
     import matplotlib.pyplot as plt
     from test_figures import caption_lengths
 
-    from mechtemp.analysis import figures as FG
+    from mechtemp.analysis import pictures as PIC
 
     d = io.read_netcdf(exported / "results/smoke2d/compactions/a/p1.nc")
     c = {
@@ -243,8 +243,8 @@ def test_figure_captions_on_the_built_smoke2d_state(exported):
     c.update(pressure=1.0, pressure_over_E=float(d.attrs["pressure_over_E"]), packing="a")
     box = c["box_hi"] - c["box_lo"]
     for fig in (
-        FG.plot_packings([c], region_size=30.0, scene="smoke2d", n_packings=1, pressure_unit="unit"),
-        FG.plot_force_networks([c], region_size=30.0, scene="smoke2d", n_packings=1, pressure_unit="unit"),
+        PIC.plot_packings([c], region_size=30.0, scene="smoke2d", n_packings=1, pressure_unit="unit"),
+        PIC.plot_force_networks([c], region_size=30.0, scene="smoke2d", n_packings=1, pressure_unit="unit"),
     ):
         lengths = caption_lengths(fig)
         assert lengths and max(lengths) <= box.max() * (1 + 1e-3), lengths

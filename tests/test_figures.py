@@ -16,6 +16,7 @@ from conftest import base_config  # noqa: E402
 from test_comparison import P2, fake_fits, fake_measurements  # noqa: E402
 
 from mechtemp.analysis import figures as FG  # noqa: E402
+from mechtemp.analysis import pictures as PIC  # noqa: E402
 from mechtemp.analysis.histogram import histogram_dataset  # noqa: E402
 from mechtemp.core import style  # noqa: E402
 
@@ -78,12 +79,12 @@ def test_packing_pictures(dim):
     ]
     if dim == 2:
         figs = [
-            FG.plot_packings(comps, region_size=4, scene="t", n_packings=1, pressure_unit="unit"),
-            FG.plot_force_networks(comps, region_size=4, scene="t", n_packings=1, pressure_unit="unit"),
+            PIC.plot_packings(comps, region_size=4, scene="t", n_packings=1, pressure_unit="unit"),
+            PIC.plot_force_networks(comps, region_size=4, scene="t", n_packings=1, pressure_unit="unit"),
         ]
     else:
         figs = [
-            FG.plot_slabs_3d(comps, region_size=4, slab_thickness=1.2, scene="t", n_packings=1, pressure_unit="GPa")
+            PIC.plot_slabs_3d(comps, region_size=4, slab_thickness=1.2, scene="t", n_packings=1, pressure_unit="GPa")
         ]
     for f in figs:
         assert "N = " + str(len(g)) in _texts(f)
@@ -139,11 +140,11 @@ def _pictures(dim, box, n, region, rng):
         )
     if dim == 2:
         return [
-            FG.plot_packings(comps, region_size=region, scene="s", n_packings=1, pressure_unit="unit"),
-            FG.plot_force_networks(comps, region_size=region, scene="s", n_packings=1, pressure_unit="unit"),
+            PIC.plot_packings(comps, region_size=region, scene="s", n_packings=1, pressure_unit="unit"),
+            PIC.plot_force_networks(comps, region_size=region, scene="s", n_packings=1, pressure_unit="unit"),
         ]
     return [
-        FG.plot_slabs_3d(comps, region_size=region, slab_thickness=1.5, scene="s", n_packings=1, pressure_unit="GPa")
+        PIC.plot_slabs_3d(comps, region_size=region, slab_thickness=1.5, scene="s", n_packings=1, pressure_unit="GPa")
     ]
 
 
@@ -173,7 +174,7 @@ def test_caption_names_the_central_region_of_a_large_packing():
     assert "the central 20 d × 20 d of the 40 d × 36 d packing" in text, text
     plt.close(fig)
     assert (
-        FG.region_text([0, 0, 0], [16, 16, 16.4], 30.0, (0, 2)).replace("\u00a0", " ")
+        PIC.region_text([0, 0, 0], [16, 16, 16.4], 30.0, (0, 2)).replace("\u00a0", " ")
         == "the whole x-z extent of the 16 d × 16 d × 16.4 d packing"
     )
 

@@ -10,6 +10,7 @@ import pandas as pd  # noqa: E402
 import yaml  # noqa: E402
 
 from mechtemp.analysis import figures as FG  # noqa: E402
+from mechtemp.analysis import pictures as PIC  # noqa: E402
 from mechtemp.core import io, provenance, runtime  # noqa: E402
 
 sm = snakemake  # noqa: F821
@@ -74,11 +75,11 @@ if fig_no in ("3", "7"):
         **common,
     )
 elif fig_no == "4":
-    fig = FG.plot_packings(
+    fig = PIC.plot_packings(
         load_pictures(), region_size=cfg["region_size_d"], pressure_unit=unit, z_by_pressure=z_by_p, **common
     )
 elif fig_no == "5":
-    fig = FG.plot_force_networks(
+    fig = PIC.plot_force_networks(
         load_pictures(),
         region_size=cfg["region_size_d"],
         pressure_unit=unit,
@@ -96,7 +97,7 @@ elif fig_no == "6":
         d_length_units=sm.params.d_length_units,
     )
 elif fig_no == "8":
-    fig = FG.plot_slabs_3d(
+    fig = PIC.plot_slabs_3d(
         load_pictures(),
         region_size=cfg["region_size_d"],
         slab_thickness=cfg["slab_thickness_d"],
