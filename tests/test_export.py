@@ -226,20 +226,7 @@ def test_figure_captions_on_the_built_smoke2d_state(exported):
     from mechtemp.analysis import pictures as PIC
 
     d = io.read_netcdf(exported / "results/smoke2d/compactions/a/p1.nc")
-    c = {
-        k: d[k].values
-        for k in (
-            "positions",
-            "radii",
-            "box_lo",
-            "box_hi",
-            "contact_i",
-            "contact_j",
-            "contact_force",
-            "contact_branch",
-            "wall_grain",
-        )
-    }
+    c = PIC.picture_arrays(d)
     c.update(pressure=1.0, pressure_over_E=float(d.attrs["pressure_over_E"]), packing="a")
     box = c["box_hi"] - c["box_lo"]
     for fig in (

@@ -37,20 +37,7 @@ def load_pictures():
     out = []
     for p in chosen:
         d = ds[p]
-        c = {
-            k: d[k].values
-            for k in (
-                "positions",
-                "radii",
-                "box_lo",
-                "box_hi",
-                "contact_i",
-                "contact_j",
-                "contact_force",
-                "contact_branch",
-                "wall_grain",
-            )
-        }
+        c = PIC.picture_arrays(d)
         c.update(pressure=p, pressure_over_E=float(d.attrs["pressure_over_E"]), packing=first)
         out.append(c)
     return out

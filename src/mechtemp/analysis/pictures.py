@@ -20,6 +20,35 @@ from mechtemp.measure import coordination_summary
 __all__ = ["picture_region", "central_grains", "region_text", "plot_packings", "plot_force_networks", "plot_slabs_3d"]
 
 
+PICTURE_VARIABLES = (
+    "positions",
+    "radii",
+    "box_lo",
+    "box_hi",
+    "contact_i",
+    "contact_j",
+    "contact_force",
+    "contact_branch",
+    "wall_grain",
+)
+
+
+def picture_arrays(ds) -> dict:
+    """The arrays a picture draws, read from a compaction's dataset.
+
+    Parameters
+    ----------
+    ds : xarray.Dataset
+        A compaction file (workflow/scripts/dem_compaction.py).
+
+    Returns
+    -------
+    dict
+        :data:`PICTURE_VARIABLES` as numpy arrays (lengths in d, forces in E d^(D-1)).
+    """
+    return {k: ds[k].values for k in PICTURE_VARIABLES}
+
+
 def picture_region(box_lo, box_hi, region_size: float) -> dict:
     """The central region pictured: a square / cube of side ``region_size`` [d] about the box
     centre, clipped to the box.  Returns lo, hi (region corners), size (its edge lengths),
