@@ -117,5 +117,5 @@ def test_the_accounting_sets_each_kappa_against_its_load_and_cites_it_in_the_row
         and "Cannot (no level of the factor reaches its interval): law" in inv
     )
     rows = cite_in_rows(comparison_frame(), acc)
-    assert rows.loc[0, "evidence"].startswith("e Sensitivity budget at 0.001: 1 level(s) reach")
+    assert rows.loc[0, "evidence"].startswith("e. Sensitivity budget at 0.001: 1 level(s) reach")
     assert rows.loc[1, "evidence"] == "e" and rows.loc[3, "evidence"] == "e"  # LSQ and Z rows untouched

@@ -240,10 +240,11 @@ def cite_in_rows(comparison: pd.DataFrame, accounting: list[dict]) -> pd.DataFra
         v = v[~v["factor"].isin(NOT_A_PROTOCOL_CHOICE)]
         m = out["quantity"] == a["quantity"]
         note = (
-            f" Sensitivity budget at {a['load']:g}: {int((v['verdict'] == 'reaches').sum())} level(s) reach the "
+            f"Sensitivity budget at {a['load']:g}: {int((v['verdict'] == 'reaches').sum())} level(s) reach the "
             f"paper's value, {int((v['verdict'] == 'could').sum())} could within their interval; all factors "
             f"together {c['shift']:+.3f} +- {c['half_width']:.3f} against {a['needed']:+.3f} needed "
             f"(section below)."
         )
-        out.loc[m, "evidence"] = out.loc[m, "evidence"] + note
+        # a sentence of its own after the row's evidence
+        out.loc[m, "evidence"] = [e.rstrip(" .") + ". " + note for e in out.loc[m, "evidence"]]
     return out
