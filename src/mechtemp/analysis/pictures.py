@@ -16,21 +16,13 @@ import numpy as np
 from mechtemp.analysis.figures import pressure_text, short_number
 from mechtemp.core.style import FONT_PT, PAGE_IN, caption, styled
 from mechtemp.measure import coordination_summary
+from mechtemp.measure.packing import STATE_VARIABLES
 
 __all__ = ["picture_region", "central_grains", "region_text", "plot_packings", "plot_force_networks", "plot_slabs_3d"]
 
 
-PICTURE_VARIABLES = (
-    "positions",
-    "radii",
-    "box_lo",
-    "box_hi",
-    "contact_i",
-    "contact_j",
-    "contact_force",
-    "contact_branch",
-    "wall_grain",
-)
+# what a picture draws: the state's variables less the overlaps and the wall contacts' details
+PICTURE_VARIABLES = tuple(k for k in STATE_VARIABLES if k not in ("contact_overlap", "wall_id", "wall_contact_force"))
 
 
 def picture_arrays(ds) -> dict:

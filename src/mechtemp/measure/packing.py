@@ -22,6 +22,23 @@ from mechtemp.measure.stress import love_weber_stress, wall_stress
 # ----------------------------------------------------------------------------- one packing
 
 
+# The data contract of a static state (a compaction file's variables that the measurements read).
+STATE_VARIABLES = (
+    "positions",
+    "radii",
+    "box_lo",
+    "box_hi",
+    "contact_i",
+    "contact_j",
+    "contact_force",
+    "contact_overlap",
+    "contact_branch",
+    "wall_grain",
+    "wall_id",
+    "wall_contact_force",
+)
+
+
 def measure_packing(
     packing: Mapping,
     *,
@@ -67,20 +84,7 @@ def measure_packing(
     KeyError
         If ``packing`` lacks one of the data-contract arrays.
     """
-    names = (
-        "positions",
-        "radii",
-        "box_lo",
-        "box_hi",
-        "contact_i",
-        "contact_j",
-        "contact_force",
-        "contact_overlap",
-        "contact_branch",
-        "wall_grain",
-        "wall_id",
-        "wall_contact_force",
-    )
+    names = STATE_VARIABLES
     missing = [k for k in names if k not in packing]
     if missing:
         raise KeyError(f"packing lacks {missing}")
