@@ -31,7 +31,7 @@ import json
 import numpy as np
 
 from mechtemp.core.io import atomic_path
-from mechtemp.measure.packing import STATE_VARIABLES
+from mechtemp.measure.packing import CONTACT_VARIABLES, GRAIN_VARIABLES
 
 __all__ = ["state_arrays", "grain_table", "contact_table", "write_extxyz", "write_vtp", "export_state"]
 
@@ -84,9 +84,9 @@ def state_arrays(ds, contact_gap: float = PACKING_CONTACT_GAP) -> dict:
         contact_force (Nc,) [E d (2D), E d^2 (3D)]; contact_overlap (Nc,) [d]; contact_branch
         (Nc, D) [d]; wall_grain, wall_id, wall_contact_force (Nw,).
     """
-    out = {k: np.asarray(ds[k].values) for k in STATE_VARIABLES[:4]}  # positions, radii, box
+    out = {k: np.asarray(ds[k].values) for k in GRAIN_VARIABLES}
     if "contact_i" in ds.variables:  # a compaction: its contacts are stored
-        out.update({k: np.asarray(ds[k].values) for k in STATE_VARIABLES[4:]})
+        out.update({k: np.asarray(ds[k].values) for k in CONTACT_VARIABLES})
         return out
     from mechtemp.dem.contact import law_id, pair_force_energy, wall_force_energy
     from mechtemp.dem.forces import close_pairs

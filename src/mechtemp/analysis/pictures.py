@@ -18,7 +18,15 @@ from mechtemp.core.style import FONT_PT, PAGE_IN, caption, styled
 from mechtemp.measure import coordination_summary
 from mechtemp.measure.packing import STATE_VARIABLES
 
-__all__ = ["picture_region", "central_grains", "region_text", "plot_packings", "plot_force_networks", "plot_slabs_3d"]
+__all__ = [
+    "picture_arrays",
+    "picture_region",
+    "central_grains",
+    "region_text",
+    "plot_packings",
+    "plot_force_networks",
+    "plot_slabs_3d",
+]
 
 
 # what a picture draws: the state's variables less the overlaps and the wall contacts' details

@@ -22,12 +22,10 @@ from mechtemp.measure.stress import love_weber_stress, wall_stress
 # ----------------------------------------------------------------------------- one packing
 
 
-# The data contract of a static state (a compaction file's variables that the measurements read).
-STATE_VARIABLES = (
-    "positions",
-    "radii",
-    "box_lo",
-    "box_hi",
+# The data contract of a static state (a compaction file's variables that the measurements read):
+# the grains and their box, then the contacts (a packing file stores only the first).
+GRAIN_VARIABLES = ("positions", "radii", "box_lo", "box_hi")
+CONTACT_VARIABLES = (
     "contact_i",
     "contact_j",
     "contact_force",
@@ -37,6 +35,7 @@ STATE_VARIABLES = (
     "wall_id",
     "wall_contact_force",
 )
+STATE_VARIABLES = GRAIN_VARIABLES + CONTACT_VARIABLES
 
 
 def measure_packing(
@@ -84,11 +83,10 @@ def measure_packing(
     KeyError
         If ``packing`` lacks one of the data-contract arrays.
     """
-    names = STATE_VARIABLES
-    missing = [k for k in names if k not in packing]
+    missing = [k for k in STATE_VARIABLES if k not in packing]
     if missing:
         raise KeyError(f"packing lacks {missing}")
-    g = {k: np.asarray(packing[k]) for k in names}
+    g = {k: np.asarray(packing[k]) for k in STATE_VARIABLES}
     if "pressure" in packing:
         g["pressure"] = np.asarray(packing["pressure"])
     x, R = g["positions"].astype(float), g["radii"].astype(float)
