@@ -83,6 +83,11 @@ deposition:
                            # so that a slow rearrangement left at a looser tolerance (1e-4) is not
                            # resumed, and paid again, by every compaction below the press
   unload_max_iter: 2000000 # FIRE iteration cap of one stage
+  # Reading of "a strain-free packing ... 148 d x 70 d" (Sec. III A) as a rectangle: top_cut d of
+  # grains more than n_grains fall, and after the release the n_grains grains with the lowest tops
+  # are kept (mechtemp.dem.deposition.cut_top), so the lid presses a flat top.  0: no cut, the
+  # deposit's own rough top (std ~0.5 d at paper size).  paper2d sets 3 d (below).
+  top_cut: 0.0             # [d]
 
 # ---------------------------------------------------------------- DEM error against run time
 # results/convergence/dem_error_vs_runtime.csv (rule convergence_dem, src/mechtemp/studies/convergence.py):
@@ -146,6 +151,10 @@ scenes:
     law: paper2d
     polydispersity: 0.1
     pressures: [1.0e-4, 1.0e-3, 0.01, 0.1, 1.0, 10.0]
+    # a flat top (deposition.top_cut above): ~3 rows more fall and are cut off, so the press at
+    # jam_pressure does not re-jam a rough surface (fewer FIRE iterations for the packing; Z, phi,
+    # fbar/p, kappa and P(f/fbar) within the packing-to-packing intervals: perf/protocol_top_cut.md)
+    deposition: {top_cut: 3.0}
     packings:
       w148: {n_grains: 11112, width: [148.0], seed: 2003}   # 148 d x ~70 d, as in the paper
       w102: {n_grains: 10176, width: [102.0], seed: 2004}   # 102 d x ~93 d, same area fraction
@@ -318,7 +327,7 @@ sensitivity:
   n_packings: 10              # independent packings per level (>= 2: packing-to-packing t-interval); a system may set its own
   loads: [1.0e-3, 10.0]       # [units of pressure_unit_2d E (2D) / GPa (3D)]: low load and the highest
   systems:
-    2d: {scene: paper2d, n_grains: 1000, width: [30.0], first_seed: 16001}
+    2d: {scene: paper2d, n_grains: 1000, width: [30.0], first_seed: 16001, top_cut: 0.0}   # the base as measured (uncut top)
     3d: {scene: paper3d, n_grains: 1000, width: [9.0, 9.0], first_seed: 17001, n_packings: 6}   # 3D: ~2x the cost per packing
   # budget: [2d/rattlers, ...]   # the <dim>/<factor> jobs kappa_budget pools (default: all below)
   factors:                    # factor: {2d: levels, 3d: levels}; a dimension left out is not studied

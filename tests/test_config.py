@@ -54,6 +54,10 @@ BAD = [
         "scenes.smoke3d.packings.a.width: a 3D container needs 2 width(s)",
     ),
     ({"material": {"nu": 0.5}}, "material.nu: 0.5 is greater than or equal to the maximum of 0.5"),
+    (
+        {"scenes": {"paper2d": {"deposition": {"top_cut": -1.0}}}},
+        "scenes.paper2d.deposition.top_cut: -1.0 is less than",
+    ),
 ]
 
 

@@ -132,3 +132,44 @@ def test_bad_route_is_refused():
         make_packing(
             PackingParams(dim=2, n_grains=20, width=(4.0,), seed=1, law="paper2d", Es=ES, strain_free="gentle")
         )
+
+
+# ------------------------------------------------------------------ the flat top (top_cut)
+def test_top_cut_sizes_the_extra_grains_by_depth():
+    from mechtemp.dem.deposition import PHI_SETTLED, top_cut_grains
+
+    assert top_cut_grains(_params()) == 0
+    # 3 d over a 9 d wide container at phi 0.84, mean disk area pi/4 (1 + w^2/3)
+    n = top_cut_grains(_params(top_cut=3.0))
+    assert n == round(3.0 * 9.0 * PHI_SETTLED[2] / (np.pi / 4 * (1 + 0.1**2 / 3)))
+    assert top_cut_grains(_params(top_cut=6.0)) == pytest.approx(2 * n, abs=1)  # linear in the depth
+    with pytest.raises(ValueError, match="top_cut"):
+        top_cut_grains(_params(top_cut=-1.0))
+
+
+def test_cut_top_keeps_the_lowest_grains_and_is_a_similarity():
+    from mechtemp.dem.deposition import cut_top
+
+    rng = np.random.default_rng(3)
+    x = rng.uniform(0.0, 10.0, (200, 2))
+    rad = rng.uniform(0.45, 0.55, 200)
+    xk, rk, s, top = cut_top(x, rad, 150)
+    tops = x[:, 1] + rad
+    kept = np.sort(np.argsort(tops)[:150])
+    removed = np.setdiff1d(np.arange(200), kept)
+    assert len(rk) == 150 and 2 * rk.mean() == pytest.approx(1.0, rel=1e-14)  # length unit: mean diameter
+    assert tops[kept].max() <= tops[removed].min()  # a flat cut: every kept top below every removed one
+    np.testing.assert_allclose(xk, s * x[kept], rtol=1e-15)  # order kept, a pure scaling:
+    np.testing.assert_allclose(rk, s * rad[kept], rtol=1e-15)  # overlaps and gaps keep their sign
+    assert top == pytest.approx(s * tops[kept].max(), rel=1e-15)
+
+
+def test_cut_packing_has_n_grains_of_mean_diameter_one(routes):
+    pk = make_packing(_params(top_cut=2.0))
+    d = pk.diagnostics
+    assert pk.positions.shape == (150, 2) and 2 * pk.radii.mean() == pytest.approx(1.0, rel=1e-12)
+    assert d["top_cut_grains"] > 0 and d["top_cut_depth"] > 0 and d["max_overlap"] <= 1e-9
+    assert d["top_cut_scale"] == pytest.approx(1.0, abs=0.01)  # the cut grains are a fair sample of sizes
+    # no cut: the deposit of the default protocol, bit for bit
+    same = make_packing(_params(top_cut=0.0))
+    np.testing.assert_array_equal(same.positions, routes["quasistatic"].positions)

@@ -382,7 +382,8 @@ def _sensitivity_errors(config: dict) -> list[str]:
         if sc["dim"] != dim:
             out.append(f"{where}.scene: scene {sysd['scene']!r} is {sc['dim']}D; name a {dim}D scene")
             continue
-        block = {"dim": dim, "polydispersity": sc["polydispersity"], "deposition": sc.get("deposition", {})}
+        own = {"top_cut": sysd["top_cut"]} if "top_cut" in sysd else {}  # as studies.sensitivity.base_deposition
+        block = {"dim": dim, "polydispersity": sc["polydispersity"], "deposition": {**sc.get("deposition", {}), **own}}
         out += _packing_errors(config, where, block, sysd, f"scenes.{sysd['scene']}")
         factors = {f: lv[key] for f, lv in s["factors"].items() if key in lv}
         laws = [sc["law"]]

@@ -74,6 +74,7 @@ properties:
       unload_pressure: {type: number, exclusiveMinimum: 0, maximum: 0.05, default: 5.0e-7}
       unload_tol: {type: number, exclusiveMinimum: 0, exclusiveMaximum: 1, default: 1.0e-6}
       unload_max_iter: {type: integer, minimum: 1, default: 2000000}
+      top_cut: {type: number, minimum: 0, maximum: 1000, default: 0.0, description: "depth of extra grains deposited and cut off the top after the release [d]; 0: no cut"}
     default: {}
   histogram:
     type: object
@@ -186,6 +187,7 @@ properties:
             unload_pressure: {type: number, exclusiveMinimum: 0, maximum: 0.05}
             unload_tol: {type: number, exclusiveMinimum: 0, exclusiveMaximum: 1}
             unload_max_iter: {type: integer, minimum: 1}
+            top_cut: {type: number, minimum: 0, maximum: 1000}
         packings_from:
           type: string
           description: "use the packings of this other scene (same dim, law, polydispersity, packings)"
@@ -390,6 +392,7 @@ properties:
             unload_pressure: {type: number, exclusiveMinimum: 0, maximum: 0.05}
             unload_tol: {type: number, exclusiveMinimum: 0, exclusiveMaximum: 1}
             unload_max_iter: {type: integer, minimum: 1}
+            top_cut: {type: number, minimum: 0, maximum: 1000}
       required: [dim, law, polydispersity, pressures, seeds, sizes]
     default: {}
   sensitivity:
@@ -418,6 +421,7 @@ properties:
               width: {type: array, minItems: 1, maxItems: 1, items: {type: number, exclusiveMinimum: 0}, description: "[d]"}
               first_seed: {type: integer, minimum: 0}
               n_packings: {type: integer, minimum: 2, maximum: 1000, description: "this system's packings per level (default sensitivity.n_packings)"}
+              top_cut: {type: number, minimum: 0, maximum: 1000, description: "the base protocol's deposition.top_cut [d] (default the scene's)"}
             required: [scene, n_grains, width, first_seed]
           3d:
             type: object
@@ -428,6 +432,7 @@ properties:
               width: {type: array, minItems: 2, maxItems: 2, items: {type: number, exclusiveMinimum: 0}, description: "[d]"}
               first_seed: {type: integer, minimum: 0}
               n_packings: {type: integer, minimum: 2, maximum: 1000, description: "this system's packings per level (default sensitivity.n_packings)"}
+              top_cut: {type: number, minimum: 0, maximum: 1000, description: "the base protocol's deposition.top_cut [d] (default the scene's)"}
             required: [scene, n_grains, width, first_seed]
       factors:
         type: object

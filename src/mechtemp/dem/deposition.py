@@ -12,7 +12,10 @@ Protocol (:func:`make_packing`), all in reduced units (length d, stress E, densi
    ``restitution``) and a weak viscous drag, walls fixed, no top wall, until the kinetic
    energy per grain is below ``ke_tol`` x m g d.
 4. Gravity off; FIRE relaxation of the elastic energy with the top open until no overlap
-   exceeds ``overlap_tol`` d.  The top wall is then placed on the highest grain.  With
+   exceeds ``overlap_tol`` d.  With ``top_cut`` > 0 the fall had that many d of grains more
+   than ``n_grains`` (:func:`top_cut_grains`), and the ``n_grains`` grains whose tops are lowest
+   are kept (:func:`cut_top`): a rectangle with a flat top, "148 d x 70 d" (docs/readings.md).
+   The top wall is then placed on the highest grain.  With
    ``strain_free = "dynamic"`` this is the strain-free packing (the release is dynamic: the
    stored elastic energy throws the grains apart, so the packing is left below jamming, with
    gaps everywhere and a rough top, and every compaction must re-jam it).
@@ -97,6 +100,9 @@ class PackingParams:
         Quasistatic: FIRE tolerance (force and stress) of every stage.
     unload_max_iter : int
         Quasistatic: FIRE iteration cap of one stage.
+    top_cut : float
+        Depth of grains deposited above ``n_grains`` and cut off after the release [d]
+        (0: no cut; module doc, step 4).
     """
 
     dim: int = 2
@@ -120,6 +126,7 @@ class PackingParams:
     unload_pressure: float = 5e-7  # quasistatic: lowest stress of the unloading [E]
     unload_tol: float = 1e-6  # quasistatic: FIRE tolerance (force and stress) of every stage [-]
     unload_max_iter: int = 2_000_000  # quasistatic: FIRE iteration cap of one stage
+    top_cut: float = 0.0  # depth of extra grains deposited and cut off the top after the release [d]
 
 
 @dataclass
@@ -286,6 +293,70 @@ def random_gas(rad, width, phi, rng):
     return pos, hi
 
 
+# Settled packing fractions used only to size the extra grains of a top cut (the depth actually
+# cut is recorded in the packing's diagnostics): the deposits' phi in 2D (10 % spread) and 3D.
+PHI_SETTLED = {2: 0.84, 3: 0.60}
+
+
+def top_cut_grains(prm: PackingParams) -> int:
+    """Number of grains deposited above ``n_grains`` for a top cut of ``prm.top_cut`` d.
+
+    Parameters
+    ----------
+    prm : PackingParams
+
+    Returns
+    -------
+    int
+        round(top_cut x container cross-section x phi / mean grain volume), with phi from
+        :data:`PHI_SETTLED`; 0 without a cut.
+
+    Raises
+    ------
+    ValueError
+        If ``top_cut`` is negative or not finite.
+    """
+    if not (np.isfinite(prm.top_cut) and prm.top_cut >= 0.0):
+        raise ValueError(f"deposition.top_cut must be a finite depth >= 0 [d], got {prm.top_cut!r}")
+    if prm.top_cut == 0.0:
+        return 0
+    w = prm.polydispersity
+    # mean grain volume at mean diameter 1: E[d^2] = 1 + w^2 / 3 (2D), E[d^3] = 1 + w^2 (3D)
+    vbar = np.pi / 4.0 * (1.0 + w * w / 3.0) if prm.dim == 2 else np.pi / 6.0 * (1.0 + w * w)
+    return int(round(prm.top_cut * float(np.prod(prm.width)) * PHI_SETTLED[prm.dim] / vbar))
+
+
+def cut_top(x, rad, n_keep: int):
+    """Keep the ``n_keep`` grains whose tops are lowest, rescaled to mean diameter 1.
+
+    Parameters
+    ----------
+    x : ndarray, shape (N, D)
+        Grain centres, the last axis vertical [d].
+    rad : ndarray, shape (N,)
+        Radii [d].
+    n_keep : int
+        Grains kept, at most N.
+
+    Returns
+    -------
+    x : ndarray, shape (n_keep, D)
+        The kept centres, in their original order, times s [d].
+    rad : ndarray, shape (n_keep,)
+        Their radii times s [d].
+    s : float
+        The scale factor 1 / (mean kept diameter): a similarity, so no overlap or gap changes
+        sign and the length unit stays the mean diameter.
+    top : float
+        Height of the highest kept top after scaling [d] (the lid goes there).
+    """
+    tops = x[:, -1] + rad
+    keep = np.sort(np.argsort(tops, kind="stable")[:n_keep])
+    s = 1.0 / (2.0 * float(rad[keep].mean()))
+    xk, rk = x[keep] * s, rad[keep] * s
+    return xk, rk, s, float(np.max(xk[:, -1] + rk))
+
+
 def make_packing(prm: PackingParams, progress=None) -> Packing:
     """Deposit, come to rest, switch gravity off, relax strain-free (module doc).
 
@@ -322,7 +393,8 @@ def make_packing(prm: PackingParams, progress=None) -> Packing:
     if len(prm.width) != dim - 1:
         raise ValueError(f"width needs {dim - 1} entries for a {dim}D packing, got {prm.width}")
     law = law_id(prm.law, dim)
-    rad = draw_radii(prm.n_grains, prm.polydispersity, rng)
+    n_extra = top_cut_grains(prm)
+    rad = draw_radii(prm.n_grains + n_extra, prm.polydispersity, rng)
     pos, top = random_gas(rad, prm.width, prm.phi_start, rng)
     # container: side walls at 0 and width, floor at 0, no lid (far above the gas)
     walls = np.ravel([[0.0, w] for w in prm.width] + [[0.0, 10.0 * top[-1] + 10.0]])
@@ -347,7 +419,7 @@ def make_packing(prm: PackingParams, progress=None) -> Packing:
     ke = np.inf
     while s.t < prm.max_time:
         s, f, e = md.run(s, dt, prm.block_steps, f)
-        ke = 0.5 * float(np.sum(mass[:, None] * s.v**2)) / prm.n_grains
+        ke = 0.5 * float(np.sum(mass[:, None] * s.v**2)) / rad.size
         dt = min(dt, md.stable_dt(prm.dt_safety))
         if progress:
             progress(s, ke)
@@ -380,10 +452,16 @@ def make_packing(prm: PackingParams, progress=None) -> Packing:
     x = prob.ref + res.state.q[: rad.size * dim].reshape(-1, dim)
     from mechtemp.dem.forces import contact_list, wall_contact_list
 
-    _, _, _, ov, _ = contact_list(x, rad, law, prm.Es)
     top_y = float(np.max(x[:, -1] + rad))
     lo = np.zeros(dim)
     hi = np.array(list(prm.width) + [top_y])
+    cut = {}
+    if n_extra:
+        top_rough = top_y
+        x, rad, scale, top_y = cut_top(x, rad, prm.n_grains)
+        hi = np.array([w * scale for w in prm.width] + [top_y])
+        cut = {"top_cut_grains": n_extra, "top_cut_depth": top_rough * scale - top_y, "top_cut_scale": scale}
+    _, _, _, ov, _ = contact_list(x, rad, law, prm.Es)
     _, _, _, wov = wall_contact_list(x, rad, lo, hi, law, prm.Es)
     max_ov = float(max(ov.max(initial=0.0), wov.max(initial=0.0)))
     diag = {
@@ -399,6 +477,7 @@ def make_packing(prm: PackingParams, progress=None) -> Packing:
         "n_overlaps": int((ov > prm.overlap_tol).sum()),
         "wall_time": time.perf_counter() - t0,
         "gamma_n": gamma_n,
+        **cut,
     }
     if prm.strain_free == "dynamic" and max_ov > prm.overlap_tol:
         raise RuntimeError(

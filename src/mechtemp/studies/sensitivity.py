@@ -284,6 +284,27 @@ UNAVAILABLE = [
 
 
 # ------------------------------------------------------------------ the study of one (dim, factor)
+def base_deposition(config: dict, sysd: dict) -> dict:
+    """The base protocol's deposition block: the top level's, the scene's overrides, then the
+    system's ``top_cut`` if it sets one.
+
+    Parameters
+    ----------
+    config : dict
+        The validated workflow config.
+    sysd : dict
+        One entry of ``sensitivity.systems``.
+
+    Returns
+    -------
+    dict
+        Deposition key -> value.
+    """
+    scene = config["scenes"][sysd["scene"]]
+    own = {"top_cut": sysd["top_cut"]} if "top_cut" in sysd else {}
+    return {**config["deposition"], **scene.get("deposition", {}), **own}
+
+
 def study_config(config: dict, dim: int, factor: str) -> dict:
     """Everything one (dim, factor) job depends on, from the resolved config (a rule's params).
 
@@ -333,7 +354,7 @@ def study_config(config: dict, dim: int, factor: str) -> dict:
         "n_packings": sysd.get("n_packings", s["n_packings"]),
         "loads": list(s["loads"]),
         "system": system,
-        "deposition": {**config["deposition"], **scene.get("deposition", {})},
+        "deposition": base_deposition(config, sysd),
         "engine": {k: config["engine"][k] for k in ("tol_force", "tol_stress", "skin", "max_iter")},
         "material": {k: config["material"][k] for k in ("nu", "E_GPa")},
         "pressure_unit_2d": config["pressure_unit_2d"],
