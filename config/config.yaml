@@ -155,6 +155,11 @@ scenes:
     # jam_pressure does not re-jam a rough surface (fewer FIRE iterations for the packing; Z, phi,
     # fbar/p, kappa and P(f/fbar) within the packing-to-packing intervals: perf/protocol_top_cut.md)
     deposition: {top_cut: 3.0}
+    # every compaction starts from the strain-free packing compressed back by the uniform dilation
+    # that made it strain-free (the unloading's state at 1e-4 units, its contacts closed): the same
+    # Z, phi, fbar/p, kappa and P(f/fbar) as from the dilated packing, without re-jamming an opened
+    # network (perf/protocol_undo_dilation.md); false: from the strain-free packing as it is
+    undo_dilation: true
     packings:
       w148: {n_grains: 11112, width: [148.0], seed: 2003}   # 148 d x ~70 d, as in the paper
       w102: {n_grains: 10176, width: [102.0], seed: 2004}   # 102 d x ~93 d, same area fraction

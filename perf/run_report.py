@@ -14,6 +14,7 @@ import argparse
 import re
 from pathlib import Path
 
+import numpy as np
 import pandas as pd
 import xarray as xr
 
@@ -83,9 +84,13 @@ def main():
     print(jt.sort_values("s", ascending=False).head(20).round(1).to_markdown(index=False), "\n")
     log = a.run / "run.log"
     if log.exists():
-        t = re.findall(r"Elapsed \(wall clock\) time.*?: (\S+)", log.read_text())
+        text = log.read_text()
+        t = re.findall(r"Elapsed \(wall clock\) time.*?: (\S+)", text)
         if t:
             print(f"snakemake wall clock (/usr/bin/time): {t[-1]}\n")
+        t = re.findall(r"^Elapsed time: (\S+)", text, flags=re.M)
+        if t:
+            print(f"snakemake's own elapsed time: {t[-1]}\n")
     print("## Packings\n")
     print(packings(a.run).to_markdown(index=False), "\n")
     cols = [
@@ -95,8 +100,11 @@ def main():
         "n_grains",
         "Z",
         "Z_bulk",
-        "mean_force",
+        "fbar_over_p",
+        "Z_fbar_over_pi_d_p",
+        "p_love_weber_bulk_over_p",
         "phi",
+        "deformation_max",
         "crystalline_fraction",
         "kappa_mle",
         "iterations",
@@ -105,7 +113,9 @@ def main():
         "wall_time",
     ]
     c = compactions(a.run)
-    print("## Compactions\n")
+    c["fbar_over_p"] = c["mean_force"] / c["pressure_over_E"]  # [d^(D-1)]
+    c["Z_fbar_over_pi_d_p"] = c["Z"] * c["fbar_over_p"] / np.pi  # 1 at the grain-level balance (x phi)
+    print("## Compactions (the rows of docs/results.md)\n")
     print(c[[k for k in cols if k in c]].to_markdown(index=False, floatfmt=".4g"), "\n")
     if a.compare:
         o = compactions(a.compare)

@@ -1,7 +1,10 @@
 """Paired comparison of two packing protocols (any deposition settings) on the same seeds.
 
 Each protocol is a set of overrides of :class:`mechtemp.dem.deposition.PackingParams` (the keys of the
-config's ``deposition:`` block).  For every seed, both protocols make their own packing from the same
+config's ``deposition:`` block), and optionally ``undo_dilation=1`` (the scene key: each compaction
+starts from the strain-free packing compressed back by its dilation).
+
+For every seed, both protocols make their own packing from the same
 random gas (same seed: the fall is the same trajectory until the earlier of the two rest criteria),
 and each packing is compacted at the same pressures, as the workflow does.  Z (rattlers removed),
 phi, fbar/p and kappa_MLE are compared as paired differences with a packing-to-packing 95 %
@@ -14,12 +17,14 @@ t-interval, P(f/fbar) pooled over packings by a two-sample Kolmogorov-Smirnov te
     .venv/bin/python perf/validate_protocol.py --name fast_packing --merge _a _b
 
 Writes perf/protocol_{name}{tag}.{csv,md} and .forces.npz, atomically, after every seed; --merge
-writes the pooled perf/protocol_{name}.{csv,md}.
+writes the pooled perf/protocol_{name}.{csv,md}, with the protocols and commands of the parts (parts
+run with different protocols are refused).
 """
 
 from __future__ import annotations
 
 import argparse
+import re
 import sys
 import time
 from pathlib import Path
@@ -32,7 +37,7 @@ from validate_strain_free import SYSTEMS, low_load_ratio, measure, read_parts, t
 from mechtemp.core.units import reduced_modulus  # noqa: E402
 from mechtemp.dem.compaction import CompactionParams, compact  # noqa: E402
 from mechtemp.dem.contact import law_id  # noqa: E402
-from mechtemp.dem.deposition import PackingParams, make_packing  # noqa: E402
+from mechtemp.dem.deposition import PackingParams, make_packing, undilate  # noqa: E402
 
 HERE = Path(__file__).resolve().parent
 QUANTITIES = ["Z", "phi", "fbar_over_p", "kappa_mle", "rattler_fraction", "iterations"]
@@ -44,11 +49,37 @@ def overrides(text: str) -> dict:
     fields = PackingParams.__dataclass_fields__
     for item in filter(None, (s.strip() for s in text.split(","))):
         key, _, val = item.partition("=")
+        if key == "undo_dilation":  # a compaction setting (the scene key of that name), not a PackingParams field
+            out[key] = bool(float(val))
+            continue
         if key not in fields:
             raise SystemExit(f"unknown deposition key {key!r} (PackingParams has {sorted(fields)})")
         default = getattr(PackingParams(), key)
         out[key] = type(default)(float(val)) if isinstance(default, (int, float)) else val
     return out
+
+
+def part_protocols(stems, args):
+    """(reference, candidate, commands) read from the parts' summaries: the protocols a merge
+    pools are those the parts were run with, and parts run with different ones are refused."""
+    specs, commands = set(), []
+    for stem in stems:
+        lines = stem.with_suffix(".md").read_text().splitlines()
+        m = re.fullmatch(r"# Packing protocol: (.*) against (.*) \((\d)D\)", lines[0])
+        c = re.fullmatch(r"Command: `(.*)`", lines[2])
+        if not (m and c):
+            raise SystemExit(f"{stem.with_suffix('.md')}: not a part written by this script")
+        specs.add((m[2], m[1], int(m[3])))
+        commands.append(c[1])
+    if len(specs) != 1:
+        raise SystemExit(f"the parts were run with different protocols: {sorted(specs)}")
+    ((ref, cand, dim),) = specs
+    for key, given, found in (("--reference", args.reference, ref), ("--candidate", args.candidate, cand)):
+        if given and given != found:
+            raise SystemExit(f"{key} {given!r} given, but the parts were run with {found!r}")
+    if dim != args.dim:
+        raise SystemExit(f"--dim {args.dim} given, but the parts are {dim}D")
+    return ref, cand, commands
 
 
 def summary(rows, forces, args, sysd, command):
@@ -131,11 +162,11 @@ def main():
     sysd = SYSTEMS[a.dim]
     stem = HERE / f"protocol_{a.name}"
     if a.merge:
-        rows, forces = read_parts([HERE / f"protocol_{a.name}{tag}" for tag in a.merge])
-        command = (
-            f"python perf/validate_protocol.py --name {a.name} --reference {a.reference} --candidate "
-            f"{a.candidate} --seeds ... --tag ... (x{len(a.merge)}, side by side); then --merge " + " ".join(a.merge)
-        )
+        parts = [HERE / f"protocol_{a.name}{tag}" for tag in a.merge]
+        a.reference, a.candidate, commands = part_protocols(parts, a)
+        rows, forces = read_parts(parts)
+        merge = f"python perf/validate_protocol.py --name {a.name} --merge " + " ".join(a.merge)
+        command = "; ".join(commands) + "; then " + merge
         return write(stem, rows, forces, a, sysd, command, save_forces=False)
     stem = HERE / f"protocol_{a.name}{a.tag}"
     Es = reduced_modulus(1.0, 0.3)
@@ -151,6 +182,8 @@ def main():
     cp = CompactionParams(log_every=0)
     for seed in seeds:
         for pr, dep in protocols.items():
+            dep = dict(dep)
+            undo = dep.pop("undo_dilation", False)
             t0 = time.perf_counter()
             pk = make_packing(
                 PackingParams(
@@ -171,10 +204,11 @@ def main():
                 "deposition_seconds": d.get("deposition_wall_time", float("nan")),
                 "packing_iterations": d["relax_iterations"] + d.get("unload_iterations_total", 0),
             }
+            x0, lo0, hi0 = pk.positions, pk.box_lo, pk.box_hi
+            if undo:
+                x0, lo0, hi0 = undilate(x0, lo0, hi0, d.get("dilation", 0.0))
             for p in pressures:
-                r = compact(
-                    pk.positions, pk.radii, pk.box_lo, pk.box_hi, pressure=p * sysd["unit"], law=law, Es=Es, params=cp
-                )
+                r = compact(x0, pk.radii, lo0, hi0, pressure=p * sysd["unit"], law=law, Es=Es, params=cp)
                 m, xf = measure(r, a.dim)
                 rows.append({"seed": seed, "protocol": pr, "p": p, **m, **info})
                 forces.setdefault((pr, p), []).append(xf)

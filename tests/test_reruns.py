@@ -196,6 +196,19 @@ def _rules(r):
         # figure axes and options: the figures
         ({"material": {"d_length_units": 4.0}}, {"scene_figure": 1, "paper_figure": 1}),
         ({"figures": {"region_size_d": 20.0}}, {"scene_figure": 1, "paper_figure": 1}),
+        # the start of every compaction: every compaction and what depends on it, no packing
+        (
+            {"scenes": {"smoke2d": {"undo_dilation": True}}},
+            {
+                "compaction": 3,
+                "measurements": 1,
+                "histograms": 1,
+                "kappa_fit": 1,
+                "summary": 1,
+                "scene_figure": 1,
+                "paper_figure": 1,
+            },
+        ),
         # a physics setting of the engine: every compaction and what depends on it, no packing
         (
             {"engine": {"tol_force": 1e-9}},
@@ -213,6 +226,22 @@ def _rules(r):
 )
 def test_config_edits_rerun_what_they_change(built, edit, expected):
     assert _rules(dry_run(built.wd, TARGETS, override=merged(SMALL, edit), env=built.env)[0]) == expected
+
+
+def test_undo_dilation_starts_from_the_packing_compressed_back(built, tmp_path):
+    """The scene key undo_dilation reruns the compactions (not the packing), and the compaction
+    records the dilation it undid: the packing's own."""
+    wd = tmp_path / "wf"
+    shutil.copytree(built.wd, wd, symlinks=True)
+    edit = merged(SMALL, {"scenes": {"smoke2d": {"undo_dilation": True}}})
+    target = "results/smoke2d/compactions/a/p1.nc"
+    r, _ = run_snakemake(wd, [target], "-j1", override=edit, env=built.env)
+    assert r.returncode == 0, (r.stdout + r.stderr)[-3000:]
+    assert job_stats(r.stdout + r.stderr) == {"compaction": 1, "total": 1}
+    dilation = xr.open_dataset(wd / "results/smoke2d/packings/a.nc").attrs["dilation"]
+    with xr.open_dataset(wd / target) as ds:
+        assert 0 < dilation < 1e-4 and ds.attrs["undone_dilation"] == dilation
+        assert ds.attrs["converged"] in (1, True)
 
 
 DEM = {

@@ -6,8 +6,9 @@ import numpy as np
 import pytest
 
 from mechtemp.dem import contact as C
+from mechtemp.dem import deposition as DEP
 from mechtemp.dem.compaction import CompactionParams, compact
-from mechtemp.dem.deposition import PackingParams, dilate_strain_free, make_packing, unload_stages
+from mechtemp.dem.deposition import PackingParams, dilate_strain_free, make_packing, undilate, unload_stages
 from mechtemp.dem.forces import contact_list, wall_contact_list
 
 ES = 0.5494505494505495
@@ -54,6 +55,52 @@ def test_dilation_opens_every_contact_and_only_just():
     # centre distances scaled by exactly 1 + eps (a uniform dilation, no shear)
     d0 = np.linalg.norm(x[1] - x[0])
     assert np.linalg.norm(x2[1] - x2[0]) == pytest.approx((1 + eps) * d0, rel=1e-14)
+
+
+def test_undilate_inverts_the_dilation_and_recloses_every_contact():
+    n, R, s = 6, 0.5, 0.98
+    x = np.array([[R + s * i, R + s * j] for i in range(n) for j in range(n)], float)
+    rad = np.full(n * n, R)
+    lo, hi = np.array([0.1, -0.2]), np.full(2, 2 * R + s * (n - 1) - 0.005)
+    x2, lo2, hi2, eps = dilate_strain_free(x, rad, lo, hi, law=C.PAPER2D, Es=ES)
+    x3, lo3, hi3 = undilate(x2, lo2, hi2, eps)
+    assert np.max(np.abs(x3 - x)) < 1e-14 and np.max(np.abs(lo3 - lo)) < 1e-14 and np.max(np.abs(hi3 - hi)) < 1e-14
+    _, _, _, ov, _ = contact_list(x3, rad, C.PAPER2D, ES)
+    assert len(ov) == 2 * n * (n - 1) and np.allclose(ov, 0.02, rtol=1e-12)  # the lattice's overlaps again
+    assert undilate(x, lo, hi, 0.0)[0] == pytest.approx(x, abs=0)
+    with pytest.raises(ValueError, match="dilation"):
+        undilate(x, lo, hi, -1e-6)
+
+
+def test_undo_dilation_starts_a_compaction_at_the_last_unloading_state(monkeypatch):
+    """The strain-free packing compressed back by its recorded dilation is the state the
+    unloading left at unload_pressure; a compaction at that stress from it only tightens the
+    tolerance (grains move < 1e-5 d), and ends with the load-bearing network of the compaction
+    from the strain-free packing itself."""
+    seen = {}
+
+    def spy(x, rad, lo, hi, **kw):
+        seen.update(x=x.copy(), lo=lo.copy(), hi=hi.copy())
+        return dilate_strain_free(x, rad, lo, hi, **kw)
+
+    monkeypatch.setattr(DEP, "dilate_strain_free", spy)
+    prm = _params()
+    pk = make_packing(prm)
+    x, lo, hi = undilate(pk.positions, pk.box_lo, pk.box_hi, pk.diagnostics["dilation"])
+    assert np.max(np.abs(x - seen["x"])) < 1e-12 and np.max(np.abs(hi - seen["hi"])) < 1e-12
+    cp = CompactionParams(log_every=0)
+    kw = dict(pressure=prm.unload_pressure, law=C.PAPER2D, Es=ES, params=cp)
+    r = compact(x, pk.radii, lo, hi, **kw)
+    r0 = compact(pk.positions, pk.radii, pk.box_lo, pk.box_hi, **kw)
+    assert r.record["converged"] and r0.record["converged"]
+    assert np.max(np.abs(r.positions - x)) < 1e-5
+
+    def bearing(c):
+        keep = c["force"] > 1e-6 * c["force"].mean()
+        return set(zip(c["i"][keep].tolist(), c["j"][keep].tolist()))
+
+    assert bearing(r.contacts) == bearing(r0.contacts)
+    assert r.record["mean_force"] == pytest.approx(r0.record["mean_force"], rel=1e-3)
 
 
 def test_quasistatic_packing_is_strain_free_and_flat_topped(routes):

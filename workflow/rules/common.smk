@@ -102,6 +102,8 @@ def compaction_params(wc):
     }
     if sc.get("protocol", "fresh") != "fresh":  # (absent for 'fresh': its runs stay valid)
         out["protocol"] = sc["protocol"]
+    if sc.get("undo_dilation", False):  # (absent when false: those runs stay valid)
+        out["undo_dilation"] = True
     return out
 
 

@@ -172,6 +172,9 @@ properties:
           type: string
           enum: [fresh, unload]
           description: "fresh: every pressure from the strain-free packing (the paper's); unload: from the next higher pressure's state"
+        undo_dilation:
+          type: boolean
+          description: "start each compaction from the strain-free packing compressed back by the dilation recorded with it (quasi-static packings: the last unloading state); false or absent: from the strain-free packing as it is"
         deposition:
           type: object
           description: "per-scene overrides of the top-level deposition block (same keys)"

@@ -5,6 +5,7 @@ import os
 from mechtemp.core import io, provenance, runtime, units
 from mechtemp.dem.compaction import RUN_CONTROL, CompactionParams, compact, compaction_dataset, result_errors
 from mechtemp.dem.contact import law_id
+from mechtemp.dem.deposition import undilate
 
 sm = snakemake  # noqa: F821
 log = runtime.snakemake_job(sm)
@@ -18,6 +19,14 @@ ds = io.read_netcdf(sm.input.packing, required_vars=("positions", "radii", "box_
 if "start" in sm.input.keys():  # protocol 'unload': start from the next higher pressure's state
     ds = io.read_netcdf(sm.input.start, required_vars=("positions", "radii", "box_lo", "box_hi"))
     log.info("protocol %s: starting from %s", cfg.get("protocol"), sm.input.start)
+x0, lo0, hi0 = ds["positions"].values, ds["box_lo"].values, ds["box_hi"].values
+undone = 0.0
+if cfg.get("undo_dilation") and "start" not in sm.input.keys():
+    # the affine start: the dilation that made the packing strain-free undone (0 for a packing
+    # without one, e.g. the dynamic route)
+    undone = float(ds.attrs.get("dilation", 0.0))
+    x0, lo0, hi0 = undilate(x0, lo0, hi0, undone)
+    log.info("undo_dilation: the strain-free packing compressed back by its dilation %.3e", undone)
 p_paper, p = cfg["pressure"], cfg["pressure_over_E"]
 Es = units.reduced_modulus(1.0, cfg["nu"])
 prm = CompactionParams(**cfg["engine"], **run_control)
@@ -32,10 +41,10 @@ log.info(
 )
 # the checkpoint is keyed on the trajectory (mechtemp.dem.compaction.trajectory_key), not on the config
 res = compact(
-    ds["positions"].values,
+    x0,
     ds["radii"].values,
-    ds["box_lo"].values,
-    ds["box_hi"].values,
+    lo0,
+    hi0,
     pressure=p,
     law=law_id(cfg["law"], dim),
     Es=Es,
@@ -65,6 +74,7 @@ attrs = provenance.provenance_attrs(
     extra={
         "protocol": cfg.get("protocol", "fresh"),
         "started_from": sm.input.get("start", sm.input.packing),
+        "undone_dilation": undone,
         "run_control": run_control,
         "code_hash": sm.params.code,
     },

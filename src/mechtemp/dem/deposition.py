@@ -567,6 +567,41 @@ def dilate_strain_free(x, rad, lo, hi, *, law: int, Es: float, margin: float = 1
     return c + (1 + eps) * (x - c), c + (1 + eps) * (lo - c), c + (1 + eps) * (hi - c), eps
 
 
+def undilate(x, lo, hi, eps: float):
+    """The inverse of :func:`dilate_strain_free`: x -> c + (x - c) / (1 + eps) about the box
+    centre c (which the dilation leaves in place), walls likewise.  Applied to the strain-free
+    packing with its recorded ``dilation`` it gives back the last unloading stage's state (to
+    rounding): the affine start of a compaction that has the contacts closed as they were at
+    ``unload_pressure`` (the scene key ``undo_dilation``, docs/engine.md).  Returns (x, lo, hi).
+
+    Parameters
+    ----------
+    x : ndarray, shape (N, D)
+        Grain centres [d].
+    lo, hi : ndarray, shape (D,)
+        Wall planes [d].
+    eps : float
+        The dilation to undo, >= 0.
+
+    Returns
+    -------
+    x : ndarray, shape (N, D)
+        Compressed centres [d].
+    lo, hi : ndarray, shape (D,)
+        Compressed wall planes [d].
+
+    Raises
+    ------
+    ValueError
+        If ``eps`` is negative (or NaN).
+    """
+    if not eps >= 0:
+        raise ValueError(f"a dilation is >= 0, got {eps!r}")
+    lo, hi = np.asarray(lo, float), np.asarray(hi, float)
+    c = 0.5 * (lo + hi)
+    return c + (np.asarray(x, float) - c) / (1 + eps), c + (lo - c) / (1 + eps), c + (hi - c) / (1 + eps)
+
+
 def quasistatic_strain_free(x, rad, lo, hi, *, law: int, Es: float, prm: PackingParams):
     """Step 5 of the module doc: press, unload by decades, dilate.  Returns (x, lo, hi, diagnostics).
 
