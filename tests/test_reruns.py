@@ -177,6 +177,18 @@ def _rules(r):
     return {k: v for k, v in job_stats(r.stdout).items() if k != "total"}
 
 
+# a changed compaction: the smoke scene's three and everything downstream of them
+COMPACTIONS = {
+    "compaction": 3,
+    "measurements": 1,
+    "histograms": 1,
+    "kappa_fit": 1,
+    "summary": 1,
+    "scene_figure": 1,
+    "paper_figure": 1,
+}
+
+
 @pytest.mark.parametrize(
     "edit, expected",
     [
@@ -199,28 +211,12 @@ def _rules(r):
         # the start of every compaction: every compaction and what depends on it, no packing
         (
             {"scenes": {"smoke2d": {"undo_dilation": True}}},
-            {
-                "compaction": 3,
-                "measurements": 1,
-                "histograms": 1,
-                "kappa_fit": 1,
-                "summary": 1,
-                "scene_figure": 1,
-                "paper_figure": 1,
-            },
+            COMPACTIONS,
         ),
         # a physics setting of the engine: every compaction and what depends on it, no packing
         (
             {"engine": {"tol_force": 1e-9}},
-            {
-                "compaction": 3,
-                "measurements": 1,
-                "histograms": 1,
-                "kappa_fit": 1,
-                "summary": 1,
-                "scene_figure": 1,
-                "paper_figure": 1,
-            },
+            COMPACTIONS,
         ),
     ],
 )
@@ -244,16 +240,7 @@ def test_undo_dilation_starts_from_the_packing_compressed_back(built, tmp_path):
         assert ds.attrs["converged"] in (1, True)
 
 
-DEM = {
-    "packing": 1,
-    "compaction": 3,
-    "measurements": 1,
-    "histograms": 1,
-    "kappa_fit": 1,
-    "summary": 1,
-    "scene_figure": 1,
-    "paper_figure": 1,
-}
+DEM = {"packing": 1, **COMPACTIONS}
 
 
 @pytest.mark.parametrize(
