@@ -20,11 +20,34 @@ def _params(**kw):
 
 
 @pytest.fixture(scope="module")
-def routes():
+def quasistatic_run():
+    """The quasi-static packing and its state just before the dilation, (x, lo, hi)."""
+    seen = {}
+
+    def spy(x, rad, lo, hi, **kw):
+        seen["x"] = (x.copy(), lo.copy(), hi.copy())
+        return dilate_strain_free(x, rad, lo, hi, **kw)
+
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(DEP, "dilate_strain_free", spy)
+        pk = make_packing(_params())
+    return pk, seen["x"]
+
+
+@pytest.fixture(scope="module")
+def routes(quasistatic_run):
     return {
-        "quasistatic": make_packing(_params()),
+        "quasistatic": quasistatic_run[0],
         "dynamic": make_packing(_params(strain_free="dynamic")),
     }  # the same deposit, released
+
+
+def _bearing(contacts):
+    """The load-bearing network: the pairs whose force is resolved (above 1e-6 f-bar, the
+    unloading tolerance; a contact closed to within it, force ~1e-8 f-bar, may be counted in one
+    state and not another), and their mean force."""
+    keep = contacts["force"] > 1e-6 * contacts["force"].mean()
+    return set(zip(contacts["i"][keep].tolist(), contacts["j"][keep].tolist())), contacts["force"][keep].mean()
 
 
 def _box_area(r):
@@ -72,35 +95,24 @@ def test_undilate_inverts_the_dilation_and_recloses_every_contact():
         undilate(x, lo, hi, -1e-6)
 
 
-def test_undo_dilation_starts_a_compaction_at_the_last_unloading_state(monkeypatch):
+def test_undo_dilation_starts_a_compaction_at_the_last_unloading_state(quasistatic_run):
     """The strain-free packing compressed back by its recorded dilation is the state the
     unloading left at unload_pressure; a compaction at that stress from it only tightens the
     tolerance (grains move < 1e-5 d), and ends with the load-bearing network of the compaction
     from the strain-free packing itself."""
-    seen = {}
-
-    def spy(x, rad, lo, hi, **kw):
-        seen.update(x=x.copy(), lo=lo.copy(), hi=hi.copy())
-        return dilate_strain_free(x, rad, lo, hi, **kw)
-
-    monkeypatch.setattr(DEP, "dilate_strain_free", spy)
-    prm = _params()
-    pk = make_packing(prm)
+    pk, (x_u, _, hi_u) = quasistatic_run
     x, lo, hi = undilate(pk.positions, pk.box_lo, pk.box_hi, pk.diagnostics["dilation"])
-    assert np.max(np.abs(x - seen["x"])) < 1e-12 and np.max(np.abs(hi - seen["hi"])) < 1e-12
+    assert np.max(np.abs(x - x_u)) < 1e-12 and np.max(np.abs(hi - hi_u)) < 1e-12
     cp = CompactionParams(log_every=0)
-    kw = dict(pressure=prm.unload_pressure, law=C.PAPER2D, Es=ES, params=cp)
+    kw = dict(pressure=_params().unload_pressure, law=C.PAPER2D, Es=ES, params=cp)
     r = compact(x, pk.radii, lo, hi, **kw)
     r0 = compact(pk.positions, pk.radii, pk.box_lo, pk.box_hi, **kw)
     assert r.record["converged"] and r0.record["converged"]
     assert np.max(np.abs(r.positions - x)) < 1e-5
-
-    def bearing(c):
-        keep = c["force"] > 1e-6 * c["force"].mean()
-        return set(zip(c["i"][keep].tolist(), c["j"][keep].tolist()))
-
-    assert bearing(r.contacts) == bearing(r0.contacts)
+    (s, f), (s0, f0) = _bearing(r.contacts), _bearing(r0.contacts)
+    assert s == s0
     assert r.record["mean_force"] == pytest.approx(r0.record["mean_force"], rel=1e-3)
+    assert f == pytest.approx(f0, rel=1e-3)
 
 
 def test_quasistatic_packing_is_strain_free_and_flat_topped(routes):
@@ -158,15 +170,8 @@ def test_unloading_was_reversible_and_low_loads_are_cheap(routes):
         params=CompactionParams(log_every=0, tol_force=prm.unload_tol, tol_stress=prm.unload_tol),
     )
 
-    # the same load-bearing network: contacts whose force is resolved (above 1e-6 f-bar, the
-    # unloading tolerance) are the same pairs with the same mean force; a contact closed to
-    # within the tolerance (force ~1e-8 f-bar) may be counted in one state and not the other
-    def bearing(r):
-        c = r.contacts
-        keep = c["force"] > 1e-6 * c["force"].mean()
-        return set(zip(c["i"][keep].tolist(), c["j"][keep].tolist())), c["force"][keep].mean()
-
-    (s1, f1), (s0, f0) = bearing(r1), bearing(r0)
+    # the same load-bearing network: the same pairs with the same mean force
+    (s1, f1), (s0, f0) = _bearing(r1.contacts), _bearing(r0.contacts)
     assert s1 == s0 and len(s1) > 200
     assert f1 == pytest.approx(f0, rel=1e-3)
     low = compact(pk.positions, pk.radii, pk.box_lo, pk.box_hi, pressure=1e-4 * UNIT, law=C.PAPER2D, Es=ES, params=cp)
