@@ -12,11 +12,13 @@ skin, FIRE parameters, engine code and numerical libraries.  The run-control set
 (:data:`RUN_CONTROL`: ``max_iter``, the log, history and checkpoint intervals, the overlap
 warning) are not part of it, so a run stopped at ``max_iter`` resumes with a larger one.
 
-Large packings (N >= ``sort_above``, default 20,000: above the paper's sizes) are minimised with
-their grains renumbered in cell order (:func:`mechtemp.dem.neighbours.cell_order`, computed from the
-input positions, so a resumed run renumbers identically); every output is in the input's order.
-The renumbering changes the order of the force sums, hence the round-off, so such a run is not
-bit-identical to an unsorted one; it is 1.5-1.6x faster per iteration at N = 1e5.
+Packings of N >= ``sort_above`` grains (default 4,000: the paper's sizes; the smoke scenes and
+the tests' packings keep their input order) are minimised with their grains renumbered in cell
+order (:func:`mechtemp.dem.neighbours.cell_order`, computed from the input positions, so a
+resumed run renumbers identically); every output is in the input's order.  The renumbering
+changes the order of the force sums, hence the round-off, so such a run is not bit-identical to
+an unsorted one.  Per iteration the cell order is 1.13x faster at N = 11,112
+(2D, this project's 2-core host), 1.4-2x at 1e4-1e5 and no faster at 1e3 (docs/engine.md).
 """
 
 from __future__ import annotations
@@ -75,7 +77,7 @@ class CompactionParams:
     history_every: int = 1_000  # residual history sampling
     checkpoint_every: int = 200_000
     overlap_warn: float = 0.1  # warn if the largest overlap exceeds this [d] (law validity)
-    sort_above: int = 20_000  # renumber grains in cell order from this N (cache locality)
+    sort_above: int = 4_000  # renumber grains in cell order from this N (cache locality)
 
 
 # How a run stops and reports itself, not where it goes: no part of the checkpoint key, and in
