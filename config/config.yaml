@@ -138,7 +138,8 @@ scenes:
       a: {n_grains: 300, width: [15.0], seed: 11}
   smoke3d:
     outputs: [summary, fig7, fig8]   # what this scene builds (figures/tables)
-    deposition: {strain_free: dynamic, ke_tol: 1.0e-6}   # as paper3d: the dynamic release
+    deposition: {ke_tol: 1.0e-6, unload_pressure: 5.0e-6}   # as paper3d: the quasi-static route to 1e-3 GPa
+    undo_dilation: true
     dim: 3
     law: paper3d
     polydispersity: 0.0
@@ -168,11 +169,15 @@ scenes:
     # 5,000 frictionless monodisperse spheres under gravity never come fully to rest (the
     # kinetic energy per grain keeps fluctuating between 3e-10 and 4e-9 up to t = 1.8e4 tau:
     # slow rearrangement); stop once below 1e-4 m g d (that level is first reached at t ~ 5e3
-    # tau); the strain-free relaxation after gravity is switched off does the rest.  The 3D
-    # packings keep the dynamic release: unloading a pressed Hertzian packing broadens P(f)
-    # (kappa 0.01 instead of 0.36 at 1e-3 GPa after a press at 1 GPa), and paper3d's low loads
-    # are cheap enough without it
-    deposition: {ke_tol: 1.0e-4, max_time: 3.0e+4, strain_free: dynamic}
+    # tau); the strain-free route after gravity is switched off does the rest.  The quasi-static
+    # route as in 2D (the press at 0.01 GPa), unloaded to the scene's lowest pressure, 1e-3 GPa,
+    # and every compaction from that state (undo_dilation): against the dynamic release on 10
+    # paired 1,000-sphere packings the same phi, fbar/p, kappa and P(f/fbar) within the
+    # packing-to-packing intervals, Z too except at 0.01 GPa (-0.010 +- 0.009, 0.2 %), and the
+    # 1e-3 GPa compaction 43x cheaper (perf/protocol_quasistatic_3d.md).  (A press at 1 GPa, unloaded, broadens P(f):
+    # kappa 0.01 instead of 0.36 at 1e-3 GPa; strain_free: dynamic gives the earlier route.)
+    deposition: {ke_tol: 1.0e-4, max_time: 3.0e+4, unload_pressure: 5.0e-6}
+    undo_dilation: true
     dim: 3
     law: paper3d
     polydispersity: 0.0
@@ -333,7 +338,7 @@ sensitivity:
   loads: [1.0e-3, 10.0]       # [units of pressure_unit_2d E (2D) / GPa (3D)]: low load and the highest
   systems:
     2d: {scene: paper2d, n_grains: 1000, width: [30.0], first_seed: 16001, top_cut: 0.0}   # the base as measured (uncut top)
-    3d: {scene: paper3d, n_grains: 1000, width: [9.0, 9.0], first_seed: 17001, n_packings: 6}   # 3D: ~2x the cost per packing
+    3d: {scene: paper3d, n_grains: 1000, width: [9.0, 9.0], first_seed: 17001, n_packings: 6, strain_free: dynamic}   # 3D: ~2x the cost per packing; the base as measured (the dynamic release)
   # budget: [2d/rattlers, ...]   # the <dim>/<factor> jobs kappa_budget pools (default: all below)
   factors:                    # factor: {2d: levels, 3d: levels}; a dimension left out is not studied
     polydispersity: {2d: [0.0, 0.05, 0.1, 0.2], 3d: [0.0, 0.1, 0.2]}   # half-width of the uniform diameters

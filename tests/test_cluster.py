@@ -275,6 +275,11 @@ def test_packings_first_then_compactions_longest_first(workflow_copy):
     assert len(packs) == 3 and len(comps) == 17
     assert min(pri[id(j)] for j in packs) > max(pri[id(j)] for j in comps)
     assert all(pri[id(j)] == int(j["runtime"]) for j in comps)
+    # the tolerance study is ready from the start and ranked as a compaction is, so it fills a core
+    # beside the paper2d packings rather than running alone at the end
+    r, _ = dry_run(workflow_copy, ["results/convergence/dem_error_vs_runtime.csv"])
+    (conv,) = [j for j in job_resources(r.stdout) if j["rule"] == "convergence_dem"]
+    assert int(conv["priority"]) == int(conv["runtime"]) < min(pri[id(j)] for j in packs)
     top = max(comps, key=lambda j: pri[id(j)])
     # the longest measured compaction: 3D at 1e-3 GPa (213 s; paper2d's longest, 1e-4 units from the
     # quasi-static packing, 109 s)

@@ -64,6 +64,22 @@ def test_a_system_may_set_its_own_number_of_packings():
     assert any("n_packings" in e for e in config_errors(cfg, SCHEMA))
 
 
+def test_a_system_sets_its_base_route_and_top_cut_over_its_scene():
+    """The shipped 3D system keeps the dynamic release as its base while paper3d makes its packings
+    by the quasi-static route; without the system's keys the base is the scene's protocol."""
+    cfg = load_config()
+    sysd = cfg["sensitivity"]["systems"]["3d"]
+    scene = {**cfg["deposition"], **cfg["scenes"][sysd["scene"]].get("deposition", {})}
+    assert scene["strain_free"] == "quasistatic" and sysd["strain_free"] == "dynamic"
+    assert S.base_deposition(cfg, sysd)["strain_free"] == "dynamic"
+    bare = {k: v for k, v in sysd.items() if k not in S.SYSTEM_DEPOSITION}
+    assert S.base_deposition(cfg, bare) == scene
+    two = cfg["sensitivity"]["systems"]["2d"]
+    assert S.base_deposition(cfg, two)["top_cut"] == two["top_cut"] != cfg["scenes"]["paper2d"]["deposition"]["top_cut"]
+    cfg["sensitivity"]["systems"]["3d"]["strain_free"] = "gentle"
+    assert any("strain_free" in e for e in config_errors(cfg, SCHEMA))
+
+
 def test_rows_are_reproducible_from_the_seeds(base, tmp_path):
     cache, rows, _ = base
     assert rows["new_packings"].iloc[0] == 2 and rows["new_compactions"].iloc[0] == 4

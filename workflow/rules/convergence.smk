@@ -19,6 +19,9 @@ rule convergence_dem:
         "logs/convergence_dem.log",
     benchmark:
         "benchmarks/convergence_dem.tsv"
+    # ranked as a compaction is (priority = the runtime request in minutes, workflow/rules/common.smk):
+    # ready from the start, it fills a core beside the paper2d packings instead of running last
+    priority: 15
     threads: 1
     resources:
         mem_mb=1000,

@@ -425,6 +425,7 @@ properties:
               first_seed: {type: integer, minimum: 0}
               n_packings: {type: integer, minimum: 2, maximum: 1000, description: "this system's packings per level (default sensitivity.n_packings)"}
               top_cut: {type: number, minimum: 0, maximum: 1000, description: "the base protocol's deposition.top_cut [d] (default the scene's)"}
+              strain_free: {type: string, enum: [quasistatic, dynamic], description: "the base protocol's deposition.strain_free (default the scene's)"}
             required: [scene, n_grains, width, first_seed]
           3d:
             type: object
@@ -436,6 +437,7 @@ properties:
               first_seed: {type: integer, minimum: 0}
               n_packings: {type: integer, minimum: 2, maximum: 1000, description: "this system's packings per level (default sensitivity.n_packings)"}
               top_cut: {type: number, minimum: 0, maximum: 1000, description: "the base protocol's deposition.top_cut [d] (default the scene's)"}
+              strain_free: {type: string, enum: [quasistatic, dynamic], description: "the base protocol's deposition.strain_free (default the scene's)"}
             required: [scene, n_grains, width, first_seed]
       factors:
         type: object

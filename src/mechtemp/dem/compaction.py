@@ -17,8 +17,8 @@ the tests' packings keep their input order) are minimised with their grains renu
 order (:func:`mechtemp.dem.neighbours.cell_order`, computed from the input positions, so a
 resumed run renumbers identically); every output is in the input's order.  The renumbering
 changes the order of the force sums, hence the round-off, so such a run is not bit-identical to
-an unsorted one.  Per iteration the cell order is 1.13x faster at N = 11,112
-(2D, this project's 2-core host), 1.4-2x at 1e4-1e5 and no faster at 1e3 (docs/engine.md).
+an unsorted one.  Per iteration the cell order is 1.05-1.14x faster at N = 11,112 (2D,
+perf/benchmark_sort.md), 1.4-2x at 1e4-1e5 and no faster at 1e3 (docs/engine.md).
 """
 
 from __future__ import annotations

@@ -284,9 +284,13 @@ UNAVAILABLE = [
 
 
 # ------------------------------------------------------------------ the study of one (dim, factor)
+# deposition keys a system of ``sensitivity.systems`` may set for its base protocol, over its scene's
+SYSTEM_DEPOSITION = ("top_cut", "strain_free")
+
+
 def base_deposition(config: dict, sysd: dict) -> dict:
     """The base protocol's deposition block: the top level's, the scene's overrides, then the
-    system's ``top_cut`` if it sets one.
+    system's ``top_cut`` and ``strain_free`` where it sets them (:data:`SYSTEM_DEPOSITION`).
 
     Parameters
     ----------
@@ -301,7 +305,7 @@ def base_deposition(config: dict, sysd: dict) -> dict:
         Deposition key -> value.
     """
     scene = config["scenes"][sysd["scene"]]
-    own = {"top_cut": sysd["top_cut"]} if "top_cut" in sysd else {}
+    own = {k: sysd[k] for k in SYSTEM_DEPOSITION if k in sysd}
     return {**config["deposition"], **scene.get("deposition", {}), **own}
 
 
