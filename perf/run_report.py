@@ -71,6 +71,18 @@ def compactions(run: Path) -> pd.DataFrame:
     return pd.concat(frames) if frames else pd.DataFrame()
 
 
+def results_rows(c: pd.DataFrame) -> list[str]:
+    """The compactions as the markdown rows of docs/results.md's table (its column order and digits)."""
+    fmt = [
+        ("scene", "{}"), ("packing", "{}"), ("pressure", "{:g}"), ("n_grains", "{}"), ("Z", "{:.3f}"),
+        ("Z_bulk", "{:.3f}"), ("fbar_over_p", "{:.3f}"), ("Z_fbar_over_pi_d_p", "{:.3f}"),
+        ("p_love_weber_bulk_over_p", "{:.4f}"), ("phi", "{:.4f}"), ("deformation_max", "{:.4f}"),
+        ("crystalline_fraction", "{:.3f}"), ("kappa_mle", "{:.3f}"), ("iterations", "{}"),
+        ("max_residual", "{:.1e}"), ("stress_error", "{:.1e}"), ("wall_time", "{:.0f}"),
+    ]  # fmt: skip
+    return ["| " + " | ".join(f.format(r[k]) for k, f in fmt) + " |" for _, r in c.iterrows()]
+
+
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("run", type=Path)
@@ -82,8 +94,8 @@ def main():
     by_rule = jt.groupby("rule")["s"].agg(["count", "sum", "max"]).sort_values("sum", ascending=False)
     print(by_rule.round(1).to_markdown(), "\n")
     print(jt.sort_values("s", ascending=False).head(20).round(1).to_markdown(index=False), "\n")
-    log = a.run / "run.log"
-    if log.exists():
+    log = next((a.run / f for f in ("run.log", "snakemake.out") if (a.run / f).exists()), None)
+    if log:
         text = log.read_text()
         t = re.findall(r"Elapsed \(wall clock\) time.*?: (\S+)", text)
         if t:
@@ -117,6 +129,8 @@ def main():
     c["Z_fbar_over_pi_d_p"] = c["Z"] * c["fbar_over_p"] / np.pi  # 1 at the grain-level balance (x phi)
     print("## Compactions (the rows of docs/results.md)\n")
     print(c[[k for k in cols if k in c]].to_markdown(index=False, floatfmt=".4g"), "\n")
+    print("The same rows as docs/results.md writes them:\n")
+    print("\n".join(results_rows(c)), "\n")
     if a.compare:
         o = compactions(a.compare)
         j = c.merge(o, on=["scene", "packing", "pressure"], suffixes=("", "_other"))

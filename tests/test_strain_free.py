@@ -19,8 +19,12 @@ def _params(**kw):
     return PackingParams(dim=2, n_grains=150, width=(9.0,), seed=21, law="paper2d", Es=ES, **kw)
 
 
-@pytest.fixture(scope="module")
-def quasistatic_run():
+# 3D as scenes.paper3d makes it (its deposition keys), unloaded to its lowest load, 1e-3 GPa
+PARAMS_3D = dict(dim=3, n_grains=150, width=(4.5, 4.5), seed=22, law="paper3d", Es=ES, phi_start=0.2, ke_tol=1e-4)
+PARAMS_3D.update(max_time=3e4, unload_pressure=5e-6)
+
+
+def _run_with_spy(prm):
     """The quasi-static packing and its state just before the dilation, (x, lo, hi)."""
     seen = {}
 
@@ -30,8 +34,18 @@ def quasistatic_run():
 
     with pytest.MonkeyPatch.context() as mp:
         mp.setattr(DEP, "dilate_strain_free", spy)
-        pk = make_packing(_params())
+        pk = make_packing(prm)
     return pk, seen["x"]
+
+
+@pytest.fixture(scope="module")
+def quasistatic_run():
+    return _run_with_spy(_params())
+
+
+@pytest.fixture(scope="module")
+def quasistatic_run_3d():
+    return _run_with_spy(PackingParams(**PARAMS_3D))
 
 
 @pytest.fixture(scope="module")
@@ -95,16 +109,24 @@ def test_undilate_inverts_the_dilation_and_recloses_every_contact():
         undilate(x, lo, hi, -1e-6)
 
 
-def test_undo_dilation_starts_a_compaction_at_the_last_unloading_state(quasistatic_run):
+@pytest.mark.parametrize(
+    "run, law, stages", [("quasistatic_run", C.PAPER2D, 3), ("quasistatic_run_3d", C.PAPER3D, 2)], ids=["2d", "3d"]
+)
+def test_undo_dilation_starts_a_compaction_at_the_last_unloading_state(run, law, stages, request):
     """The strain-free packing compressed back by its recorded dilation is the state the
     unloading left at unload_pressure; a compaction at that stress from it only tightens the
     tolerance (grains move < 1e-5 d), and ends with the load-bearing network of the compaction
-    from the strain-free packing itself."""
-    pk, (x_u, _, hi_u) = quasistatic_run
-    x, lo, hi = undilate(pk.positions, pk.box_lo, pk.box_hi, pk.diagnostics["dilation"])
+    from the strain-free packing itself.  In 3D as paper3d makes it: pressed at 0.01 GPa and
+    unloaded to 1e-3 GPa, a dilation ~300x the 2D one (a 10x higher last stress, and Hertzian
+    overlaps that grow as f^(2/3), not as f)."""
+    pk, (x_u, _, hi_u) = request.getfixturevalue(run)
+    d = pk.diagnostics
+    assert d["strain_free"] == "quasistatic" and d["max_overlap"] <= 1e-9 and len(d["unload_iterations"]) == stages
+    x, lo, hi = undilate(pk.positions, pk.box_lo, pk.box_hi, d["dilation"])
     assert np.max(np.abs(x - x_u)) < 1e-12 and np.max(np.abs(hi - hi_u)) < 1e-12
     cp = CompactionParams(log_every=0)
-    kw = dict(pressure=_params().unload_pressure, law=C.PAPER2D, Es=ES, params=cp)
+    p_unload = PARAMS_3D["unload_pressure"] if law == C.PAPER3D else _params().unload_pressure
+    kw = dict(pressure=p_unload, law=law, Es=ES, params=cp)
     r = compact(x, pk.radii, lo, hi, **kw)
     r0 = compact(pk.positions, pk.radii, pk.box_lo, pk.box_hi, **kw)
     assert r.record["converged"] and r0.record["converged"]
