@@ -68,28 +68,25 @@ MEASURED = {
     ("paper2d", "w102", "0.1"): (39.25, 225.21),
     ("paper2d", "w102", "1"): (15.85, 233.81),
     ("paper2d", "w102", "10"): (7.48, 235.37),
-    ("paper3d", "cube", "0.001"): (449.92, 223.12),
-    ("paper3d", "cube", "0.01"): (166.67, 228.66),
-    ("paper3d", "cube", "0.1"): (81.24, 263.38),
-    ("paper3d", "cube", "1"): (19.91, 222.66),
-    ("paper3d", "cube", "10"): (9.94, 226.98),
+    # paper3d: the quasi-static route (fresh clone of 4cb5709, 2026-12-21)
+    ("paper3d", "cube", "0.001"): (2.66, 237.23),
+    ("paper3d", "cube", "0.01"): (9.07, 233.76),
+    ("paper3d", "cube", "0.1"): (24.18, 226.88),
+    ("paper3d", "cube", "1"): (6.62, 230.90),
+    ("paper3d", "cube", "10"): (5.84, 238.10),
     ("smoke2d", "a", "0.01"): (3.15, 221.58),
     ("smoke3d", "a", "0.01"): (1.32, 219.04),
     ("paper2d", "w148", None): (1325.37, 265.80),
     ("paper2d", "w102", None): (936.73, 181.75),
-    ("paper3d", "cube", None): (148.27, 180.79),
+    ("paper3d", "cube", None): (121.30, 180.74),
     ("smoke2d", "a", None): (5.03, 207.75),
     ("smoke3d", "a", None): (8.26, 222.46),
 }
-# The same jobs on a 3.2x slower host (2026-12-16, fresh clones; paper3d from a -j2 run of that
-# scene alone, the w148 jobs beside two other jobs on the 2 cores).
+# The same jobs on a 3.2x slower host (2026-12-16, fresh clones, the w148 jobs beside two other
+# jobs on the 2 cores); paper3d's there were of the dynamic route, whose packing did less work: its
+# quasi-static packing is covered at 3.2x the record above.
 MEASURED_SLOW_HOST = {
-    ("paper3d", "cube", None): (232.84, 291.28),
-    ("paper3d", "cube", "0.001"): (434.20, 224.56),
-    ("paper3d", "cube", "0.01"): (198.87, 224.50),
-    ("paper3d", "cube", "0.1"): (82.85, 224.53),
-    ("paper3d", "cube", "1"): (29.51, 224.64),
-    ("paper3d", "cube", "10"): (14.27, 228.44),
+    ("paper3d", "cube", None): (3.2 * 121.30, 291.28),
     ("paper2d", "w148", None): (1474.43, 263.26),
     ("paper2d", "w148", "1"): (81.23, 225.78),
 }
@@ -281,6 +278,7 @@ def test_packings_first_then_compactions_longest_first(workflow_copy):
     (conv,) = [j for j in job_resources(r.stdout) if j["rule"] == "convergence_dem"]
     assert int(conv["priority"]) == int(conv["runtime"]) < min(pri[id(j)] for j in packs)
     top = max(comps, key=lambda j: pri[id(j)])
-    # the longest measured compaction: 3D at 1e-3 GPa (213 s; paper2d's longest, 1e-4 units from the
-    # quasi-static packing, 109 s)
-    assert (top["wildcards"]["scene"], top["wildcards"]["pressure"]) == ("paper3d", "0.001")
+    # the longest-requested compaction: paper2d's lowest load (the quasi-static 3D ones, 3-24 s, are
+    # the shortest: priority at the floor)
+    assert (top["wildcards"]["scene"], top["wildcards"]["pressure"]) == ("paper2d", "0.0001")
+    assert {pri[id(j)] for j in comps if j["wildcards"]["scene"] == "paper3d"} == {5}

@@ -249,9 +249,11 @@ def budget_param(scene_2d, scene_3d):
 #               disks) from the dynamic strain-free packing: 50, 74, 201, 746, 3189 at 10, 1, 0.1,
 #               0.01, 1e-3 units; from the quasi-static one (fresh clone, 2026-12-17, 10,176 /
 #               11,112 disks): 6 / 8, 15 / 28, 39 / 91, 29 / 52, 53 / 89, 67 / 109 at 10, 1, 0.1,
-#               0.01, 1e-3, 1e-4 units; 3D (5,000 spheres): 10, 20, 81, 167, 450 at 10, 1, 0.1,
-#               0.01, 1e-3 GPa; 300 grains: 1-3 s.
-#   packing     2D 10,176 / 11,112 disks 692 / 1,029 s, 3D 5,000 spheres 148 s, 300 grains 5-8 s;
+#               0.01, 1e-3, 1e-4 units; 3D (5,000 spheres) from the dynamic one: 10, 20, 81, 167,
+#               450 at 10, 1, 0.1, 0.01, 1e-3 GPa; from the quasi-static one (fresh clone, 2026-12-21):
+#               6, 7, 24, 9, 3; 300 grains: 1-3 s.
+#   packing     2D 10,176 / 11,112 disks 692 / 1,029 s, 3D 5,000 spheres 148 s (quasi-static: 121 s
+#               on a faster day), 300 grains 5-8 s;
 #               max_rss 180-222 MB.  On a 3.2x slower host (2026-12-16): 11,112 disks 1,474 s
 #               (beside two other jobs), 5,000 spheres 233 s; its paper3d compactions 14-434 s.
 #   analysis    measurements, histograms, summary, figures, comparison, theory: <= 7 s and
@@ -259,12 +261,12 @@ def budget_param(scene_2d, scene_3d):
 # Models (upper envelopes of those records):
 #   compaction wall s = 30 + T * (N / N_ref)^1.5 * (p_E / 5e-3)^-beta, p_E = p / E, with (T, N_ref,
 #       beta) by the scene's strain-free route: dynamic 2D (74 s, 11,112, 0.55), 3D (29 s, 5,000,
-#       0.45); quasistatic 2D (40 s, 11,112, 0.2) (3D: as dynamic).  The cost at fixed p grows as
+#       0.45); quasistatic 2D (40 s, 11,112, 0.2), 3D (10 s, 5,000, 0: 3-24 s at every load).  The cost at fixed p grows as
 #       N^1.5 between 300 and 11,112 grains; from the dynamic start FIRE iterations grow as p^-1/2
 #       and faster below 1e-3 units (docs/engine.md, "Cost at low load"), which SAFETY covers one
 #       decade down; from the quasi-static start they depend little on p.
-#   packing wall s = 30 + T_dim * (N / 1e4)^1.5, 2D: T = 1250 s, 3D: T = 600 s (the slower
-#       host's records; the first host's alone gave 880 s / 420 s).
+#   packing wall s = 30 + T_dim * (N / 1e4)^1.5, 2D: T = 1250 s, 3D: T = 800 s (the slower
+#       host's records; the quasi-static 3D packing, 121 s, times that host's 3.2).
 #   memory MB = SAFETY_MEM * (260 + 1e-3 * N) (1 kB a grain, 3x what was measured).
 # runtime is rounded up to whole minutes with a floor of RUNTIME_MIN_MIN.
 SAFETY = 3.0
@@ -274,9 +276,9 @@ COMPACTION_COST = {
     (2, "dynamic"): (74.0, 11112, 0.55),
     (3, "dynamic"): (29.0, 5000, 0.45),
     (2, "quasistatic"): (40.0, 11112, 0.2),
-    (3, "quasistatic"): (29.0, 5000, 0.45),
+    (3, "quasistatic"): (10.0, 5000, 0.0),
 }
-PACKING_COST = {2: 1250.0, 3: 600.0}
+PACKING_COST = {2: 1250.0, 3: 800.0}
 
 
 def _minutes(seconds):
