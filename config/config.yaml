@@ -174,8 +174,9 @@ scenes:
     # and every compaction from that state (undo_dilation): against the dynamic release on 10
     # paired 1,000-sphere packings the same phi, fbar/p, kappa and P(f/fbar) within the
     # packing-to-packing intervals, Z too except at 0.01 GPa (-0.010 +- 0.009, 0.2 %), and the
-    # 1e-3 GPa compaction 43x cheaper (perf/protocol_quasistatic_3d.md).  (A press at 1 GPa, unloaded, broadens P(f):
-    # kappa 0.01 instead of 0.36 at 1e-3 GPa; strain_free: dynamic gives the earlier route.)
+    # 1e-3 GPa compaction 43x cheaper (perf/protocol_quasistatic_3d.md).  (A press at 1 GPa,
+    # unloaded, broadens P(f): kappa 0.01 instead of 0.36 at 1e-3 GPa; strain_free: dynamic
+    # gives the earlier route.)
     deposition: {ke_tol: 1.0e-4, max_time: 3.0e+4, unload_pressure: 5.0e-6}
     undo_dilation: true
     dim: 3
@@ -338,7 +339,9 @@ sensitivity:
   loads: [1.0e-3, 10.0]       # [units of pressure_unit_2d E (2D) / GPa (3D)]: low load and the highest
   systems:
     2d: {scene: paper2d, n_grains: 1000, width: [30.0], first_seed: 16001, top_cut: 0.0}   # the base as measured (uncut top)
-    3d: {scene: paper3d, n_grains: 1000, width: [9.0, 9.0], first_seed: 17001, n_packings: 6, strain_free: dynamic}   # 3D: ~2x the cost per packing; the base as measured (the dynamic release)
+    # 3D: ~2x the cost per packing; the base as measured (the dynamic release, where paper3d now
+    # uses the quasi-static route)
+    3d: {scene: paper3d, n_grains: 1000, width: [9.0, 9.0], first_seed: 17001, n_packings: 6, strain_free: dynamic}
   # budget: [2d/rattlers, ...]   # the <dim>/<factor> jobs kappa_budget pools (default: all below)
   factors:                    # factor: {2d: levels, 3d: levels}; a dimension left out is not studied
     polydispersity: {2d: [0.0, 0.05, 0.1, 0.2], 3d: [0.0, 0.1, 0.2]}   # half-width of the uniform diameters

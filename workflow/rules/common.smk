@@ -261,8 +261,8 @@ def budget_param(scene_2d, scene_3d):
 # Models (upper envelopes of those records):
 #   compaction wall s = 30 + T * (N / N_ref)^1.5 * (p_E / 5e-3)^-beta, p_E = p / E, with (T, N_ref,
 #       beta) by the scene's strain-free route: dynamic 2D (74 s, 11,112, 0.55), 3D (29 s, 5,000,
-#       0.45); quasistatic 2D (40 s, 11,112, 0.2), 3D (10 s, 5,000, 0: 3-24 s at every load).  The cost at fixed p grows as
-#       N^1.5 between 300 and 11,112 grains; from the dynamic start FIRE iterations grow as p^-1/2
+#       0.45); quasistatic 2D (40 s, 11,112, 0.2), 3D (10 s, 5,000, 0: 3-24 s at every load).
+#       The cost at fixed p grows as N^1.5 between 300 and 11,112 grains; from the dynamic start FIRE iterations grow as p^-1/2
 #       and faster below 1e-3 units (docs/engine.md, "Cost at low load"), which SAFETY covers one
 #       decade down; from the quasi-static start they depend little on p.
 #   packing wall s = 30 + T_dim * (N / 1e4)^1.5, 2D: T = 1250 s, 3D: T = 800 s (the slower
