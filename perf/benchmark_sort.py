@@ -1,8 +1,8 @@
 """Per-iteration cost of a paper-size compaction in the input order and in cell order.
 
 The start is the ``paper2d/w148`` deposit as the quasi-static route's press receives it (fallen,
-released, top cut: ``make_packing`` with ``strain_free="dynamic"`` and the scene's deposition
-keys), pressed at the route's ``jam_pressure`` for ``--iterations`` FIRE iterations with
+released, top cut: the shipped config's packing, ``make_packing`` with ``strain_free="dynamic"``),
+pressed at the route's ``jam_pressure`` for ``--iterations`` FIRE iterations with
 ``CompactionParams.sort_above`` 1 (cell order) and 10**9 (input order), the two alternated
 ``--repeats`` times in one process.  Writes perf/benchmark_sort.{md,csv}.
 
@@ -16,12 +16,13 @@ import csv
 import os
 import platform
 import time
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
 
+from mechtemp.config import load_config, scene_packing
 from mechtemp.core.provenance import code_version
-from mechtemp.core.units import reduced_modulus
 from mechtemp.dem.compaction import CompactionParams, compact
 from mechtemp.dem.contact import law_id
 from mechtemp.dem.deposition import PackingParams, make_packing
@@ -35,11 +36,10 @@ def main():
     ap.add_argument("--repeats", type=int, default=2)
     ap.add_argument("--out", default=str(HERE / "benchmark_sort"))
     a = ap.parse_args()
-    Es = reduced_modulus(1.0, 0.3)
-    prm = PackingParams(
-        dim=2, n_grains=11112, width=(148.0,), polydispersity=0.1, law="paper2d", Es=Es, seed=2003,
-        phi_start=0.35, ke_tol=1e-3, top_cut=3.0, strain_free="dynamic",
-    )  # fmt: skip
+    cfg = load_config()
+    # the scene's packing as the workflow makes it, stopped after the release (the press's start)
+    prm = replace(PackingParams.from_config(scene_packing(cfg, "paper2d", "w148")), strain_free="dynamic")
+    Es, law, jam = prm.Es, law_id(prm.law, prm.dim), prm.jam_pressure
     t0 = time.perf_counter()
     pk = make_packing(prm)
     t_pack = time.perf_counter() - t0
@@ -51,9 +51,7 @@ def main():
                 checkpoint_every=10**12, sort_above=sort_above,
             )  # fmt: skip
             t0 = time.perf_counter()
-            r = compact(
-                pk.positions, pk.radii, pk.box_lo, pk.box_hi, pressure=5e-5, law=law_id("paper2d", 2), Es=Es, params=cp
-            )
+            r = compact(pk.positions, pk.radii, pk.box_lo, pk.box_hi, pressure=jam, law=law, Es=Es, params=cp)
             s = time.perf_counter() - t0
             its = int(r.record["iterations"])
             rows.append(

@@ -71,16 +71,19 @@ def compactions(run: Path) -> pd.DataFrame:
     return pd.concat(frames) if frames else pd.DataFrame()
 
 
+# docs/results.md's table: its columns, in order, and their digits
+RESULTS_COLUMNS = [
+    ("scene", "{}"), ("packing", "{}"), ("pressure", "{:g}"), ("n_grains", "{}"), ("Z", "{:.3f}"),
+    ("Z_bulk", "{:.3f}"), ("fbar_over_p", "{:.3f}"), ("Z_fbar_over_pi_d_p", "{:.3f}"),
+    ("p_love_weber_bulk_over_p", "{:.4f}"), ("phi", "{:.4f}"), ("deformation_max", "{:.4f}"),
+    ("crystalline_fraction", "{:.3f}"), ("kappa_mle", "{:.3f}"), ("iterations", "{}"),
+    ("max_residual", "{:.1e}"), ("stress_error", "{:.1e}"), ("wall_time", "{:.0f}"),
+]  # fmt: skip
+
+
 def results_rows(c: pd.DataFrame) -> list[str]:
-    """The compactions as the markdown rows of docs/results.md's table (its column order and digits)."""
-    fmt = [
-        ("scene", "{}"), ("packing", "{}"), ("pressure", "{:g}"), ("n_grains", "{}"), ("Z", "{:.3f}"),
-        ("Z_bulk", "{:.3f}"), ("fbar_over_p", "{:.3f}"), ("Z_fbar_over_pi_d_p", "{:.3f}"),
-        ("p_love_weber_bulk_over_p", "{:.4f}"), ("phi", "{:.4f}"), ("deformation_max", "{:.4f}"),
-        ("crystalline_fraction", "{:.3f}"), ("kappa_mle", "{:.3f}"), ("iterations", "{}"),
-        ("max_residual", "{:.1e}"), ("stress_error", "{:.1e}"), ("wall_time", "{:.0f}"),
-    ]  # fmt: skip
-    return ["| " + " | ".join(f.format(r[k]) for k, f in fmt) + " |" for _, r in c.iterrows()]
+    """The compactions as the markdown rows of docs/results.md's table."""
+    return ["| " + " | ".join(f.format(r[k]) for k, f in RESULTS_COLUMNS) + " |" for _, r in c.iterrows()]
 
 
 def main():
@@ -105,25 +108,7 @@ def main():
             print(f"snakemake's own elapsed time: {t[-1]}\n")
     print("## Packings\n")
     print(packings(a.run).to_markdown(index=False), "\n")
-    cols = [
-        "scene",
-        "packing",
-        "pressure",
-        "n_grains",
-        "Z",
-        "Z_bulk",
-        "fbar_over_p",
-        "Z_fbar_over_pi_d_p",
-        "p_love_weber_bulk_over_p",
-        "phi",
-        "deformation_max",
-        "crystalline_fraction",
-        "kappa_mle",
-        "iterations",
-        "max_residual",
-        "stress_error",
-        "wall_time",
-    ]
+    cols = [k for k, _ in RESULTS_COLUMNS]
     c = compactions(a.run)
     c["fbar_over_p"] = c["mean_force"] / c["pressure_over_E"]  # [d^(D-1)]
     c["Z_fbar_over_pi_d_p"] = c["Z"] * c["fbar_over_p"] / np.pi  # 1 at the grain-level balance (x phi)

@@ -8,7 +8,8 @@ import pytest
 import yaml
 from conftest import base_config, merged_config
 
-from mechtemp.config import config_errors
+from mechtemp.config import config_errors, load_config, scene_packing
+from mechtemp.dem.deposition import PackingParams
 
 ROOT = Path(__file__).resolve().parents[1]
 SCHEMA = ROOT / "workflow/schemas/config.schema.yaml"
@@ -99,3 +100,29 @@ def test_each_bad_config_is_refused_by_snakemake(tmp_path, override, message):
     out = r.stdout + r.stderr
     assert message in out, out[-2000:]
     assert "Job stats" not in out  # refused before the DAG was built
+
+
+def test_every_shipped_packing_is_made_from_its_config_values():
+    """The packing rule's parameters (PackingParams.from_config of scene_packing): each deposition
+    key of the top level, overridden by the scene's, the gas fraction of the scene's dimension,
+    E* = E / (2 (1 - nu^2)) and the packing's own size and seed."""
+    cfg = load_config()
+    nu = cfg["material"]["nu"]
+    n = 0
+    for name, sc in cfg["scenes"].items():
+        dep = {**cfg["deposition"], **sc.get("deposition", {})}
+        for key, spec in sc["packings"].items():
+            prm = PackingParams.from_config(scene_packing(cfg, name, key))
+            assert (prm.dim, prm.law, prm.polydispersity) == (sc["dim"], sc["law"], sc["polydispersity"])
+            assert (prm.n_grains, prm.width, prm.seed) == (spec["n_grains"], tuple(spec["width"]), spec["seed"])
+            assert prm.phi_start == dep[f"phi_start_{sc['dim']}d"]
+            assert prm.Es == pytest.approx(0.5 / (1.0 - nu * nu), rel=1e-15)
+            for k, v in dep.items():
+                if not k.startswith("phi_start"):
+                    assert getattr(prm, k) == v, (name, key, k)
+            n += 1
+    assert n >= 7
+    paper3d = PackingParams.from_config(scene_packing(cfg, "paper3d", "cube"))
+    assert paper3d.strain_free == "quasistatic" and paper3d.unload_pressure == 5e-6  # the scene's override
+    with pytest.raises(ValueError, match="packing 'nosuch' is not defined in scene 'paper2d'"):
+        scene_packing(cfg, "paper2d", "nosuch")

@@ -20,8 +20,11 @@ def _params(**kw):
 
 
 # 3D as scenes.paper3d makes it (its deposition keys), unloaded to its lowest load, 1e-3 GPa
-PARAMS_3D = dict(dim=3, n_grains=150, width=(4.5, 4.5), seed=22, law="paper3d", Es=ES, phi_start=0.2, ke_tol=1e-4)
-PARAMS_3D.update(max_time=3e4, unload_pressure=5e-6)
+def _params_3d():
+    return PackingParams(
+        dim=3, n_grains=150, width=(4.5, 4.5), seed=22, law="paper3d", Es=ES,
+        phi_start=0.2, ke_tol=1e-4, max_time=3e4, unload_pressure=5e-6,
+    )  # fmt: skip
 
 
 def _run_with_spy(prm):
@@ -45,7 +48,7 @@ def quasistatic_run():
 
 @pytest.fixture(scope="module")
 def quasistatic_run_3d():
-    return _run_with_spy(PackingParams(**PARAMS_3D))
+    return _run_with_spy(_params_3d())
 
 
 @pytest.fixture(scope="module")
@@ -110,9 +113,9 @@ def test_undilate_inverts_the_dilation_and_recloses_every_contact():
 
 
 @pytest.mark.parametrize(
-    "run, law, stages", [("quasistatic_run", C.PAPER2D, 3), ("quasistatic_run_3d", C.PAPER3D, 2)], ids=["2d", "3d"]
+    "run, params, stages", [("quasistatic_run", _params, 3), ("quasistatic_run_3d", _params_3d, 2)], ids=["2d", "3d"]
 )
-def test_undo_dilation_starts_a_compaction_at_the_last_unloading_state(run, law, stages, request):
+def test_undo_dilation_starts_a_compaction_at_the_last_unloading_state(run, params, stages, request):
     """The strain-free packing compressed back by its recorded dilation is the state the
     unloading left at unload_pressure; a compaction at that stress from it only tightens the
     tolerance (grains move < 1e-5 d), and ends with the load-bearing network of the compaction
@@ -125,8 +128,8 @@ def test_undo_dilation_starts_a_compaction_at_the_last_unloading_state(run, law,
     x, lo, hi = undilate(pk.positions, pk.box_lo, pk.box_hi, d["dilation"])
     assert np.max(np.abs(x - x_u)) < 1e-12 and np.max(np.abs(hi - hi_u)) < 1e-12
     cp = CompactionParams(log_every=0)
-    p_unload = PARAMS_3D["unload_pressure"] if law == C.PAPER3D else _params().unload_pressure
-    kw = dict(pressure=p_unload, law=law, Es=ES, params=cp)
+    prm = params()
+    kw = dict(pressure=prm.unload_pressure, law=C.law_id(prm.law, prm.dim), Es=ES, params=cp)
     r = compact(x, pk.radii, lo, hi, **kw)
     r0 = compact(pk.positions, pk.radii, pk.box_lo, pk.box_hi, **kw)
     assert r.record["converged"] and r0.record["converged"]

@@ -158,6 +158,45 @@ def _law_and_width_errors(where: str, block: dict, items_key: str) -> list[str]:
     return out
 
 
+def scene_packing(config: dict, scene: str, packing: str) -> dict:
+    """Everything one packing of a scene depends on: the packing rule's params
+    (:meth:`mechtemp.dem.deposition.PackingParams.from_config` reads them).
+
+    Parameters
+    ----------
+    config : dict
+        The validated config.
+    scene, packing : str
+        A scene of ``scenes:`` and one of its ``packings``.
+
+    Returns
+    -------
+    dict
+        ``dim``, ``law``, ``polydispersity``, ``material`` (``nu``), ``deposition`` (the top-level
+        block with the scene's overrides) and the packing's ``n_grains``, ``width``, ``seed``.
+
+    Raises
+    ------
+    ValueError
+        If the scene or the packing is not defined.
+    """
+    if scene not in config["scenes"]:
+        raise ValueError(
+            f"scene {scene!r} is not defined under 'scenes:' in the config (defined: {sorted(config['scenes'])})"
+        )
+    sc = config["scenes"][scene]
+    if packing not in sc["packings"]:
+        raise ValueError(f"packing {packing!r} is not defined in scene {scene!r}")
+    return {
+        "dim": sc["dim"],
+        "law": sc["law"],
+        "polydispersity": sc["polydispersity"],
+        "material": {"nu": config["material"]["nu"]},
+        "deposition": {**config["deposition"], **sc.get("deposition", {})},
+        **sc["packings"][packing],
+    }
+
+
 def pressure_over_E(config: dict, dim: int, p: float) -> float:
     """A pressure in the paper's units (2D: units of pressure_unit_2d E, 3D: GPa) over E.
 

@@ -15,6 +15,7 @@ import os
 from pathlib import Path
 from types import SimpleNamespace
 
+from mechtemp.config import scene_packing
 from mechtemp.core import provenance, units
 from mechtemp.dem.compaction import RUN_CONTROL
 
@@ -72,17 +73,7 @@ def scene_pressure(scene_name, label):
 
 def packing_params(wc):
     """Everything a packing depends on (as params, changing any value reruns it)."""
-    sc = scene(wc.scene)
-    if wc.packing not in sc["packings"]:
-        raise ValueError(f"packing {wc.packing!r} is not defined in scene {wc.scene!r}")
-    return {
-        "dim": sc["dim"],
-        "law": sc["law"],
-        "polydispersity": sc["polydispersity"],
-        "material": {"nu": config["material"]["nu"]},
-        "deposition": {**config["deposition"], **sc.get("deposition", {})},
-        **sc["packings"][wc.packing],
-    }
+    return scene_packing(config, wc.scene, wc.packing)
 
 
 def compaction_params(wc):

@@ -2,27 +2,13 @@
 
 import time
 
-from mechtemp.core import io, provenance, runtime, units
+from mechtemp.core import io, provenance, runtime
 from mechtemp.dem.deposition import PackingParams, make_packing, packing_dataset
 
 sm = snakemake  # noqa: F821  (injected by Snakemake's script directive)
 log = runtime.snakemake_job(sm)
 cfg = dict(sm.params.packing)
-Es = units.reduced_modulus(1.0, cfg["material"]["nu"])
-dep = dict(cfg["deposition"])
-phi_start = dep.pop(f"phi_start_{cfg['dim']}d")
-dep.pop(f"phi_start_{5 - cfg['dim']}d", None)
-prm = PackingParams(
-    dim=cfg["dim"],
-    n_grains=cfg["n_grains"],
-    width=tuple(cfg["width"]),
-    polydispersity=cfg["polydispersity"],
-    law=cfg["law"],
-    Es=Es,
-    seed=cfg["seed"],
-    phi_start=phi_start,
-    **dep,
-)
+prm = PackingParams.from_config(cfg)
 log.info("packing %s/%s: %s", sm.wildcards.scene, sm.wildcards.packing, prm)
 t_last = [time.perf_counter()]
 
@@ -38,4 +24,4 @@ log.info("packing fraction %.4f, box %s, diagnostics %s", pk.packing_fraction, p
 attrs = provenance.provenance_attrs(
     cfg, [], title=f"strain-free packing {sm.wildcards.scene}/{sm.wildcards.packing}", extra={"seed": cfg["seed"]}
 )
-io.write_netcdf(packing_dataset(pk, law=cfg["law"], Es=Es), sm.output[0], attrs)
+io.write_netcdf(packing_dataset(pk, law=cfg["law"], Es=prm.Es), sm.output[0], attrs)

@@ -128,6 +128,38 @@ class PackingParams:
     unload_max_iter: int = 2_000_000  # quasistatic: FIRE iteration cap of one stage
     top_cut: float = 0.0  # depth of extra grains deposited and cut off the top after the release [d]
 
+    @classmethod
+    def from_config(cls, packing: dict) -> PackingParams:
+        """The parameters of one packing as the workflow states them.
+
+        Parameters
+        ----------
+        packing : dict
+            ``dim``, ``law``, ``polydispersity``, ``material`` (its ``nu``), ``deposition`` (the
+            top-level block with the scene's overrides, ``phi_start_2d`` / ``phi_start_3d`` among
+            them), ``n_grains``, ``width`` and ``seed``: the packing rule's params
+            (``packing_params`` in workflow/rules/common.smk).
+
+        Returns
+        -------
+        PackingParams
+            ``phi_start`` the deposition's value for ``dim``; E* from nu.
+        """
+        dep = dict(packing["deposition"])
+        phi_start = dep.pop(f"phi_start_{packing['dim']}d")
+        dep.pop(f"phi_start_{5 - packing['dim']}d", None)
+        return cls(
+            dim=packing["dim"],
+            n_grains=packing["n_grains"],
+            width=tuple(packing["width"]),
+            polydispersity=packing["polydispersity"],
+            law=packing["law"],
+            Es=reduced_modulus(1.0, packing["material"]["nu"]),
+            seed=packing["seed"],
+            phi_start=phi_start,
+            **dep,
+        )
+
 
 @dataclass
 class Packing:
