@@ -118,6 +118,22 @@ def test_paper3d_energy_is_continuous_across_series_switch():
     assert lo == pytest.approx(hi, rel=1e-11)
 
 
+@pytest.mark.parametrize("law", LAWS)
+def test_laws_are_symmetric_in_the_radii_to_the_last_bit(law):
+    """Force, energy and stiffness are the same bits with the radii swapped, so a pair's law is
+    evaluated once for both grains (the naive formulas differ in the last bit for about 40 % of
+    unequal pairs of the lens laws)."""
+    import numpy as np
+
+    rng = np.random.default_rng(3)
+    for _ in range(2000):
+        R1, R2 = rng.uniform(0.3, 0.6, 2)
+        r = (R1 + R2) * (1.0 - 10.0 ** rng.uniform(-9, -1))
+        assert C.pair_force_energy(law, r, R1, R2, ES) == C.pair_force_energy(law, r, R2, R1, ES)
+        assert C.pair_force(law, r, R1, R2, ES) == C.pair_force(law, r, R2, R1, ES)
+        assert C.pair_stiffness(law, r, R1, R2, ES) == C.pair_stiffness(law, r, R2, R1, ES)
+
+
 def test_no_force_without_overlap():
     for law in LAWS:
         assert C.pair_force_energy(law, 1.0 + 1e-12, 0.5, 0.5, ES) == (0.0, 0.0)

@@ -74,6 +74,23 @@ def test_newton_third_law_and_zero_net_force(law, dim):
 
 
 @pytest.mark.parametrize("law,dim", LAWS)
+def test_a_pair_pushes_both_grains_equally_to_the_last_bit(law, dim):
+    """Two unequal grains in an otherwise empty box: the force on one is exactly the negative
+    of the force on the other, its energy and stiffness split exactly in halves (the law is
+    evaluated once per pair)."""
+    rng = np.random.default_rng(17 + dim)
+    far = np.ravel([[-1e3, 1e3]] * dim)
+    for _ in range(50):
+        rad = rng.uniform(0.4, 0.6, 2)
+        n = rng.normal(size=dim)
+        n /= np.linalg.norm(n)
+        x = np.array([np.zeros(dim), (rad.sum() * (1.0 - 10.0 ** rng.uniform(-8, -2))) * n]) + rng.uniform(-5, 5, dim)
+        F, E, _, ff = kernel_forces(x, rad, far, law)
+        assert np.array_equal(F[0], -F[1]) and np.any(F[0] != 0.0)
+        assert ff.energy[0] == ff.energy[1] and ff.fsum[0] == ff.fsum[1] and ff.ksum[0] == ff.ksum[1]
+
+
+@pytest.mark.parametrize("law,dim", LAWS)
 def test_same_result_with_one_and_two_threads(law, dim):
     rng = np.random.default_rng(5)
     x, rad, walls = jammed_gas(rng, 500, dim)

@@ -151,7 +151,14 @@ def pair_force_energy(law, r, R1, R2, Es):
         Force [E d (2D, per unit thickness), E d^2 (3D)].
     W : float
         Energy [E d^2 (2D, per unit thickness), E d^3 (3D)].
+
+    Notes
+    -----
+    Symmetric in (R1, R2) to the last bit: the radii are put in order before anything is
+    computed, so a pair's law is evaluated once for both grains (Newton's third law exactly).
     """
+    if R2 < R1:
+        R1, R2 = R2, R1
     delta = R1 + R2 - r
     if delta <= 0.0:
         return 0.0, 0.0
@@ -188,8 +195,11 @@ def pair_force(law, r, R1, R2, Es):
     Returns
     -------
     float
-        Force [E d (2D), E d^2 (3D)]; 0 without overlap.
+        Force [E d (2D), E d^2 (3D)]; 0 without overlap.  Symmetric in (R1, R2) to the last
+        bit, as :func:`pair_force_energy`.
     """
+    if R2 < R1:
+        R1, R2 = R2, R1
     delta = R1 + R2 - r
     if delta <= 0.0:
         return 0.0
@@ -262,8 +272,11 @@ def pair_stiffness(law, r, R1, R2, Es):
     Returns
     -------
     float
-        Stiffness [E (2D, per unit thickness), E d (3D)].
+        Stiffness [E (2D, per unit thickness), E d (3D)].  Symmetric in (R1, R2) to the last
+        bit, as :func:`pair_force_energy`.
     """
+    if R2 < R1:
+        R1, R2 = R2, R1
     delta = R1 + R2 - r
     Rs = R1 * R2 / (R1 + R2)
     if law == LINEAR2D:

@@ -272,8 +272,9 @@ def forces_scatter(
 
     Grain k receives the pairs (i, k), i < k, while rows i < k are processed (ascending i),
     then its own pairs (k, j), j > k, ascending: the gather's order.  Separations are
-    evaluated once per pair (x_i - x_j is exactly -(x_j - x_i) in floating point); the law
-    is evaluated with the radii in each grain's own order, as the gather does.
+    evaluated once per pair (x_i - x_j is exactly -(x_j - x_i) in floating point), and so is
+    the law (symmetric in the two radii to the last bit, :func:`mechtemp.dem.contact.pair_force`):
+    the gather, which evaluates every pair from both sides, gets the same bits.
 
     Parameters
     ----------
@@ -316,27 +317,25 @@ def forces_scatter(
                 continue
             r = np.sqrt(r2)
             if with_energy:
-                fi, wi = pair_force_energy(law, r, Ri, Rj, Es)
-                fj, wj = pair_force_energy(law, r, Rj, Ri, Es)
-                e += 0.5 * wi
-                energy[j] += 0.5 * wj
+                f, w = pair_force_energy(law, r, Ri, Rj, Es)
+                e += 0.5 * w
+                energy[j] += 0.5 * w
             else:
-                fi = pair_force(law, r, Ri, Rj, Es)
-                fj = pair_force(law, r, Rj, Ri, Es)
-            si = fi / r
-            sj = fj / r
-            fx -= si * dx  # repulsion pushes i away from j ...
-            fy -= si * dy
-            force[j, 0] += sj * dx  # ... and j away from i
-            force[j, 1] += sj * dy
+                f = pair_force(law, r, Ri, Rj, Es)
+            s = f / r
+            fx -= s * dx  # repulsion pushes i away from j ...
+            fy -= s * dy
+            force[j, 0] += s * dx  # ... and j away from i
+            force[j, 1] += s * dy
             if dim == 3:
-                fz -= si * dz
-                force[j, 2] += sj * dz
-            fs += fi
-            fsum[j] += fj
+                fz -= s * dz
+                force[j, 2] += s * dz
+            fs += f
+            fsum[j] += f
             if with_stiffness:
-                ks += pair_stiffness(law, r, Ri, Rj, Es)
-                ksum[j] += pair_stiffness(law, r, Rj, Ri, Es)
+                kp = pair_stiffness(law, r, Ri, Rj, Es)
+                ks += kp
+                ksum[j] += kp
             c += 1
             nc[j] += 1
         force[i, 0] = fx
