@@ -234,5 +234,5 @@ def test_figure_captions_on_the_built_smoke2d_state(exported):
         PIC.plot_force_networks([c], region_size=30.0, scene="smoke2d", n_packings=1, pressure_unit="unit"),
     ):
         lengths = caption_lengths(fig)
-        assert lengths and max(lengths) <= box.max() * (1 + 1e-3), lengths
+        assert lengths and max(lengths) <= box.max() + 0.05, lengths  # printed to 0.1 d
         plt.close(fig)

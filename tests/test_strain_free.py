@@ -136,7 +136,9 @@ def test_undo_dilation_starts_a_compaction_at_the_last_unloading_state(run, para
     assert np.max(np.abs(r.positions - x)) < 1e-5
     (s, f), (s0, f0) = _bearing(r.contacts), _bearing(r0.contacts)
     assert s == s0
-    assert r.record["mean_force"] == pytest.approx(r0.record["mean_force"], rel=1e-3)
+    # the total contact force, not the record's f-bar, whose count includes the contacts closed
+    # to round-off that one state has and the other not
+    assert r.contacts["force"].sum() == pytest.approx(r0.contacts["force"].sum(), rel=1e-3)
     assert f == pytest.approx(f0, rel=1e-3)
 
 
