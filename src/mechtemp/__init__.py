@@ -28,51 +28,10 @@ tests/test_layers.py checks the import graph):
 """
 
 __version__ = "0.1.0"
-
-import hashlib as _hashlib
-import os as _os
-from pathlib import Path as _Path
-
-
-def _drop_stale_numba_caches(root=None) -> bool:
-    """Drop the package's numba caches when any of its sources changed since they were written.
-
-    numba keys a cached kernel by its own file's time stamp only, so a kernel whose callee in
-    another file changed (a contact law called by the FIRE loop) would be loaded stale.  The
-    hash of every ``*.py`` of the package is kept in ``__pycache__/numba_sources.sha256``; when it
-    differs, every ``__pycache__/*.nbi`` / ``*.nbc`` below ``root`` is deleted (numba recompiles:
-    a file gone under a process loading it is a cache miss for numba, not an error) and the hash
-    rewritten.  A read-only install keeps numba's own rule.  Returns whether caches were dropped.
-    """
-    root = _Path(__file__).resolve().parent if root is None else _Path(root)
-    h = _hashlib.sha256()
-    for f in sorted(root.rglob("*.py")):
-        h.update(f.relative_to(root).as_posix().encode() + b"\0" + f.read_bytes())
-    digest = h.hexdigest()
-    stamp = root / "__pycache__" / "numba_sources.sha256"
-    try:
-        if stamp.read_text() == digest:
-            return False
-    except OSError:
-        pass
-    for f in list(root.rglob("__pycache__/*.nbi")) + list(root.rglob("__pycache__/*.nbc")):
-        try:
-            f.unlink()
-        except OSError:
-            pass
-    try:
-        stamp.parent.mkdir(exist_ok=True)
-        tmp = stamp.with_name(f"{stamp.name}.{_os.getpid()}.tmp")
-        tmp.write_text(digest)
-        _os.replace(tmp, stamp)
-    except OSError:
-        pass
-    return True
-
-
-_drop_stale_numba_caches()
 REFERENCE = "A. H. W. Ngan, Phys. Rev. E 68, 011301 (2003), doi:10.1103/PhysRevE.68.011301"
 
+from mechtemp.core.runtime import drop_stale_numba_caches as _drop_stale_numba_caches  # noqa: E402
 from mechtemp.core.runtime import pin_numba_pool as _pin_numba_pool  # noqa: E402
 
+_drop_stale_numba_caches()  # before any kernel loads from a cache written by other sources
 _pin_numba_pool()  # in a Snakemake script job: numba's pool = the rule's threads (before numba loads)

@@ -1,10 +1,13 @@
-"""Plumbing shared by the workflow scripts: logging to the rule's log, the thread count."""
+"""Plumbing shared by the workflow scripts: logging to the rule's log, the thread count, the
+numba caches."""
 
 from __future__ import annotations
 
+import hashlib
 import logging
 import os
 import sys
+from pathlib import Path
 
 
 def pin_numba_pool() -> None:
@@ -20,6 +23,53 @@ def pin_numba_pool() -> None:
     threads = getattr(getattr(sys.modules.get("__main__"), "snakemake", None), "threads", None)
     if isinstance(threads, int) and threads > 0:
         os.environ["NUMBA_NUM_THREADS"] = str(threads)
+
+
+def drop_stale_numba_caches(root=None) -> bool:
+    """Drop the package's numba caches when any of its sources changed since they were written.
+
+    numba keys a cached kernel by its own file's time stamp only, so a kernel whose callee in
+    another file changed (a contact law called by the FIRE loop) would be loaded stale.  The
+    hash of every ``*.py`` of the package is kept in ``__pycache__/numba_sources.sha256``; when it
+    differs, every ``__pycache__/*.nbi`` / ``*.nbc`` below ``root`` is deleted (numba recompiles:
+    a file gone under a process loading it is a cache miss for numba, not an error) and the hash
+    rewritten.  Called when ``mechtemp`` is first imported.  A read-only install keeps numba's own
+    rule.
+
+    Parameters
+    ----------
+    root : str or Path, optional
+        The package directory (default: this ``mechtemp``).
+
+    Returns
+    -------
+    bool
+        Whether the caches were dropped.
+    """
+    root = Path(__file__).resolve().parents[1] if root is None else Path(root)
+    h = hashlib.sha256()
+    for f in sorted(root.rglob("*.py")):
+        h.update(f.relative_to(root).as_posix().encode() + b"\0" + f.read_bytes())
+    digest = h.hexdigest()
+    stamp = root / "__pycache__" / "numba_sources.sha256"
+    try:
+        if stamp.read_text() == digest:
+            return False
+    except OSError:
+        pass
+    for f in [*root.rglob("__pycache__/*.nbi"), *root.rglob("__pycache__/*.nbc")]:
+        try:
+            f.unlink()
+        except OSError:
+            pass
+    try:
+        stamp.parent.mkdir(exist_ok=True)
+        tmp = stamp.with_name(f"{stamp.name}.{os.getpid()}.tmp")
+        tmp.write_text(digest)
+        os.replace(tmp, stamp)
+    except OSError:
+        pass
+    return True
 
 
 def setup(log_path=None, threads: int | None = None) -> logging.Logger:
