@@ -32,6 +32,7 @@ from __future__ import annotations
 import argparse
 import sys
 import time
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -43,35 +44,25 @@ from numba import njit
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from validate_strain_free import write_atomic  # noqa: E402
 
-import mechtemp.dem.deposition as deposition  # noqa: E402
+from mechtemp.core.provenance import code_version  # noqa: E402
 from mechtemp.dem.compaction import CompactionParams, compact  # noqa: E402
 from mechtemp.dem.contact import law_id  # noqa: E402
-from mechtemp.dem.deposition import PackingParams, undilate, unload_stages  # noqa: E402
+from mechtemp.dem.deposition import PackingParams, make_packing, undilate, unload_stages  # noqa: E402
 from mechtemp.dem.fire_kernels import Tolerances, evaluate, has_converged  # noqa: E402
 from mechtemp.dem.forces import kernel_mode  # noqa: E402
 from mechtemp.dem.minimize import Minimiser  # noqa: E402
 from mechtemp.dem.neighbours import cell_order  # noqa: E402
-from mechtemp.dem.problem import Problem  # noqa: E402
+from mechtemp.dem.problem import FireParams, Problem  # noqa: E402
 
 HERE = Path(__file__).resolve().parent
 LAW = law_id("paper2d", 2)
 
 
 def released_deposit(prm: PackingParams):
-    """The deposit as the quasi-static route receives it (fallen, released, top cut)."""
-    got = {}
-
-    def grab(x, rad, lo, hi, *, law, Es, prm):
-        got.update(x=x, rad=rad, lo=lo, hi=hi)
-        return x, lo, hi, {}
-
-    real = deposition.quasistatic_strain_free
-    deposition.quasistatic_strain_free = grab
-    try:
-        deposition.make_packing(prm)
-    finally:
-        deposition.quasistatic_strain_free = real
-    return got["x"], got["rad"], got["lo"], got["hi"]
+    """The deposit as the quasi-static route receives it (fallen, released, top cut): the dynamic
+    route's strain-free packing, which is that deposit with nothing more done to it."""
+    pk = make_packing(replace(prm, strain_free="dynamic"))
+    return pk.positions, pk.radii, pk.box_lo, pk.box_hi
 
 
 def minimiser(x, rad, lo, hi, p, Es):
@@ -229,7 +220,8 @@ def precon_fire(x, rad, lo, hi, p, Es, tol, max_iter, mu=1.0, wgap=0.1, g0=0.01,
     k0 = 0.5 * np.pi * Es  # the paper2d law's small-overlap stiffness
     q = np.zeros(n * dim + 2 * dim)
     v = np.zeros_like(q)
-    dt, alpha, n_pos, n_fact, n_build = 0.1 * dt_max, 0.25, 0, 0, -1
+    fp = FireParams()  # the engine's FIRE 2.0 constants; only the metric and dt_max differ
+    dt, alpha, n_pos, n_fact, n_build = fp.dt_start * dt_max, fp.alpha0, 0, 0, -1
     P = lu = wP = wPw = None
     for it in range(max_iter):
         ev = m.evaluate(q)
@@ -252,13 +244,13 @@ def precon_fire(x, rad, lo, hi, p, Es, tol, max_iter, mu=1.0, wgap=0.1, g0=0.01,
         PF = lu.solve(F)
         if F @ v > 0:
             n_pos += 1
-            if n_pos > 20:
-                dt, alpha = min(dt * 1.1, dt_max), alpha * 0.99
+            if n_pos > fp.n_delay:
+                dt, alpha = min(dt * fp.f_inc, dt_max), alpha * fp.f_alpha
         else:
             n_pos = 0
-            if it > 20:
-                dt = max(dt * 0.5, 0.002 * dt_max)
-            alpha = 0.25
+            if it > fp.n_delay:
+                dt = max(dt * fp.f_dec, fp.dt_min * dt_max)
+            alpha = fp.alpha0
             q -= 0.5 * dt * v
             v[:] = 0.0
         v += dt * PF
@@ -350,8 +342,10 @@ def main(argv=None):
     args = ap.parse_args(argv)
     cmd = "python perf/probe_minimisers.py " + " ".join(argv if argv is not None else sys.argv[1:])
     table = stages(args)
+    git = code_version()
+    made = f"at {git['commit'][:7]}" + (" (dirty)" if git["dirty"] else "")
     md = ["# FIRE, FIRE with a power check per block, preconditioned FIRE: the quasi-static route's stages\n",
-          f"`{cmd}`\n", table.to_markdown(index=False, floatfmt=".4g"), ""]  # fmt: skip
+          f"`{cmd}`, {made}\n", table.to_markdown(index=False, floatfmt=".4g"), ""]  # fmt: skip
     if args.packing:
         cost = paper_cost(args.packing)
         md += ["\nCost on the paper-size packing (one thread):\n", cost.to_markdown(index=False, floatfmt=".4g"), ""]
