@@ -83,10 +83,10 @@ MEASURED = {
     ("smoke3d", "a", None): (8.26, 222.46),
 }
 # The same jobs on a 3.2x slower host (2026-12-16, fresh clones, the w148 jobs beside two other
-# jobs on the 2 cores); paper3d's there were of the dynamic route, whose packing did less work: its
-# quasi-static packing is covered at 3.2x the record above.
+# jobs on the 2 cores).  paper3d's records there were of the dynamic route; its quasi-static packing
+# is checked against SLOW_HOST x its record above instead (the test below).
+SLOW_HOST = 3.2
 MEASURED_SLOW_HOST = {
-    ("paper3d", "cube", None): (3.2 * 121.30, 291.28),
     ("paper2d", "w148", None): (1474.43, 263.26),
     ("paper2d", "w148", "1"): (81.23, 225.78),
 }
@@ -122,6 +122,8 @@ def test_requests_cover_the_benchmark_records_with_margin(workflow_copy):
                 assert int(j["mem_mb"]) >= 1.5 * rss, (key, j["mem_mb"], rss)
                 checked += 1
     assert checked == len(MEASURED) + len(MEASURED_SLOW_HOST)
+    (cube,) = [j for j in jobs if j["rule"] == "packing" and j["wildcards"]["scene"] == "paper3d"]
+    assert int(cube["runtime"]) * 60 >= 2 * SLOW_HOST * MEASURED[("paper3d", "cube", None)][0]
     # from the quasi-static start the lowest load asks for more than the 1-unit compaction, but
     # not the hours the dynamic start needed
     req = {
