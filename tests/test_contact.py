@@ -2,6 +2,7 @@
 = derivative of the force, the wall as the infinite-radius limit (both dims, unequal radii)."""
 
 import mpmath as mp
+import numpy as np
 import pytest
 
 from mechtemp.dem import contact as C
@@ -123,8 +124,6 @@ def test_laws_are_symmetric_in_the_radii_to_the_last_bit(law):
     """Force, energy and stiffness are the same bits with the radii swapped, so a pair's law is
     evaluated once for both grains (the naive formulas differ in the last bit for about 40 % of
     unequal pairs of the lens laws)."""
-    import numpy as np
-
     rng = np.random.default_rng(3)
     for _ in range(2000):
         R1, R2 = rng.uniform(0.3, 0.6, 2)
