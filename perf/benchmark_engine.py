@@ -46,7 +46,7 @@ import numba  # noqa: E402
 from engine_numpy_reference import NumpyDEM  # noqa: E402
 
 from mechtemp.dem import contact as C  # noqa: E402
-from mechtemp.dem.forces import forces_gather, forces_scatter, quantise  # noqa: E402
+from mechtemp.dem.forces import NONE, WALLS, forces_gather, forces_scatter, quantise, walls_box  # noqa: E402
 from mechtemp.dem.integrate import MDState, VelocityVerlet  # noqa: E402
 from mechtemp.dem.neighbours import build_verlet, cell_order, half_starts  # noqa: E402
 
@@ -198,10 +198,44 @@ def profile_forces(d, law, t, reps=20):
         ("scatter_mode3_walls", forces_scatter, 3, True),
     ):
         best = np.inf
-        kernel(x, z, rad, off, nb, hs, C.LAWS[law], ES, walls, zw, uw, f, e, fs, nc, ks, wf, mode)
+        kernel(
+            x,
+            z,
+            rad,
+            off,
+            nb,
+            hs,
+            C.LAWS[law],
+            ES,
+            walls_box(walls, zw, WALLS if uw else NONE),
+            f,
+            e,
+            fs,
+            nc,
+            ks,
+            wf,
+            mode,
+        )
         for _ in range(reps):
             t0 = time.perf_counter()
-            kernel(x, z, rad, off, nb, hs, C.LAWS[law], ES, walls, zw, uw, f, e, fs, nc, ks, wf, mode)
+            kernel(
+                x,
+                z,
+                rad,
+                off,
+                nb,
+                hs,
+                C.LAWS[law],
+                ES,
+                walls_box(walls, zw, WALLS if uw else NONE),
+                f,
+                e,
+                fs,
+                nc,
+                ks,
+                wf,
+                mode,
+            )
             best = min(best, time.perf_counter() - t0)
         res[name] = best
     res["full_list_entries_per_grain"] = len(nb) / n

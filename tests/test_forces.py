@@ -7,7 +7,7 @@ import pytest
 from conftest import jammed_gas
 
 from mechtemp.dem import contact as C
-from mechtemp.dem.forces import ForceField, forces_gather, forces_scatter, quantise
+from mechtemp.dem.forces import ForceField, forces_gather, forces_scatter, quantise, walls_box
 from mechtemp.dem.neighbours import brute_force_pairs, build_verlet, half_starts
 
 ES = 0.55
@@ -130,7 +130,7 @@ def test_scatter_and_gather_kernels_agree_bit_for_bit(law, dim, mode):
             np.full(n, np.nan),
             np.full((n, 2 * dim), np.nan),
         )
-        kernel(ref, disp, rad, off, nb, half, law, ES, wall_ref, wall_disp, True, *arrays, mode)
+        kernel(ref, disp, rad, off, nb, half, law, ES, walls_box(wall_ref, wall_disp), *arrays, mode)
         out.append(arrays)
     names = ("force", "energy", "fsum", "nc", "ksum", "wall_f")
     for name, a, b in zip(names, *out):

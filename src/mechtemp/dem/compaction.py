@@ -155,7 +155,17 @@ def _save_checkpoint(path: Path, state: FireState, history: dict, key: str, n_re
 
 
 def trajectory_key(
-    positions, radii, box_lo, box_hi, *, pressure: float, law: int, Es: float, params: CompactionParams, extra: str = ""
+    positions,
+    radii,
+    box_lo,
+    box_hi,
+    *,
+    pressure: float,
+    law: int,
+    Es: float,
+    params: CompactionParams,
+    extra: str = "",
+    boundary: str = "walls",
 ) -> str:
     """SHA-256 of exactly what determines a compaction's trajectory: the start (positions,
     radii, walls), law, pressure (units of E), E*, tolerances, skin, grain order, the FIRE
@@ -181,6 +191,8 @@ def trajectory_key(
         Engine settings (those outside :data:`RUN_CONTROL` count).
     extra : str
         The caller's addition.
+    boundary : {"walls", "periodic"}
+        The container.
 
     Returns
     -------
@@ -204,6 +216,8 @@ def trajectory_key(
         "libraries": {k: versions[k] for k in ENGINE_LIBRARIES},
         "extra": extra,
     }
+    if boundary != "walls":  # (the walls' keys of existing checkpoints stay as they were)
+        what["boundary"] = boundary
     h.update(json.dumps(what, sort_keys=True).encode())
     return h.hexdigest()
 
@@ -258,6 +272,7 @@ def compact(
     params: CompactionParams | None = None,
     checkpoint: str | Path | None = None,
     checkpoint_key: str = "",
+    boundary: str = "walls",
 ) -> CompactionResult:
     """Press the packing with hydrostatic stress ``pressure`` (units of E) to equilibrium.
 
@@ -289,6 +304,9 @@ def compact(
         Checkpoint file to resume from and write.
     checkpoint_key : str
         Folded into the checkpoint's :func:`trajectory_key`.
+    boundary : {"walls", "periodic"}
+        Force-controlled walls at ``box_lo``, ``box_hi`` (the paper's), or a periodic cell
+        with those faces whose sides are the degrees of freedom (every normal stress = p).
 
     Returns
     -------
@@ -313,7 +331,16 @@ def compact(
     ckpt = Path(checkpoint) if checkpoint else None
     key = (
         trajectory_key(
-            positions, radii, box_lo, box_hi, pressure=pressure, law=law, Es=Es, params=prm, extra=checkpoint_key
+            positions,
+            radii,
+            box_lo,
+            box_hi,
+            pressure=pressure,
+            law=law,
+            Es=Es,
+            params=prm,
+            extra=checkpoint_key,
+            boundary=boundary,
         )
         if ckpt is not None
         else ""
@@ -321,7 +348,9 @@ def compact(
     order = cell_order(positions) if len(radii) >= prm.sort_above else None
     if order is not None:
         positions, radii = positions[order], radii[order]
-    prob = Problem(ref=positions, rad=radii, wall_ref=walls, law=law, Es=Es, pressure=pressure, skin=prm.skin)
+    prob = Problem(
+        ref=positions, rad=radii, wall_ref=walls, law=law, Es=Es, pressure=pressure, skin=prm.skin, boundary=boundary
+    )
     state = prev_hist = None
     prev_rebuilds = 0  # Verlet rebuilds before the checkpoint resumed from: n_rebuilds is cumulative
     if ckpt is not None and ckpt.exists():
@@ -352,7 +381,7 @@ def compact(
         # after its loop, which an uninterrupted run does not have at this iteration
         on_checkpoint(res.state, res.evaluation, {k: list(v[:-1]) for k, v in res.history.items()}, res.n_rebuilds)
     ev = res.evaluation
-    x = prob.ref + res.state.q[: prob.n * dim].reshape(-1, dim)
+    x = prob.positions(res.state.q)
     rad = prob.rad
     if order is not None:  # back to the input's grain numbering
         inverse = np.empty_like(order)
@@ -360,8 +389,8 @@ def compact(
         x, rad = x[inverse], rad[inverse]
     w = prob.wall_ref + res.state.q[prob.n * dim :]
     lo, hi = w[0::2].copy(), w[1::2].copy()
-    ci, cj, cf, co, cb = contact_list(x, rad, law, Es)
-    wg, wi, wf, wo = wall_contact_list(x, rad, lo, hi, law, Es)
+    ci, cj, cf, co, cb = contact_list(x, rad, law, Es, cell=(lo, hi) if prob.periodic else None)
+    wg, wi, wf, wo = wall_contact_list(x, rad, lo, hi, law, Es) if not prob.periodic else _no_wall_contacts()
     record = {
         "converged": bool(res.converged),
         "reason": res.reason,
@@ -386,6 +415,7 @@ def compact(
         "overlap_warning": bool(res.overlaps["max_overlap_over_d"] > prm.overlap_warn),
         "overlap_warn": float(prm.overlap_warn),
         "grain_order": "cell-sorted" if order is not None else "input",
+        "boundary": boundary,
     }
     return CompactionResult(
         x,
@@ -402,6 +432,12 @@ def compact(
         record,
         res.history,
     )
+
+
+def _no_wall_contacts():
+    """The (empty) wall contacts of a periodic cell, typed as :func:`wall_contact_list`'s."""
+    e = np.zeros(0, dtype=np.int64)
+    return e, e.copy(), np.zeros(0), np.zeros(0)
 
 
 def result_errors(r: CompactionResult, params: CompactionParams) -> list[str]:

@@ -103,6 +103,9 @@ class PackingParams:
     top_cut : float
         Depth of grains deposited above ``n_grains`` and cut off after the release [d]
         (0: no cut; module doc, step 4).
+    boundary : {"walls", "periodic"}
+        The container: the paper's walls (deposition under gravity), or a periodic cell
+        (:func:`make_periodic_packing`: a random gas jammed by the quasi-static route).
     """
 
     dim: int = 2
@@ -127,6 +130,7 @@ class PackingParams:
     unload_tol: float = 1e-6  # quasistatic: FIRE tolerance (force and stress) of every stage [-]
     unload_max_iter: int = 2_000_000  # quasistatic: FIRE iteration cap of one stage
     top_cut: float = 0.0  # depth of extra grains deposited and cut off the top after the release [d]
+    boundary: str = "walls"  # "walls" (the paper's deposition) or "periodic" (make_periodic_packing)
 
     @classmethod
     def from_config(cls, packing: dict) -> PackingParams:
@@ -146,6 +150,7 @@ class PackingParams:
             ``phi_start`` the deposition's value for ``dim``; E* from nu.
         """
         dep = dict(packing["deposition"])
+        dep["boundary"] = packing.get("boundary", "walls")
         phi_start = dep.pop(f"phi_start_{packing['dim']}d")
         dep.pop(f"phi_start_{5 - packing['dim']}d", None)
         return cls(
@@ -172,9 +177,11 @@ class Packing:
     radii : ndarray, shape (N,)
         Grain radii [d].
     box_lo, box_hi : ndarray, shape (D,)
-        Wall planes [d].
+        Wall planes [d] (periodic: the cell's faces).
     diagnostics : dict
         How it was made (times, steps, iterations, overlaps; see :func:`make_packing`).
+    boundary : {"walls", "periodic"}
+        The container.
     """
 
     positions: np.ndarray
@@ -182,6 +189,7 @@ class Packing:
     box_lo: np.ndarray
     box_hi: np.ndarray
     diagnostics: dict = field(default_factory=dict)
+    boundary: str = "walls"
 
     @property
     def packing_fraction(self) -> float:
@@ -415,6 +423,10 @@ def make_packing(prm: PackingParams, progress=None) -> Packing:
     """
     from mechtemp.dem.contact import law_id
 
+    if prm.boundary == "periodic":
+        return make_periodic_packing(prm)
+    if prm.boundary != "walls":
+        raise ValueError(f"boundary must be 'walls' or 'periodic', got {prm.boundary!r}")
     t0 = time.perf_counter()
     if prm.strain_free not in ("quasistatic", "dynamic"):
         raise ValueError(f"deposition.strain_free must be 'quasistatic' or 'dynamic', got {prm.strain_free!r}")
@@ -524,6 +536,82 @@ def make_packing(prm: PackingParams, progress=None) -> Packing:
     return Packing(x, rad, lo, hi, diag)
 
 
+def periodic_gas(rad, dim: int, phi: float, rng):
+    """Non-overlapping random centres in a periodic square (cube) cell at packing fraction ``phi``.
+
+    Random sequential addition inside [R, L - R] of each axis, so that no pair overlaps
+    across the cell's faces either.
+
+    Parameters
+    ----------
+    rad : ndarray, shape (N,)
+        Grain radii [d].
+    dim : int
+        Dimension, 2 or 3.
+    phi : float
+        Packing fraction of the gas.
+    rng : numpy.random.Generator
+        Source of the draws.
+
+    Returns
+    -------
+    pos : ndarray, shape (N, D)
+        Grain centres [d].
+    L : float
+        The cell's side [d] (the cell is [0, L]^D).
+
+    Raises
+    ------
+    RuntimeError
+        If random sequential addition cannot place every grain.
+    """
+    vol = np.pi * rad**2 if dim == 2 else 4.0 / 3.0 * np.pi * rad**3
+    L = float((vol.sum() / phi) ** (1.0 / dim))
+    tries = 200 * len(rad) + 1000
+    pos, placed = _rsa(rad, np.zeros(dim), np.full(dim, L), rng.random((tries, dim)), tries)
+    if placed < len(rad):
+        raise RuntimeError(
+            f"random sequential addition placed only {placed} of {len(rad)} grains at phi = {phi}: lower phi_start"
+        )
+    return pos, L
+
+
+def make_periodic_packing(prm: PackingParams) -> Packing:
+    """A strain-free packing in a periodic cell: a random gas jammed quasi-statically.
+
+    Gravity cannot act in a fully periodic cell, so the paper's deposition has no analogue;
+    this is the field's jamming protocol instead (O'Hern et al., Phys. Rev. E 68, 011306
+    (2003)) on the walled route's own steps: radii as :func:`draw_radii`, a random gas at
+    ``phi_start`` in a square (cube) cell (:func:`periodic_gas`), pressed hydrostatically at
+    ``jam_pressure`` (the cell's sides are the degrees of freedom, every normal stress = p),
+    unloaded in decades to ``unload_pressure`` and dilated strain-free
+    (:func:`quasistatic_strain_free`).  Deterministic from ``seed``.
+
+    Parameters
+    ----------
+    prm : PackingParams
+        ``boundary = "periodic"``; ``width``, gravity and the fall's keys are not used.
+
+    Returns
+    -------
+    Packing
+        The strain-free packing (``boundary = "periodic"``, the cell [0, L]^D dilated).
+    """
+    from mechtemp.dem.contact import law_id
+
+    t0 = time.perf_counter()
+    unload_stages(prm.jam_pressure, prm.unload_pressure)  # refuses a bad pair before any compute
+    rng = np.random.default_rng(prm.seed)
+    dim = prm.dim
+    law = law_id(prm.law, dim)
+    rad = draw_radii(prm.n_grains, prm.polydispersity, rng)
+    pos, L = periodic_gas(rad, dim, prm.phi_start, rng)
+    lo, hi = np.zeros(dim), np.full(dim, L)
+    x, lo, hi, qdiag = quasistatic_strain_free(pos, rad, lo, hi, law=law, Es=prm.Es, prm=prm, boundary="periodic")
+    diag = {"gas_side": L, "phi_start": prm.phi_start, **qdiag, "wall_time": time.perf_counter() - t0}
+    return Packing(x, rad, lo, hi, diag, boundary="periodic")
+
+
 def unload_stages(jam_pressure: float, unload_pressure: float) -> list:
     """Stresses of the quasi-static route: the press, then one stage per decade down to
     ``unload_pressure`` (the last stage may be less than a decade).
@@ -554,7 +642,7 @@ def unload_stages(jam_pressure: float, unload_pressure: float) -> list:
     return stages
 
 
-def dilate_strain_free(x, rad, lo, hi, *, law: int, Es: float, margin: float = 1e-3):
+def dilate_strain_free(x, rad, lo, hi, *, law: int, Es: float, margin: float = 1e-3, boundary: str = "walls"):
     """Remove every overlap by one uniform dilation about the box centre c.
 
     x -> c + (1 + eps)(x - c) (walls likewise) multiplies every centre distance r and every
@@ -575,6 +663,9 @@ def dilate_strain_free(x, rad, lo, hi, *, law: int, Es: float, margin: float = 1
         Reduced modulus E_* [E].
     margin : float
         Relative margin of the dilation.
+    boundary : {"walls", "periodic"}
+        Periodic: the cell is dilated likewise (minimum-image distances scale by 1 + eps) and
+        there are no wall contacts.
 
     Returns
     -------
@@ -585,10 +676,7 @@ def dilate_strain_free(x, rad, lo, hi, *, law: int, Es: float, margin: float = 1
     eps : float
         The dilation.
     """
-    from mechtemp.dem.forces import contact_list, wall_contact_list
-
-    _, _, _, ov, br = contact_list(x, rad, law, Es)
-    g, w, _, wov = wall_contact_list(x, rad, lo, hi, law, Es)
+    _, _, _, ov, br, wov, g = _overlaps(x, rad, lo, hi, law, Es, boundary)
     ratio = 0.0
     if len(ov):
         ratio = float(np.max(ov / np.linalg.norm(br, axis=1)))
@@ -597,6 +685,19 @@ def dilate_strain_free(x, rad, lo, hi, *, law: int, Es: float, margin: float = 1
     eps = (1.0 + margin) * ratio
     c = 0.5 * (np.asarray(lo, float) + np.asarray(hi, float))
     return c + (1 + eps) * (x - c), c + (1 + eps) * (lo - c), c + (1 + eps) * (hi - c), eps
+
+
+def _overlaps(x, rad, lo, hi, law, Es, boundary):
+    """Grain-grain contacts (i, j, f, overlap, branch) and the wall overlaps and their grains
+    of a state, for the walls or (no wall contacts) a periodic cell."""
+    from mechtemp.dem.forces import contact_list, wall_contact_list
+
+    periodic = boundary == "periodic"
+    i, j, f, ov, br = contact_list(x, rad, law, Es, cell=(lo, hi) if periodic else None)
+    if periodic:
+        return i, j, f, ov, br, np.zeros(0), np.zeros(0, dtype=np.int64)
+    g, _, _, wov = wall_contact_list(x, rad, lo, hi, law, Es)
+    return i, j, f, ov, br, wov, g
 
 
 def undilate(x, lo, hi, eps: float):
@@ -634,7 +735,7 @@ def undilate(x, lo, hi, eps: float):
     return c + (np.asarray(x, float) - c) / (1 + eps), c + (lo - c) / (1 + eps), c + (hi - c) / (1 + eps)
 
 
-def quasistatic_strain_free(x, rad, lo, hi, *, law: int, Es: float, prm: PackingParams):
+def quasistatic_strain_free(x, rad, lo, hi, *, law: int, Es: float, prm: PackingParams, boundary: str = "walls"):
     """Step 5 of the module doc: press, unload by decades, dilate.  Returns (x, lo, hi, diagnostics).
 
     Parameters
@@ -651,6 +752,8 @@ def quasistatic_strain_free(x, rad, lo, hi, *, law: int, Es: float, prm: Packing
         Reduced modulus E_* [E].
     prm : PackingParams
         Supplies jam_pressure, unload_pressure, unload_tol, unload_max_iter and overlap_tol.
+    boundary : {"walls", "periodic"}
+        The container (periodic: ``lo``, ``hi`` are the cell's faces).
 
     Returns
     -------
@@ -668,7 +771,6 @@ def quasistatic_strain_free(x, rad, lo, hi, *, law: int, Es: float, prm: Packing
         If a stage does not converge, or the dilation leaves an overlap above ``overlap_tol``.
     """
     from mechtemp.dem.compaction import CompactionParams, compact
-    from mechtemp.dem.forces import contact_list, wall_contact_list
 
     cp = CompactionParams(
         tol_force=prm.unload_tol,
@@ -680,7 +782,7 @@ def quasistatic_strain_free(x, rad, lo, hi, *, law: int, Es: float, prm: Packing
     )
     its = []
     for p in unload_stages(prm.jam_pressure, prm.unload_pressure):
-        r = compact(x, rad, lo, hi, pressure=p, law=law, Es=Es, params=cp)
+        r = compact(x, rad, lo, hi, pressure=p, law=law, Es=Es, params=cp, boundary=boundary)
         if not r.record["converged"]:
             raise RuntimeError(
                 f"quasi-static strain-free route: the stage at {p:.3g} E did not converge "
@@ -691,9 +793,8 @@ def quasistatic_strain_free(x, rad, lo, hi, *, law: int, Es: float, prm: Packing
         x, lo, hi = r.positions, r.box_lo, r.box_hi
         its.append(int(r.record["iterations"]))
         log.info("quasi-static route: %.3g E converged in %d FIRE iterations", p, its[-1])
-    x, lo, hi, eps = dilate_strain_free(x, rad, lo, hi, law=law, Es=Es)
-    _, _, _, ov, _ = contact_list(x, rad, law, Es)
-    _, _, _, wov = wall_contact_list(x, rad, lo, hi, law, Es)
+    x, lo, hi, eps = dilate_strain_free(x, rad, lo, hi, law=law, Es=Es, boundary=boundary)
+    _, _, _, ov, _, wov, _ = _overlaps(x, rad, lo, hi, law, Es, boundary)
     max_ov = float(max(ov.max(initial=0.0), wov.max(initial=0.0)))
     if max_ov > prm.overlap_tol:
         raise RuntimeError(

@@ -26,6 +26,18 @@ take their arguments as named tuples, which numba compiles as plain structs:
 
 Coordinates ``q`` (N*D + 2D,): the grain displacements (grain-major), then the 2D wall
 displacements [lo_0, hi_0, lo_1, ...], all in d; masses and forces in the same layout.
+
+The boundary (``Model.kind``, :class:`mechtemp.dem.forces.Box`) enters in three places only:
+the force kernels (the separation of a pair, the wall contacts), :func:`boundary_terms`
+(the volume, each face's load and generalised force, the stress error) and
+:func:`list_expired`.  With walls, q's last 2D entries move the wall planes.  With a periodic
+cell they are the cell's faces: each lower face is fixed (infinite mass) and the upper face
+of axis k sets the side L_k = L0_k + q; the grains' coordinates are scaled, x = lam (ref +
+disp) with lam_k = L_k / L0_k, so that stretching the cell moves every grain affinely.  The
+face's generalised force is then -dH/dL_k = (1/L_k) sum_pairs f d_k^2 / r - p V / L_k, i.e.
+its area V / L_k times (sigma_kk - p), sigma the Love-Weber stress of the pairs: the walls'
+"load minus p times area", and at the minimum every normal stress equals p.  A grain's
+generalised force is lam_k F_ik (F the real contact force, what the residual measures).
 """
 
 from __future__ import annotations
@@ -35,7 +47,7 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
-from mechtemp.dem.forces import ContactSums, _wall_pair, compute_forces, wall_loads
+from mechtemp.dem.forces import PERIODIC, WALLS, Box, ContactSums, _wall_pair, compute_forces, wall_loads
 
 STIFFNESS_EVERY = 16  # iterations between updates of the stable-step bound omega_max
 
@@ -60,9 +72,14 @@ class Model(NamedTuple):
     fixed : bool
         Fixed walls: their forces are zeroed and H = U_el.
     mass : ndarray of float64, shape (N + 2D,)
-        The N grain masses, then the 2D wall masses.
+        The N grain masses, then the 2D wall (periodic: face) masses.
     inv_m, sqrt_inv_m : ndarray of float64, shape (N*D + 2D,)
         1/m and 1/sqrt(m) per coordinate (0 for fixed walls: infinite mass).
+    kind : int
+        The boundary: :data:`mechtemp.dem.forces.WALLS` or :data:`~mechtemp.dem.forces.PERIODIC`.
+    reach : float
+        2 max(R) + skin [d]: the longest separation the Verlet list holds (its validity
+        under a stretch of the periodic cell, :func:`list_expired`).
     """
 
     ref: np.ndarray
@@ -75,6 +92,8 @@ class Model(NamedTuple):
     mass: np.ndarray
     inv_m: np.ndarray
     sqrt_inv_m: np.ndarray
+    kind: int = WALLS
+    reach: float = 0.0
 
 
 class Work(NamedTuple):
@@ -91,12 +110,15 @@ class Work(NamedTuple):
         Each wall's length (2D) or area (3D) [d^(D-1)].
     sums : ContactSums
         The per-grain outputs of :func:`mechtemp.dem.forces.compute_forces`.
+    lam : ndarray of float64, shape (D,)
+        Periodic: the cell's stretch L_k / L0_k (ones with walls).
     """
 
     force: np.ndarray
     wall_load: np.ndarray
     area: np.ndarray
     sums: ContactSums
+    lam: np.ndarray
 
 
 class FireConstants(NamedTuple):
@@ -176,6 +198,134 @@ class Diagnostics(NamedTuple):
 
 
 @njit(cache=True)
+def boundary_geometry(model, wd, area, lam):
+    """The container's volume, each face's area and (periodic) the cell's stretch.
+
+    Parameters
+    ----------
+    model : Model
+    wd : ndarray of float64, shape (2D,)
+        Wall (face) displacements [d].
+    area : ndarray of float64, shape (2D,)
+        Output: each wall's length (2D) or area (3D), V / extent_k [d^(D-1)].
+    lam : ndarray of float64, shape (D,)
+        Output: periodic, L_k / L0_k (left as it is with walls).
+
+    Returns
+    -------
+    float
+        The volume V (2D: area) [d^D].
+    """
+    wall_ref = model.wall_ref
+    dim = lam.shape[0]
+    vol = 1.0  # (no array allocated here: this runs every iteration)
+    for k in range(dim):
+        vol *= (wall_ref[2 * k + 1] - wall_ref[2 * k]) + (wd[2 * k + 1] - wd[2 * k])
+    for k in range(dim):
+        extent = (wall_ref[2 * k + 1] - wall_ref[2 * k]) + (wd[2 * k + 1] - wd[2 * k])
+        area[2 * k] = vol / extent
+        area[2 * k + 1] = vol / extent
+        if model.kind == PERIODIC:
+            lam[k] = extent / (wall_ref[2 * k + 1] - wall_ref[2 * k])
+    return vol
+
+
+@njit(cache=True)
+def boundary_terms(model, wd, work, fixed_force):
+    """The boundary's generalised forces and the stress error, from the grains' loads.
+
+    Walls: a lower wall is pushed to -e_k by the grains, an upper one to +e_k; its generalised
+    force is p x area - load (lower) or load - p x area (upper).  Periodic: ``work.wall_load``
+    holds the pair virial sum_pairs f d_k^2 / r on entry; it is turned into the face force
+    -dU/dL_k (the virial over L_k) on both faces of axis k, the lower face's generalised force
+    is 0 (fixed) and the upper one's load - p x area (module doc).  Either way the stress
+    error is max_w |load_w / area_w - p| / p.
+
+    Parameters
+    ----------
+    model : Model
+    wd : ndarray of float64, shape (2D,)
+        Wall (face) displacements [d].
+    work : Work
+        ``wall_load`` (periodic: rewritten as above), ``area``; writes the boundary entries
+        of ``force``.
+    fixed_force : bool
+        Fixed boundary (no pressure): its forces are 0 and the stress error is 0.
+
+    Returns
+    -------
+    float
+        The stress error (0 for a fixed boundary).
+    """
+    force, area, wall_load = work.force, work.area, work.wall_load
+    nd = force.shape[0] - wall_load.shape[0]
+    dim = wall_load.shape[0] // 2
+    pressure = model.pressure
+    if model.kind == PERIODIC:
+        wall_ref = model.wall_ref
+        for k in range(dim):
+            extent = (wall_ref[2 * k + 1] - wall_ref[2 * k]) + (wd[2 * k + 1] - wd[2 * k])
+            wall_load[2 * k + 1] /= extent
+            wall_load[2 * k] = wall_load[2 * k + 1]
+    serr = 0.0
+    if fixed_force:
+        for w in range(2 * dim):
+            force[nd + w] = 0.0
+        return serr
+    for k in range(dim):
+        if model.kind == PERIODIC:
+            force[nd + 2 * k] = 0.0
+        else:
+            force[nd + 2 * k] = pressure * area[2 * k] - wall_load[2 * k]
+        force[nd + 2 * k + 1] = wall_load[2 * k + 1] - pressure * area[2 * k + 1]
+    for w in range(2 * dim):
+        serr = max(serr, abs(wall_load[w] / area[w] - pressure) / pressure)
+    return serr
+
+
+@njit(cache=True)
+def wall_rows(model, disp, wd, wall_f, lam):
+    """Gershgorin rows of the walls in the step bound: max_w 2 k_w / M_w, with k_w the sum of
+    wall w's contact stiffnesses (0 with a periodic cell, which has no contacts of its own).
+
+    At the default wall mass (one layer of grains, each touching the wall at most once) the
+    walls' rows are below the grains' (Z > 2 contacts each), so nothing changes there; a
+    lighter wall would otherwise be stepped past its own stability limit and FIRE stalled.
+
+    Parameters
+    ----------
+    model : Model
+    disp : ndarray of float64, shape (N, D)
+        Grain displacements [d].
+    wd : ndarray of float64, shape (2D,)
+        Wall displacements [d].
+    wall_f : ndarray of float64, shape (N, 2D)
+        Each grain's force on each wall.
+    lam : float
+        The rows so far (the grains').
+
+    Returns
+    -------
+    float
+        ``lam`` or a larger wall row.
+    """
+    if model.kind != WALLS:
+        return lam
+    n, dim = disp.shape
+    ref, rad, mass = model.ref, model.rad, model.mass
+    for w in range(2 * dim):
+        kw = 0.0
+        for i in range(n):
+            if wall_f[i, w] > 0.0:
+                _, _, _, k_lo, k_hi = _wall_pair(
+                    ref, disp, model.wall_ref, wd, i, w // 2, rad[i], model.law, model.Es, True
+                )
+                kw += k_hi if w % 2 else k_lo
+        lam = max(lam, 2.0 * kw / mass[n + w])
+    return lam
+
+
+@njit(cache=True)
 def evaluate(q, model, nl, work, prev, mode):
     """Generalised forces and diagnostics at ``q``.
 
@@ -185,7 +335,7 @@ def evaluate(q, model, nl, work, prev, mode):
         Grain then wall displacements [d].
     model : Model
     nl : mechtemp.dem.forces.VerletList
-        A list valid at ``q`` (``nl.at_build``: the grain displacements (N*D,) at the build).
+        A list valid at ``q``.
     work : Work
         Overwritten: the forces and the per-grain sums.
     prev : Diagnostics
@@ -198,20 +348,15 @@ def evaluate(q, model, nl, work, prev, mode):
     -------
     Diagnostics
     """
-    ref, wall_ref, rad, mass, pressure, fixed = (
-        model.ref,
-        model.wall_ref,
-        model.rad,
-        model.mass,
-        model.pressure,
-        model.fixed,
-    )
-    force, area, wall_load, s = work.force, work.area, work.wall_load, work.sums
+    ref, rad, mass, pressure, fixed = model.ref, model.rad, model.mass, model.pressure, model.fixed
+    force, wall_load, s = work.force, work.wall_load, work.sums
     n, dim = ref.shape
     nd = n * dim
     disp = q[:nd].reshape((n, dim))
     fg = force[:nd].reshape((n, dim))
     wd = q[nd:]
+    vol = boundary_geometry(model, wd, work.area, work.lam)
+    box = Box(model.kind, model.wall_ref, wd, work.lam, nl.image)
     compute_forces(
         ref,
         disp,
@@ -221,9 +366,7 @@ def evaluate(q, model, nl, work, prev, mode):
         nl.half,
         model.law,
         model.Es,
-        wall_ref,
-        wd,
-        True,
+        box,
         fg,
         s.energy,
         s.fsum,
@@ -233,13 +376,6 @@ def evaluate(q, model, nl, work, prev, mode):
         mode,
     )
     wall_loads(s.wall_f, wall_load)
-    vol = 1.0  # (no array allocated here: this runs every iteration)
-    for k in range(dim):
-        vol *= (wall_ref[2 * k + 1] - wall_ref[2 * k]) + (wd[2 * k + 1] - wd[2 * k])
-    for k in range(dim):
-        extent = (wall_ref[2 * k + 1] - wall_ref[2 * k]) + (wd[2 * k + 1] - wd[2 * k])
-        area[2 * k] = vol / extent
-        area[2 * k + 1] = vol / extent
     e = 0.0
     fs = 0.0
     ncount = 0
@@ -258,45 +394,30 @@ def evaluate(q, model, nl, work, prev, mode):
         fmax2 = max(fmax2, f2)
         if with_stiffness:
             lam = max(lam, 2.0 * s.ksum[i] / mass[i])
-    if with_stiffness and not fixed:
-        # Gershgorin on the rows of M^-1 H (same eigenvalues as the mass-weighted Hessian):
-        # a grain's row is 2 k_i / m_i above (k_i = ksum, its wall contacts included), a
-        # wall's row 2 k_w / M_w with k_w the sum of its contact stiffnesses.  At the default
-        # wall mass (one layer of grains, each touching the wall at most once) the walls' rows
-        # are below the grains' (Z > 2 contacts each), so nothing changes there; a lighter
-        # wall would otherwise be stepped past its own stability limit and FIRE stalled.
-        for w in range(2 * dim):
-            kw = 0.0
-            for i in range(n):
-                if s.wall_f[i, w] > 0.0:
-                    _, _, _, k_lo, k_hi = _wall_pair(
-                        ref, disp, wall_ref, wd, i, w // 2, rad[i], model.law, model.Es, True
-                    )
-                    kw += k_hi if w % 2 else k_lo
-            lam = max(lam, 2.0 * kw / mass[n + w])
-    serr = 0.0
-    if fixed:
-        for w in range(2 * dim):
-            force[nd + w] = 0.0
-        h = e
-    else:
+    if model.kind == PERIODIC:
+        # scaled coordinates: the generalised force lam_k F_ik, the stiffness lam_k^2 k
+        lmax = 0.0
         for k in range(dim):
-            # lower walls are pushed to -e_k by the grains, upper walls to +e_k
-            force[nd + 2 * k] = pressure * area[2 * k] - wall_load[2 * k]
-            force[nd + 2 * k + 1] = wall_load[2 * k + 1] - pressure * area[2 * k + 1]
-        for w in range(2 * dim):
-            serr = max(serr, abs(wall_load[w] / area[w] - pressure) / pressure)
-        h = e + pressure * vol
+            lmax = max(lmax, work.lam[k])
+        lam *= lmax * lmax
+        for i in range(n):
+            for k in range(dim):
+                fg[i, k] *= work.lam[k]
+    if with_stiffness and not fixed:
+        lam = wall_rows(model, disp, wd, s.wall_f, lam)
+    serr = boundary_terms(model, wd, work, fixed)
+    h = e if fixed else e + pressure * vol
     fbar = fs / ncount if ncount > 0 else 0.0
     scale = fbar
     if ncount == 0:
         fw = 0.0
         nw = 0
-        for i in range(n):
-            for w in range(2 * dim):
-                if s.wall_f[i, w] > 0.0:
-                    fw += s.wall_f[i, w]
-                    nw += 1
+        if model.kind == WALLS:
+            for i in range(n):
+                for w in range(2 * dim):
+                    if s.wall_f[i, w] > 0.0:
+                        fw += s.wall_f[i, w]
+                        nw += 1
         scale = fw / nw if nw > 0 else 0.0
     return Diagnostics(
         energy=e if with_energy else prev.energy,
@@ -307,6 +428,45 @@ def evaluate(q, model, nl, work, prev, mode):
         omega_max=np.sqrt(lam) if with_stiffness else prev.omega_max,
         force_scale=scale,
     )
+
+
+@njit(cache=True)
+def list_expired(moved2, q, model, nl):
+    """Whether the Verlet list may have missed a contact: two grains may have closed its skin.
+
+    Walls: twice the largest grain displacement since the build exceeds the skin.  Periodic:
+    a pair's real separation lam (s_j - s_i) changes by at most lam_max x twice the largest
+    scaled displacement plus the cell's relative stretch since the build times the longest
+    listed separation (``model.reach``).
+
+    Parameters
+    ----------
+    moved2 : float
+        Largest squared grain displacement since the build [d^2] (:func:`fire_step`).
+    q : ndarray of float64, shape (N*D + 2D,)
+        The coordinates now.
+    model : Model
+    nl : mechtemp.dem.forces.VerletList
+        ``at_build``: the coordinates at the build, grains then boundary.
+
+    Returns
+    -------
+    bool
+    """
+    if model.kind != PERIODIC:
+        return 4.0 * moved2 > nl.skin * nl.skin
+    wall_ref = model.wall_ref
+    dim = wall_ref.shape[0] // 2
+    nd = q.shape[0] - 2 * dim
+    lmax = 0.0
+    stretch = 0.0
+    for k in range(dim):
+        L0 = wall_ref[2 * k + 1] - wall_ref[2 * k]
+        L = L0 + (q[nd + 2 * k + 1] - q[nd + 2 * k])
+        Lb = L0 + (nl.at_build[nd + 2 * k + 1] - nl.at_build[nd + 2 * k])
+        lmax = max(lmax, L / L0)
+        stretch = max(stretch, abs(L / Lb - 1.0))
+    return 2.0 * lmax * np.sqrt(moved2) + stretch * model.reach > nl.skin
 
 
 @njit(cache=True)
@@ -321,8 +481,8 @@ def fire_step(s, force, model, at_build, P):
         Generalised forces at ``s.q`` (:func:`evaluate`).
     model : Model
         Masses (``inv_m``, ``sqrt_inv_m``) and shapes.
-    at_build : ndarray of float64, shape (N*D,)
-        Grain displacements when the Verlet list was built.
+    at_build : ndarray of float64, shape (N*D + 2D,)
+        Coordinates when the Verlet list was built (the grains' are read).
     P : FireConstants
 
     Returns
@@ -468,7 +628,7 @@ def run_chunk(s, diag, P, tol, model, nl, work, n_iter, kbits):
             status = 3
             break
         s, moved2 = fire_step(s, work.force, model, nl.at_build, P)
-        if 4.0 * moved2 > nl.skin * nl.skin:
+        if list_expired(moved2, s.q, model, nl):
             status = 2
             break
         stiff = s.it % STIFFNESS_EVERY == 0

@@ -6,17 +6,27 @@ separation of two grains carries the rounding error of the small displacement on
 keeps overlaps of 1e-9 d resolvable in a box 150 d wide (the float64 floor of absolute
 positions would be ~1e-14 * 150 d per coordinate).
 
-Walls: the container is axis-aligned; wall ``2k`` is the plane x_k = lo[k] (inner normal +e_k),
-wall ``2k+1`` the plane x_k = hi[k] (inner normal -e_k).  Each wall position is likewise
-``wall_ref + wall_disp``.
+The boundary (:class:`Box`) is the one seam between the kernels and the container:
+
+* ``WALLS``: an axis-aligned container; wall ``2k`` is the plane x_k = lo[k] (inner normal
+  +e_k), wall ``2k+1`` the plane x_k = hi[k] (inner normal -e_k), each at
+  ``wall_ref + wall_disp``; ``wall_f[i, w]`` is grain i's force on wall w.
+* ``PERIODIC``: a periodic orthorhombic cell of side L_k = (hi - lo)_k, in scaled coordinates:
+  ``ref + disp`` are positions in the reference cell L0_k = (wall_ref[2k+1] - wall_ref[2k]),
+  the real separation of a pair is ``lam_k ((ref_j - ref_i - image) + (disp_j - disp_i))_k``
+  with lam_k = L_k / L0_k and ``image`` the pair's periodic shift (a multiple of L0_k, exact,
+  stored in the Verlet list at its build).  There are no wall contacts; ``wall_f[i, 2k+1]``
+  holds grain i's share of the pair virial sum_pairs f d_k^2 / r (half of each of its pairs),
+  from which the minimiser takes the cell's generalised forces (:mod:`mechtemp.dem.fire_kernels`).
+* ``NONE``: grains only.
 
 Two kernels compute the same forces, bit for bit: with several threads a per-grain *gather*
 over the full Verlet list (no write races; each pair is evaluated from both sides), with one
 thread a *scatter* over the upper half of the same list (each pair's distance once, Newton's
 third law).  The scatter adds the contributions to each grain in ascending neighbour order,
-the gather's order, and evaluates the law as f(r, R_i, R_j) for i and f(r, R_j, R_i) for j, as
-the gather does, so the two agree to the last bit (tests/test_forces.py): results do not
-depend on the thread count.
+the gather's order, and evaluates each pair's law once (the laws are symmetric in the two
+radii to the last bit), so the two agree to the last bit (tests/test_forces.py): results do
+not depend on the thread count.
 """
 
 from __future__ import annotations
@@ -33,6 +43,52 @@ from mechtemp.dem.neighbours import half_starts
 QUANTUM = 2.0**-40
 SCATTER = 4  # mode bit of compute_forces: use the serial half-list scatter (see kernel_mode)
 WALL_NAMES = ("x lo", "x hi", "y lo", "y hi", "z lo", "z hi")  # wall 2k: lower, 2k+1: upper of axis k
+NONE, WALLS, PERIODIC = 0, 1, 2  # Box.kind
+BOUNDARIES = {"walls": WALLS, "periodic": PERIODIC}
+NO_IMAGE = np.zeros((0, 3))  # the image array of a list without periodic shifts
+
+
+class Box(NamedTuple):
+    """The boundary as the force kernels see it (a numba-compatible named tuple).
+
+    Attributes
+    ----------
+    kind : int
+        :data:`NONE` (grains only), :data:`WALLS` or :data:`PERIODIC` (module doc).
+    wall_ref, wall_disp : ndarray of float64, shape (2D,)
+        Reference positions and displacements [lo_0, hi_0, lo_1, ...] [d] of the walls, or of
+        the periodic cell's faces (the cell side is hi - lo).
+    lam : ndarray of float64, shape (D,)
+        Periodic: the cell's stretch L_k / L0_k (ones otherwise; not read).
+    image : ndarray of float64, shape (M, D)
+        Periodic: each Verlet entry's image shift in reference-cell units (a multiple of
+        L0_k): the separation of entry m of row i is x_j - x_i - image[m]; (0, D) otherwise.
+    """
+
+    kind: int
+    wall_ref: np.ndarray
+    wall_disp: np.ndarray
+    lam: np.ndarray
+    image: np.ndarray
+
+
+def walls_box(wall_ref, wall_disp, kind: int = WALLS) -> Box:
+    """A :class:`Box` of walls (or, ``kind=NONE``, of no boundary) for the kernels.
+
+    Parameters
+    ----------
+    wall_ref, wall_disp : ndarray of float64, shape (2D,)
+        Wall reference positions and displacements [d].
+    kind : int
+        :data:`WALLS` or :data:`NONE`.
+
+    Returns
+    -------
+    Box
+    """
+    wall_ref = np.ascontiguousarray(wall_ref, dtype=np.float64)
+    dim = len(wall_ref) // 2
+    return Box(int(kind), wall_ref, np.ascontiguousarray(wall_disp, dtype=np.float64), np.ones(dim), NO_IMAGE[:, :dim])
 
 
 class VerletList(NamedTuple):
@@ -48,11 +104,14 @@ class VerletList(NamedTuple):
     half : ndarray of int64, shape (N,)
         Where each row's neighbours j > i begin (:func:`mechtemp.dem.neighbours.half_starts`).
     at_build : ndarray of float64
-        The coordinates the list was built at, in the caller's layout (the minimiser's grain
-        displacements, shape (N*D,); the dynamics' positions, shape (N, D)) [d].
+        The coordinates the list was built at, in the caller's layout (the minimiser's
+        coordinates, grains then boundary, shape (N*D + 2D,); the dynamics' positions, shape
+        (N, D)) [d].
     skin : float
         The list's skin [d]: it stays valid while twice the largest displacement since the
         build is below it.
+    image : ndarray of float64, shape (offsets[N], D) or (0, D)
+        The periodic image shift of every entry (:class:`Box`); empty without periodic cell.
     """
 
     offsets: np.ndarray
@@ -60,6 +119,7 @@ class VerletList(NamedTuple):
     half: np.ndarray
     at_build: np.ndarray
     skin: float
+    image: np.ndarray = NO_IMAGE
 
 
 class ContactSums(NamedTuple):
@@ -123,6 +183,29 @@ def quantise(x):
 
 
 @njit(cache=True, inline="always")
+def _separation(ref, disp, i, j, m, box):
+    """x_j - x_i of Verlet entry m (row i, neighbour j) as (dx, dy, dz) [d] (dz = 0 in 2D).
+
+    Walls or none: ``(ref_j - ref_i) + (disp_j - disp_i)`` (the reference difference exact).
+    Periodic: the same with the entry's image shift taken off the exact reference difference,
+    times the cell's stretch (:class:`Box`)."""
+    dim = ref.shape[1]
+    dz = 0.0
+    if box.kind == PERIODIC:
+        im, lam = box.image, box.lam
+        dx = lam[0] * (((ref[j, 0] - ref[i, 0]) - im[m, 0]) + (disp[j, 0] - disp[i, 0]))
+        dy = lam[1] * (((ref[j, 1] - ref[i, 1]) - im[m, 1]) + (disp[j, 1] - disp[i, 1]))
+        if dim == 3:
+            dz = lam[2] * (((ref[j, 2] - ref[i, 2]) - im[m, 2]) + (disp[j, 2] - disp[i, 2]))
+    else:
+        dx = (ref[j, 0] - ref[i, 0]) + (disp[j, 0] - disp[i, 0])
+        dy = (ref[j, 1] - ref[i, 1]) + (disp[j, 1] - disp[i, 1])
+        if dim == 3:
+            dz = (ref[j, 2] - ref[i, 2]) + (disp[j, 2] - disp[i, 2])
+    return dx, dy, dz
+
+
+@njit(cache=True, inline="always")
 def _wall_pair(ref, disp, wall_ref, wall_disp, i, k, Ri, law, Es, with_stiffness):
     """Grain i against the two walls of axis k: (f_lo, f_hi, their energy, k_lo, k_hi), the
     stiffnesses 0 where a wall does not touch (or when not asked for).
@@ -144,26 +227,9 @@ def _wall_pair(ref, disp, wall_ref, wall_disp, i, k, Ri, law, Es, with_stiffness
 
 @njit(cache=True)
 def compute_forces(
-    ref,
-    disp,
-    rad,
-    offsets,
-    neighbours,
-    half,
-    law,
-    Es,
-    wall_ref,
-    wall_disp,
-    use_walls,
-    force,
-    energy,
-    fsum,
-    nc,
-    ksum,
-    wall_f,
-    mode=3,
+    ref, disp, rad, offsets, neighbours, half, law, Es, box, force, energy, fsum, nc, ksum, wall_f, mode=3
 ):
-    """All contact forces on every grain, grain-grain and grain-wall.
+    """All contact forces on every grain, grain-grain and with the boundary.
 
     The serial half-list scatter (:func:`forces_scatter`) if ``mode`` has the :data:`SCATTER`
     bit (:func:`kernel_mode` sets it on one thread), else the parallel full-list gather
@@ -172,7 +238,8 @@ def compute_forces(
     Parameters
     ----------
     ref, disp : ndarray of float64, shape (N, D)
-        Reference positions (quantised, :func:`quantise`) and displacements [d].
+        Reference positions (quantised, :func:`quantise`) and displacements [d] (periodic:
+        in the reference cell, :class:`Box`).
     rad : ndarray of float64, shape (N,)
         Radii [d].
     offsets, neighbours : ndarray of int64
@@ -184,15 +251,14 @@ def compute_forces(
         Contact-law id (:mod:`mechtemp.dem.contact`).
     Es : float
         Reduced modulus E_* [E].
-    wall_ref, wall_disp : ndarray of float64, shape (2D,)
-        Wall reference positions and displacements [d], ordered [lo_0, hi_0, lo_1, hi_1, ...].
-    use_walls : bool
-        Include the grain-wall contacts.
+    box : Box
+        The boundary: walls, a periodic cell (with the list's image shifts) or none.
     force : ndarray of float64, shape (N, D)
-        Output: total contact force on each grain [E d^(D-1)].
+        Output: total contact force on each grain [E d^(D-1)] (real, not scaled, coordinates).
     energy, fsum, nc, ksum, wall_f : ndarray
         Outputs, as :class:`ContactSums` describes them; ``energy.sum()`` is the total elastic
-        energy.
+        energy.  Periodic: ``wall_f[i, 2k+1]`` is grain i's half of its pairs' virial
+        f d_k^2 / r, ``wall_f[i, 2k]`` 0.
     mode : int
         Bit 1: compute ``energy`` (else it is left at 0); bit 2: compute ``ksum`` (else left
         at 0); :data:`SCATTER`: the serial scatter.  The minimiser needs neither energy nor
@@ -205,68 +271,17 @@ def compute_forces(
     """
     if mode & SCATTER:
         forces_scatter(
-            ref,
-            disp,
-            rad,
-            offsets,
-            neighbours,
-            half,
-            law,
-            Es,
-            wall_ref,
-            wall_disp,
-            use_walls,
-            force,
-            energy,
-            fsum,
-            nc,
-            ksum,
-            wall_f,
-            mode,
+            ref, disp, rad, offsets, neighbours, half, law, Es, box, force, energy, fsum, nc, ksum, wall_f, mode
         )
     else:
         forces_gather(
-            ref,
-            disp,
-            rad,
-            offsets,
-            neighbours,
-            half,
-            law,
-            Es,
-            wall_ref,
-            wall_disp,
-            use_walls,
-            force,
-            energy,
-            fsum,
-            nc,
-            ksum,
-            wall_f,
-            mode,
+            ref, disp, rad, offsets, neighbours, half, law, Es, box, force, energy, fsum, nc, ksum, wall_f, mode
         )
 
 
 @njit(cache=True)
 def forces_scatter(
-    ref,
-    disp,
-    rad,
-    offsets,
-    neighbours,
-    half,
-    law,
-    Es,
-    wall_ref,
-    wall_disp,
-    use_walls,
-    force,
-    energy,
-    fsum,
-    nc,
-    ksum,
-    wall_f,
-    mode=3,
+    ref, disp, rad, offsets, neighbours, half, law, Es, box, force, energy, fsum, nc, ksum, wall_f, mode=3
 ):
     """:func:`compute_forces` by a serial scatter over the pairs j > i of each sorted row.
 
@@ -278,11 +293,12 @@ def forces_scatter(
 
     Parameters
     ----------
-    ref, disp, rad, offsets, neighbours, half, law, Es, wall_ref, wall_disp, use_walls : see compute_forces
+    ref, disp, rad, offsets, neighbours, half, law, Es, box : see compute_forces
     force, energy, fsum, nc, ksum, wall_f, mode : see compute_forces
     """
     with_energy = (mode & 1) != 0
     with_stiffness = (mode & 2) != 0
+    periodic = box.kind == PERIODIC
     n, dim = ref.shape
     for i in range(n):
         for k in range(dim):
@@ -291,6 +307,10 @@ def forces_scatter(
         fsum[i] = 0.0
         nc[i] = 0
         ksum[i] = 0.0
+    if periodic:
+        for i in range(n):
+            for w in range(2 * dim):
+                wall_f[i, w] = 0.0
     for i in range(n):
         Ri = rad[i]
         end = offsets[i + 1]
@@ -303,13 +323,14 @@ def forces_scatter(
         fs = fsum[i]
         ks = ksum[i]
         c = nc[i]
+        vx = vy = vz = 0.0
+        if periodic:
+            vx = wall_f[i, 1]
+            vy = wall_f[i, 3]
+            vz = wall_f[i, 5] if dim == 3 else 0.0
         for m in range(half[i], end):
             j = neighbours[m]
-            dx = (ref[j, 0] - ref[i, 0]) + (disp[j, 0] - disp[i, 0])
-            dy = (ref[j, 1] - ref[i, 1]) + (disp[j, 1] - disp[i, 1])
-            dz = 0.0
-            if dim == 3:
-                dz = (ref[j, 2] - ref[i, 2]) + (disp[j, 2] - disp[i, 2])
+            dx, dy, dz = _separation(ref, disp, i, j, m, box)
             r2 = dx * dx + dy * dy + dz * dz
             Rj = rad[j]
             Rsum = Ri + Rj
@@ -330,6 +351,17 @@ def forces_scatter(
             if dim == 3:
                 fz -= s * dz
                 force[j, 2] += s * dz
+            if periodic:  # half of the pair's virial to each grain
+                hx = 0.5 * s * dx * dx
+                hy = 0.5 * s * dy * dy
+                vx += hx
+                vy += hy
+                wall_f[j, 1] += hx
+                wall_f[j, 3] += hy
+                if dim == 3:
+                    hz = 0.5 * s * dz * dz
+                    vz += hz
+                    wall_f[j, 5] += hz
             fs += f
             fsum[j] += f
             if with_stiffness:
@@ -346,11 +378,16 @@ def forces_scatter(
         fsum[i] = fs
         ksum[i] = ks
         nc[i] = c
-    if use_walls:
+        if periodic:
+            wall_f[i, 1] = vx
+            wall_f[i, 3] = vy
+            if dim == 3:
+                wall_f[i, 5] = vz
+    if box.kind == WALLS:
         for i in range(n):
             for k in range(dim):
                 f_lo, f_hi, w, k_lo, k_hi = _wall_pair(
-                    ref, disp, wall_ref, wall_disp, i, k, rad[i], law, Es, with_stiffness
+                    ref, disp, box.wall_ref, box.wall_disp, i, k, rad[i], law, Es, with_stiffness
                 )
                 wall_f[i, 2 * k] = f_lo
                 wall_f[i, 2 * k + 1] = f_hi
@@ -364,35 +401,19 @@ def forces_scatter(
 
 @njit(parallel=True, cache=True)
 def forces_gather(
-    ref,
-    disp,
-    rad,
-    offsets,
-    neighbours,
-    half,
-    law,
-    Es,
-    wall_ref,
-    wall_disp,
-    use_walls,
-    force,
-    energy,
-    fsum,
-    nc,
-    ksum,
-    wall_f,
-    mode=3,
+    ref, disp, rad, offsets, neighbours, half, law, Es, box, force, energy, fsum, nc, ksum, wall_f, mode=3
 ):
     """:func:`compute_forces` gathered per grain over the full list (no write races); parallel.
 
     Parameters
     ----------
-    ref, disp, rad, offsets, neighbours, half, law, Es, wall_ref, wall_disp, use_walls : see compute_forces
+    ref, disp, rad, offsets, neighbours, half, law, Es, box : see compute_forces
         ``half`` is ignored.
     force, energy, fsum, nc, ksum, wall_f, mode : see compute_forces
     """
     with_energy = (mode & 1) != 0
     with_stiffness = (mode & 2) != 0
+    periodic = box.kind == PERIODIC
     n, dim = ref.shape
     for i in prange(n):
         fx = 0.0
@@ -401,15 +422,14 @@ def forces_gather(
         e = 0.0
         fs = 0.0
         ks = 0.0
+        vx = 0.0
+        vy = 0.0
+        vz = 0.0
         c = 0
         Ri = rad[i]
         for m in range(offsets[i], offsets[i + 1]):
             j = neighbours[m]
-            dx = (ref[j, 0] - ref[i, 0]) + (disp[j, 0] - disp[i, 0])
-            dy = (ref[j, 1] - ref[i, 1]) + (disp[j, 1] - disp[i, 1])
-            dz = 0.0
-            if dim == 3:
-                dz = (ref[j, 2] - ref[i, 2]) + (disp[j, 2] - disp[i, 2])
+            dx, dy, dz = _separation(ref, disp, i, j, m, box)
             r2 = dx * dx + dy * dy + dz * dz
             Rsum = Ri + rad[j]
             if r2 >= Rsum * Rsum:
@@ -424,14 +444,25 @@ def forces_gather(
             fx -= s * dx  # repulsion pushes i away from j
             fy -= s * dy
             fz -= s * dz
+            if periodic:
+                vx += 0.5 * s * dx * dx
+                vy += 0.5 * s * dy * dy
+                vz += 0.5 * s * dz * dz
             fs += f
             if with_stiffness:
                 ks += pair_stiffness(law, r, Ri, rad[j], Es)
             c += 1
-        if use_walls:
+        if periodic:
+            for k in range(dim):
+                wall_f[i, 2 * k] = 0.0
+            wall_f[i, 1] = vx
+            wall_f[i, 3] = vy
+            if dim == 3:
+                wall_f[i, 5] = vz
+        elif box.kind == WALLS:
             for k in range(dim):
                 f_lo, f_hi, w, k_lo, k_hi = _wall_pair(
-                    ref, disp, wall_ref, wall_disp, i, k, Ri, law, Es, with_stiffness
+                    ref, disp, box.wall_ref, box.wall_disp, i, k, Ri, law, Es, with_stiffness
                 )
                 wall_f[i, 2 * k] = f_lo
                 wall_f[i, 2 * k + 1] = f_hi
@@ -620,6 +651,7 @@ class ForceField:
         if self.wall_f.shape[1] != 2 * dim:
             self.wall_f = np.zeros((len(self.rad), 2 * dim))
             self.wall_load = np.zeros(2 * dim)
+        box = walls_box(wall_ref, wall_disp, WALLS if self.walls else NONE)
         compute_forces(
             ref,
             disp,
@@ -629,9 +661,7 @@ class ForceField:
             half,
             self.law,
             self.Es,
-            wall_ref,
-            wall_disp,
-            self.walls,
+            box,
             force,
             self.energy,
             self.fsum,
@@ -655,7 +685,7 @@ class ForceField:
         return float(self.fsum.sum() / n) if n else 0.0
 
 
-def close_pairs(x, rad, gap: float = 0.0, skin: float = 0.0):
+def close_pairs(x, rad, gap: float = 0.0, skin: float = 0.0, cell=None):
     """Grain pairs of configuration ``x`` whose surfaces are closer than ``gap``.
 
     Parameters
@@ -668,6 +698,8 @@ def close_pairs(x, rad, gap: float = 0.0, skin: float = 0.0):
         Largest surface gap [d]: pairs with overlap R_i + R_j - r > -gap (0: the overlapping pairs).
     skin : float
         Skin of the neighbour list searched [d] (at least ``gap`` is used).
+    cell : tuple of array_like, optional
+        ``(lo, hi)`` of a periodic cell [d]: pairs and branch vectors by minimum image.
 
     Returns
     -------
@@ -676,15 +708,21 @@ def close_pairs(x, rad, gap: float = 0.0, skin: float = 0.0):
     r, overlap : ndarray of float64, shape (M,)
         Centre distance and overlap [d].
     branch : ndarray of float64, shape (M, D)
-        x_j - x_i [d].
+        x_j - x_i [d] (periodic: of the nearest image of j).
     """
-    from mechtemp.dem.neighbours import build_verlet
+    from mechtemp.dem.neighbours import build_verlet, build_verlet_periodic
 
-    offsets, neigh = build_verlet(x, rad, max(gap, skin))
+    x = np.asarray(x, dtype=np.float64)
+    if cell is None:
+        offsets, neigh = build_verlet(x, rad, max(gap, skin))
+        image = np.zeros((len(neigh), x.shape[1]))
+    else:
+        lo, hi = np.asarray(cell[0], float), np.asarray(cell[1], float)
+        offsets, neigh, image = build_verlet_periodic(x, rad, max(gap, skin), np.ravel(np.stack([lo, hi], axis=1)))
     ii = np.repeat(np.arange(len(rad)), np.diff(offsets))
     keep = ii < neigh
     i, j = ii[keep], neigh[keep]
-    branch = x[j] - x[i]
+    branch = (x[j] - x[i]) - image[keep]
     r = np.linalg.norm(branch, axis=1)
     overlap = rad[i] + rad[j] - r
     close = overlap > -gap
@@ -692,7 +730,7 @@ def close_pairs(x, rad, gap: float = 0.0, skin: float = 0.0):
     return i[close][order], j[close][order], r[close][order], overlap[close][order], branch[close][order]
 
 
-def contact_list(x, rad, law: int, Es: float, skin: float = 0.0):
+def contact_list(x, rad, law: int, Es: float, skin: float = 0.0, cell=None):
     """Every grain-grain contact of configuration ``x``.
 
     Parameters
@@ -707,6 +745,8 @@ def contact_list(x, rad, law: int, Es: float, skin: float = 0.0):
         Reduced modulus E_* [E].
     skin : float
         Skin of the neighbour list searched [d].
+    cell : tuple of array_like, optional
+        ``(lo, hi)`` of a periodic cell [d] (minimum image, :func:`close_pairs`).
 
     Returns
     -------
@@ -719,7 +759,7 @@ def contact_list(x, rad, law: int, Es: float, skin: float = 0.0):
     branch : ndarray of float64, shape (M, D)
         x_j - x_i [d].
     """
-    i, j, r, overlap, branch = close_pairs(x, rad, 0.0, skin)
+    i, j, r, overlap, branch = close_pairs(x, rad, 0.0, skin, cell)
     f = np.array([pair_force_energy(law, r[k], rad[i[k]], rad[j[k]], Es)[0] for k in range(len(r))])
     return i, j, f if len(f) else np.zeros(0), overlap, branch
 
@@ -769,7 +809,7 @@ def wall_contact_list(x, rad, lo, hi, law: int, Es: float):
 
 
 @njit(cache=True)
-def overlap_extremes(ref, disp, rad, offsets, neighbours, law, wall_ref, wall_disp, out):
+def overlap_extremes(ref, disp, rad, offsets, neighbours, law, box, out):
     """Largest overlaps and contacts beyond the contact law's range (validity checks).
 
     Parameters
@@ -782,12 +822,13 @@ def overlap_extremes(ref, disp, rad, offsets, neighbours, law, wall_ref, wall_di
         The full Verlet list, rows sorted.
     law : int
         Contact-law id.
-    wall_ref, wall_disp : ndarray of float64, shape (2D,)
-        Wall reference positions and displacements [d].
-    out : ndarray of float64, shape (10,)
+    box : Box
+        The boundary (the walls' positions; a periodic cell's stretch and the list's images).
+    out : ndarray of float64, shape (11,)
         Output: [largest grain-grain overlap, its i, its j, largest grain-wall overlap, its
         grain, its wall, first collapsed pair's i (-1 if none), its j, first grain whose centre
-        is on or beyond a wall plane (-1 if none), that wall].  Overlaps in d.
+        is on or beyond a wall plane (-1 if none), that wall, the collapsed pair's centre
+        distance].  Overlaps and distances in d.
 
     A contact is *collapsed* when the centre of one body lies inside the other: a pair at
     r <= max(R1, R2), a grain-wall contact at h <= 0 (centre on or beyond the wall plane).
@@ -798,20 +839,19 @@ def overlap_extremes(ref, disp, rad, offsets, neighbours, law, wall_ref, wall_di
     law-specific limits.  Serial: run once per chunk, not in the hot loop.
     """
     n, dim = ref.shape
-    for k in range(10):
+    for k in range(11):
         out[k] = -1.0
     out[0] = 0.0
     out[3] = 0.0
+    wall_ref, wall_disp = box.wall_ref, box.wall_disp
     for i in range(n):
         Ri = rad[i]
         for m in range(offsets[i], offsets[i + 1]):
             j = neighbours[m]
             if j <= i:
                 continue
-            r2 = 0.0
-            for k in range(dim):
-                d = (ref[j, k] - ref[i, k]) + (disp[j, k] - disp[i, k])
-                r2 += d * d
+            dx, dy, dz = _separation(ref, disp, i, j, m, box)
+            r2 = dx * dx + dy * dy + dz * dz
             Rj = rad[j]
             ov = Ri + Rj - np.sqrt(r2)
             if ov > out[0]:
@@ -822,6 +862,9 @@ def overlap_extremes(ref, disp, rad, offsets, neighbours, law, wall_ref, wall_di
             if out[6] < 0.0 and not r2 > Rmax * Rmax:  # also catches NaN
                 out[6] = i
                 out[7] = j
+                out[10] = np.sqrt(r2)
+        if box.kind != WALLS:
+            continue
         for k in range(dim):
             h_lo = (ref[i, k] - wall_ref[2 * k]) + (disp[i, k] - wall_disp[2 * k])
             h_hi = (wall_ref[2 * k + 1] - ref[i, k]) + (wall_disp[2 * k + 1] - disp[i, k])

@@ -28,6 +28,7 @@ from numba import njit
 from mechtemp.dem.contact import max_stiffness
 from mechtemp.dem.forces import (
     SCATTER,
+    Box,
     ForceField,
     VerletList,
     compute_forces,
@@ -35,6 +36,7 @@ from mechtemp.dem.forces import (
     contact_damping_scatter,
     kernel_mode,
     quantise,
+    walls_box,
 )
 from mechtemp.dem.neighbours import build_verlet, half_starts, needs_rebuild
 
@@ -70,10 +72,8 @@ class Dynamics(NamedTuple):
         Masses and radii [d].
     law : int
     Es : float
-    walls : ndarray of float64, shape (2D,)
-        [lo_0, hi_0, ...] [d].
-    zero_w : ndarray of float64, shape (2D,)
-        Zeros: the walls' displacement.
+    box : mechtemp.dem.forces.Box
+        The fixed walls [lo_0, hi_0, ...] [d] (zero displacement).
     gravity, gamma, gamma_n : float
         As in :class:`VelocityVerlet`.
     """
@@ -82,8 +82,7 @@ class Dynamics(NamedTuple):
     rad: np.ndarray
     law: int
     Es: float
-    walls: np.ndarray
-    zero_w: np.ndarray
+    box: Box
     gravity: float
     gamma: float
     gamma_n: float
@@ -225,7 +224,9 @@ class VelocityVerlet:
             self.forces(s.x, f, s.v)
         done = 0
         ff = self.ff
-        dyn = Dynamics(self.mass, self.rad, ff.law, ff.Es, self.walls, self.zero_w, self.g, self.gamma, self.gamma_n)
+        dyn = Dynamics(
+            self.mass, self.rad, ff.law, ff.Es, walls_box(self.walls, self.zero_w), self.g, self.gamma, self.gamma_n
+        )
         while done < n_steps:
             k = _verlet_chunk(s.x, s.v, f, dyn, self.nl, ff.sums, dt, n_steps - done, kernel_mode(0))
             done += k
@@ -271,7 +272,7 @@ def _verlet_chunk(x, v, f, dyn, nl, sums, dt, n_steps, kmode):
     ``sums``: the force kernel's :class:`~mechtemp.dem.forces.ContactSums`, ``kmode``: its mode.
     Returns the steps done: fewer than ``n_steps`` once the list could expire during the next step."""
     n, dim = x.shape
-    mass, rad, walls, g, gamma, gamma_n = dyn.mass, dyn.rad, dyn.walls, dyn.gravity, dyn.gamma, dyn.gamma_n
+    mass, rad, g, gamma, gamma_n = dyn.mass, dyn.rad, dyn.gravity, dyn.gamma, dyn.gamma_n
     offsets, neigh, half, x_build, skin = nl.offsets, nl.neigh, nl.half, nl.at_build, nl.skin
     damp = 1.0 / (1.0 + 0.5 * gamma * dt)
     zero = np.zeros_like(x)
@@ -291,9 +292,7 @@ def _verlet_chunk(x, v, f, dyn, nl, sums, dt, n_steps, kmode):
             half,
             dyn.law,
             dyn.Es,
-            walls,
-            dyn.zero_w,
-            True,
+            dyn.box,
             f,
             sums.energy,
             sums.fsum,

@@ -35,10 +35,11 @@ from mechtemp.dem.fire_kernels import (
     Work,
     evaluate,
     has_converged,
+    list_expired,
     run_chunk,
 )
 from mechtemp.dem.forces import ForceField, VerletList, kernel_mode
-from mechtemp.dem.neighbours import build_verlet, half_starts, needs_rebuild
+from mechtemp.dem.neighbours import half_starts
 from mechtemp.dem.problem import (
     DivergenceError,
     Evaluation,
@@ -110,6 +111,7 @@ class Minimiser:
         self.mass_all = np.concatenate([problem.mass, problem.wall_mass])  # grains, then walls
         self.force = np.zeros(self.nd + 2 * dim)
         self.wall_area = np.zeros(2 * dim)
+        self.lam = np.ones(dim)
         self.model = Model(
             ref=problem.ref,
             rad=problem.rad,
@@ -121,8 +123,15 @@ class Minimiser:
             mass=self.mass_all,
             inv_m=self.inv_m,
             sqrt_inv_m=self.sqrt_inv_m,
+            kind=problem.kind,
+            reach=2.0 * float(problem.rad.max()) + float(problem.skin),
         )
-        self.work = Work(force=self.force, wall_load=self.ff.wall_load, area=self.wall_area, sums=self.ff.sums)
+        if problem.periodic:
+            self.inv_m[self.nd :: 2] = 0.0  # the cell's lower faces are fixed: its sides are the variables
+            self.sqrt_inv_m[:] = np.sqrt(self.inv_m)
+        self.work = Work(
+            force=self.force, wall_load=self.ff.wall_load, area=self.wall_area, sums=self.ff.sums, lam=self.lam
+        )
         self.diag = Diagnostics(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
         self.n_rebuilds = 0
         self.q_build = None
@@ -146,7 +155,7 @@ class Minimiser:
 
     # ------------------------------------------------------------------ helpers
     def positions(self, q):
-        """Grain positions at displacement ``q``.
+        """Grain positions at displacement ``q`` (:meth:`mechtemp.dem.problem.Problem.positions`).
 
         Parameters
         ----------
@@ -157,7 +166,7 @@ class Minimiser:
         ndarray of float64, shape (N, D)
             [d]
         """
-        return self.p.ref + q[: self.nd].reshape(self.p.n, self.p.dim)
+        return self.p.positions(q)
 
     def walls(self, q):
         """Wall positions at displacement ``q``.
@@ -174,11 +183,19 @@ class Minimiser:
         return self.p.wall_ref + q[self.nd :]
 
     def _rebuild(self, q):
-        self.offsets, self.neigh = build_verlet(self.positions(q), self.p.rad, self.p.skin)
+        self.offsets, self.neigh, self.image = self.p.neighbour_list(q, self.p.skin)
         self.half = half_starts(self.offsets, self.neigh)
-        self.q_build = q[: self.nd].copy()
-        self.nl = VerletList(self.offsets, self.neigh, self.half, self.q_build, float(self.p.skin))
+        self.q_build = np.array(q, dtype=np.float64)
+        self.nl = VerletList(self.offsets, self.neigh, self.half, self.q_build, float(self.p.skin), self.image)
         self.n_rebuilds += 1
+
+    def _expired(self, q) -> bool:
+        """Whether the Verlet list must be rebuilt at ``q`` (none yet, or it may miss a contact)."""
+        if self.q_build is None:
+            return True
+        d = q[: self.nd] - self.q_build[: self.nd]
+        moved2 = float(np.max(np.sum(d.reshape(-1, self.p.dim) ** 2, axis=1), initial=0.0))
+        return bool(list_expired(moved2, np.ascontiguousarray(q, dtype=np.float64), self.model, self.nl))
 
     def _evaluation(self) -> Evaluation:
         d = self.diag
@@ -209,11 +226,9 @@ class Minimiser:
         dict
             As :meth:`~mechtemp.dem.problem.Problem.overlaps`.
         """
-        p = self.p
-        disp = q[: self.nd].reshape(p.n, p.dim)
-        if self.q_build is not None and not needs_rebuild(disp, self.q_build.reshape(-1, p.dim), p.skin):
-            return p.overlaps(q, self.offsets, self.neigh)
-        return p.overlaps(q)  # the list has expired (or none yet): the problem builds its own
+        if not self._expired(q):
+            return self.p.overlaps(q, self.offsets, self.neigh, self.image)
+        return self.p.overlaps(q)  # the list has expired (or none yet): the problem builds its own
 
     def evaluate(self, q) -> Evaluation:
         """Forces and diagnostics at displacement ``q`` (rebuilds the Verlet list if needed).
@@ -229,9 +244,7 @@ class Minimiser:
             Energy and enthalpy, omega_max and all forces computed.  Its ``force`` is the
             minimiser's work array, overwritten by the next evaluation.
         """
-        if self.q_build is None or needs_rebuild(
-            q[: self.nd].reshape(-1, self.p.dim), self.q_build.reshape(-1, self.p.dim), self.p.skin
-        ):
+        if self._expired(q):
             self._rebuild(q)
         self.diag = evaluate(q, self.model, self.nl, self.work, self.diag, kernel_mode(3))
         return self._evaluation()

@@ -318,3 +318,78 @@ def cell_order(x, cell: float = 1.3):
     x = np.asarray(x, dtype=float)
     c = np.floor((x - x.min(axis=0)) / cell).astype(np.int64)
     return np.lexsort(tuple(c[:, k] for k in range(x.shape[1] - 1, -1, -1)))
+
+
+def build_verlet_periodic(pos: np.ndarray, rad: np.ndarray, skin: float, cell0, lam=None):
+    """Full Verlet list of a periodic orthorhombic cell, with each entry's image shift.
+
+    Grains sit at real positions x = lam (pos - lo) in a cell of side L = lam L0 (scaled
+    coordinates, :mod:`mechtemp.dem.forces`); a pair (i, j) is listed when its minimum-image
+    real distance is below R_i + R_j + skin.  The search is scipy's periodic k-d tree
+    (``cKDTree(boxsize=L)``), an implementation independent of :func:`build_verlet`.
+
+    Parameters
+    ----------
+    pos : ndarray, shape (N, D)
+        Scaled grain centres in the reference cell (any image; not wrapped) [d].
+    rad : ndarray, shape (N,)
+        Grain radii [d].
+    skin : float
+        Skin [d], >= 0.
+    cell0 : ndarray, shape (2D,)
+        The reference cell [lo_0, hi_0, lo_1, ...] [d]; L0 = hi - lo.
+    lam : ndarray, shape (D,), optional
+        The cell's stretch L / L0 (default ones).
+
+    Returns
+    -------
+    offsets : ndarray of int64, shape (N+1,)
+        Row starts of the CSR list.
+    neighbours : ndarray of int64, shape (offsets[-1],)
+        Neighbour indices, each row ascending.
+    image : ndarray of float64, shape (offsets[-1], D)
+        The shift to take off ``pos[j] - pos[i]`` for the minimum image: a multiple of L0_k
+        per axis, exact in floating point when L0 is quantised.
+
+    Raises
+    ------
+    ValueError
+        If a cell side is not above twice the reach 2 max(R) + skin (the minimum image of a
+        listed pair would not be unique).
+    """
+    from scipy.spatial import cKDTree
+
+    pos = np.ascontiguousarray(pos, dtype=np.float64)
+    rad = np.ascontiguousarray(rad, dtype=np.float64)
+    n, dim = pos.shape
+    cell0 = np.asarray(cell0, dtype=np.float64)
+    lo, L0 = cell0[0::2], cell0[1::2] - cell0[0::2]
+    lam = np.ones(dim) if lam is None else np.asarray(lam, dtype=np.float64)
+    L = L0 * lam
+    reach = 2.0 * float(rad.max()) + skin if n else skin
+    if np.any(L <= 2.0 * reach):
+        k = int(np.argmin(L))
+        raise ValueError(
+            f"periodic cell too small for its neighbour list: side {L[k]:.6g} d along axis {k} is not "
+            f"above twice the reach 2 max(R) + skin = {reach:.6g} d"
+        )
+    offsets = np.zeros(n + 1, dtype=np.int64)
+    if n < 2:
+        return offsets, np.zeros(0, dtype=np.int64), np.zeros((0, dim))
+    s = pos - lo
+    x = np.mod(s, L0) * lam
+    x = np.where((x >= L) | (x < 0), 0.0, x)  # round-off at the cell's edge
+    pairs = cKDTree(x, boxsize=L).query_pairs(reach, output_type="ndarray")
+    i, j = pairs[:, 0].astype(np.int64), pairs[:, 1].astype(np.int64)
+    ds = s[j] - s[i]
+    image = L0 * np.round(ds / L0)
+    d = lam * (ds - image)
+    cut = rad[i] + rad[j] + skin
+    keep = np.einsum("ij,ij->i", d, d) < cut * cut
+    i, j, image = i[keep], j[keep], image[keep]
+    ii = np.concatenate([i, j])
+    jj = np.concatenate([j, i])
+    im = np.concatenate([image, -image])
+    order = np.lexsort((jj, ii))
+    np.cumsum(np.bincount(ii, minlength=n), out=offsets[1:])
+    return offsets, np.ascontiguousarray(jj[order]), np.ascontiguousarray(im[order])

@@ -10,6 +10,11 @@ degree of freedom: its generalised force is p x (its current length/area) minus 
 the grains put on it, so at the minimum each wall carries exactly the hydrostatic stress p
 and every grain is in force balance.  With ``pressure=None`` the walls are fixed and H = U_el.
 
+With ``boundary="periodic"`` the container is a periodic orthorhombic cell instead: there are
+no wall contacts, and the cell's side lengths are the degrees of freedom (scaled coordinates,
+:mod:`mechtemp.dem.fire_kernels`), so that at the minimum each normal stress of the packing
+(Love-Weber, branch vectors by minimum image) equals p and the cell stays orthorhombic.
+
 Here: the problem (:class:`Problem`, checked at the door), the FIRE 2.0 parameters
 (:class:`FireParams`), the minimiser's state (:class:`FireState`, also what a checkpoint
 holds), the forces and diagnostics at one configuration (:class:`Evaluation`), the answer of
@@ -22,8 +27,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from mechtemp.dem.forces import WALL_NAMES, overlap_extremes, quantise
-from mechtemp.dem.neighbours import build_verlet
+from mechtemp.dem.forces import BOUNDARIES, NO_IMAGE, WALL_NAMES, Box, overlap_extremes, quantise
+from mechtemp.dem.neighbours import build_verlet, build_verlet_periodic
 
 
 class DivergenceError(RuntimeError):
@@ -149,15 +154,20 @@ class Problem:
         Grain masses (default density 1: area in 2D, volume in 3D).
     wall_mass : array_like, shape (2D,), optional
         Wall masses (default: one layer of grains per wall, so that a wall's frequency matches
-        a grain's).
+        a grain's; periodic: the faces' masses, default the grains' total mass times
+        (d / L_k)^2, which gives the cell's affine mode a grain's frequency).
     skin : float
         Verlet-list skin [d].
+    boundary : {"walls", "periodic"}
+        Force-controlled walls (the paper's container) or a periodic cell whose faces are
+        ``wall_ref`` (centres may lie in any image).
 
     Raises
     ------
     ValueError
         Wrong shapes, NaN or inf, a radius <= 0, a pressure that is not finite and > 0, a
-        wall not above its partner, or a grain centre on or beyond a wall plane (named).
+        wall not above its partner, a grain centre on or beyond a wall plane (named), an
+        unknown boundary or a periodic cell too small for its neighbour list.
     """
 
     ref: np.ndarray
@@ -169,6 +179,7 @@ class Problem:
     mass: np.ndarray | None = None
     wall_mass: np.ndarray | None = None
     skin: float = 0.3  # Verlet skin, in d
+    boundary: str = "walls"
 
     def __post_init__(self):
         self.ref = quantise(self.ref)
@@ -178,9 +189,13 @@ class Problem:
         self._validate()
         if self.mass is None:
             self.mass = (np.pi * self.rad**2) if dim == 2 else (4.0 / 3.0 * np.pi * self.rad**3)
+        extent = self.wall_ref[1::2] - self.wall_ref[0::2]
+        if self.wall_mass is None and self.periodic:
+            # the affine mode: its stiffness ~ N z k (d / L)^2, so this mass gives it a grain's frequency
+            dmean = 2.0 * self.rad.mean() if n else 1.0
+            self.wall_mass = np.repeat(self.mass.sum() * (dmean / extent) ** 2, 2)
         if self.wall_mass is None:
             # one layer of grains per wall: its frequency then matches a grain's
-            extent = self.wall_ref[1::2] - self.wall_ref[0::2]
             dmin = 2.0 * self.rad.min()
             layer = np.array([np.prod(np.delete(extent, k)) for k in range(dim)]) / dmin ** (dim - 1)
             self.wall_mass = np.repeat(np.maximum(layer, 1.0) * self.mass.mean(), 2)
@@ -209,6 +224,17 @@ class Problem:
         if np.any(hi <= lo):
             k = int(np.argmax(hi <= lo))
             raise ValueError(f"container axis {k}: upper wall {hi[k]!r} is not above the lower wall {lo[k]!r}")
+        if self.boundary not in BOUNDARIES:
+            raise ValueError(f"boundary must be one of {sorted(BOUNDARIES)}, got {self.boundary!r}")
+        if self.periodic:
+            reach = 2.0 * float(self.rad.max(initial=0.0)) + self.skin
+            if np.any(hi - lo <= 2.0 * reach):
+                k = int(np.argmin(hi - lo))
+                raise ValueError(
+                    f"periodic cell too small: side {hi[k] - lo[k]:.6g} d along axis {k} is not above twice "
+                    f"the neighbour list's reach 2 max(R) + skin = {reach:.6g} d"
+                )
+            return  # a periodic centre may lie in any image
         # A grain centre on or beyond a wall plane: the geometric laws' wall force then shrinks
         # with the overlap and turns attractive past h = -R (the grain is pulled out), Hertz's
         # pushes with the overlap of the far side.  Refused, naming the grain.
@@ -223,7 +249,74 @@ class Problem:
                 f"every centre must lie strictly inside the box"
             )
 
-    def overlaps(self, q, offsets=None, neigh=None) -> dict:
+    @property
+    def periodic(self) -> bool:
+        """Whether the container is a periodic cell."""
+        return self.boundary == "periodic"
+
+    @property
+    def kind(self) -> int:
+        """The boundary's kernel id (:data:`mechtemp.dem.forces.BOUNDARIES`)."""
+        return BOUNDARIES[self.boundary]
+
+    def stretch(self, q):
+        """The periodic cell's stretch L / L0 at ``q`` (ones with walls).
+
+        Parameters
+        ----------
+        q : ndarray of float64, shape (N*D + 2D,)
+
+        Returns
+        -------
+        ndarray of float64, shape (D,)
+        """
+        if not self.periodic:
+            return np.ones(self.dim)
+        w = self.wall_ref + q[self.n * self.dim :]
+        return (w[1::2] - w[0::2]) / (self.wall_ref[1::2] - self.wall_ref[0::2])
+
+    def neighbour_list(self, q, skin):
+        """The full Verlet list at ``q`` and its image shifts (empty with walls).
+
+        Parameters
+        ----------
+        q : ndarray of float64, shape (N*D + 2D,)
+        skin : float
+            [d]
+
+        Returns
+        -------
+        offsets, neigh : ndarray of int64
+        image : ndarray of float64, shape (offsets[-1], D) or (0, D)
+        """
+        s = self.ref + q[: self.n * self.dim].reshape(self.n, self.dim)
+        if self.periodic:
+            return build_verlet_periodic(s, self.rad, skin, self.wall_ref, self.stretch(q))
+        offsets, neigh = build_verlet(s, self.rad, skin)
+        return offsets, neigh, NO_IMAGE[:, : self.dim]
+
+    def positions(self, q):
+        """Real grain centres at ``q`` [d], shape (N, D): ref + disp with walls; periodic,
+        lo + lam (ref + disp - lo) wrapped into the cell [lo, lo + L).
+
+        Parameters
+        ----------
+        q : ndarray of float64, shape (N*D + 2D,)
+
+        Returns
+        -------
+        ndarray of float64, shape (N, D)
+        """
+        s = self.ref + q[: self.n * self.dim].reshape(self.n, self.dim)
+        if not self.periodic:
+            return s
+        lo = self.wall_ref[0::2]
+        lam = self.stretch(q)
+        L = (self.wall_ref[1::2] - lo) * lam
+        x = np.mod((s - lo) * lam, L)
+        return lo + np.where(x >= L, 0.0, x)
+
+    def overlaps(self, q, offsets=None, neigh=None, image=None) -> dict:
         """Largest overlaps at displacement ``q``, and the first contact driven past its law's range.
 
         A contact is past its range when one centre lies inside the other grain or on or beyond
@@ -235,6 +328,8 @@ class Problem:
             Grain then wall displacements [d].
         offsets, neigh : ndarray of int64, optional
             A Verlet list valid at ``q`` (default: one is built, with no skin).
+        image : ndarray of float64, optional
+            Its periodic image shifts (periodic cell only).
 
         Returns
         -------
@@ -246,11 +341,18 @@ class Problem:
         """
         nd = self.n * self.dim
         disp = q[:nd].reshape(self.n, self.dim)
-        x = self.ref + disp
         if offsets is None:
-            offsets, neigh = build_verlet(x, self.rad, 0.0)
-        o = np.empty(10)
-        overlap_extremes(self.ref, disp, self.rad, offsets, neigh, self.law, self.wall_ref, q[nd:], o)
+            offsets, neigh, image = self.neighbour_list(q, 0.0)
+        lam = self.stretch(q)
+        box = Box(
+            self.kind,
+            self.wall_ref,
+            np.ascontiguousarray(q[nd:]),
+            lam,
+            NO_IMAGE[:, : self.dim] if image is None else image,
+        )
+        o = np.empty(11)
+        overlap_extremes(self.ref, disp, self.rad, offsets, neigh, self.law, box, o)
         pair, wall = o[0], o[3]
         if pair >= wall and o[1] >= 0:
             where = f"grains {int(o[1])}-{int(o[2])}"
@@ -263,7 +365,7 @@ class Problem:
         rad = self.rad
         if o[6] >= 0:
             i, j = int(o[6]), int(o[7])
-            r = float(np.linalg.norm(x[j] - x[i]))
+            r = float(o[10])
             collapsed = (
                 f"grains {i} and {j} (radii {rad[i]:.6g}, {rad[j]:.6g} d) are at centre "
                 f"distance {r:.6g} d, overlap {rad[i] + rad[j] - r:.6g} d: one centre lies inside "

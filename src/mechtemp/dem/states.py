@@ -1,6 +1,7 @@
 """Small configurations for the engine, built in closed form: the wall array of a box, the
 sites of a square / simple-cubic lattice, a lattice of equal grains that carries one given
-contact force everywhere (its equilibrium is known exactly), and a compressed disordered gas.
+contact force everywhere (its equilibrium is known exactly), a periodic close-packed crystal
+under a hydrostatic stress (likewise), and a compressed disordered gas.
 
 They are the starting states of the stability study (:mod:`mechtemp.studies.stability`) and
 of the tests (``tests/conftest.py`` imports :func:`lattice_state` and :func:`jammed_gas`).
@@ -79,20 +80,103 @@ def lattice_state(dim: int, n: int, law: int, f: float, Es: float, R: float = 0.
     p : float
         The wall stress of that state, ``f n^(D-1) / L^(D-1)`` [E].
     """
-    if law == C.LINEAR2D:
-        dp = f / (0.5 * np.pi * Es)
-        s, h = 2 * R - dp, R - dp
-    elif law == C.PAPER2D:  # f = pi E_* a^2 / (4 R_*), R_* = R/2 (pair), R (wall)
-        s = 2 * np.sqrt(R * R - 2 * R * f / (np.pi * Es))
-        h = np.sqrt(R * R - 4 * R * f / (np.pi * Es))
-    elif law == C.PAPER3D:  # f = 4 E_* a^3 / (3 R_*)
-        s = 2 * np.sqrt(R * R - (3 * (R / 2) * f / (4 * Es)) ** (2 / 3))
-        h = np.sqrt(R * R - (3 * R * f / (4 * Es)) ** (2 / 3))
-    else:  # Hertz: f = 4/3 E_* sqrt(R_*) delta^(3/2)
-        s = 2 * R - (3 * f / (4 * Es * np.sqrt(R / 2))) ** (2 / 3)
-        h = R - (3 * f / (4 * Es * np.sqrt(R))) ** (2 / 3)
+    s, h = contact_spacing(law, f, Es, R)
     L = 2 * h + (n - 1) * s
     return h + lattice_sites(n, dim) * s, L, f * n ** (dim - 1) / L ** (dim - 1)
+
+
+def contact_spacing(law: int, f: float, Es: float, R: float = 0.5):
+    """Centre distance of two equal grains, and a grain's centre-wall distance, at contact force f.
+
+    The contact laws inverted in closed form (:mod:`mechtemp.dem.contact`).
+
+    Parameters
+    ----------
+    law : int
+        Contact law (:data:`mechtemp.dem.contact.LAWS`).
+    f : float
+        Contact force [E d^(D-1)], >= 0.
+    Es : float
+        Reduced modulus E_* [E].
+    R : float
+        Grain radius [d].
+
+    Returns
+    -------
+    s : float
+        Centre distance of a grain pair [d].
+    h : float
+        Centre-wall distance of a grain on a wall [d].
+    """
+    if law == C.LINEAR2D:
+        dp = f / (0.5 * np.pi * Es)
+        return 2 * R - dp, R - dp
+    if law == C.PAPER2D:  # f = pi E_* a^2 / (4 R_*), R_* = R/2 (pair), R (wall)
+        return 2 * np.sqrt(R * R - 2 * R * f / (np.pi * Es)), np.sqrt(R * R - 4 * R * f / (np.pi * Es))
+    if law == C.PAPER3D:  # f = 4 E_* a^3 / (3 R_*)
+        return (
+            2 * np.sqrt(R * R - (3 * (R / 2) * f / (4 * Es)) ** (2 / 3)),
+            np.sqrt(R * R - (3 * R * f / (4 * Es)) ** (2 / 3)),
+        )
+    # Hertz: f = 4/3 E_* sqrt(R_*) delta^(3/2)
+    return 2 * R - (3 * f / (4 * Es * np.sqrt(R / 2))) ** (2 / 3), R - (3 * f / (4 * Es * np.sqrt(R))) ** (2 / 3)
+
+
+def periodic_crystal(dim: int, n: int, law: int, p: float, Es: float, R: float = 0.5):
+    """A periodic close-packed crystal of equal grains and its equilibrium at hydrostatic stress p.
+
+    2D: a triangular lattice of n x n grains (n even) in a cell of n s x (n sqrt(3)/2) s; each
+    grain has 6 contacts and the stress is sigma = sqrt(3) f / s.  3D: an FCC lattice of n^3
+    conventional cells (4 grains each) of side sqrt(2) s; 12 contacts per grain and
+    sigma = 2 sqrt(2) f / s^2.  Solving sigma(f, s(f)) = p with the law's s(f)
+    (:func:`contact_spacing`) gives every contact force, the cell and the stress in closed form.
+
+    Parameters
+    ----------
+    dim : int
+        2 or 3.
+    n : int
+        Cells per side (even in 2D).
+    law : int
+        Contact law.
+    p : float
+        Hydrostatic stress [E], > 0.
+    Es : float
+        Reduced modulus E_* [E].
+    R : float
+        Grain radius [d].
+
+    Returns
+    -------
+    positions : ndarray, shape (M, D)
+        The unstressed crystal (grains touching, spacing 2R) [d].
+    hi : ndarray, shape (D,)
+        Its cell [0, hi] [d].
+    f : float
+        The contact force at stress p [E d^(D-1)].
+    s : float
+        The centre distance at stress p [d]: the cell at p is ``hi * s / (2R)``.
+    """
+    from scipy.optimize import brentq
+
+    a = 2.0 * R
+    if dim == 2:
+        rows = [[(c + 0.5 * (r % 2)) * a, r * a * np.sqrt(3) / 2] for r in range(n) for c in range(n)]
+        pos, hi = np.array(rows), np.array([n * a, n * a * np.sqrt(3) / 2])
+
+        def stress(f):
+            return np.sqrt(3) * f / contact_spacing(law, f, Es, R)[0]
+    else:
+        c = a * np.sqrt(2)
+        basis = np.array([[0, 0, 0], [0.5, 0.5, 0], [0.5, 0, 0.5], [0, 0.5, 0.5]])
+        pos = ((lattice_sites(n, 3)[:, None, :] + basis[None]) * c).reshape(-1, 3)
+        hi = np.full(3, n * c)
+
+        def stress(f):
+            return 2 * np.sqrt(2) * f / contact_spacing(law, f, Es, R)[0] ** 2
+
+    f = brentq(lambda f: stress(f) - p, 0.0, p * a ** (dim - 1) * 4, xtol=1e-300, rtol=1e-15, maxiter=500)
+    return pos + 0.25 * a, hi, f, contact_spacing(law, f, Es, R)[0]
 
 
 def jammed_gas(rng, n: int, dim: int, *, polydispersity: float = 0.06, spacing: float = 0.98, jitter: float = 0.02):
