@@ -185,6 +185,54 @@ scenes:
     pressures: [0.001, 0.01, 0.1, 1.0, 10.0]
     packings:
       cube: {n_grains: 5000, width: [16.0, 16.0], seed: 3003}  # reading "5x10^3" of the OCR's "§10°"
+  # Bulk packings without walls (not the paper's container): a periodic cell in every direction,
+  # jammed from a random gas by the quasi-static route of the walled packings (pressed at
+  # jam_pressure, unloaded by decades, dilated strain-free): the field's jamming protocol, not
+  # the paper's deposition (docs/readings.md).  No wall layer: every grain is bulk.
+  bulk2d:
+    outputs: [summary, fig3, fig4, fig5, fig6, fig9]
+    boundary: periodic
+    undo_dilation: true
+    dim: 2
+    law: paper2d
+    polydispersity: 0.1
+    pressures: [1.0e-4, 1.0e-3, 0.01, 0.1, 1.0, 10.0]
+    packings:
+      a: {n_grains: 11112, seed: 4001}   # the paper's 11,112 disks, a square cell ~108 d wide
+      b: {n_grains: 11112, seed: 4002}
+  bulk3d:
+    outputs: [summary, fig7, fig8]
+    boundary: periodic
+    undo_dilation: true
+    deposition: {unload_pressure: 5.0e-6}   # as paper3d: unloaded to 1e-3 GPa
+    dim: 3
+    law: paper3d
+    polydispersity: 0.0
+    pressures: [0.001, 0.01, 0.1, 1.0, 10.0]
+    packings:
+      a: {n_grains: 5000, seed: 5001}    # paper3d's 5,000 spheres, a cubic cell ~20 d wide
+      b: {n_grains: 5000, seed: 5002}
+  smoke2d_periodic:
+    outputs: [summary, fig3, fig4, fig5]
+    boundary: periodic
+    undo_dilation: true
+    dim: 2
+    law: paper2d
+    polydispersity: 0.1
+    pressures: [0.01, 1.0, 10.0]
+    packings:
+      a: {n_grains: 300, seed: 11}
+  smoke3d_periodic:
+    outputs: [summary, fig7, fig8]
+    boundary: periodic
+    undo_dilation: true
+    deposition: {unload_pressure: 5.0e-6}
+    dim: 3
+    law: paper3d
+    polydispersity: 0.0
+    pressures: [0.01, 1.0, 10.0]
+    packings:
+      a: {n_grains: 300, seed: 12}
   # The same packings under the "unload" protocol (not the paper's): each pressure starts from
   # the converged state at the next higher pressure, so the low loads need no re-jamming.
   # Far cheaper at 1e-4 units; compare with paper2d / paper3d for the protocol dependence.
@@ -322,10 +370,14 @@ comparison:
   # results/comparison.md when this file exists and its systems are the compared scenes;
   # null: never cited
   sensitivity_budget: results/sensitivity/kappa_budget.csv
+  # periodic scenes set beside the walled ones, per pressure (results/boundary.{csv,md},
+  # results/figures/boundary.png and a section of results/comparison.md); null: none
+  periodic_2d: bulk2d
+  periodic_3d: bulk3d
 
 # Scenes `snakemake -j2` builds (their declared outputs, results/figures/fig3-9 and the
 # comparison) in addition to the theory targets.  Tests and CI never build these.
-reproduce: [paper2d, paper3d]
+reproduce: [paper2d, paper3d, bulk2d, bulk3d]
 
 # ---------------------------------------------------------------- kappa sensitivity budget
 # results/sensitivity/kappa_budget.{csv,png,pdf} (workflow/rules/sensitivity.smk,

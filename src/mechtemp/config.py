@@ -25,6 +25,8 @@ BULK_MARGIN_D = 2.0
 # lowest box packing fraction of a settled frictionless packing (tests/test_compaction.py sees
 # 0.70-0.86 in 2D, 0.45-0.66 in 3D): bounds the settled height from above
 LOOSEST = {2: 0.70, 3: 0.45}
+RANDOM_CLOSE = {2: 0.86, 3: 0.65}  # densest jammed packing fractions (2D: polydisperse disks)
+MIN_PERIODIC_SIDE_D = 6.0  # a periodic cell at least this many mean diameters across
 GRAIN_VOLUME = {2: math.pi / 4, 3: math.pi / 6}  # of a grain of the mean diameter d = 1
 # validity of the contact laws: a contact carrying the mean force ~ p d^(D-1) at a wall must
 # overlap by less than a quarter diameter (the laws are small-strain laws, ~0.1 d; the paper's
@@ -145,13 +147,23 @@ def _tolerance_errors(config: dict) -> list[str]:
 
 def _law_and_width_errors(where: str, block: dict, items_key: str) -> list[str]:
     """A scene's / sweep's contact law must match its dim, and each of its packings / sizes
-    (``items_key``) needs dim - 1 container widths."""
+    (``items_key``) needs dim - 1 container widths (walls) or none (a periodic cell)."""
     out = []
     dim, law = block["dim"], block["law"]
     if LAW_DIM[law] != dim:
         out.append(f"{where}.law: {law!r} is a {LAW_DIM[law]}D contact law but {where}.dim is {dim}")
+    periodic = block.get("boundary", "walls") == "periodic"
     for key, item in block[items_key].items():
-        if len(item["width"]) != dim - 1:
+        if periodic:
+            if "width" in item:
+                out.append(
+                    f"{where}.{items_key}.{key}.width: a periodic cell is square (cubic), sized by n_grains; "
+                    f"remove width (or set {where}.boundary: walls)"
+                )
+            continue
+        if "width" not in item:
+            out.append(f"{where}.{items_key}.{key}.width: missing: a walled container needs {dim - 1} width(s) [d]")
+        elif len(item["width"]) != dim - 1:
             out.append(
                 f"{where}.{items_key}.{key}.width: a {dim}D container needs {dim - 1} width(s), got {item['width']!r}"
             )
@@ -187,7 +199,7 @@ def scene_packing(config: dict, scene: str, packing: str) -> dict:
     sc = config["scenes"][scene]
     if packing not in sc["packings"]:
         raise ValueError(f"packing {packing!r} is not defined in scene {scene!r}")
-    return {
+    out = {
         "dim": sc["dim"],
         "law": sc["law"],
         "polydispersity": sc["polydispersity"],
@@ -195,6 +207,10 @@ def scene_packing(config: dict, scene: str, packing: str) -> dict:
         "deposition": {**config["deposition"], **sc.get("deposition", {})},
         **sc["packings"][packing],
     }
+    if sc.get("boundary", "walls") != "walls":  # (absent for walls: those packings stay valid)
+        out["boundary"] = sc["boundary"]
+        out.setdefault("width", [])
+    return out
 
 
 def pressure_over_E(config: dict, dim: int, p: float) -> float:
@@ -272,11 +288,31 @@ def _pressure_errors(config: dict, where: str, block: dict) -> list[str]:
     return out
 
 
+def _periodic_packing_errors(where: str, block: dict, item: dict, skin: float) -> list[str]:
+    """A periodic cell must be wide enough for the neighbour list's minimum image and hold
+    more than a few grains across: its side at random close packing (the densest a jammed
+    packing gets) is checked against both, naming ``n_grains``."""
+    dim, n = block["dim"], item["n_grains"]
+    d_max = 1.0 + block["polydispersity"]
+    side = (n * GRAIN_VOLUME[dim] / RANDOM_CLOSE[dim]) ** (1.0 / dim)
+    need = max(2.0 * (d_max + skin), MIN_PERIODIC_SIDE_D)
+    if side > need:
+        return []
+    n_min = math.ceil(RANDOM_CLOSE[dim] * need**dim / GRAIN_VOLUME[dim]) + 1
+    return [
+        f"{where}.n_grains: {n} grains make a periodic cell about {side:.3g} d wide, under the {need:g} d "
+        f"it needs (at least {MIN_PERIODIC_SIDE_D:g} grains across, and twice the neighbour list's reach "
+        f"{d_max:g} + engine.skin {skin:g} d); raise n_grains to at least {n_min}"
+    ]
+
+
 def _packing_errors(config: dict, where: str, block: dict, item: dict, dep_where: str) -> list[str]:
     """Can this container settle into a packing the measurements can use?  ``where`` is the
     packing's / size's key path; ``dep_where`` the block holding its deposition overrides."""
+    if block.get("boundary", "walls") == "periodic":
+        return _periodic_packing_errors(where, block, item, config["engine"]["skin"])
     out = []
-    dim, n, width = block["dim"], item["n_grains"], item["width"]
+    dim, n, width = block["dim"], item["n_grains"], item.get("width", [])
     if len(width) != dim - 1:
         return out  # named by _law_and_width_errors
     d_max = 1.0 + block["polydispersity"]
@@ -338,7 +374,7 @@ def _scene_errors(config: dict) -> list[str]:
         if src not in scenes:
             out.append(f"{where}.packings_from: scene {src!r} is not defined under scenes")
             continue
-        for key in ("dim", "law", "polydispersity", "packings"):
+        for key in ("dim", "law", "polydispersity", "packings", "boundary"):
             if sc.get(key) != scenes[src].get(key):
                 out.append(f"{where}.{key}: must equal scenes.{src}.{key} (packings_from: {src})")
     return out
@@ -367,11 +403,14 @@ def _other_errors(config: dict) -> list[str]:
             continue
         for o in scenes[name]["outputs"]:
             owners.setdefault(o, []).append(name)
+    compared = {config["comparison"]["scene_2d"], config["comparison"]["scene_3d"]}
     for o, names in owners.items():
-        if o != "summary" and len(names) > 1:
+        # the compared scene owns results/figures/<fig>.png; the others keep theirs under results/<scene>/
+        if o != "summary" and len(names) > 1 and len(compared.intersection(names)) != 1:
             out.append(
                 f"reproduce: {o} is declared by scenes {names}, but results/figures/{o}.png has one "
-                f"owner; remove {o} from all but one of their outputs"
+                f"owner (the comparison scene of its dimension, if it declares it); remove {o} from all "
+                f"but one of their outputs"
             )
     cmp = config["comparison"]
     for key, dim in (("scene_2d", 2), ("scene_3d", 3)):

@@ -124,7 +124,7 @@ rule paper_figure:
 rule comparison:
     """The paper's numbers against ours for the configured scene pair (comparison.scene_2d/3d)."""
     input:
-        **comparison_inputs(config["comparison"]["scene_2d"], config["comparison"]["scene_3d"]),
+        **comparison_inputs(config["comparison"]["scene_2d"], config["comparison"]["scene_3d"], with_boundary=True),
     output:
         csv=report("results/comparison.csv", caption="../report/comparison.rst", category="comparison"),
         md=report("results/comparison.md", caption="../report/comparison.rst", category="comparison"),
@@ -157,6 +157,34 @@ rule comparison:
         code=code_version("analysis_comparison.py"),
     script:
         "../scripts/analysis_comparison.py"
+
+
+rule boundary_comparison:
+    """Walls against a periodic cell, per pressure and dimension, beside the paper (comparison.periodic_2d/3d)."""
+    input:
+        **boundary_inputs(),
+    output:
+        csv="results/boundary.csv",
+        md="results/boundary.md",
+        png="results/figures/boundary.png",
+        pdf="results/figures/boundary.pdf",
+    log:
+        "logs/comparison/boundary.log",
+    benchmark:
+        "benchmarks/comparison/boundary.tsv"
+    threads: 1
+    resources:
+        mem_mb=1000,
+        runtime=5,
+    params:
+        scenes=lambda wc: {str(k): list(v) for k, v in boundary_scenes().items()},
+        units={
+            "2": units.pressure_unit_name(2, config["pressure_unit_2d"]),
+            "3": units.pressure_unit_name(3, config["pressure_unit_2d"]),
+        },
+        code=code_version("analysis_boundary.py"),
+    script:
+        "../scripts/analysis_boundary.py"
 
 
 rule comparison_pair:

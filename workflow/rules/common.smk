@@ -95,6 +95,8 @@ def compaction_params(wc):
         out["protocol"] = sc["protocol"]
     if sc.get("undo_dilation", False):  # (absent when false: those runs stay valid)
         out["undo_dilation"] = True
+    if sc.get("boundary", "walls") != "walls":  # (absent for walls: those runs stay valid)
+        out["boundary"] = sc["boundary"]
     return out
 
 
@@ -155,6 +157,8 @@ def pooled_max_pressure(scene_name):
 def paper_figure_scene(fig):
     """The reproduce scene that makes results/figures/fig{fig}.* (exactly one must declare it)."""
     owners = [s for s in config.get("reproduce", []) if f"fig{fig}" in scene_outputs(s)]
+    compared = [s for s in owners if s in (config["comparison"]["scene_2d"], config["comparison"]["scene_3d"])]
+    owners = compared if len(owners) > 1 and len(compared) == 1 else owners
     if len(owners) != 1:
         raise ValueError(
             f"results/figures/fig{fig}: need exactly one scene in 'reproduce' declaring " f"fig{fig}, found {owners}"
@@ -172,10 +176,33 @@ def scene_targets(scene_names):
                 out += [f"results/{s}/summary.csv", f"results/{s}/kappa_fits.csv"]
             else:
                 out += [f"results/{s}/figures/{o}.png", f"results/{s}/figures/{o}.pdf"]
-                out += [f"results/figures/{o}.png", f"results/figures/{o}.pdf"]
+                if s in config.get("reproduce", []) and paper_figure_scene(o[3:]) == s:
+                    out += [f"results/figures/{o}.png", f"results/figures/{o}.pdf"]
     cmp = config["comparison"]
     if scene_names and cmp["scene_2d"] in scene_names and cmp["scene_3d"] in scene_names:
         out += ["results/comparison.csv", "results/comparison.md"]
+        if boundary_scenes() and set(boundary_scenes()) <= set(scene_names):
+            out += ["results/boundary.csv", "results/boundary.md", "results/figures/boundary.png"]
+    return out
+
+
+def boundary_scenes():
+    """The walled and periodic scenes compared in results/boundary.* ({} when not configured):
+    dim -> (walls scene, periodic scene)."""
+    cmp = config["comparison"]
+    if not (cmp.get("periodic_2d") and cmp.get("periodic_3d")):
+        return {}
+    return {2: (cmp["scene_2d"], cmp["periodic_2d"]), 3: (cmp["scene_3d"], cmp["periodic_3d"])}
+
+
+def boundary_inputs(wc=None):
+    out = {}
+    for dim, pair in boundary_scenes().items():
+        for tag, s in zip(("walls", "periodic"), pair):
+            out[f"summary_{dim}d_{tag}"] = f"results/{s}/summary.csv"
+            out[f"histograms_{dim}d_{tag}"] = f"results/{s}/histograms.nc"
+    if out:
+        out["paper"] = PAPER_VALUES
     return out
 
 
@@ -207,8 +234,8 @@ def scene_figure_inputs(wc):
     return {"summary": f"results/{wc.scene}/summary.csv"}
 
 
-def comparison_inputs(scene_2d, scene_3d):
-    return {
+def comparison_inputs(scene_2d, scene_3d, with_boundary=False):
+    out = {
         "summary_2d": f"results/{scene_2d}/summary.csv",
         "fits_2d": f"results/{scene_2d}/kappa_fits.csv",
         "summary_3d": f"results/{scene_3d}/summary.csv",
@@ -216,6 +243,9 @@ def comparison_inputs(scene_2d, scene_3d):
         "disagreements": "results/tables/table_disagreements.csv",
         "paper": PAPER_VALUES,
     }
+    if with_boundary and boundary_scenes():
+        out["boundary"] = "results/boundary.md"
+    return out
 
 
 def budget_param(scene_2d, scene_3d):

@@ -168,6 +168,11 @@ properties:
         dim: {type: integer, enum: [2, 3]}
         law: {type: string, enum: [paper2d, linear2d, paper3d, hertz3d]}
         polydispersity: {type: number, minimum: 0, exclusiveMaximum: 1}
+        boundary:
+          type: string
+          enum: [walls, periodic]
+          default: walls
+          description: "walls: the paper's container (gravity deposition, force-controlled walls); periodic: a periodic cell in every direction (a random gas jammed quasi-statically; the cell's sides carry p)"
         protocol:
           type: string
           enum: [fresh, unload]
@@ -208,9 +213,9 @@ properties:
             additionalProperties: false
             properties:
               n_grains: {type: integer, minimum: 1}
-              width: {type: array, minItems: 1, maxItems: 2, items: {type: number, exclusiveMinimum: 0}}
+              width: {type: array, minItems: 1, maxItems: 2, items: {type: number, exclusiveMinimum: 0}, description: "container width [d] (walls only: a periodic cell is square / cubic, sized by n_grains)"}
               seed: {type: integer, minimum: 0}
-            required: [n_grains, width, seed]
+            required: [n_grains, seed]
       required: [dim, law, polydispersity, pressures, packings]
   stability:
     type: object
@@ -343,6 +348,8 @@ properties:
       scene_3d: {type: string, pattern: "^[A-Za-z][A-Za-z0-9_]*$", default: paper3d}
       n_table_rows: {type: integer, minimum: 0, default: 3}
       sensitivity_budget: {type: ["string", "null"], description: "kappa budget cited when the file exists (null: never)"}
+      periodic_2d: {type: ["string", "null"], pattern: "^[A-Za-z][A-Za-z0-9_]*$", default: null, description: "periodic 2D scene set beside scene_2d in results/boundary.* and results/comparison.md (null: none)"}
+      periodic_3d: {type: ["string", "null"], pattern: "^[A-Za-z][A-Za-z0-9_]*$", default: null, description: "... 3D, beside scene_3d"}
     default: {}
   sweeps:
     type: object

@@ -44,6 +44,8 @@ elif sm.rule == "comparison":
         "here: `snakemake -j2 results/sensitivity/kappa_budget.csv` (docs/sensitivity.md), then `snakemake -j2` "
         "again adds its verdicts to this file.\n"
     )
+if "boundary" in sm.input.keys():  # walls against the periodic scenes (results/boundary.md)
+    text += "\n" + open(sm.input.boundary).read()
 io.write_text(text, sm.output.md)
 io.write_json(attrs, sm.output.md + ".json")
 log.info("wrote %s (%d rows)", sm.output.csv, len(frame))

@@ -20,6 +20,12 @@ if "start" in sm.input.keys():  # protocol 'unload': start from the next higher 
     ds = io.read_netcdf(sm.input.start, required_vars=("positions", "radii", "box_lo", "box_hi"))
     log.info("protocol %s: starting from %s", cfg.get("protocol"), sm.input.start)
 x0, lo0, hi0 = ds["positions"].values, ds["box_lo"].values, ds["box_hi"].values
+boundary = cfg.get("boundary", "walls")
+if ds.attrs.get("boundary", "walls") != boundary:
+    raise ValueError(
+        f"{sm.input.packing}: its boundary is {ds.attrs.get('boundary', 'walls')!r} but scene "
+        f"{sm.wildcards.scene} asks for {boundary!r} (scenes.{sm.wildcards.scene}.boundary); nothing written"
+    )
 undone = 0.0
 if cfg.get("undo_dilation") and "start" not in sm.input.keys():
     # the affine start: the dilation that made the packing strain-free undone (0 for a packing
@@ -50,6 +56,7 @@ res = compact(
     Es=Es,
     params=prm,
     checkpoint=sm.params.checkpoint,
+    boundary=boundary,
 )
 rec = res.record
 if not rec["converged"]:

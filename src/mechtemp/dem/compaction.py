@@ -496,7 +496,10 @@ def compaction_dataset(r: CompactionResult, *, pressure_paper: float, pressure_u
     """
     import xarray as xr
 
+    from mechtemp.dem.deposition import _face_name
+
     dim = r.positions.shape[1]
+    boundary = r.record.get("boundary", "walls")
     axes = ["x", "y", "z"][:dim]
     wall_names = [f"{a}{s}" for a in axes for s in ("lo", "hi")]
     L = "d (mean grain diameter)"
@@ -538,8 +541,8 @@ def compaction_dataset(r: CompactionResult, *, pressure_paper: float, pressure_u
                 r.wall_contacts["overlap"],
                 {"units": L, "long_name": "grain-wall overlap R - h"},
             ),
-            "box_lo": (("axis",), r.box_lo, {"units": L, "long_name": "lower wall positions"}),
-            "box_hi": (("axis",), r.box_hi, {"units": L, "long_name": "upper wall positions"}),
+            "box_lo": (("axis",), r.box_lo, {"units": L, "long_name": _face_name(boundary, "lower")}),
+            "box_hi": (("axis",), r.box_hi, {"units": L, "long_name": _face_name(boundary, "upper")}),
             "wall_load": (("wall",), r.wall_load, {"units": F, "long_name": "total force on each wall"}),
             "wall_area": (
                 ("wall",),
@@ -575,6 +578,7 @@ def compaction_dataset(r: CompactionResult, *, pressure_paper: float, pressure_u
     ds.attrs.update(
         {
             "dim": dim,
+            "boundary": boundary,
             "law": int(r.law),
             "Es_over_E": r.Es,
             "pressure": pressure_paper,

@@ -831,8 +831,8 @@ def packing_dataset(pk: Packing, *, law: str, Es: float):
     Returns
     -------
     xarray.Dataset
-        positions, radii, box_lo, box_hi [d]; attributes: dim, law, Es_over_E, n_grains,
-        packing_fraction and the diagnostics.
+        positions, radii, box_lo, box_hi [d]; attributes: dim, boundary, law, Es_over_E,
+        n_grains, packing_fraction and the diagnostics.
     """
     import xarray as xr
 
@@ -843,8 +843,8 @@ def packing_dataset(pk: Packing, *, law: str, Es: float):
         {
             "positions": (("grain", "axis"), pk.positions, {"units": L, "long_name": "grain centre"}),
             "radii": (("grain",), pk.radii, {"units": L, "long_name": "grain radius"}),
-            "box_lo": (("axis",), pk.box_lo, {"units": L, "long_name": "lower wall positions"}),
-            "box_hi": (("axis",), pk.box_hi, {"units": L, "long_name": "upper wall positions"}),
+            "box_lo": (("axis",), pk.box_lo, {"units": L, "long_name": _face_name(pk.boundary, "lower")}),
+            "box_hi": (("axis",), pk.box_hi, {"units": L, "long_name": _face_name(pk.boundary, "upper")}),
         },
         coords={"axis": ("axis", axes)},
     )
@@ -852,6 +852,7 @@ def packing_dataset(pk: Packing, *, law: str, Es: float):
     ds.attrs.update(
         {
             "dim": dim,
+            "boundary": pk.boundary,
             "law": law,
             "Es_over_E": Es,
             "n_grains": int(len(pk.radii)),
@@ -860,6 +861,11 @@ def packing_dataset(pk: Packing, *, law: str, Es: float):
         }
     )
     return ds
+
+
+def _face_name(boundary: str, side: str) -> str:
+    """long_name of a box bound: the walls' planes or the periodic cell's faces."""
+    return f"{side} wall positions" if boundary == "walls" else f"{side} faces of the periodic cell"
 
 
 def packing_from_dataset(ds) -> Packing:
@@ -881,4 +887,5 @@ def packing_from_dataset(ds) -> Packing:
         np.asarray(ds["box_lo"].values, float),
         np.asarray(ds["box_hi"].values, float),
         dict(ds.attrs),
+        boundary=str(ds.attrs.get("boundary", "walls")),
     )
