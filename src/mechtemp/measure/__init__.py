@@ -21,6 +21,14 @@ wall_id : (Nw,) int                   ``2k`` = lower wall of axis k, ``2k + 1`` 
 wall_contact_force : (Nw,) float64    normal force magnitude, > 0
 wall_contact_overlap : (Nw,) float64  ``R_g - distance(centre, wall plane)`` [d]
 
+Periodic cell: a state may instead be a periodic orthorhombic cell (the workflow's dataset
+attribute ``boundary = "periodic"``; absent = walls).  Then ``box_lo``, ``box_hi`` are the
+cell's faces (positions wrapped into ``[lo, hi)``), ``contact_branch`` is the minimum-image
+``x_j - x_i``, and there are no wall contacts (the ``wall_*`` arrays are empty).  The
+functions that care take ``periodic=`` explicitly (:func:`measure_packing` also reads the
+attribute): every grain is bulk, the Love-Weber stress counts whole bars over the cell, bonds
+and the cutoff neighbour search go by minimum image (:func:`minimum_image`).
+
 Choices (see each function for the details)
 -------------------------------------------
 - Rattlers (:func:`find_rattlers`): a grain with fewer than ``D + 1`` contacts is removed
@@ -51,10 +59,12 @@ from mechtemp.measure.geometry import (
     deformation,
     deformation_from_mean_force,
     grain_volumes,
+    minimum_image,
     packing_fraction,
     region_volume_fraction,
     shrink_box,
     wall_areas,
+    wrap_positions,
 )
 from mechtemp.measure.network import (
     contact_numbers,
@@ -83,6 +93,8 @@ __all__ = [
     "wall_areas",
     "shrink_box",
     "bulk_mask",
+    "minimum_image",
+    "wrap_positions",
     "contact_numbers",
     "wall_contact_numbers",
     "find_rattlers",

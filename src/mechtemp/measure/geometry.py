@@ -37,6 +37,59 @@ def _box(box_lo, box_hi, dim=None):
     return lo, hi
 
 
+def minimum_image(vectors, box_lo, box_hi) -> np.ndarray:
+    """Minimum-image form of difference vectors in a periodic orthorhombic cell: (M, D).
+
+    .. math::  d' = d - L \\, \\mathrm{round}(d / L), \\qquad L = \\mathrm{box\\_hi} - \\mathrm{box\\_lo}
+
+    Each component is brought into ``[-L_k / 2, L_k / 2]``: the shortest of the vector's images.
+
+    Parameters
+    ----------
+    vectors : array_like, shape (M, D)
+        Difference vectors, e.g. ``x_j - x_i`` [d].
+    box_lo, box_hi : array_like, shape (D,)
+        Faces of the periodic cell [d].
+
+    Returns
+    -------
+    ndarray, shape (M, D)
+        The minimum-image vectors [d].
+
+    Raises
+    ------
+    ValueError
+        If the cell is malformed or does not match the vectors' dimension.
+    """
+    d = np.asarray(vectors, dtype=float)
+    lo, hi = _box(box_lo, box_hi, d.shape[-1])
+    L = hi - lo
+    return d - L * np.round(d / L)
+
+
+def wrap_positions(positions, box_lo, box_hi) -> np.ndarray:
+    """Positions wrapped into the periodic cell, measured from its lower corner: (N, D) in [0, L).
+
+    Parameters
+    ----------
+    positions : array_like, shape (N, D)
+        Grain centres [d], anywhere.
+    box_lo, box_hi : array_like, shape (D,)
+        Faces of the periodic cell [d].
+
+    Returns
+    -------
+    ndarray, shape (N, D)
+        ``(x - box_lo) mod L``, each component in ``[0, L_k)`` (as ``scipy.spatial.cKDTree``'s
+        ``boxsize`` wants them) [d].
+    """
+    x = np.asarray(positions, dtype=float)
+    lo, hi = _box(box_lo, box_hi, _dim(x))
+    L = hi - lo
+    s = np.mod(x - lo, L)
+    return np.where(s >= L, 0.0, s)  # a tiny negative component rounds to L itself
+
+
 def grain_volumes(radii, dim: int) -> np.ndarray:
     """Volume of each grain: ``pi R^2`` (2D: area per unit thickness) or ``4/3 pi R^3`` (3D).
 
@@ -145,10 +198,12 @@ def shrink_box(box_lo, box_hi, margin: float):
     return rlo, rhi
 
 
-def bulk_mask(positions, box_lo, box_hi, margin: float = 2.0) -> np.ndarray:
+def bulk_mask(positions, box_lo, box_hi, margin: float = 2.0, *, periodic: bool = False) -> np.ndarray:
     """Grains whose centres lie farther than ``margin`` [d] from every wall: (N,) bool.
 
     Default ``margin = 2`` mean diameters.  ``margin = 0`` selects every grain inside the box.
+    In a periodic cell (``periodic=True``) there is no wall and no wall layer: every grain is
+    bulk, whatever ``margin``.
 
     Parameters
     ----------
@@ -158,6 +213,8 @@ def bulk_mask(positions, box_lo, box_hi, margin: float = 2.0) -> np.ndarray:
         Wall planes [d].
     margin : float
         Distance from every wall [d], >= 0.
+    periodic : bool
+        Whether the box is a periodic cell (then every grain is bulk).
 
     Returns
     -------
@@ -173,6 +230,8 @@ def bulk_mask(positions, box_lo, box_hi, margin: float = 2.0) -> np.ndarray:
     lo, hi = _box(box_lo, box_hi, _dim(x))
     if margin < 0:
         raise ValueError(f"margin must be >= 0, got {margin}")
+    if periodic:
+        return np.ones(x.shape[0], dtype=bool)
     return np.all((x - lo > margin) & (hi - x > margin), axis=1)
 
 

@@ -224,13 +224,16 @@ def coordination_summary(
     wall_grain=None,
     count_wall_contacts: bool = True,
     bulk_margin: float = 2.0,
+    periodic: bool = False,
 ) -> dict:
     """Z four ways plus rattler statistics, as a dict of scalars and per-grain arrays.
 
     Keys: ``Z_raw`` (2Nc/N), ``Z`` (rattlers excluded), ``Z_bulk_raw``, ``Z_bulk`` (grains
     farther than ``bulk_margin`` [d] from every wall), ``n_grains``, ``n_rattlers``,
     ``rattler_fraction``, ``n_bulk``; arrays ``rattlers`` (N,) bool and ``n_contacts`` (N,) int
-    (grain-grain contacts among non-rattlers; for colouring pictures).
+    (grain-grain contacts among non-rattlers; for colouring pictures).  In a periodic cell
+    (``periodic=True``) there are no wall contacts and every grain is bulk, so ``Z_bulk = Z``
+    and ``Z_bulk_raw = Z_raw``.
 
     Parameters
     ----------
@@ -248,16 +251,25 @@ def coordination_summary(
         Whether wall contacts count towards a grain's stability (see :func:`find_rattlers`).
     bulk_margin : float
         Distance from every wall [d] of the bulk grains.
+    periodic : bool
+        Whether the box is a periodic cell (no walls, every grain bulk).
 
     Returns
     -------
     dict
         The keys above: scalars (float or int) and the two (N,) arrays.
+
+    Raises
+    ------
+    ValueError
+        If ``periodic`` and wall contacts are passed (a periodic cell has none).
     """
     x = np.asarray(positions, dtype=float)
     D, N = _dim(x), x.shape[0]
+    if periodic and wall_grain is not None and np.size(wall_grain):
+        raise ValueError("a periodic cell has no walls, but wall contacts were passed")
     r = find_rattlers(N, contact_i, contact_j, D, wall_grain=wall_grain, count_wall_contacts=count_wall_contacts)
-    bulk = bulk_mask(x, box_lo, box_hi, bulk_margin)
+    bulk = bulk_mask(x, box_lo, box_hi, bulk_margin, periodic=periodic)
     ci, cj = _int_array(contact_i, "contact_i"), _int_array(contact_j, "contact_j")
     return {
         "Z_raw": coordination_number(N, ci, cj),

@@ -6,10 +6,40 @@ from __future__ import annotations
 import numpy as np
 from scipy.spatial import cKDTree
 
-from mechtemp.measure.geometry import _dim, _int_array
+from mechtemp.measure.geometry import _box, _dim, _int_array, minimum_image, wrap_positions
 from mechtemp.measure.network import contact_numbers
 
 # ----------------------------------------------------------------------------- crystallinity
+
+
+def _cell(x, box_lo, box_hi, periodic):
+    """The periodic cell (lo, hi) or None for walls; a periodic cell needs both faces."""
+    if not periodic:
+        return None
+    if box_lo is None or box_hi is None:
+        raise ValueError("periodic=True needs box_lo and box_hi (the cell's faces)")
+    return _box(box_lo, box_hi, _dim(x))
+
+
+def _tree(x, cell, rc):
+    """cKDTree over the grains and the positions to query it with: plain (walls), or over the
+    wrapped positions with ``boxsize = L`` (periodic: distances by minimum image)."""
+    if cell is None:
+        return cKDTree(x), x
+    lo, hi = cell
+    L = hi - lo
+    if rc >= 0.5 * L.min():
+        raise ValueError(
+            f"neighbour cutoff {rc:g} d must be under half the periodic cell's shortest side {L.min():g} d"
+        )
+    xs = wrap_positions(x, lo, hi)
+    return cKDTree(xs, boxsize=L), xs
+
+
+def _bonds(x, src, dst, cell):
+    """Bond vectors x_dst - x_src, by minimum image in a periodic cell."""
+    b = x[dst] - x[src]
+    return b if cell is None else minimum_image(b, *cell)
 
 
 def neighbour_pairs(
@@ -22,6 +52,9 @@ def neighbour_pairs(
     cutoff: float = 1.2,
     fallback_min: int | None = None,
     fallback_mask=None,
+    box_lo=None,
+    box_hi=None,
+    periodic: bool = False,
 ):
     """Directed neighbour pairs (src, dst) for bond-order parameters.
 
@@ -31,6 +64,10 @@ def neighbour_pairs(
     every grain within the distance cutoff.  ``mode="cutoff"``: every pair with centre distance
     ``< cutoff * 2 mean(R)`` (default 1.2 mean diameters, inside the first minimum of g(r) of a
     dense packing, below the fcc second shell at sqrt(2) d).  Returns two (M,) int arrays.
+    In a periodic cell (``periodic=True`` with the cell's faces ``box_lo``, ``box_hi``) the
+    distance search (cutoff mode and the fallback) is periodic, by minimum image
+    (``scipy.spatial.cKDTree`` with ``boxsize``); the cutoff must be under half the cell's
+    shortest side, so that a pair is neighbours through one image at most.
 
     Parameters
     ----------
@@ -48,6 +85,10 @@ def neighbour_pairs(
         Grains with fewer contacts get the cutoff neighbours (default ``D + 1``).
     fallback_mask : array_like of bool, shape (N,), optional
         Further grains that get the cutoff neighbours.
+    box_lo, box_hi : array_like, shape (D,), optional
+        Faces of the periodic cell [d] (needed with ``periodic``).
+    periodic : bool
+        Whether the positions lie in a periodic cell (distances by minimum image).
 
     Returns
     -------
@@ -57,13 +98,16 @@ def neighbour_pairs(
     Raises
     ------
     ValueError
-        If ``mode`` is unknown, or is "contacts" without ``contact_i`` and ``contact_j``.
+        If ``mode`` is unknown, or is "contacts" without ``contact_i`` and ``contact_j``; if
+        ``periodic`` comes without the cell or with a cutoff of half its side or more.
     """
     x = np.asarray(positions, dtype=float)
     D, N = _dim(x), x.shape[0]
     rc = cutoff * 2.0 * float(np.mean(radii))
+    cell = _cell(x, box_lo, box_hi, periodic)
     if mode == "cutoff":
-        pairs = cKDTree(x).query_pairs(rc, output_type="ndarray")
+        tree, _ = _tree(x, cell, rc)
+        pairs = tree.query_pairs(rc, output_type="ndarray")
         return np.concatenate([pairs[:, 0], pairs[:, 1]]), np.concatenate([pairs[:, 1], pairs[:, 0]])
     if mode != "contacts":
         raise ValueError(f"mode must be 'contacts' or 'cutoff', got {mode!r}")
@@ -79,7 +123,8 @@ def neighbour_pairs(
     if low.size:
         keep = ~np.isin(src, low)
         src, dst = src[keep], dst[keep]
-        lists = cKDTree(x).query_ball_point(x[low], rc)
+        tree, xq = _tree(x, cell, rc)
+        lists = tree.query_ball_point(xq[low], rc)
         fs = np.concatenate([np.full(len(nb), g) for g, nb in zip(low, lists)] + [np.zeros(0, int)])
         fd = np.concatenate([np.asarray(nb, dtype=np.int64) for nb in lists] + [np.zeros(0, int)])
         ok = fs != fd
@@ -87,14 +132,15 @@ def neighbour_pairs(
     return src.astype(np.int64), dst.astype(np.int64)
 
 
-def psi6(positions, src, dst, *, order: int = 6) -> np.ndarray:
+def psi6(positions, src, dst, *, order: int = 6, box_lo=None, box_hi=None, periodic: bool = False) -> np.ndarray:
     """2D bond-orientational order per grain: (N,) complex, NaN for a grain without neighbours.
 
     .. math::  \\psi_{6,i} = \\frac{1}{n_i} \\sum_{j \\in \\mathcal N(i)} e^{6 i \\theta_{ij}}
 
     ``theta_ij`` is the angle of ``x_j - x_i`` to the x axis; the neighbours are the directed
     pairs of :func:`neighbour_pairs`.  Triangular lattice: 1 (every bond at a multiple of 60 deg);
-    square lattice interior: 0 (bonds 0, 90, 180, 270 deg give 1 - 1 + 1 - 1).  2D only.
+    square lattice interior: 0 (bonds 0, 90, 180, 270 deg give 1 - 1 + 1 - 1).  2D only.  In a
+    periodic cell (``periodic=True``) the bond vectors are the minimum-image ``x_j - x_i``.
 
     Parameters
     ----------
@@ -104,6 +150,10 @@ def psi6(positions, src, dst, *, order: int = 6) -> np.ndarray:
         Directed neighbour pairs (:func:`neighbour_pairs`).
     order : int
         The symmetry order (6: hexatic).
+    box_lo, box_hi : array_like, shape (2,), optional
+        Faces of the periodic cell [d] (needed with ``periodic``).
+    periodic : bool
+        Whether the positions lie in a periodic cell (bonds by minimum image).
 
     Returns
     -------
@@ -113,14 +163,14 @@ def psi6(positions, src, dst, *, order: int = 6) -> np.ndarray:
     Raises
     ------
     ValueError
-        If the positions are not 2D.
+        If the positions are not 2D, or ``periodic`` comes without the cell.
     """
     x = np.asarray(positions, dtype=float)
     if _dim(x) != 2:
         raise ValueError("psi6 is a 2D order parameter; use steinhardt_q in 3D")
     N = x.shape[0]
     src, dst = np.asarray(src, dtype=np.int64), np.asarray(dst, dtype=np.int64)
-    b = x[dst] - x[src]
+    b = _bonds(x, src, dst, _cell(x, box_lo, box_hi, periodic))
     z = np.exp(1j * order * np.arctan2(b[:, 1], b[:, 0]))
     n = np.bincount(src, minlength=N)
     s = np.bincount(src, weights=z.real, minlength=N) + 1j * np.bincount(src, weights=z.imag, minlength=N)
@@ -176,12 +226,13 @@ def _sph_harm(l, m, polar, azimuth):
     return sps.sph_harm(m, l, azimuth, polar)  # pragma: no cover  (older SciPy; removed in 1.17)
 
 
-def steinhardt_qlm(positions, src, dst, *, l: int = 6) -> np.ndarray:
+def steinhardt_qlm(positions, src, dst, *, l: int = 6, box_lo=None, box_hi=None, periodic: bool = False) -> np.ndarray:
     """Per-grain bond-order vector q_lm(i): (N, 2l+1) complex, m = -l..l; NaN if no neighbours.
 
     .. math::  q_{lm}(i) = \\frac{1}{n_i} \\sum_{j \\in \\mathcal N(i)} Y_{lm}(\\hat r_{ij})
 
-    3D only (Steinhardt, Nelson & Ronchetti, PRB 28, 784 (1983)).
+    3D only (Steinhardt, Nelson & Ronchetti, PRB 28, 784 (1983)).  In a periodic cell
+    (``periodic=True``) the bond vectors are the minimum-image ``x_j - x_i``.
 
     Parameters
     ----------
@@ -191,6 +242,10 @@ def steinhardt_qlm(positions, src, dst, *, l: int = 6) -> np.ndarray:
         Directed neighbour pairs (:func:`neighbour_pairs`).
     l : int
         The harmonic degree.
+    box_lo, box_hi : array_like, shape (3,), optional
+        Faces of the periodic cell [d] (needed with ``periodic``).
+    periodic : bool
+        Whether the positions lie in a periodic cell (bonds by minimum image).
 
     Returns
     -------
@@ -200,14 +255,14 @@ def steinhardt_qlm(positions, src, dst, *, l: int = 6) -> np.ndarray:
     Raises
     ------
     ValueError
-        If the positions are not 3D.
+        If the positions are not 3D, or ``periodic`` comes without the cell.
     """
     x = np.asarray(positions, dtype=float)
     if _dim(x) != 3:
         raise ValueError("Steinhardt q_l needs 3D positions; use psi6 in 2D")
     N = x.shape[0]
     src, dst = np.asarray(src, dtype=np.int64), np.asarray(dst, dtype=np.int64)
-    b = x[dst] - x[src]
+    b = _bonds(x, src, dst, _cell(x, box_lo, box_hi, periodic))
     r = np.linalg.norm(b, axis=1)
     polar = np.arccos(np.clip(b[:, 2] / r, -1.0, 1.0))
     azimuth = np.mod(np.arctan2(b[:, 1], b[:, 0]), 2 * np.pi)
@@ -283,10 +338,22 @@ def ten_wolde_crystalline(qlm, src, dst, *, dot_threshold: float = 0.7, min_conn
     return conn >= min_connections, conn
 
 
-def q6_summary(positions, src, dst, *, mask=None, dot_threshold: float = 0.7, min_connections: int = 7) -> dict:
+def q6_summary(
+    positions,
+    src,
+    dst,
+    *,
+    mask=None,
+    dot_threshold: float = 0.7,
+    min_connections: int = 7,
+    box_lo=None,
+    box_hi=None,
+    periodic: bool = False,
+) -> dict:
     """3D crystallinity: ``q6_mean`` (<q6_i>), ``q6_global`` (q6 of the averaged q_6m, phase
     coherent), ``crystalline_fraction`` (ten Wolde), over grains in ``mask`` with neighbours;
-    also per-grain ``q6`` (N,) and ``crystalline`` (N,) bool.
+    also per-grain ``q6`` (N,) and ``crystalline`` (N,) bool.  In a periodic cell
+    (``periodic=True``) the bond vectors are the minimum-image ones.
 
     Parameters
     ----------
@@ -300,6 +367,10 @@ def q6_summary(positions, src, dst, *, mask=None, dot_threshold: float = 0.7, mi
         d_ij above which a bond is connected (:func:`ten_wolde_crystalline`).
     min_connections : int
         Connected bonds a crystalline grain needs.
+    box_lo, box_hi : array_like, shape (3,), optional
+        Faces of the periodic cell [d] (needed with ``periodic``).
+    periodic : bool
+        Whether the positions lie in a periodic cell (bonds by minimum image).
 
     Returns
     -------
@@ -308,7 +379,7 @@ def q6_summary(positions, src, dst, *, mask=None, dot_threshold: float = 0.7, mi
         (int, grains averaged), ``q6`` (ndarray, shape (N,)) and ``crystalline`` (ndarray of
         bool, shape (N,)).
     """
-    qlm = steinhardt_qlm(positions, src, dst, l=6)
+    qlm = steinhardt_qlm(positions, src, dst, l=6, box_lo=box_lo, box_hi=box_hi, periodic=periodic)
     q6 = steinhardt_q(qlm)
     cryst, _ = ten_wolde_crystalline(qlm, src, dst, dot_threshold=dot_threshold, min_connections=min_connections)
     ok = np.isfinite(q6)

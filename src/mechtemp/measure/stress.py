@@ -55,6 +55,7 @@ def love_weber_stress(
     wall_contact_force=None,
     box_lo=None,
     box_hi=None,
+    periodic: bool = False,
 ):
     """Love-Weber (bar-rule) mean stress tensor in a box-shaped region; compressive positive.
 
@@ -76,6 +77,13 @@ def love_weber_stress(
     field over the region, so it converges to the wall stress as the region grows.  Without
     wall contacts, the whole-box value is smaller by ``sum_w f_w (R_w - delta_w) / V`` per axis.
 
+    Periodic cell (``periodic=True``): the region is the whole cell (``region_lo``,
+    ``region_hi`` = its faces), the branch vectors are the minimum-image ones, and every bar
+    counts in full, ``l_c^in = |l_c|``, without clipping at the faces: the part of a bar that
+    sticks out of one face is, by periodicity, the image of a part inside the cell at the
+    opposite face, so the whole bars give the exact cell average of the bar stress field, the
+    virial stress of the cell (``p`` at equilibrium under the hydrostatic p).  No wall contacts.
+
     Parameters
     ----------
     positions : array_like, shape (N, D)
@@ -92,6 +100,8 @@ def love_weber_stress(
         Grain, wall id and normal force of each grain-wall contact.
     box_lo, box_hi : array_like, shape (D,), optional
         Wall planes [d]; needed with the wall contacts.
+    periodic : bool
+        Whether the region is a periodic cell (whole bars, no clipping, no wall contacts).
 
     Returns
     -------
@@ -103,8 +113,9 @@ def love_weber_stress(
     Raises
     ------
     ValueError
-        If the contact arrays differ in length, the region is malformed, or wall contacts come
-        without ``wall_id``, ``wall_contact_force``, ``box_lo`` and ``box_hi``.
+        If the contact arrays differ in length, the region is malformed, wall contacts come
+        without ``wall_id``, ``wall_contact_force``, ``box_lo`` and ``box_hi``, or with
+        ``periodic``.
     """
     x = np.asarray(positions, dtype=float)
     D = _dim(x)
@@ -115,7 +126,9 @@ def love_weber_stress(
     if not (ci.size == l.shape[0] == f.size):
         raise ValueError("contact_i, contact_branch and contact_force must have the same length")
     p0, p1, ff = x[ci], x[ci] + l, f
-    if wall_grain is not None:
+    if periodic and wall_grain is not None and np.size(wall_grain):
+        raise ValueError("a periodic cell has no walls, but wall contacts were passed")
+    if wall_grain is not None and not periodic:
         if wall_id is None or wall_contact_force is None or box_lo is None or box_hi is None:
             raise ValueError("wall contacts need wall_id, wall_contact_force, box_lo and box_hi")
         w0, w1 = _wall_arms(x, box_lo, box_hi, wall_grain, wall_id)
@@ -126,7 +139,7 @@ def love_weber_stress(
     ok = length > 0
     n = np.zeros_like(seg)
     n[ok] = seg[ok] / length[ok, None]
-    w = ff * length * _segment_fraction(p0, p1, rlo, rhi)
+    w = ff * length if periodic else ff * length * _segment_fraction(p0, p1, rlo, rhi)
     V = float(np.prod(rhi - rlo))
     sigma = np.einsum("c,ca,cb->ab", w, n, n) / V
     return sigma, pressure_from_stress(sigma)
