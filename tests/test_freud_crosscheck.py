@@ -15,6 +15,12 @@ even l. freud computes in single precision (its Y_6m to ~2e-4), so the agreement
 theorem (Legendre P6, no spherical harmonics). freud documents the solid criterion loosely, so
 the test compares the per-grain counts of solid-like bonds, from which both sides decide
 "crystalline" as count >= 7.
+
+Periodic cells (the engine's ``boundary="periodic"``): in a periodic ``freud.box.Box`` of the
+cell's sides, freud's own neighbour query (r < r_max) and minimum image against ours
+(``neighbour_pairs(..., periodic=True)``: cKDTree with ``boxsize``; bonds by minimum image), on a
+noisy crystal and a random gas straddling every face: the same pairs, then psi6, q6 and the
+solid-like bond counts as above.
 """
 
 from __future__ import annotations
@@ -141,3 +147,100 @@ def test_q6_and_ten_wolde_match_freud(name):
         interior = np.bincount(src, minlength=len(x)) == 12
         assert interior.any()
         assert abs(q6[interior].mean() - 0.5745) < 0.02 and cryst[interior].all()
+
+
+# ------------------------------------------------------------------ periodic cells
+# Here freud finds the neighbours itself, in its periodic box (its own minimum image and
+# distance search, r < r_max), and we with ours (cKDTree with boxsize, bonds by minimum image):
+# the two searches and the two minimum images are compared, not only the order parameters.
+
+
+def _periodic_cases(dim):
+    """(positions, radii, lo, hi): a noisy crystal and a random gas in an orthorhombic periodic
+    cell whose lower corner is not the origin, shifted so that grains straddle every face."""
+    rng = np.random.default_rng(31 + dim)
+    out = {}
+    if dim == 2:
+        n = 10
+        xc = _triangular(n, rng, 0.03)
+        L = np.array([n, n * np.sqrt(3) / 2])
+    else:
+        n = 3
+        xc = _fcc(n, rng, 0.03)
+        L = np.full(3, n * np.sqrt(2))
+    lo = np.array([-2.1, 0.7, 1.3])[:dim]
+    out["crystal"] = (lo + np.mod(xc + 0.41 * L, L), np.full(len(xc), 0.5), lo, lo + L)
+    Lg = L * np.array([1.0, 1.15, 0.95])[:dim]
+    xg = lo + rng.uniform(0, 1, (len(xc), dim)) * Lg
+    out["gas"] = (xg, np.full(len(xg), 0.5), lo, lo + Lg)
+    return out
+
+
+def _freud_periodic(x, lo, hi):
+    D = x.shape[1]
+    L = hi - lo
+    pts = np.zeros((len(x), 3))
+    pts[:, :D] = M.wrap_positions(x, lo, hi) - 0.5 * L  # freud's box is centred on the origin
+    box = freud.box.Box(Lx=L[0], Ly=L[1], is2D=True) if D == 2 else freud.box.Box(Lx=L[0], Ly=L[1], Lz=L[2])
+    return box, pts
+
+
+def _by_query(src, dst):
+    order = np.lexsort((dst, src))
+    return src[order], dst[order]
+
+
+@pytest.mark.parametrize("name", ["crystal", "gas"])
+def test_periodic_psi6_matches_freud_hexatic(name):
+    x, rad, lo, hi = _periodic_cases(2)[name]
+    cell = dict(box_lo=lo, box_hi=hi, periodic=True)
+    src, dst = M.neighbour_pairs(x, rad, mode="cutoff", cutoff=1.2, **cell)
+    box, pts = _freud_periodic(x, lo, hi)
+    query = {"r_max": 1.2, "exclude_ii": True}
+    nl = freud.locality.AABBQuery(box, pts).query(pts, query).toNeighborList()
+    # the same neighbours: freud's query point i has neighbour point j
+    assert np.array_equal(
+        np.column_stack(_by_query(src, dst)), np.column_stack(_by_query(nl.query_point_indices, nl.point_indices))
+    )
+    ours = M.psi6(x, src, dst, **cell)
+    hx = freud.order.Hexatic(k=6, weighted=False)
+    hx.compute((box, pts), neighbors=query)
+    np.testing.assert_allclose(ours, np.asarray(hx.particle_order), rtol=0, atol=1e-4)
+    # contacts mode (with the cutoff fallback): freud gets our pairs with its own minimum-image bonds
+    ci, cj = src[src < dst], dst[src < dst]
+    src, dst = M.neighbour_pairs(x, rad, ci, cj, mode="contacts", **cell)
+    qi, pj = _by_query(src, dst)
+    nlist = freud.locality.NeighborList.from_arrays(len(x), len(x), qi, pj, box.wrap(pts[pj] - pts[qi]))
+    hx.compute((box, pts), neighbors=nlist)
+    np.testing.assert_allclose(M.psi6(x, src, dst, **cell), np.asarray(hx.particle_order), rtol=0, atol=1e-4)
+    if name == "crystal":
+        assert M.psi6_summary(ours)["local"] > 0.95
+
+
+@pytest.mark.parametrize("name", ["crystal", "gas"])
+def test_periodic_q6_and_ten_wolde_match_freud(name):
+    x, rad, lo, hi = _periodic_cases(3)[name]
+    cell = dict(box_lo=lo, box_hi=hi, periodic=True)
+    src, dst = M.neighbour_pairs(x, rad, mode="cutoff", cutoff=1.2, **cell)
+    box, pts = _freud_periodic(x, lo, hi)
+    query = {"r_max": 1.2, "exclude_ii": True}
+    nl = freud.locality.AABBQuery(box, pts).query(pts, query).toNeighborList()
+    assert np.array_equal(
+        np.column_stack(_by_query(src, dst)), np.column_stack(_by_query(nl.query_point_indices, nl.point_indices))
+    )
+    qlm = M.steinhardt_qlm(x, src, dst, **cell)
+    q6 = M.steinhardt_q(qlm)
+    st = freud.order.Steinhardt(l=6, average=False, wl=False, weighted=False)
+    st.compute((box, pts), neighbors=query)
+    np.testing.assert_allclose(q6, np.asarray(st.particle_order), rtol=0, atol=1e-4)
+    cryst, conn = M.ten_wolde_crystalline(qlm, src, dst)
+    sl = freud.order.SolidLiquid(l=6, q_threshold=0.7, solid_threshold=7, normalize_q=True)
+    sl.compute((box, pts), neighbors=query)
+    qh = qlm / np.linalg.norm(qlm, axis=1, keepdims=True)
+    dij = np.real(np.sum(qh[src] * np.conj(qh[dst]), axis=1))
+    near = np.bincount(src[np.abs(dij - 0.7) < 1e-3], minlength=len(x)) > 0
+    ref_conn = np.asarray(sl.num_connections)
+    assert np.array_equal(conn[~near], ref_conn[~near])
+    if name == "crystal":  # every grain of the periodic fcc has its whole first shell
+        assert np.all(np.bincount(src, minlength=len(x)) == 12)
+        assert abs(q6.mean() - 0.5745) < 0.02 and cryst.all()
