@@ -15,6 +15,7 @@ import pytest  # noqa: E402
 from conftest import base_config  # noqa: E402
 from test_comparison import P2, fake_fits, fake_measurements  # noqa: E402
 
+from mechtemp import measure as M  # noqa: E402
 from mechtemp.analysis import figures as FG  # noqa: E402
 from mechtemp.analysis import pictures as PIC  # noqa: E402
 from mechtemp.analysis.histogram import histogram_dataset  # noqa: E402
@@ -228,3 +229,93 @@ def test_same_fonts_in_every_figure():
         w = fig.get_figwidth()
         assert np.isclose(w, style.COLUMN_IN) if name in "1369" else w <= style.PAGE_IN + 1e-9, (name, w)
         plt.close(fig)
+
+
+# ------------------------------------------------------------------ periodic cells
+def _periodic_state(dim, n, rng, k=1.0):
+    """n grains at random in a small periodic cell, contacts by minimum image (cKDTree with
+    boxsize), branch vectors the minimum-image x_j - x_i, no wall contacts: many contacts cross
+    the faces."""
+    from scipy.spatial import cKDTree
+
+    R = rng.uniform(0.45, 0.55, n)
+    L = np.full(dim, (n * (np.pi / 4 if dim == 2 else np.pi / 6) / (0.8 if dim == 2 else 0.6)) ** (1 / dim))
+    lo = np.full(dim, -0.7)
+    x = lo + rng.uniform(0, 1, (n, dim)) * L
+    i, j = cKDTree(x - lo, boxsize=L).query_pairs(1.1, output_type="ndarray").T
+    b = x[j] - x[i]
+    b -= L * np.round(b / L)
+    keep = np.linalg.norm(b, axis=1) < R[i] + R[j]
+    i, j, b = i[keep], j[keep], b[keep]
+    return {
+        "positions": x,
+        "radii": R,
+        "box_lo": lo,
+        "box_hi": lo + L,
+        "contact_i": i,
+        "contact_j": j,
+        "contact_force": k * 1e-3 * rng.uniform(0.1, 2, i.size),
+        "contact_branch": b,
+        "wall_grain": np.zeros(0, int),
+        "pressure": k,
+        "pressure_over_E": 1e-3 * k,
+        "packing": "a",
+        "boundary": "periodic",
+    }
+
+
+def _segments(fig):
+    from matplotlib.collections import LineCollection
+
+    segs = [
+        np.asarray(s)
+        for ax in fig.axes
+        for c in ax.collections
+        if isinstance(c, LineCollection)
+        for s in c.get_segments()
+    ]
+    return np.array(segs)
+
+
+@pytest.mark.parametrize("dim", [2, 3])
+def test_periodic_network_lines_follow_the_minimum_image(dim):
+    """In a periodic cell no drawn contact is longer than 2 max(R) (a contact across a face is
+    drawn along its minimum-image branch, not across the picture), a grain that crosses a face
+    between two pressures stays where it was in the picture, and the caption says periodic cell."""
+    import matplotlib.pyplot as plt
+
+    rng = np.random.default_rng(4)
+    c0 = _periodic_state(dim, 160 if dim == 2 else 120, rng)
+    lo, L = c0["box_lo"], c0["box_hi"] - c0["box_lo"]
+    naive = c0["positions"][c0["contact_j"]] - c0["positions"][c0["contact_i"]]
+    assert (np.linalg.norm(naive, axis=1) > 0.5 * L.min()).sum() >= 5  # contacts across the faces
+    # a second pressure: the cell 1 % smaller, every grain moved by 0.3 d and jiggled, those at the faces wrapped
+    c1 = dict(c0, pressure=10.0, pressure_over_E=1e-2, contact_force=10 * c0["contact_force"], box_hi=lo + 0.99 * L)
+    x1 = lo + 0.99 * (c0["positions"] - lo) + 0.3 + rng.normal(0, 0.02, c0["positions"].shape)
+    c1["positions"] = lo + M.wrap_positions(x1, lo, c1["box_hi"])
+    assert (np.abs(c1["positions"] - x1) > 0.5 * L.min()).any()  # some grains wrapped
+    comps = [c0, c1]
+    drawn = PIC.drawn_positions(comps, periodic=True)
+    assert np.abs(drawn[1] - x1).max() < 1e-9  # where the grains went, not where they were wrapped to
+    if dim == 2:
+        figs = [
+            PIC.plot_packings(comps, region_size=30, scene="p", n_packings=1, pressure_unit="unit"),
+            PIC.plot_force_networks(comps, region_size=30, scene="p", n_packings=1, pressure_unit="unit"),
+        ]
+    else:
+        figs = [
+            PIC.plot_slabs_3d(comps, region_size=30, slab_thickness=2.0, scene="p", n_packings=1, pressure_unit="GPa")
+        ]
+    rmax = max(c0["radii"].max(), c1["radii"].max())
+    n_lines = 0
+    for fig in figs:
+        text = _texts(fig).replace("\u00a0", " ")
+        assert "periodic cell" in text and "N = " in text, text
+        segs = _segments(fig)
+        if len(segs):
+            n_lines += len(segs)
+            assert np.linalg.norm(segs[:, 1] - segs[:, 0], axis=1).max() <= 2 * rmax * (1 + 1e-12)
+        plt.close(fig)
+    assert n_lines >= (2 * len(c0["contact_i"]) if dim == 2 else 10)
+    # the walls reading of the same arrays, explicitly: the stored positions, as before
+    assert all(np.array_equal(a, c["positions"]) for a, c in zip(PIC.drawn_positions(comps), comps))

@@ -7,6 +7,14 @@ shown, clipped to the box (:func:`picture_region`: the caption gives the clipped
 15 d-wide packing is never called a 30 d square); the same grains are drawn at every pressure
 (compactions of one packing keep the grain order), in the same view.  Every function returns a
 matplotlib Figure and writes nothing (:mod:`mechtemp.analysis.figures` has the plots).
+
+Periodic cells (``periodic=True``, or the compactions' ``boundary`` = "periodic", which
+:func:`picture_arrays` reads from the dataset attribute): the central region is that of the
+cell; a grain is drawn, at every pressure, at the image nearest to where it was at the lowest
+pressure (the cell's affine change applied), so that one crossing a face between two pressures
+does not jump across the picture; a contact is a line from ``x_i`` along its minimum-image
+branch vector to ``x_i + l_ij``, never across the whole cell; the captions say "periodic cell"
+where they say "packing" of a walled box.
 """
 
 from __future__ import annotations
@@ -15,11 +23,13 @@ import numpy as np
 
 from mechtemp.analysis.figures import pressure_text, short_number
 from mechtemp.core.style import FONT_PT, PAGE_IN, caption, styled
-from mechtemp.measure import coordination_summary
+from mechtemp.measure import coordination_summary, minimum_image
 from mechtemp.measure.packing import STATE_VARIABLES
 
 __all__ = [
     "picture_arrays",
+    "is_periodic",
+    "drawn_positions",
     "picture_region",
     "central_grains",
     "region_text",
@@ -44,9 +54,72 @@ def picture_arrays(ds) -> dict:
     Returns
     -------
     dict
-        :data:`PICTURE_VARIABLES` as numpy arrays (lengths in d, forces in E d^(D-1)).
+        :data:`PICTURE_VARIABLES` as numpy arrays (lengths in d, forces in E d^(D-1)) and
+        ``boundary``: the dataset attribute, "walls" or "periodic" (absent = "walls").
     """
-    return {k: ds[k].values for k in PICTURE_VARIABLES}
+    out = {k: ds[k].values for k in PICTURE_VARIABLES}
+    out["boundary"] = str(ds.attrs.get("boundary", "walls"))
+    return out
+
+
+def is_periodic(compactions, periodic: bool | None = None) -> bool:
+    """Whether the compactions pictured are periodic cells: ``periodic`` if given, else the first
+    compaction's ``boundary`` ("walls" or "periodic"; absent = walls).
+
+    Parameters
+    ----------
+    compactions : list of dict
+        The compactions pictured (optionally with ``boundary``).
+    periodic : bool, optional
+        The explicit answer, which wins.
+
+    Returns
+    -------
+    bool
+        True for periodic cells.
+
+    Raises
+    ------
+    ValueError
+        If ``boundary`` is neither "walls" nor "periodic".
+    """
+    if periodic is not None:
+        return bool(periodic)
+    boundary = compactions[0].get("boundary", "walls")
+    if boundary not in ("walls", "periodic"):
+        raise ValueError(f"boundary must be 'walls' or 'periodic', got {boundary!r}")
+    return boundary == "periodic"
+
+
+def drawn_positions(compactions, periodic: bool = False) -> list:
+    """The grain centres drawn at each pressure: the positions as stored (walls), or in a
+    periodic cell each grain's image nearest to its lowest-pressure position carried by the
+    cell's affine change, ``x_ref = lo + (x_0 - lo_0) L / L_0`` (so that a grain crossing a face
+    between two pressures stays where it was in the picture).
+
+    Parameters
+    ----------
+    compactions : list of dict
+        The compactions of one packing, ordered by pressure (positions, box_lo, box_hi).
+    periodic : bool
+        Whether they are periodic cells.
+
+    Returns
+    -------
+    list of ndarray, shape (N, D)
+        The centres to draw [d], one array per compaction.
+    """
+    xs = [np.asarray(c["positions"], dtype=float) for c in compactions]
+    if not periodic:
+        return xs
+    c0 = compactions[0]
+    lo0, L0 = np.asarray(c0["box_lo"], float), np.asarray(c0["box_hi"], float) - np.asarray(c0["box_lo"], float)
+    out = []
+    for c, x in zip(compactions, xs):
+        lo, hi = np.asarray(c["box_lo"], float), np.asarray(c["box_hi"], float)
+        ref = lo + (xs[0] - lo0) * (hi - lo) / L0
+        out.append(ref + minimum_image(x - ref, lo, hi))
+    return out
 
 
 def picture_region(box_lo, box_hi, region_size: float) -> dict:
@@ -111,10 +184,11 @@ def central_grains(positions, box_lo, box_hi, region_size: float, *, slab_axis=N
     return np.flatnonzero(keep)
 
 
-def region_text(box_lo, box_hi, region_size: float, axes=(0, 1)) -> str:
+def region_text(box_lo, box_hi, region_size: float, axes=(0, 1), *, periodic: bool = False) -> str:
     """What the caption says of the region drawn, in the box's real size: 'the whole 15 d x
     19.6 d packing' or 'the central 30 d x 30 d of the 102 d x 92.6 d packing' (``axes``: the
-    axes shown, e.g. (0, 2) for x, z of a 3D box).
+    axes shown, e.g. (0, 2) for x, z of a 3D box); of a periodic cell, 'periodic cell' for
+    'packing'.
 
     Parameters
     ----------
@@ -124,6 +198,8 @@ def region_text(box_lo, box_hi, region_size: float, axes=(0, 1)) -> str:
         Side of the region [d] (:func:`picture_region`).
     axes : tuple of int
         The axes shown.
+    periodic : bool
+        Whether the box is a periodic cell.
 
     Returns
     -------
@@ -135,22 +211,31 @@ def region_text(box_lo, box_hi, region_size: float, axes=(0, 1)) -> str:
     size = f"{nb}×{nb}".join(f"{short_number(reg['size'][a])}{nb}d" for a in axes)
     box = f"{nb}×{nb}".join(f"{short_number(b)}{nb}d" for b in reg["box"])
     names = "-".join("xyz"[a] for a in axes) if len(axes) < len(reg["box"]) else ""
+    what = "periodic cell" if periodic else "packing"
     if all(reg["size"][a] >= reg["box"][a] * (1 - 1e-12) for a in axes):
-        return f"the whole {names + ' extent of the ' if names else ''}{box} packing"
-    return f"the central {size}{' (' + names + ')' if names else ''} of the {box} packing"
+        return f"the whole {names + ' extent of the ' if names else ''}{box} {what}"
+    return f"the central {size}{' (' + names + ')' if names else ''} of the {box} {what}"
 
 
 # --------------------------------------------------------------------------- Figs. 4, 5 and 8
-def _contact_numbers(c):
+def _contact_numbers(c, periodic=False):
     zs = coordination_summary(
-        c["positions"], c["radii"], c["box_lo"], c["box_hi"], c["contact_i"], c["contact_j"], wall_grain=c["wall_grain"]
+        c["positions"],
+        c["radii"],
+        c["box_lo"],
+        c["box_hi"],
+        c["contact_i"],
+        c["contact_j"],
+        wall_grain=c["wall_grain"],
+        periodic=periodic,
     )
     return zs["n_contacts"], zs["Z"]
 
 
-def _common_view(compactions, sel, proj, pad=0.6):
-    """One view (lo, hi in the projected axes) holding the selected grains at every pressure."""
-    pts = np.concatenate([np.asarray(c["positions"])[sel][:, list(proj)] for c in compactions])
+def _common_view(positions, sel, proj, pad=0.6):
+    """One view (lo, hi in the projected axes) holding the selected grains at every pressure
+    (``positions``: the centres drawn at each pressure)."""
+    pts = np.concatenate([np.asarray(x)[sel][:, list(proj)] for x in positions])
     return pts.min(axis=0) - pad, pts.max(axis=0) + pad
 
 
@@ -263,6 +348,7 @@ def plot_packings(
     pressure_unit: str,
     z_by_pressure: dict | None = None,
     max_contacts: int = 8,
+    periodic: bool | None = None,
 ):
     """Fig. 4: 2D packings (one packing, several pressures), disks coloured by contact number.
 
@@ -287,6 +373,8 @@ def plot_packings(
         The scene's Z per pressure, for the titles.
     max_contacts : int
         Top of the colour scale (higher counts are drawn in its colour).
+    periodic : bool, optional
+        Whether the compactions are periodic cells (default: their ``boundary``, :func:`is_periodic`).
 
     Returns
     -------
@@ -294,12 +382,14 @@ def plot_packings(
         The figure.
     """
     c0 = compactions[0]
+    per = is_periodic(compactions, periodic)
+    xs = drawn_positions(compactions, per)
     sel = central_grains(c0["positions"], c0["box_lo"], c0["box_hi"], region_size)
-    fig, axes, caxes = _picture_grid(1, len(compactions), _common_view(compactions, sel, (0, 1)), cbar_rows=(0,))
+    fig, axes, caxes = _picture_grid(1, len(compactions), _common_view(xs, sel, (0, 1)), cbar_rows=(0,))
     cmap, norm = _contact_colours(max_contacts)
-    for ax, c in zip(axes[0], compactions):
-        x, R = np.asarray(c["positions"]), np.asarray(c["radii"])
-        nc, z = _contact_numbers(c)
+    for ax, c, x in zip(axes[0], compactions, xs):
+        R = np.asarray(c["radii"])
+        nc, z = _contact_numbers(c, per)
         z = z_by_pressure.get(float(c["pressure"]), z) if z_by_pressure else z
         col = _disks(ax, x[sel], 2 * R[sel], np.minimum(nc[sel], max_contacts), cmap, norm)
         ax.set_title(f"{pressure_text(c['pressure'], pressure_unit)}\nZ = {z:.2f}")
@@ -311,18 +401,20 @@ def plot_packings(
         c0,
         n_packings,
         f"the grains whose centres lie in "
-        f"{region_text(c0['box_lo'], c0['box_hi'], region_size)} at the lowest pressure, the same "
+        f"{region_text(c0['box_lo'], c0['box_hi'], region_size, periodic=per)} at the lowest pressure, the same "
         f"grains at every pressure; Z: scene mean without rattlers; lengths in d (mean diameter)",
     )
     return fig
 
 
-def _network(ax, c, sel_mask, p_over_E, lw_per_unit, proj=(0, 1)):
+def _network(ax, c, sel_mask, p_over_E, lw_per_unit, proj=(0, 1), positions=None):
+    """Contacts among the selected grains as lines from the centre drawn of ``x_i`` (``positions``,
+    default the stored ones) to ``x_i + contact_branch`` (minimum image in a periodic cell)."""
     from matplotlib.collections import LineCollection
 
     ci, cj = np.asarray(c["contact_i"]), np.asarray(c["contact_j"])
     keep = sel_mask[ci] & sel_mask[cj]
-    x = np.asarray(c["positions"])
+    x = np.asarray(c["positions"]) if positions is None else np.asarray(positions)
     a = x[ci[keep]][:, list(proj)]
     b = (x[ci[keep]] + np.asarray(c["contact_branch"])[keep])[:, list(proj)]
     w = np.asarray(c["contact_force"])[keep] / p_over_E  # f / (p d^(D-1)), d = 1
@@ -341,9 +433,12 @@ def plot_force_networks(
     pressure_unit: str,
     linewidth: float = 1.0,
     z_by_pressure: dict | None = None,
+    periodic: bool | None = None,
 ):
     """Fig. 5: 2D force networks, one line per contact joining the centres, width =
     ``linewidth`` points x f / (p d) (so an unchanged network looks the same at every load).
+    Each line runs from ``x_i`` along the branch vector; in a periodic cell the minimum-image
+    one, so that a contact across a face is a short line sticking out of that face.
 
     Parameters
     ----------
@@ -362,6 +457,8 @@ def plot_force_networks(
         Line width [pt] of a contact with f = p d.
     z_by_pressure : dict of float to float, optional
         The scene's Z per pressure, for the titles.
+    periodic : bool, optional
+        Whether the compactions are periodic cells (default: their ``boundary``, :func:`is_periodic`).
 
     Returns
     -------
@@ -369,12 +466,14 @@ def plot_force_networks(
         The figure.
     """
     c0 = compactions[0]
+    per = is_periodic(compactions, periodic)
+    xs = drawn_positions(compactions, per)
     sel = central_grains(c0["positions"], c0["box_lo"], c0["box_hi"], region_size)
     mask = np.zeros(len(c0["radii"]), dtype=bool)
     mask[sel] = True
-    fig, axes, _ = _picture_grid(1, len(compactions), _common_view(compactions, sel, (0, 1)))
-    for ax, c in zip(axes[0], compactions):
-        w = _network(ax, c, mask, c["pressure_over_E"], linewidth)
+    fig, axes, _ = _picture_grid(1, len(compactions), _common_view(xs, sel, (0, 1)))
+    for ax, c, x in zip(axes[0], compactions, xs):
+        w = _network(ax, c, mask, c["pressure_over_E"], linewidth, positions=x)
         z = z_by_pressure.get(float(c["pressure"])) if z_by_pressure else None
         ax.set_title(
             pressure_text(c["pressure"], pressure_unit)
@@ -387,8 +486,9 @@ def plot_force_networks(
         c0,
         n_packings,
         f"contacts between the grains whose centres lie in "
-        f"{region_text(c0['box_lo'], c0['box_hi'], region_size)} at the lowest pressure, the same "
-        f"grains at every pressure; line width {linewidth:g} pt × f/(p d), d = mean diameter",
+        f"{region_text(c0['box_lo'], c0['box_hi'], region_size, periodic=per)} at the lowest pressure, the same "
+        f"grains at every pressure; line width {linewidth:g} pt × f/(p d), d = mean diameter"
+        + ("; a contact across a face of the cell is drawn along its minimum-image branch" if per else ""),
     )
     return fig
 
@@ -405,6 +505,7 @@ def plot_slabs_3d(
     linewidth: float = 1.0,
     z_by_pressure: dict | None = None,
     max_contacts: int = 12,
+    periodic: bool | None = None,
 ):
     """Fig. 8: 3D packing and force network in a central slab normal to y, one column per
     pressure: top row, the slab grains' cross-sections with the mid-plane, coloured by contact
@@ -431,6 +532,8 @@ def plot_slabs_3d(
         The scene's Z per pressure, for the titles.
     max_contacts : int
         Top of the colour scale.
+    periodic : bool, optional
+        Whether the compactions are periodic cells (default: their ``boundary``, :func:`is_periodic`).
 
     Returns
     -------
@@ -438,24 +541,26 @@ def plot_slabs_3d(
         The figure.
     """
     c0 = compactions[0]
+    per = is_periodic(compactions, periodic)
+    xs = drawn_positions(compactions, per)
     sel = central_grains(
         c0["positions"], c0["box_lo"], c0["box_hi"], region_size, slab_axis=1, slab_thickness=slab_thickness
     )
     mask = np.zeros(len(c0["radii"]), dtype=bool)
     mask[sel] = True
     fig, axes, caxes = _picture_grid(
-        2, len(compactions), _common_view(compactions, sel, (0, 2)), title_lines=(1, 1), cbar_rows=(0,), row_labels=True
+        2, len(compactions), _common_view(xs, sel, (0, 2)), title_lines=(1, 1), cbar_rows=(0,), row_labels=True
     )
     cmap, norm = _contact_colours(max_contacts)
-    for k, c in enumerate(compactions):
+    for k, (c, x) in enumerate(zip(compactions, xs)):
         a1, a2 = axes[0, k], axes[1, k]
-        x, R = np.asarray(c["positions"]), np.asarray(c["radii"])
-        nc, z = _contact_numbers(c)
+        R = np.asarray(c["radii"])
+        nc, z = _contact_numbers(c, per)
         z = z_by_pressure.get(float(c["pressure"]), z) if z_by_pressure else z
         yc = 0.5 * (np.asarray(c["box_lo"])[1] + np.asarray(c["box_hi"])[1])
         r_cut = np.sqrt(np.maximum(R[sel] ** 2 - (x[sel, 1] - yc) ** 2, (0.3 * R[sel]) ** 2))
         col = _disks(a1, x[sel][:, [0, 2]], 2 * r_cut, np.minimum(nc[sel], max_contacts), cmap, norm)
-        w = _network(a2, c, mask, c["pressure_over_E"], linewidth, proj=(0, 2))
+        w = _network(a2, c, mask, c["pressure_over_E"], linewidth, proj=(0, 2), positions=x)
         a1.set_title(f"{pressure_text(c['pressure'], pressure_unit)}, Z = {z:.2f}")
         a2.set_title(f"max f/(p d$^2$) = {w.max() if w.size else 0:.2f}")
     axes[0, 0].set_ylabel("slab cross-sections", labelpad=3)
@@ -468,9 +573,12 @@ def plot_slabs_3d(
         c0,
         n_packings,
         f"the grains whose centres lie within {slab_thickness / 2:g} d of "
-        f"the mid-plane normal to y and in {region_text(c0['box_lo'], c0['box_hi'], region_size, (0, 2))} "
+        f"the mid-plane normal to y and in "
+        f"{region_text(c0['box_lo'], c0['box_hi'], region_size, (0, 2), periodic=per)} "
         f"at the lowest pressure, the same grains at every pressure, seen along y (x across, z up); "
         f"disks: their sections with the mid-plane (at least 0.3 R); lines: contacts between them, "
-        f"width {linewidth:g} pt × f/(p d$^2$); Z: scene mean without rattlers",
+        f"width {linewidth:g} pt × f/(p d$^2$)"
+        + (", across a face of the cell along the minimum-image branch" if per else "")
+        + "; Z: scene mean without rattlers",
     )
     return fig
