@@ -1,0 +1,139 @@
+#!/usr/bin/env python3
+"""Walls against a periodic cell: the cost of a packing, its compactions and one FIRE iteration.
+
+    python perf/benchmark_boundary.py                 # -> perf/benchmark_boundary.{csv,md}
+    python perf/benchmark_boundary.py --n 1000 --seeds 1 2 3
+
+For each seed, the same N disks (the paper2d law and +-10 % spread, one thread):
+
+1. a walled packing (gravity deposition, then the quasi-static press, unloading and dilation:
+   ``make_packing``, the container ``--width`` d wide) and a periodic one (random gas jammed by
+   the same press, unloading and dilation: ``make_periodic_packing``), with their FIRE
+   iterations (the press and unloading stages) and wall seconds;
+2. each compacted from its strain-free state, compressed back by its dilation (the scenes'
+   ``undo_dilation``), at 1e-4 and 1 unit (5e-7 and 5e-3 E): FIRE iterations and seconds;
+3. the cost of one FIRE iteration at 1 unit: ``Minimiser.run`` for ``--iters`` iterations
+   from each converged state perturbed by 1e-3 d, the two boundaries alternated ``--rounds``
+   times, the best time each.
+
+Every ratio is between two numbers of the same run; the machine's load cancels in them.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import platform
+import subprocess
+import time
+from pathlib import Path
+
+import numpy as np
+
+from mechtemp.core.units import reduced_modulus
+from mechtemp.dem import contact as C
+from mechtemp.dem.compaction import compact
+from mechtemp.dem.deposition import PackingParams, make_packing, undilate
+from mechtemp.dem.minimize import Minimiser, Problem
+
+ES = reduced_modulus(1.0, 0.3)
+PRESSURES = {"1e-4 unit": 5e-7, "1 unit": 5e-3}
+
+
+def packing(boundary, n, width, seed):
+    t0 = time.perf_counter()
+    pk = make_packing(
+        PackingParams(dim=2, n_grains=n, width=(width,), seed=seed, law="paper2d", Es=ES, boundary=boundary)
+    )
+    return pk, time.perf_counter() - t0
+
+
+def start(pk):
+    return undilate(pk.positions, pk.box_lo, pk.box_hi, pk.diagnostics["dilation"])
+
+
+def per_iteration(results, iters, rounds):
+    """Best seconds per FIRE iteration from each boundary's converged 1-unit state, alternated."""
+    probs = {}
+    for b, r in results.items():
+        rng = np.random.default_rng(0)
+        x = r.positions + rng.uniform(-1e-3, 1e-3, r.positions.shape)
+        walls = np.ravel(np.stack([r.box_lo, r.box_hi], axis=1))
+        probs[b] = Problem(ref=x, rad=r.radii, wall_ref=walls, law=C.PAPER2D, Es=ES, pressure=5e-3, boundary=b)
+    best = {b: np.inf for b in probs}
+    for _ in range(rounds):
+        for b, prob in probs.items():
+            m = Minimiser(prob)
+            s, _ = m.init()
+            m.run(s, 50)  # compiled, list built
+            t0 = time.perf_counter()
+            m.run(s, iters, tol_force=-1.0, tol_stress=-1.0)
+            best[b] = min(best[b], (time.perf_counter() - t0) / iters)
+    return best
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--n", type=int, default=1000)
+    ap.add_argument("--width", type=float, default=30.0, help="walled container width [d]")
+    ap.add_argument("--seeds", type=int, nargs="+", default=[1, 2, 3])
+    ap.add_argument("--iters", type=int, default=2000)
+    ap.add_argument("--rounds", type=int, default=3)
+    ap.add_argument("--out", default=str(Path(__file__).with_name("benchmark_boundary")))
+    a = ap.parse_args()
+    rows = []
+    for seed in a.seeds:
+        done = {}
+        for b in ("walls", "periodic"):
+            pk, secs = packing(b, a.n, a.width, seed)
+            row = {"seed": seed, "boundary": b, "packing_iterations": pk.diagnostics["unload_iterations_total"]}
+            row["packing_s"] = secs
+            row["phi"] = pk.packing_fraction
+            x0, lo0, hi0 = start(pk)
+            for label, p in PRESSURES.items():
+                r = compact(x0, pk.radii, lo0, hi0, pressure=p, law=C.PAPER2D, Es=ES, boundary=b)
+                assert r.record["converged"], (seed, b, label)
+                row[f"iterations_{label}"] = r.record["iterations"]
+                row[f"seconds_{label}"] = r.record["wall_time"]
+            done[b] = r  # the 1-unit state
+            rows.append(row)
+            print(row, flush=True)
+        cost = per_iteration(done, a.iters, a.rounds)
+        for row in rows[-2:]:
+            row["s_per_iteration"] = cost[row["boundary"]]
+    keys = list(rows[0])
+    with open(a.out + ".csv", "w", newline="") as fh:
+        w = csv.DictWriter(fh, keys)
+        w.writeheader()
+        w.writerows(rows)
+    commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True).stdout.strip()
+    lines = [
+        f"# Walls against a periodic cell, {a.n} disks (paper2d law, +-10 %), one thread",
+        "",
+        f"`python perf/benchmark_boundary.py --n {a.n} --seeds {' '.join(map(str, a.seeds))}` at commit {commit} "
+        f"on {platform.node()}; ratios periodic / walls per seed (the same run).",
+        "",
+        "| seed | quantity | walls | periodic | periodic / walls |",
+        "|---|---|---|---|---|",
+    ]
+    ratios = {}
+    for seed in a.seeds:
+        w, q = (next(r for r in rows if r["seed"] == seed and r["boundary"] == b) for b in ("walls", "periodic"))
+        for k in keys[2:]:
+            if k == "phi":
+                lines.append(f"| {seed} | {k} | {w[k]:.4f} | {q[k]:.4f} | |")
+                continue
+            ratio = q[k] / w[k]
+            ratios.setdefault(k, []).append(ratio)
+            fmt = ".3g" if "s" in k.split("_")[0] else "d"
+            wv, qv = (f"{v:{fmt}}" if fmt == "d" else f"{v:.3g}" for v in (w[k], q[k]))
+            lines.append(f"| {seed} | {k} | {wv} | {qv} | {ratio:.2f} |")
+    lines += ["", "Geometric mean of the ratios over the seeds:", ""]
+    for k, v in ratios.items():
+        lines.append(f"- {k}: {float(np.exp(np.mean(np.log(v)))):.2f}")
+    Path(a.out + ".md").write_text("\n".join(lines) + "\n")
+    print("\n".join(lines))
+
+
+if __name__ == "__main__":
+    main()
