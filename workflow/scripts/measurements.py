@@ -24,7 +24,7 @@ for path in sm.input:
     data["pressure"] = ds.attrs["pressure_over_E"]
     row = {"packing": path.split("/")[-2], "pressure": ds.attrs["pressure"], "pressure_unit": ds.attrs["pressure_unit"]}
     row.update({k: ds.attrs[k] for k in RECORD})
-    m = measure_packing(data)
+    m = measure_packing(data, periodic=ds.attrs.get("boundary", "walls") == "periodic")
     m.pop("pressure", None)
     row.update(m)
     row["p_wall_over_p"] = m["p_wall"] / ds.attrs["pressure_over_E"]
