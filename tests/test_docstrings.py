@@ -45,6 +45,7 @@ MODULES = [
     "mechtemp.dem.contact",
     "mechtemp.dem.neighbours",
     "mechtemp.dem.deposition",
+    "mechtemp.dem.settling",
     "mechtemp.dem.compaction",
     "mechtemp.config",
     "mechtemp.studies.sensitivity",

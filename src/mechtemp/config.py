@@ -16,6 +16,8 @@ from pathlib import Path
 
 import yaml
 
+from mechtemp.dem import settling
+
 LAW_DIM = {"paper2d": 2, "linear2d": 2, "paper3d": 3, "hertz3d": 3}
 # figures only one dimension can make (the others, summary, fig6 and fig9, work in both)
 FIGURE_DIM = {"fig3": 2, "fig4": 2, "fig5": 2, "fig7": 3, "fig8": 3}
@@ -23,8 +25,9 @@ FIGURE_DIM = {"fig3": 2, "fig4": 2, "fig5": 2, "fig7": 3, "fig8": 3}
 # wall, mechtemp.measure.bulk_mask) and one largest grain in it
 BULK_MARGIN_D = 2.0
 # lowest box packing fraction of a settled frictionless packing (tests/test_compaction.py sees
-# 0.70-0.86 in 2D, 0.45-0.66 in 3D): bounds the settled height from above
-LOOSEST = {2: 0.70, 3: 0.45}
+# 0.70-0.86 in 2D, 0.45-0.66 in 3D): bounds the settled height from above (mechtemp.dem.settling,
+# which the deposition's at-rest test uses too)
+LOOSEST = settling.LOOSEST
 GRAIN_VOLUME = {2: math.pi / 4, 3: math.pi / 6}  # of a grain of the mean diameter d = 1
 # validity of the contact laws: a contact carrying the mean force ~ p d^(D-1) at a wall must
 # overlap by less than a quarter diameter (the laws are small-strain laws, ~0.1 d; the paper's
@@ -305,8 +308,12 @@ def _packing_errors(config: dict, where: str, block: dict, item: dict, dep_where
     phi0, g, drag, t_max = (dep.get(k) for k in (f"phi_start_{dim}d", "gravity", "drag", "max_time"))
     if None in (phi0, g, t_max):  # deposition keys renamed: nothing to estimate from
         return out
-    fall = max(volume / (phi0 * area) - h_settled, 0.0)  # the top of the initial gas falls at least this far
-    t_fall = max(math.sqrt(2 * fall / g), (drag or 0.0) * fall / g)  # free fall, drag-limited fall
+    # the fall, as the deposition's at-rest test bounds it (mechtemp.dem.settling): every grain
+    # deposited (those a top cut adds too), of the mean volume of the size distribution
+    n_fall = n + top_cut_count(dim, width, block["polydispersity"], dep.get("top_cut", 0.0))
+    volume = n_fall * settling.mean_grain_volume(dim, block["polydispersity"])
+    fall = max(volume / (phi0 * area) - settling.settled_height_max(volume, area, dim), 0.0)
+    t_fall = settling.min_fall_time(volume, area, dim, phi_start=phi0, gravity=g, drag=drag or 0.0)
     if t_max < t_fall:
         key = f"{dep_where}.deposition.max_time" if "max_time" in block.get("deposition", {}) else "deposition.max_time"
         out.append(
@@ -315,6 +322,34 @@ def _packing_errors(config: dict, where: str, block: dict, item: dict, dep_where
             f"least {t_fall:.4g} tau; raise max_time well above that (or gravity)"
         )
     return out
+
+
+def top_cut_count(dim: int, width, polydispersity: float, top_cut: float) -> int:
+    """Grains a top cut of ``top_cut`` d deposits above ``n_grains`` (as the deposition counts
+    them, :func:`mechtemp.dem.deposition.top_cut_grains`).
+
+    Parameters
+    ----------
+    dim : int
+        Dimension, 2 or 3.
+    width : sequence of float
+        Container widths [d].
+    polydispersity : float
+        Half-width of the diameter distribution.
+    top_cut : float
+        Depth cut off the top [d] (0: no cut).
+
+    Returns
+    -------
+    int
+        The number of extra grains.
+    """
+    from types import SimpleNamespace
+
+    from mechtemp.dem.deposition import top_cut_grains
+
+    prm = SimpleNamespace(dim=dim, width=tuple(width), polydispersity=polydispersity, top_cut=float(top_cut or 0.0))
+    return top_cut_grains(prm)
 
 
 def _scene_errors(config: dict) -> list[str]:

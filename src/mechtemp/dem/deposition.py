@@ -449,15 +449,27 @@ def make_packing(prm: PackingParams, progress=None) -> Packing:
     dt = md.stable_dt(prm.dt_safety)
     ke_stop = prm.ke_tol * float(mass.mean()) * prm.gravity
     ke = np.inf
+    # at rest means fallen and settled (mechtemp.dem.settling): grains that start at rest have no
+    # kinetic energy before they have fallen, so not before the top of the gas can have come
+    # down to a settled column, and only with the deposit's top below that column's (+ 2 grains)
+    from mechtemp.dem import settling
+
+    area = float(np.prod(prm.width))
+    t_min = settling.min_fall_time(
+        float(mass.sum()), area, dim, phi_start=prm.phi_start, gravity=prm.gravity, drag=prm.drag
+    )
+    h_max = settling.settled_height_max(float(mass.sum()), area, dim) + 4.0 * float(rad.max())
+    top_now = float(np.max(s.x[:, -1] + rad))
     while s.t < prm.max_time:
         s, f, e = md.run(s, dt, prm.block_steps, f)
         ke = 0.5 * float(np.sum(mass[:, None] * s.v**2)) / rad.size
         dt = min(dt, md.stable_dt(prm.dt_safety))
+        top_now = float(np.max(s.x[:, -1] + rad))
         if progress:
             progress(s, ke)
-        if ke < ke_stop:
+        if ke < ke_stop and s.t >= t_min and top_now <= h_max:
             break
-    settled = ke < ke_stop
+    settled = ke < ke_stop and s.t >= t_min and top_now <= h_max
     t_fall = time.perf_counter() - t0
     log.info(
         "deposition: t=%.1f tau, %d steps, KE/grain=%.3e (%s)",
@@ -469,8 +481,10 @@ def make_packing(prm: PackingParams, progress=None) -> Packing:
     if not settled:
         raise RuntimeError(
             f"deposition did not come to rest within deposition.max_time = {prm.max_time:g} tau: kinetic "
-            f"energy per grain {ke:.3e} > deposition.ke_tol x m g d = {ke_stop:.3e}; raise deposition.max_time "
-            f"(or deposition.ke_tol); nothing was written"
+            f"energy per grain {ke:.3e} (at rest below deposition.ke_tol x m g d = {ke_stop:.3e}), the "
+            f"deposit's top at {top_now:.4g} d (settled below {h_max:.4g} d), after {s.t:.4g} tau (the gas "
+            f"cannot have settled in less than the minimum fall time {t_min:.4g} tau); raise "
+            f"deposition.max_time (or deposition.ke_tol); nothing was written"
         )
     # gravity off: relax overlaps with the lid open
     prob = Problem(ref=s.x, rad=rad, wall_ref=walls, law=law, Es=prm.Es, pressure=None, mass=mass)
