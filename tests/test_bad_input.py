@@ -100,6 +100,33 @@ MATRIX = [
     ("combination", {"scenes": {"smoke2d": {"law": "hertz3d"}}}, "scenes.smoke2d.law: 'hertz3d' is a 3D contact law"),
     ("combination", {"fit": {"kappa_bounds": [10.0, 1.0]}}, "fit.kappa_bounds: [10.0, 1.0] is not an interval"),
     ("combination", {"reproduce": ["paper2d", "paper2d_unload"]}, "reproduce: fig3 is declared by scenes"),
+    # fits that cannot inform kappa
+    ("fit", {"histogram": {"n_bins": 1}}, "histogram.n_bins: 1 bin(s) cannot inform kappa"),
+    ("fit", {"histogram": {"x_max": 0.5}}, "histogram.x_max: 0.5 holds the peak of P(f / fbar) only"),
+    ("fit", {"fit": {"kappa_bounds": [1.0, 5.0]}}, "fit.kappa_bounds: [1.0, 5.0] spans less than a decade"),
+    ("fit", {"fit": {"n_boot": 1}}, "fit.n_boot: 1 replicates cannot give a 0.95 percentile interval"),
+    ("fit", {"fit": {"n_boot": 20, "ci_level": 0.99}}, "give n_boot >= 200, or 0 for no interval"),
+    ("fit", {"convergence_dem": {"n_boot": 1}}, "convergence_dem.n_boot: 1 replicate has no spread"),
+    (
+        "fit",
+        {"fit": {"pooled_max_pressure_2d": 1.0e-9}},
+        "fit.pooled_max_pressure_2d: 1e-09 is below every pressure of scene smoke2d",
+    ),
+    (
+        "fit",
+        {"sensitivity": {"factors": {"bin_range": {"2d": [0.001]}}}},
+        "sensitivity.factors.bin_range.2d.0: 0.001: a fitted range up to x = 0.001 holds the peak",
+    ),
+    (
+        "fit",
+        {"sensitivity": {"factors": {"fit_range": {"3d": [0.01]}}}},
+        "sensitivity.factors.fit_range.3d.0: 0.01: a fitted range up to x = 0.01",
+    ),
+    (
+        "fit",
+        {"sensitivity": {"factors": {"bin_width": {"2d": [2.0]}}}},
+        "sensitivity.factors.bin_width.2d.0: 2.0 leaves 3 bin(s) of width 2 on [0, 6]",
+    ),
 ]
 IDS = [f"{c}-{i}" for i, (c, _, _) in enumerate(MATRIX)]
 

@@ -37,7 +37,7 @@ def test_sampler_matches_model_moments():
 @pytest.mark.parametrize("kappa", [0.2, 0.7, 2.0])
 def test_lsq_and_mle_recover_kappa_within_ci(dim, kappa):
     x = _sample(kappa, dim, 8000, seed=int(100 * kappa) + dim)
-    r = fit.fit_kappa([x[:4000], x[4000:]], dim, EDGES, n_boot=30 if dim == 3 else 60, seed=1)
+    r = fit.fit_kappa([x[:4000], x[4000:]], dim, EDGES, n_boot=40 if dim == 3 else 60, seed=1)
     for key in ("mle", "lsq"):
         f = r[key]
         assert f.kappa_lo < f.kappa < f.kappa_hi

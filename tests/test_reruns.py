@@ -137,7 +137,7 @@ TARGETS = [
     "results/figures/fig1.png",
     "results/tables/table_disagreements.md",
 ]
-SMALL = {"fit": {"n_boot": 20}, "reproduce": ["smoke2d"]}
+SMALL = {"fit": {"n_boot": 40}, "reproduce": ["smoke2d"]}  # 40: the fewest for a 95 % interval
 
 
 def merged(a, b):

@@ -30,6 +30,7 @@ rule kappa_fit:
         fit=lambda wc: config["fit"],
         dim=lambda wc: scene(wc.scene)["dim"],
         pooled_max=lambda wc: pooled_max_pressure(wc.scene),
+        n_quad=lambda wc: config["theory"]["n_quad_3d"] if scene(wc.scene)["dim"] == 3 else None,
         code=code_version("analysis_kappa_fit.py"),
     script:
         "../scripts/analysis_kappa_fit.py"

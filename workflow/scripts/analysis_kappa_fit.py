@@ -13,7 +13,7 @@ t0 = time.perf_counter()
 hist = io.read_netcdf(sm.input.histograms, required_vars=("count",))
 edges = np.append(hist["x_lower"].values, hist["x_upper"].values[-1])  # the histograms' own bins
 sets = read_force_sets(sm.input.compactions)
-table = kappa_fit_table(sets, sm.params.dim, edges, dict(sm.params.fit), sm.params.pooled_max)
+table = kappa_fit_table(sets, sm.params.dim, edges, dict(sm.params.fit), sm.params.pooled_max, n_quad=sm.params.n_quad)
 for r in table.itertuples():
     log.info(
         "%s: kappa_MLE = %.4f [%.4f, %.4f], kappa_LSQ = %.4f [%.4f, %.4f], %d forces",

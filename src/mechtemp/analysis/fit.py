@@ -84,6 +84,9 @@ __all__ = [
     "fit_kappa",
     "sample_model",
     "WEIGHTINGS",
+    "MIN_LSQ_BINS",
+    "MIN_FIT_RANGE",
+    "min_boot",
 ]
 
 WEIGHTINGS = ("poisson", "pearson", "none", "log")
@@ -92,6 +95,11 @@ KAPPA_BOUNDS = (1e-3, 1e3)
 _XATOL = 1e-7  # in ln(kappa), bounded minimisation (LSQ)
 _ROOT_XTOL = 1e-12  # in ln(kappa), brentq on the likelihood equation (MLE)
 _AT_BOUND = 1e-4  # an estimate this close to an end of the bounds (in ln kappa) is flagged at_bound
+#: fewest bins a least-squares fit of the one parameter kappa uses (the normalisation ties one)
+MIN_LSQ_BINS = 4
+#: shortest fitted range of x = f / f-bar: the bins must reach twice the mean force to see the
+#: decay that kappa sets (a range below it holds the peak only)
+MIN_FIT_RANGE = 2.0
 #: resamples drawn per batch by scipy.stats.bootstrap (memory ~ batch x contacts; part of the
 #: random stream: changing it changes the replicates drawn from a seed)
 BOOT_BATCH = 16
@@ -162,8 +170,50 @@ class KappaFit:
 
 
 def _check_dim(dim):
-    if dim not in (2, 3):
-        raise ValueError(f"dim must be 2 or 3, got {dim}")
+    if isinstance(dim, bool) or dim not in (2, 3):
+        raise ValueError(f"dim must be 2 or 3, got {dim!r}")
+
+
+def _check_bounds(bounds):
+    """``bounds``: two finite positive numbers, increasing (else ValueError naming bounds)."""
+    try:
+        lo, hi = (float(b) for b in bounds)
+    except (TypeError, ValueError):
+        raise ValueError(f"bounds must be a pair (kappa_lo, kappa_hi) of numbers, got {bounds!r}") from None
+    if not (0.0 < lo < hi < math.inf):
+        raise ValueError(f"bounds must be finite, positive and increasing (kappa_lo < kappa_hi), got {bounds!r}")
+    return lo, hi
+
+
+def _check_int(name, value, minimum):
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
+        raise TypeError(f"{name} must be an integer, got {value!r}")
+    if value < minimum:
+        raise ValueError(f"{name} must be >= {minimum}, got {value!r}")
+
+
+def min_boot(ci_level: float) -> int:
+    """Fewest bootstrap replicates a percentile interval at ``ci_level`` needs: one replicate
+    beyond each end, n_boot (1 - ci_level) / 2 >= 1.
+
+    Parameters
+    ----------
+    ci_level : float
+        Confidence level, in (0, 1).
+
+    Returns
+    -------
+    int
+        ceil(2 / (1 - ci_level)) (40 at 0.95).
+
+    Raises
+    ------
+    ValueError
+        If ``ci_level`` is not in (0, 1).
+    """
+    if isinstance(ci_level, bool) or not (isinstance(ci_level, (int, float)) and 0.0 < ci_level < 1.0):
+        raise ValueError(f"ci_level must lie in (0, 1), got {ci_level!r}")
+    return math.ceil(2.0 / (1.0 - ci_level) - 1e-9)
 
 
 def energy_statistic(x, dim: int) -> np.ndarray:
@@ -253,9 +303,7 @@ def neg_log_likelihood(kappa: float, stats, dim: int, n_quad: int | None = None)
 
 
 def _minimise_log_kappa(obj, bounds):
-    lo, hi = (math.log(float(b)) for b in bounds)
-    if not (lo < hi):
-        raise ValueError(f"bounds must be increasing and positive, got {bounds}")
+    lo, hi = (math.log(b) for b in _check_bounds(bounds))
     res = minimize_scalar(
         lambda u: obj(math.exp(u)), bounds=(lo, hi), method="bounded", options={"xatol": _XATOL, "maxiter": 500}
     )
@@ -295,14 +343,14 @@ def score_root(mean_T: float, dim: int, bounds=KAPPA_BOUNDS, n_quad: int | None 
     Raises
     ------
     ValueError
-        If ``bounds`` are not increasing and positive, ``mean_T`` is not finite, or U(kappa)
+        If ``dim`` is not 2 or 3, ``bounds`` are not finite, increasing and positive,
+        ``mean_T`` is not finite, or U(kappa)
         is not finite or does not fall across ``bounds``.
     RuntimeError
         If the bracketed root search does not converge.
     """
-    lo, hi = (math.log(float(b)) for b in bounds)
-    if not (lo < hi):
-        raise ValueError(f"bounds must be increasing and positive, got {bounds}")
+    _check_dim(dim)
+    lo, hi = (math.log(b) for b in _check_bounds(bounds))
     if not math.isfinite(mean_T):
         raise ValueError(f"mean energy statistic must be finite, got {mean_T}")
 
@@ -362,10 +410,12 @@ def fit_mle(x, dim: int, *, bounds=KAPPA_BOUNDS, n_quad: int | None = None, stat
     Raises
     ------
     ValueError
-        If the sample's mean is not 1, the forces are invalid, or the MLE cannot be bracketed
-        (see :func:`score_root`).
+        If ``dim`` or ``bounds`` is invalid (two finite positive increasing numbers), the
+        sample's mean is not 1, the forces are invalid, or the MLE cannot be bracketed (see
+        :func:`score_root`).
     """
     _check_dim(dim)
+    _check_bounds(bounds)
     stats = sufficient_statistics(x, dim) if stats is None else stats
     n, s1, sT = stats
     if not abs(s1 / n - 1.0) <= 1e-6:
@@ -516,14 +566,39 @@ def fit_lsq(
     Raises
     ------
     ValueError
-        If ``dim``, ``weighting`` or ``bounds`` is invalid, or the histogram is empty.
+        If ``dim``, ``weighting``, ``bounds`` or ``n_gl`` is invalid; ``counts`` are not whole
+        numbers >= 0, ``edges`` not len(counts) + 1 increasing values >= 0, ``n_total`` below
+        the counts' sum; the histogram is empty, or fewer than :data:`MIN_LSQ_BINS` bins enter
+        the fit (such a fit cannot inform kappa).
+    TypeError
+        If ``n_gl`` is not an integer.
     """
     _check_dim(dim)
     if weighting not in WEIGHTINGS:
         raise ValueError(f"weighting must be one of {WEIGHTINGS}, got {weighting!r}")
+    _check_bounds(bounds)
+    _check_int("n_gl", n_gl, 1)
     counts = np.asarray(counts)
+    e = np.asarray(edges, dtype=float)
+    if counts.ndim != 1 or not np.issubdtype(counts.dtype, np.number) or np.issubdtype(counts.dtype, np.bool_):
+        raise ValueError(f"counts must be a 1-D array of bin counts, got shape {counts.shape} ({counts.dtype})")
+    if not (np.all(np.isfinite(counts)) and np.all(counts >= 0) and np.all(counts == np.round(counts))):
+        raise ValueError("counts must be finite whole numbers >= 0 (bin counts)")
+    if e.shape != (counts.size + 1,):
+        raise ValueError(f"edges must have len(counts) + 1 = {counts.size + 1} entries, got shape {e.shape}")
+    if not (np.all(np.isfinite(e)) and e[0] >= 0 and np.all(np.diff(e) > 0)):
+        raise ValueError(f"edges must be finite, >= 0 and strictly increasing, got {e!r}")
+    if isinstance(n_total, bool) or not (np.isfinite(n_total) and n_total >= counts.sum() and n_total > 0):
+        raise ValueError(f"n_total must be the number of all forces, >= sum(counts) = {counts.sum():g} and > 0, got {n_total!r}")
     if counts.sum() == 0:
         raise ValueError("empty histogram")
+    n_fit = int(np.sum(counts > 0)) if weighting in ("poisson", "log") else int(counts.size)
+    if n_fit < MIN_LSQ_BINS:
+        raise ValueError(
+            f"counts: only {n_fit} bin(s) enter the fit ({'non-empty ' if weighting in ('poisson', 'log') else ''}"
+            f"bins of {counts.size}); a least-squares kappa needs at least {MIN_LSQ_BINS}: use more, narrower bins "
+            f"or a wider range"
+        )
     k, f, at_b, nev = _minimise_log_kappa(
         lambda k: lsq_objective(k, counts, edges, n_total, dim, weighting=weighting, n_gl=n_gl, n_quad=n_quad), bounds
     )
@@ -705,8 +780,31 @@ def fit_kappa(
     dict
         ``mle`` and ``lsq`` (:class:`KappaFit` with intervals), ``n_forces`` (int) and
         ``mean_T`` (float, mean of T(x) over the pool).
+
+    Raises
+    ------
+    ValueError
+        If ``dim`` or ``bounds`` is invalid, ``ci_level`` is not in (0, 1), ``n_boot`` is
+        negative or too few for a percentile interval at ``ci_level`` (:func:`min_boot`),
+        ``force_sets`` is empty or one array, or a fit refuses its data (:func:`fit_mle`,
+        :func:`fit_lsq`).
+    TypeError
+        If ``n_boot`` is not an integer.
     """
+    _check_dim(dim)
+    _check_bounds(bounds)
+    _check_int("n_boot", n_boot, 0)
+    need = min_boot(ci_level)
+    if 0 < n_boot < need:
+        raise ValueError(
+            f"n_boot = {n_boot} replicates cannot give a {ci_level:g} percentile interval (each end needs one "
+            f"replicate beyond it, n_boot (1 - ci_level) / 2 >= 1): give n_boot >= {need}, or 0 for no interval"
+        )
+    if isinstance(force_sets, np.ndarray) and force_sets.dtype != object and force_sets.ndim == 1:
+        raise ValueError("force_sets must be a sequence of force arrays (one per packing x pressure), not one array")
     sets = [np.asarray(f, dtype=float).ravel() for f in force_sets]
+    if not sets:
+        raise ValueError("force_sets is empty: no forces to fit")
     x = pool_normalised(sets)
     e = np.asarray(edges, dtype=float)
 

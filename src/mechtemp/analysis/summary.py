@@ -102,7 +102,9 @@ def read_force_sets(paths):
     return out
 
 
-def kappa_fit_table(force_sets, dim: int, edges, fit_cfg: dict, pooled_max_pressure: float) -> pd.DataFrame:
+def kappa_fit_table(
+    force_sets, dim: int, edges, fit_cfg: dict, pooled_max_pressure: float, *, n_quad: int | None = None
+) -> pd.DataFrame:
     """kappa by MLE and LSQ with bootstrap intervals: one row per pressure, plus one row
     ``label = "pooled"`` over all pressures <= ``pooled_max_pressure`` (the paper's invariant
     range), plus per-packing MLE columns ``kappa_mle_<packing>``.
@@ -122,12 +124,20 @@ def kappa_fit_table(force_sets, dim: int, edges, fit_cfg: dict, pooled_max_press
         The config's ``fit:`` section (weighting, n_boot, seed, ci_level, kappa_bounds, n_gl).
     pooled_max_pressure : float
         Highest pressure of the pooled row, in the paper's unit.
+    n_quad : int, optional
+        Gauss-Legendre nodes of the 3D maxent solver (the config's ``theory.n_quad_3d``).
 
     Returns
     -------
     pandas.DataFrame
         One row per pressure and the ``pooled`` row: kappa, interval, standard error and
         at_bound flag of each estimator, LSQ chi^2, per-packing MLE, and the fit settings.
+
+    Raises
+    ------
+    ValueError
+        If an estimate of a row lies on an end of ``fit.kappa_bounds`` (the data prefer a kappa
+        outside them: such a fit says nothing about kappa), or a fit refuses its data.
     """
     pressures = sorted({s["pressure"] for s in force_sets})
     packings = sorted({s["packing"] for s in force_sets})
@@ -149,7 +159,16 @@ def kappa_fit_table(force_sets, dim: int, edges, fit_cfg: dict, pooled_max_press
             ci_level=float(fit_cfg.get("ci_level", 0.95)),
             bounds=bounds,
             n_gl=int(fit_cfg.get("n_gl", 8)),
+            n_quad=n_quad,
         )
+        pinned = [k for k in ("mle", "lsq") if r[k].at_bound]
+        if pinned:
+            k = pinned[0]
+            raise ValueError(
+                f"pressure {label}: kappa_{k} = {r[k].kappa:.6g} lies on an end of fit.kappa_bounds "
+                f"{list(bounds)}: the data prefer a kappa outside them, so the fit says nothing about "
+                f"kappa; widen fit.kappa_bounds"
+            )
         row = {
             "label": label,
             "pressure": ps[0] if label != "pooled" else float("nan"),
@@ -178,7 +197,7 @@ def kappa_fit_table(force_sets, dim: int, edges, fit_cfg: dict, pooled_max_press
         for pk in packings:
             own = [s["forces"] for s in sets if s["packing"] == pk]
             row[f"kappa_mle_{pk}"] = (
-                F.fit_mle(F.pool_normalised(own), dim, bounds=bounds).kappa if own else float("nan")
+                F.fit_mle(F.pool_normalised(own), dim, bounds=bounds, n_quad=n_quad).kappa if own else float("nan")
             )
         row.update(
             {

@@ -150,14 +150,14 @@ def case_fit(name: str, dim: int = 2, settings: Settings | None = None) -> dict:
         elif name == "empty histogram":
             fit.fit_lsq(np.zeros(st.n_bins, dtype=int), edges, 0, dim, **lsq)
             ok, chk = False, "no error raised"
-        elif name == "mostly empty bins":
+        elif name == "mostly empty bins":  # one non-empty bin cannot inform kappa: refused
             c, _ = np.histogram(np.full(50, 1.02), bins=edges)
             r = fit.fit_lsq(c, edges, 50, dim, **lsq)
-            ok, chk = math.isfinite(r.kappa), f"LSQ kappa = {r.kappa:.4g}, at_bound = {r.at_bound}"
+            ok, chk = False, f"no error raised (LSQ kappa = {r.kappa:.4g})"
         else:
             raise KeyError(name)
         row.update(outcome="ok" if ok else "unexpected", ok=bool(ok), check=chk)
     except ValueError as exc:
-        row.update(outcome=f"error: {exc}", ok=name == "empty histogram")
+        row.update(outcome=f"error: {exc}", ok=name in ("empty histogram", "mostly empty bins"))
     row["wall_time"] = time.perf_counter() - t0
     return row
