@@ -46,6 +46,7 @@ MODULES = [
     "mechtemp.dem.neighbours",
     "mechtemp.dem.deposition",
     "mechtemp.dem.settling",
+    "mechtemp.dem.arguments",
     "mechtemp.dem.compaction",
     "mechtemp.config",
     "mechtemp.studies.sensitivity",

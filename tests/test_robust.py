@@ -86,3 +86,164 @@ def test_fit_functions_refuse_wrong_types_by_name():
     with pytest.raises(TypeError, match="n_gl"):
         F.fit_lsq(np.ones(30), EDGES, 30, 2, n_gl=8.0)
     assert F.min_boot(0.95) == 40 and F.min_boot(0.9) == 20 and F.min_boot(0.99) == 200
+
+
+# ------------------------------------------------------------------ the engine's arguments
+from mechtemp.dem.compaction import CompactionParams, compact  # noqa: E402
+from mechtemp.dem.contact import HERTZ3D, PAPER2D, PAPER3D, check_law, law_id  # noqa: E402
+from mechtemp.dem.states import jammed_gas  # noqa: E402
+
+ES = 0.5494505494505495
+
+
+@pytest.fixture(scope="module")
+def gas2d():
+    pos, rad, walls = jammed_gas(np.random.default_rng(1), 60, 2)
+    return pos, rad, walls[0::2], walls[1::2]
+
+
+@pytest.mark.parametrize("law, dim", [(PAPER3D, 2), (HERTZ3D, 2), (PAPER2D, 3), (99, 2), (-1, 2), ("hertz2d", 2)])
+def test_check_law_refuses_a_law_of_the_other_dimension_or_none(law, dim):
+    with pytest.raises(ValueError, match=r"\(law\)"):
+        check_law(law, dim)
+
+
+def test_check_law_names_the_law_and_types():
+    assert check_law("paper3d", 3) == PAPER3D == check_law(PAPER3D, 3) == law_id("paper3d", 3)
+    with pytest.raises(TypeError, match="law"):
+        check_law(2.0, 3)
+    with pytest.raises(ValueError, match="dim"):
+        check_law(PAPER2D, 1)
+
+
+@pytest.mark.parametrize("law", [PAPER3D, HERTZ3D, 99, -1])
+def test_compact_refuses_a_law_that_does_not_fit_its_positions(gas2d, law):
+    with pytest.raises(ValueError, match="law"):
+        compact(*gas2d, pressure=5e-4, law=law, Es=ES)
+
+
+def test_compact_refuses_a_2d_law_on_3d_positions():
+    pos, rad, walls = jammed_gas(np.random.default_rng(2), 40, 3)
+    with pytest.raises(ValueError, match="law"):
+        compact(pos, rad, walls[0::2], walls[1::2], pressure=5e-4, law=PAPER2D, Es=ES)
+
+
+def _args(gas2d, **change):
+    pos, rad, lo, hi = gas2d
+    kw = dict(positions=pos, radii=rad, box_lo=lo, box_hi=hi, pressure=5e-4, law=PAPER2D, Es=ES)
+    kw.update(change)
+    return kw
+
+
+@pytest.mark.parametrize(
+    "change, arg, exc",
+    [
+        (lambda g: {"positions": g[0][:, 0]}, "positions", ValueError),  # 1-D
+        (lambda g: {"positions": np.hstack([g[0], g[0]])}, "positions", ValueError),  # 4 columns
+        (lambda g: {"positions": np.where(np.arange(g[0].size).reshape(g[0].shape) == 3, np.nan, g[0])}, "positions", ValueError),
+        (lambda g: {"radii": g[1][:-1]}, "radii", ValueError),
+        (lambda g: {"radii": -g[1]}, "radii", ValueError),
+        (lambda g: {"box_lo": 0.0}, "box_lo", ValueError),  # a scalar box
+        (lambda g: {"box_hi": g[2]}, "box_hi", ValueError),  # no volume
+        (lambda g: {"Es": 0.0}, "Es", ValueError),
+        (lambda g: {"Es": -1.0}, "Es", ValueError),
+        (lambda g: {"Es": float("nan")}, "Es", ValueError),
+        (lambda g: {"pressure": True}, "pressure", TypeError),
+        (lambda g: {"pressure": float("inf")}, "pressure", ValueError),
+        (lambda g: {"pressure": "1e-3"}, "pressure", TypeError),
+        (lambda g: {"params": CompactionParams(skin=-0.1)}, "skin", ValueError),
+        (lambda g: {"params": CompactionParams(history_every=0)}, "history_every", ValueError),
+        (lambda g: {"params": CompactionParams(checkpoint_every=0)}, "checkpoint_every", ValueError),
+        (lambda g: {"params": CompactionParams(max_iter=2.5)}, "max_iter", TypeError),
+        (lambda g: {"params": CompactionParams(tol_force=0.0)}, "tol_force", ValueError),
+        (lambda g: {"params": CompactionParams(tol_stress=2.0)}, "tol_stress", ValueError),
+    ],
+)
+def test_compact_refuses_bad_arguments_by_name(gas2d, change, arg, exc):
+    with pytest.raises(exc, match=arg):
+        compact(**_args(gas2d, **change(gas2d)))
+
+
+def test_a_checkpoint_holding_nan_is_discarded_not_fatal(gas2d, tmp_path, caplog):
+    ck = tmp_path / "ck.npz"
+    prm = CompactionParams(max_iter=300, history_every=100, log_every=0, checkpoint_every=10**6)
+    cut = compact(**_args(gas2d, params=prm), checkpoint=ck)
+    assert cut.record["reason"] == "max_iter" and ck.exists()
+    with np.load(ck) as z:
+        data = {k: z[k] for k in z.files}
+    data["q"] = data["q"].copy()
+    data["q"][0] = np.nan
+    np.savez(ck, **data)
+    full = compact(**_args(gas2d, params=CompactionParams(history_every=100, log_every=0)), checkpoint=ck)
+    assert full.record["converged"] and full.record["resumed_from_iteration"] == 0
+    assert f"checkpoint {ck} holds a non-finite minimiser state (damaged); discarded" in caplog.text
+
+
+# ------------------------------------------------------------------ input files against their config
+from conftest import base_config, copy_workflow, run_snakemake  # noqa: E402
+
+from mechtemp.config import check_input_file, input_file_difference, scene_packing  # noqa: E402
+from mechtemp.core import io, provenance  # noqa: E402
+from mechtemp.dem.deposition import Packing, draw_radii, packing_dataset  # noqa: E402
+
+
+def _packing_file(cfg, scene="smoke2d", packing="a", *, dim=2, law="paper2d", scale=1.0, **spec_change):
+    spec = {**scene_packing(cfg, scene, packing), **spec_change}
+    rng = np.random.default_rng(0)
+    n = spec["n_grains"]
+    rad = scale * draw_radii(n, spec["polydispersity"], rng)
+    pos = rng.uniform(1, 10, (n, dim))
+    pk = Packing(pos, rad, np.zeros(dim), np.full(dim, 15.0), {})
+    ds = packing_dataset(pk, law=law, Es=ES)
+    ds.attrs.update(provenance.provenance_attrs(spec, [], title="test", extra={"seed": spec["seed"]}))
+    return ds
+
+
+@pytest.fixture(scope="module")
+def cfg():
+    from mechtemp.config import _with_defaults
+
+    return _with_defaults(base_config(), __import__("yaml").safe_load(open(SCHEMA)))
+
+
+SCHEMA = __import__("pathlib").Path(__file__).resolve().parents[1] / "workflow/schemas/config.schema.yaml"
+
+
+@pytest.mark.parametrize(
+    "make, says",
+    [
+        (lambda c: _packing_file(c, seed=12), "it was deposited with seed 12, but scenes.smoke2d.packings.a.seed is 11"),
+        (lambda c: _packing_file(c, scale=0.5), "its mean grain diameter is 0.5 d"),
+        (lambda c: _packing_file(c, n_grains=299), "it holds 299 grains, but scenes.smoke2d.packings.a.n_grains is 300"),
+        (lambda c: _packing_file(c, dim=3, law="paper3d"), "its grains are 3D, but scenes.smoke2d.dim is 2"),
+        (lambda c: _packing_file(c, law="paper3d"), "its contact law 'paper3d' does not fit its 2D grains"),
+        (lambda c: _packing_file(c, law="linear2d"), "its contact law is 'linear2d', but scenes.smoke2d.law is 'paper2d'"),
+        (lambda c: _packing_file(c, polydispersity=0.3), "its polydispersity is 0.3, but scenes.smoke2d.polydispersity is 0.1"),
+    ],
+)
+def test_a_packing_file_of_another_config_is_named_with_its_first_difference(cfg, make, says):
+    ds = make(cfg)
+    assert says in input_file_difference(ds, cfg, "smoke2d", "a")
+    with pytest.raises(ValueError, match="results/x.nc is not the packing smoke2d/a of this config"):
+        check_input_file("results/x.nc", ds, cfg, "smoke2d", "a")
+
+
+def test_a_packing_file_of_this_config_passes(cfg):
+    assert input_file_difference(_packing_file(cfg), cfg, "smoke2d", "a") is None
+    ds = _packing_file(cfg)
+    ds.attrs["pressure"] = 1.0
+    assert "compacted at pressure 1" in input_file_difference(ds, cfg, "smoke2d", "a", pressure=10.0)
+
+
+def test_a_foreign_packing_file_fails_the_compaction_job_naming_it(tmp_path, cfg):
+    """A packing deposited with seed 12 put where smoke2d's packing `a` (seed 11) belongs: the
+    compaction job fails naming the file and the seed, and writes no compaction."""
+    wf = copy_workflow(tmp_path / "wf")
+    target = wf / "results/smoke2d/packings/a.nc"
+    target.parent.mkdir(parents=True)
+    io.write_netcdf(_packing_file(cfg, seed=12), target, {})
+    r, _ = run_snakemake(wf, ["results/smoke2d/compactions/a/p1.nc"], "-j1", timeout=600)
+    out = r.stdout + r.stderr
+    assert r.returncode != 0
+    assert "results/smoke2d/packings/a.nc is not the packing smoke2d/a of this config: it was deposited with seed 12" in out, out[-3000:]
+    assert not (wf / "results/smoke2d/compactions/a/p1.nc").exists()

@@ -146,12 +146,24 @@ def _tolerance_errors(config: dict) -> list[str]:
     ]
 
 
+def _law_fits(law: str, dim: int) -> bool:
+    """Whether ``law`` is a ``dim``-D contact law (:func:`mechtemp.dem.contact.check_law`, the
+    check the engine and the packing files use too)."""
+    from mechtemp.dem.contact import check_law
+
+    try:
+        check_law(law, dim)
+    except ValueError:
+        return False
+    return True
+
+
 def _law_and_width_errors(where: str, block: dict, items_key: str) -> list[str]:
     """A scene's / sweep's contact law must match its dim, and each of its packings / sizes
     (``items_key``) needs dim - 1 container widths."""
     out = []
     dim, law = block["dim"], block["law"]
-    if LAW_DIM[law] != dim:
+    if not _law_fits(law, dim):
         out.append(f"{where}.law: {law!r} is a {LAW_DIM[law]}D contact law but {where}.dim is {dim}")
     for key, item in block[items_key].items():
         if len(item["width"]) != dim - 1:
@@ -198,6 +210,110 @@ def scene_packing(config: dict, scene: str, packing: str) -> dict:
         "deposition": {**config["deposition"], **sc.get("deposition", {})},
         **sc["packings"][packing],
     }
+
+
+def input_file_difference(ds, config: dict, scene: str, packing: str, *, pressure: float | None = None) -> str | None:
+    """The first way a packing or compaction file differs from what the config asks of it, or None.
+
+    Compared: the dimension of its grains, its contact law (:func:`mechtemp.dem.contact.check_law`,
+    against that dimension and the scene's), its number of grains, the deposition seed and
+    size spread it records, its mean grain diameter (the length unit, 1 d) and the spread of its
+    diameters (within the scene's polydispersity), and for a compaction (``pressure`` given,
+    in the paper's unit) its pressure.
+
+    Parameters
+    ----------
+    ds : xarray.Dataset
+        The file's contents (``positions``, ``radii`` and its attributes).
+    config : dict
+        The validated config.
+    scene, packing : str
+        The scene and packing the file stands for.
+    pressure : float, optional
+        The pressure of a compaction file; None for a packing file.
+
+    Returns
+    -------
+    str or None
+        "its <what> is <recorded>, but <key> is <value>", or None if it matches.
+    """
+    import json
+
+    import numpy as np
+
+    from mechtemp.dem.contact import LAW_NAMES, check_law
+
+    spec = scene_packing(config, scene, packing)
+    where = f"scenes.{scene}"
+    key = f"{where}.packings.{packing}"
+    x, radii = ds["positions"].values, np.asarray(ds["radii"].values, dtype=float)
+    dim = x.shape[1] if x.ndim == 2 else None
+    if dim != spec["dim"]:
+        return f"its grains are {dim}D, but {where}.dim is {spec['dim']}"
+    law = ds.attrs.get("law")
+    law = int(law) if isinstance(law, (int, np.integer)) and not isinstance(law, bool) else law
+    try:
+        lid = check_law(law, dim)
+    except (ValueError, TypeError) as exc:
+        return f"its contact law {law!r} does not fit its {dim}D grains ({exc})"
+    if lid != check_law(spec["law"], dim):
+        return f"its contact law is {LAW_NAMES[lid]!r}, but {where}.law is {spec['law']!r}"
+    if radii.size != spec["n_grains"]:
+        return f"it holds {radii.size} grains, but {key}.n_grains is {spec['n_grains']}"
+    try:
+        rec = json.loads(ds.attrs.get("config_json", "{}"))
+    except (TypeError, ValueError):
+        rec = {}
+    seed = rec.get("seed", ds.attrs.get("packing_seed"))
+    if seed is None:
+        seed = ds.attrs.get("seed")
+    if seed is not None and int(seed) != spec["seed"]:
+        return f"it was deposited with seed {int(seed)}, but {key}.seed is {spec['seed']}"
+    poly = rec.get("polydispersity", ds.attrs.get("polydispersity"))
+    if poly is not None and float(poly) != float(spec["polydispersity"]):
+        return f"its polydispersity is {float(poly)!r}, but {where}.polydispersity is {spec['polydispersity']!r}"
+    mean_d = 2.0 * float(radii.mean())
+    if not abs(mean_d - 1.0) <= 1e-6:
+        return f"its mean grain diameter is {mean_d:.6g} d, but the length unit d is the mean diameter (1 d)"
+    w = spec["polydispersity"]
+    spread = float(radii.max() / radii.min())
+    if spread > (1 + w) / (1 - w) * (1 + 1e-9):
+        return (
+            f"its diameters spread by a factor {spread:.4g}, more than {where}.polydispersity = {w!r} "
+            f"allows ({(1 + w) / (1 - w):.4g})"
+        )
+    if pressure is not None and "pressure" in ds.attrs and f"{float(ds.attrs['pressure']):g}" != f"{pressure:g}":
+        return f"it was compacted at pressure {float(ds.attrs['pressure']):g}, but the file stands for {pressure:g}"
+    return None
+
+
+def check_input_file(path, ds, config: dict, scene: str, packing: str, *, pressure: float | None = None):
+    """Refuse a packing or compaction file that another config made (:func:`input_file_difference`).
+
+    Parameters
+    ----------
+    path : str or Path
+        The file, for the message.
+    ds : xarray.Dataset
+        Its contents.
+    config : dict
+        The validated config.
+    scene, packing : str
+        The scene and packing it stands for.
+    pressure : float, optional
+        The pressure of a compaction file (the paper's unit).
+
+    Raises
+    ------
+    ValueError
+        Naming the file and the first difference.
+    """
+    diff = input_file_difference(ds, config, scene, packing, pressure=pressure)
+    if diff:
+        raise ValueError(
+            f"{path} is not the {'compaction' if pressure is not None else 'packing'} {scene}/{packing} of this "
+            f"config: {diff}; delete the file (Snakemake makes it again) or use the config that made it"
+        )
 
 
 def pressure_over_E(config: dict, dim: int, p: float) -> float:
@@ -251,7 +367,7 @@ def _pressure_errors(config: dict, where: str, block: dict) -> list[str]:
     """Pressures within the contact law's validity, each with its own file name p<label>."""
     out = []
     dim, law = block["dim"], block["law"]
-    if LAW_DIM[law] != dim:
+    if not _law_fits(law, dim):
         return out  # named by _law_and_width_errors
     unit = "GPa" if dim == 3 else f"units ({config['pressure_unit_2d']:g} E)"
     p_max = max_valid_pressure(config, dim, law)
@@ -426,7 +542,7 @@ def _other_errors(config: dict) -> list[str]:
     if not lo < hi:
         out.append(f"fit.kappa_bounds: {[lo, hi]!r} is not an interval [low, high] with low < high")
     for dim, sys in config.get("convergence_dem", {}).get("systems", {}).items():
-        if LAW_DIM[sys["law"]] == int(dim[0]):
+        if _law_fits(sys["law"], int(dim[0])):
             p_max = max_valid_pressure(config, int(dim[0]), sys["law"])
             if sys["pressure"] > p_max:
                 out.append(
@@ -462,7 +578,7 @@ def _sensitivity_errors(config: dict) -> list[str]:
         factors = {f: lv[key] for f, lv in s["factors"].items() if key in lv}
         laws = [sc["law"]]
         for i, law in enumerate(factors.get("law", [])):
-            if LAW_DIM[law] != dim:
+            if not _law_fits(law, dim):
                 out.append(
                     f"sensitivity.factors.law.{key}.{i}: {law!r} is a {LAW_DIM[law]}D contact law; give a {dim}D one"
                 )

@@ -2,6 +2,7 @@
 
 import os
 
+from mechtemp.config import check_input_file, scene_packing
 from mechtemp.core import io, provenance, runtime, units
 from mechtemp.dem.compaction import RUN_CONTROL, CompactionParams, compact, compaction_dataset, result_errors
 from mechtemp.dem.contact import law_id
@@ -15,9 +16,13 @@ cfg = dict(sm.params.compaction)  # what the result depends on: a change reruns 
 # unfinished run resumes from its checkpoint
 run_control = {k: sm.config["engine"][k] for k in RUN_CONTROL if k in sm.config["engine"]}
 dim = cfg["dim"]
+scene, packing = sm.wildcards.scene, sm.wildcards.packing
 ds = io.read_netcdf(sm.input.packing, required_vars=("positions", "radii", "box_lo", "box_hi"))
+check_input_file(sm.input.packing, ds, sm.config, scene, packing)  # made by this config's scene and seed?
 if "start" in sm.input.keys():  # protocol 'unload': start from the next higher pressure's state
     ds = io.read_netcdf(sm.input.start, required_vars=("positions", "radii", "box_lo", "box_hi"))
+    label = os.path.basename(sm.input.start)[1:-3]  # results/{scene}/compactions/{packing}/p{label}.nc
+    check_input_file(sm.input.start, ds, sm.config, scene, packing, pressure=float(label))
     log.info("protocol %s: starting from %s", cfg.get("protocol"), sm.input.start)
 x0, lo0, hi0 = ds["positions"].values, ds["box_lo"].values, ds["box_hi"].values
 undone = 0.0
@@ -77,6 +82,9 @@ attrs = provenance.provenance_attrs(
         "undone_dilation": undone,
         "run_control": run_control,
         "code_hash": sm.params.code,
+        # what the file is checked against when it is read (mechtemp.config.check_input_file)
+        "packing_seed": scene_packing(sm.config, scene, packing)["seed"],
+        "polydispersity": scene_packing(sm.config, scene, packing)["polydispersity"],
     },
 )
 io.write_netcdf(out, sm.output[0], attrs)

@@ -1,6 +1,7 @@
 """Rule histograms: P(f / fbar) per pressure, per packing and pooled (results/{scene}/histograms.nc)."""
 
 from mechtemp.analysis.histogram import histogram_dataset
+from mechtemp.config import check_input_file
 from mechtemp.core import io, provenance, runtime
 
 sm = snakemake  # noqa: F821
@@ -8,7 +9,9 @@ log = runtime.snakemake_job(sm)
 by_pressure = {}
 unit = None
 for path in sm.input:
-    ds = io.read_netcdf(path, required_vars=("contact_force",))
+    ds = io.read_netcdf(path, required_vars=("contact_force", "positions", "radii"))
+    # results/{scene}/compactions/{packing}/p{label}.nc: made by this config?
+    check_input_file(path, ds, sm.config, sm.wildcards.scene, path.split("/")[-2], pressure=float(path.split("/")[-1][1:-3]))
     by_pressure.setdefault(float(ds.attrs["pressure"]), []).append(ds["contact_force"].values)
     unit = ds.attrs["pressure_unit"]
 pressures = sorted(by_pressure)

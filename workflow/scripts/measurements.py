@@ -2,6 +2,7 @@
 
 import pandas as pd
 
+from mechtemp.config import check_input_file
 from mechtemp.core import io, provenance, runtime
 from mechtemp.measure import measure_packing
 
@@ -20,6 +21,8 @@ RECORD = (
 rows = []
 for path in sm.input:
     ds = io.read_netcdf(path, required_vars=("positions", "contact_force"))
+    # results/{scene}/compactions/{packing}/p{label}.nc: made by this config?
+    check_input_file(path, ds, sm.config, sm.wildcards.scene, path.split("/")[-2], pressure=float(path.split("/")[-1][1:-3]))
     data = {k: ds[k].values for k in ds.data_vars}
     data["pressure"] = ds.attrs["pressure_over_E"]
     row = {"packing": path.split("/")[-2], "pressure": ds.attrs["pressure"], "pressure_unit": ds.attrs["pressure_unit"]}

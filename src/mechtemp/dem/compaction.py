@@ -298,10 +298,19 @@ def compact(
     Raises
     ------
     ValueError
-        If ``pressure`` is not positive or the start is invalid.
+        If ``pressure`` is not positive or the start is invalid, or another argument is out of
+        its range (:func:`mechtemp.dem.arguments.check_compact_arguments`: shapes, finite values,
+        the law against the dimension of ``positions``, ``Es``, ``params``), naming it.
+    TypeError
+        If an argument is not a number where one is needed, naming it.
     mechtemp.dem.minimize.DivergenceError
         If the minimiser blows up.
     """
+    from mechtemp.dem.arguments import check_compact_arguments  # the law by check_law, against the dimension
+
+    check_compact_arguments(
+        positions, radii, box_lo, box_hi, pressure=pressure, law=law, Es=Es, params=params, checkpoint=checkpoint
+    )
     prm = params or CompactionParams()
     if not pressure > 0:
         raise ValueError(f"pressure must be > 0, got {pressure}")

@@ -51,6 +51,51 @@ LAWS = {"paper2d": PAPER2D, "linear2d": LINEAR2D, "paper3d": PAPER3D, "hertz3d":
 LAW_DIM = {PAPER2D: 2, LINEAR2D: 2, PAPER3D: 3, HERTZ3D: 3}
 
 
+#: law id -> name
+LAW_NAMES = {v: k for k, v in LAWS.items()}
+
+
+def check_law(law, dim) -> int:
+    """The id of a contact law given by name or id, checked against the dimension: the one check
+    of a law wherever it enters (the config, a packing file,
+    :func:`mechtemp.dem.compaction.compact`).
+
+    Parameters
+    ----------
+    law : str or int
+        A name of :data:`LAWS` or one of its ids.
+    dim : int
+        The dimension of the grains, 2 or 3.
+
+    Returns
+    -------
+    int
+        The law's id.
+
+    Raises
+    ------
+    ValueError
+        If ``dim`` is not 2 or 3, the law is unknown, or it is not a ``dim``-D law.
+    TypeError
+        If ``law`` is neither a name nor an integer id.
+    """
+    if isinstance(dim, bool) or not isinstance(dim, (int, np.integer)) or int(dim) not in (2, 3):
+        raise ValueError(f"dim must be 2 or 3, got {dim!r}")
+    if isinstance(law, str):
+        if law not in LAWS:
+            raise ValueError(f"unknown contact law {law!r} (law); choose one of {sorted(LAWS)}")
+        lid = LAWS[law]
+    elif isinstance(law, (int, np.integer)) and not isinstance(law, (bool, np.bool_)):
+        if int(law) not in LAW_DIM:
+            raise ValueError(f"unknown contact law id {law!r} (law); the ids are {LAWS}")
+        lid = int(law)
+    else:
+        raise TypeError(f"law must be a contact law name or id, got {law!r}")
+    if LAW_DIM[lid] != dim:
+        raise ValueError(f"contact law {LAW_NAMES[lid]!r} (law) is a {LAW_DIM[lid]}D law, not {int(dim)}D")
+    return lid
+
+
 def law_id(name: str, dim: int) -> int:
     """Integer id of a contact law by name; checks it belongs to ``dim``.
 
@@ -71,12 +116,9 @@ def law_id(name: str, dim: int) -> int:
     ValueError
         If the name is unknown or the law is not a ``dim``-D law.
     """
-    if name not in LAWS:
+    if not isinstance(name, str):
         raise ValueError(f"unknown contact law {name!r}; choose one of {sorted(LAWS)}")
-    lid = LAWS[name]
-    if LAW_DIM[lid] != dim:
-        raise ValueError(f"contact law {name!r} is a {LAW_DIM[lid]}D law, not {dim}D")
-    return lid
+    return check_law(name, dim)
 
 
 # --------------------------------------------------------------------------- geometry
