@@ -271,7 +271,7 @@ def test_compaction_stopped_at_max_iter_resumes_with_a_larger_one(tmp_path):
     out, ck = wd / target, wd / "results/smoke2d/compactions/a/.p0.01.checkpoint.npz"
     r, _ = run_snakemake(wd, [target], "-j1", override={"engine": {"max_iter": 2000, "log_every": 500}}, env=b.env)
     assert r.returncode != 0 and not out.exists()
-    log_text = (wd / "logs/compaction/smoke2d_a_p0.01.log").read_text()
+    log_text = (wd / "logs/compaction/smoke2d-a-p0.01.log").read_text()
     assert "did not converge (max_iter) after 2000 iterations" in log_text
     with np.load(ck) as z:
         assert int(z["it"]) == 2000

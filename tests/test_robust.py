@@ -247,3 +247,43 @@ def test_a_foreign_packing_file_fails_the_compaction_job_naming_it(tmp_path, cfg
     assert r.returncode != 0
     assert "results/smoke2d/packings/a.nc is not the packing smoke2d/a of this config: it was deposited with seed 12" in out, out[-3000:]
     assert not (wf / "results/smoke2d/compactions/a/p1.nc").exists()
+
+
+# ------------------------------------------------------------------ every job its own log and benchmark
+def test_two_jobs_never_share_a_log_or_benchmark(tmp_path):
+    """Scene x_y with packing z and scene x with packing y_z: each packing and compaction job
+    has its own log and benchmark file (a separator no name can hold)."""
+    import re
+
+    import yaml
+
+    base = yaml.safe_load((ROOT / "config/config.yaml").read_text())["scenes"]["smoke2d"]
+    scenes = {
+        "x_y": {**base, "pressures": [1.0], "packings": {"z": dict(base["packings"]["a"])}},
+        "x": {**base, "pressures": [1.0], "packings": {"y_z": dict(base["packings"]["a"])}},
+    }
+    wf = copy_workflow(tmp_path / "wf")
+    targets = ["results/x_y/compactions/z/p1.nc", "results/x/compactions/y_z/p1.nc"]
+    r, _ = run_snakemake(wf, targets, "-n", "--nolock", override={"scenes": scenes}, timeout=300)
+    out = r.stdout + r.stderr
+    assert r.returncode == 0, out[-3000:]
+    logs = re.findall(r"^\s*log: (\S+)", out, re.M)
+    benches = re.findall(r"^\s*benchmark: (\S+)", out, re.M)
+    assert len(logs) == 4 and len(set(logs)) == 4, logs
+    assert len(benches) in (0, 4) and len(set(benches)) == len(benches), benches
+
+
+def test_log_and_benchmark_paths_separate_their_wildcards():
+    """Statically, in every rule: two wildcards in a log or benchmark path are separated by a
+    character that no wildcard value (names [A-Za-z0-9_], pressure labels) holds, or a '/'."""
+    import re
+
+    for smk in (ROOT / "workflow/rules").glob("*.smk"):
+        text = smk.read_text()
+        for m in re.finditer(r'^\s+(?:log|benchmark):\s*\n\s+"([^"]+)"', text, re.M):
+            path = m.group(1)
+            for sep in re.findall(r"\}([^{]*)\{", path):
+                assert re.search(r"[^A-Za-z0-9_.]", sep), (smk.name, path)
+
+
+ROOT = __import__("pathlib").Path(__file__).resolve().parents[1]

@@ -81,9 +81,9 @@ rule scene_figure:
         png_provenance="results/{scene}/figures/fig{fig}.png.json",
         pdf_provenance="results/{scene}/figures/fig{fig}.pdf.json",
     log:
-        "logs/scene_figure/{scene}_fig{fig}.log",
+        "logs/scene_figure/{scene}-fig{fig}.log",
     benchmark:
-        "benchmarks/scene_figure/{scene}_fig{fig}.tsv"
+        "benchmarks/scene_figure/{scene}-fig{fig}.tsv"
     wildcard_constraints:
         fig="[3-9]",
     threads: 1
@@ -110,7 +110,7 @@ rule paper_figure:
         figure="results/figures/fig{fig}.{ext}",
         provenance="results/figures/fig{fig}.{ext}.json",
     log:
-        "logs/paper_figure/fig{fig}_{ext}.log",
+        "logs/paper_figure/fig{fig}-{ext}.log",
     wildcard_constraints:
         fig="[3-9]",
         ext="png|pdf",

@@ -8,9 +8,9 @@ rule packing:
     output:
         "results/{scene}/packings/{packing}.nc",
     log:
-        "logs/packing/{scene}_{packing}.log",
+        "logs/packing/{scene}-{packing}.log",
     benchmark:
-        "benchmarks/packing/{scene}_{packing}.tsv"
+        "benchmarks/packing/{scene}-{packing}.tsv"
     priority: PACKING_PRIORITY
     threads: 1
     resources:
@@ -32,9 +32,9 @@ rule compaction:
     output:
         "results/{scene}/compactions/{packing}/p{pressure}.nc",
     log:
-        "logs/compaction/{scene}_{packing}_p{pressure}.log",
+        "logs/compaction/{scene}-{packing}-p{pressure}.log",
     benchmark:
-        "benchmarks/compaction/{scene}_{packing}_p{pressure}.tsv"
+        "benchmarks/compaction/{scene}-{packing}-p{pressure}.tsv"
     priority: compaction_runtime
     threads: 1
     resources:

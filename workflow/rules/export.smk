@@ -15,9 +15,9 @@ rule export_compaction:
         xyz_provenance="results/{scene}/export/{packing}/p{pressure}.xyz.json",
         vtp_provenance="results/{scene}/export/{packing}/p{pressure}.vtp.json",
     log:
-        "logs/export/{scene}_{packing}_p{pressure}.log",
+        "logs/export/{scene}-{packing}-p{pressure}.log",
     benchmark:
-        "benchmarks/export/{scene}_{packing}_p{pressure}.tsv"
+        "benchmarks/export/{scene}-{packing}-p{pressure}.tsv"
     threads: 1
     resources:
         mem_mb=dem_mem_mb,
@@ -40,9 +40,9 @@ rule export_packing:
         xyz_provenance="results/{scene}/export/{packing}/strain_free.xyz.json",
         vtp_provenance="results/{scene}/export/{packing}/strain_free.vtp.json",
     log:
-        "logs/export/{scene}_{packing}_strain_free.log",
+        "logs/export/{scene}-{packing}-strain_free.log",
     benchmark:
-        "benchmarks/export/{scene}_{packing}_strain_free.tsv"
+        "benchmarks/export/{scene}-{packing}-strain_free.tsv"
     threads: 1
     resources:
         mem_mb=dem_mem_mb,
