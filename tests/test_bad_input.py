@@ -100,6 +100,16 @@ MATRIX = [
     ("combination", {"scenes": {"smoke2d": {"law": "hertz3d"}}}, "scenes.smoke2d.law: 'hertz3d' is a 3D contact law"),
     ("combination", {"fit": {"kappa_bounds": [10.0, 1.0]}}, "fit.kappa_bounds: [10.0, 1.0] is not an interval"),
     ("combination", {"reproduce": ["paper2d", "paper2d_unload"]}, "reproduce: fig3 is declared by scenes"),
+    (
+        "combination",
+        {"scenes": {"smoke2d": {"packings_from": "smoke2d", "packings": {"a": {"n_grains": 5, "width": [1.0], "seed": 1}}}}},
+        "scenes.smoke2d.packings_from: 'smoke2d' names the scene itself",
+    ),
+    (
+        "combination",
+        {"scenes": {"smoke2d": {"packings_from": "smoke2d_unload"}}},
+        "scenes.smoke2d.packings_from: scene 'smoke2d_unload' takes its packings from scene 'smoke2d'",
+    ),
     # fits that cannot inform kappa
     ("fit", {"histogram": {"n_bins": 1}}, "histogram.n_bins: 1 bin(s) cannot inform kappa"),
     ("fit", {"histogram": {"x_max": 0.5}}, "histogram.x_max: 0.5 holds the peak of P(f / fbar) only"),

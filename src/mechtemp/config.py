@@ -489,6 +489,18 @@ def _scene_errors(config: dict) -> list[str]:
         if src not in scenes:
             out.append(f"{where}.packings_from: scene {src!r} is not defined under scenes")
             continue
+        if src == name:  # its packings would be its own, unchecked: name none
+            out.append(
+                f"{where}.packings_from: {src!r} names the scene itself; remove packings_from (the scene "
+                f"then deposits its own packings) or name another scene"
+            )
+            continue
+        if "packings_from" in scenes[src]:
+            out.append(
+                f"{where}.packings_from: scene {src!r} takes its packings from scene "
+                f"{scenes[src]['packings_from']!r}; name the scene that deposits them"
+            )
+            continue
         for key in ("dim", "law", "polydispersity", "packings"):
             if sc.get(key) != scenes[src].get(key):
                 out.append(f"{where}.{key}: must equal scenes.{src}.{key} (packings_from: {src})")
