@@ -240,6 +240,23 @@ def test_undo_dilation_starts_from_the_packing_compressed_back(built, tmp_path):
         assert ds.attrs["converged"] in (1, True)
 
 
+def test_the_same_config_with_its_keys_in_another_order_reruns_nothing(built, tmp_path):
+    """config.yaml as yaml.safe_dump writes it (every mapping's keys sorted, comments dropped,
+    numbers reformatted: 1.0e-4 -> 0.0001) and the override's keys reversed: the same values, so
+    no job (params are compared by value, workflow/rules/common.smk's canonical)."""
+    wd = tmp_path / "wf"
+    shutil.copytree(built.wd, wd, symlinks=True)
+    cfg_file = wd / "config/config.yaml"
+    text = cfg_file.read_text()
+    cfg_file.write_text(yaml.safe_dump(yaml.safe_load(text)))
+    assert cfg_file.read_text() != text
+
+    def reversed_keys(d):
+        return {k: reversed_keys(d[k]) if isinstance(d[k], dict) else d[k] for k in reversed(list(d))}
+
+    assert _rules(dry_run(wd, TARGETS, override=reversed_keys(SMALL), env=built.env)[0]) == {}
+
+
 DEM = {"packing": 1, **COMPACTIONS}
 
 

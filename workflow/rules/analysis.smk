@@ -27,7 +27,7 @@ rule kappa_fit:
         mem_mb=scene_mem_mb,
         runtime=10,
     params:
-        fit=lambda wc: config["fit"],
+        fit=lambda wc: canonical(config["fit"]),
         dim=lambda wc: scene(wc.scene)["dim"],
         pooled_max=lambda wc: pooled_max_pressure(wc.scene),
         n_quad=lambda wc: config["theory"]["n_quad_3d"] if scene(wc.scene)["dim"] == 3 else None,
@@ -91,8 +91,8 @@ rule scene_figure:
         mem_mb=scene_mem_mb,
         runtime=5,
     params:
-        meta=lambda wc: scene_meta(wc.scene),
-        figures=config["figures"],
+        meta=lambda wc: canonical(scene_meta(wc.scene)),
+        figures=canonical(config["figures"]),
         primary=config["fit"]["primary"],
         d_length_units=config["material"]["d_length_units"],
         prefactor_2d=config["theory"]["work_prefactor_2d"],
@@ -182,7 +182,7 @@ rule comparison_pair:
         runtime=5,
     params:
         scenes=lambda wc: [wc.scene2d, wc.scene3d],
-        meta=lambda wc: [scene_meta(wc.scene2d), scene_meta(wc.scene3d)],
+        meta=lambda wc: canonical([scene_meta(wc.scene2d), scene_meta(wc.scene3d)]),
         n_table_rows=config["comparison"]["n_table_rows"],
         code=code_version("analysis_comparison.py"),
     script:

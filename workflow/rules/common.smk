@@ -23,6 +23,18 @@ PAPER_VALUES = "config/paper/paper_values.yaml"
 SCRIPTS = Path(workflow.basedir) / "workflow" / "scripts"
 
 
+def canonical(value):
+    """``value`` with the keys of every mapping in it sorted (recursively): what a params value
+    is compared by.  Snakemake compares params by their repr, in which a dict shows its keys in
+    insertion order, so without this the same config with its keys in another order (as a YAML
+    formatter or yaml.safe_dump writes it) would rerun every job."""
+    if isinstance(value, dict):
+        return {k: canonical(value[k]) for k in sorted(value, key=str)}
+    if isinstance(value, (list, tuple)):
+        return type(value)(canonical(v) for v in value)
+    return value
+
+
 def code_version(script):
     """Version of the code behind workflow/scripts/<script> (a params value: see above)."""
     return provenance.code_hash(str(SCRIPTS / script))
@@ -73,7 +85,7 @@ def scene_pressure(scene_name, label):
 
 def packing_params(wc):
     """Everything a packing depends on (as params, changing any value reruns it)."""
-    return scene_packing(config, wc.scene, wc.packing)
+    return canonical(scene_packing(config, wc.scene, wc.packing))
 
 
 def compaction_params(wc):
@@ -95,7 +107,7 @@ def compaction_params(wc):
         out["protocol"] = sc["protocol"]
     if sc.get("undo_dilation", False):  # (absent when false: those runs stay valid)
         out["undo_dilation"] = True
-    return out
+    return canonical(out)
 
 
 def packing_file(scene_name, packing):
@@ -118,9 +130,13 @@ def compaction_inputs(wc):
 
 
 def compactions_of(scene_name):
+    """Every compaction of a scene, packing by packing in the order of their names (so that the
+    order of the config's keys changes no result)."""
     sc = scene(scene_name)
     return [
-        f"results/{scene_name}/compactions/{k}/p{pressure_label(p)}.nc" for k in sc["packings"] for p in sc["pressures"]
+        f"results/{scene_name}/compactions/{k}/p{pressure_label(p)}.nc"
+        for k in sorted(sc["packings"])
+        for p in sc["pressures"]
     ]
 
 
@@ -182,7 +198,7 @@ def scene_targets(scene_names):
 def scene_meta(scene_name):
     """Grain counts and packing count of a scene, for figure footers and the comparison."""
     sc = scene(scene_name)
-    counts = [str(p["n_grains"]) for p in sc["packings"].values()]
+    counts = [str(sc["packings"][k]["n_grains"]) for k in sorted(sc["packings"])]
     n_grains = "/".join(counts)
     return {
         "n_grains": n_grains,
@@ -376,4 +392,4 @@ def sensitivity_study(wc):
             f"results/sensitivity/{wc.dim}/{wc.factor}.csv: no sensitivity.factors.{wc.factor}.{wc.dim} "
             f"levels in the config (configured: {sorted(set(f for _, f in sensitivity_jobs()))})"
         )
-    return SENS.study_config(config, int(wc.dim[0]), wc.factor)
+    return canonical(SENS.study_config(config, int(wc.dim[0]), wc.factor))

@@ -27,10 +27,10 @@ rule convergence_dem:
         mem_mb=1000,
         runtime=15,
     params:
-        study=lambda wc: config["convergence_dem"],
-        material={k: config["material"][k] for k in ("nu", "E_GPa")},
+        study=lambda wc: canonical(config["convergence_dem"]),
+        material=canonical({k: config["material"][k] for k in ("nu", "E_GPa")}),
         pressure_unit_2d=config["pressure_unit_2d"],
-        deposition=config["deposition"],
+        deposition=canonical(config["deposition"]),
         engine={k: config["engine"][k] for k in ("tol_force", "tol_stress", "skin")},
         kappa_bounds=config["fit"]["kappa_bounds"],
         code=code_version("convergence_dem.py"),

@@ -86,8 +86,8 @@ rule histograms:
         runtime=10,
     params:
         dim=lambda wc: scene(wc.scene)["dim"],
-        packings=lambda wc: list(scene(wc.scene)["packings"]),
-        bins=config["histogram"],
+        packings=lambda wc: sorted(scene(wc.scene)["packings"]),  # as compactions_of orders them
+        bins=canonical(config["histogram"]),
         code=code_version("histograms.py"),
     script:
         "../scripts/histograms.py"

@@ -22,7 +22,7 @@ rule stability:
         scale="table",
         # every config value the cases read (mechtemp.studies.stability_settings.Settings): a
         # change reruns the study; a scene stability.packings names that is not there is named here
-        settings=lambda wc: StabilitySettings.from_config(config).as_dict(),
+        settings=lambda wc: canonical(StabilitySettings.from_config(config).as_dict()),
         code=code_version("stability_cases.py"),
     script:
         "../scripts/stability_cases.py"

@@ -23,7 +23,7 @@ rule sweep_pool:
         mem_mb=1000,
         runtime=5,
     params:
-        sweep=lambda wc: config["sweeps"][wc.sweep],
+        sweep=lambda wc: canonical(config["sweeps"][wc.sweep]),
         scenes=lambda wc: sweep_size_scenes(wc.sweep),
         code=code_version("sweep_pool.py"),
     script:

@@ -26,7 +26,7 @@ rule theory_table:
         runtime=5,
     params:
         dim=lambda wc: TABLE_DIM[wc.table],
-        theory=lambda wc: config["theory"],
+        theory=lambda wc: canonical(config["theory"]),
         code=code_version("theory_tables.py"),
     script:
         "../scripts/theory_tables.py"
@@ -49,7 +49,7 @@ rule theory_disagreements:
         mem_mb=1000,
         runtime=5,
     params:
-        theory=config["theory"],
+        theory=canonical(config["theory"]),
         code=code_version("theory_disagreements.py"),
     script:
         "../scripts/theory_disagreements.py"
@@ -74,7 +74,7 @@ rule theory_figure:
         runtime=5,
     params:
         dim=lambda wc: FIGURE_DIM[wc.fig],
-        theory=config["theory"],
+        theory=canonical(config["theory"]),
         code=code_version("theory_figures.py"),
     script:
         "../scripts/theory_figures.py"
@@ -96,7 +96,7 @@ rule theory_convergence:
         mem_mb=1000,
         runtime=5,
     params:
-        theory=config["theory"],
+        theory=canonical(config["theory"]),
         code=code_version("theory_convergence.py"),
     script:
         "../scripts/theory_convergence.py"
