@@ -4,11 +4,14 @@ from snakemake.utils import min_version, validate
 
 min_version("9.0")
 
+from mechtemp.config import check_config, check_config_files, check_resources, machine_limits
+
+# each config file a mapping, no key twice, named if not (Snakemake's own message names no file)
+check_config_files(["config/config.yaml", *workflow.overwrite_configfiles])
+
 
 configfile: "config/config.yaml"
 
-
-from mechtemp.config import check_config, check_resources, machine_limits
 
 check_config(config, "workflow/schemas/config.schema.yaml")  # names every bad key, before any job
 validate(config, "workflow/schemas/config.schema.yaml")  # fills the schema's defaults

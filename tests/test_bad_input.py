@@ -28,6 +28,14 @@ def smoke2d_packing(**packing):
     return {"scenes": {"smoke2d": {"packings": {"a": a}}, "smoke2d_unload": {"packings": {"a": a}}}}
 
 
+def merged_config_override(a: dict, b: dict) -> dict:
+    """Two overrides in one, nested dicts key by key."""
+    out = copy.deepcopy(a)
+    for k, v in b.items():
+        out[k] = merged_config_override(out[k], v) if isinstance(v, dict) and isinstance(out.get(k), dict) else v
+    return out
+
+
 # (class, override, what the message must contain: the key path first).  An override is a
 # --configfile mapping, or a string: a --config KEY=VALUE argument.
 MATRIX = [
@@ -73,8 +81,11 @@ MATRIX = [
     # grows as p^-0.2 in the resource model)
     (
         "size",
-        {"scenes": {"smoke2d": {"pressures": [1e-12], "deposition": {"strain_free": "dynamic"}}}},
-        "scenes.smoke2d.packings.a.n_grains / scenes.smoke2d.pressures.0: 300 grains at pressure 1e-12: the "
+        merged_config_override(
+            smoke2d_packing(n_grains=100_000, width=[300.0]),
+            {"scenes": {"smoke2d": {"pressures": [1e-5], "deposition": {"strain_free": "dynamic"}}}},
+        ),
+        "scenes.smoke2d.packings.a.n_grains / scenes.smoke2d.pressures.0: 100000 grains at pressure 1e-05: the "
         "compaction job needs",
     ),
     (
@@ -109,6 +120,24 @@ MATRIX = [
         "combination",
         {"scenes": {"smoke2d": {"packings_from": "smoke2d_unload"}}},
         "scenes.smoke2d.packings_from: scene 'smoke2d_unload' takes its packings from scene 'smoke2d'",
+    ),
+    # late or misleading
+    ("late", smoke2d_packing(n_grains=300.0), "scenes.smoke2d.packings.a.n_grains: 300.0 is not of type 'integer'"),
+    ("late", smoke2d_packing(seed=11.0), "scenes.smoke2d.packings.a.seed: 11.0 is not of type 'integer'"),
+    ("late", {"figures": {"n_pictures": 3.0}}, "figures.n_pictures: 3.0 is not of type 'integer'"),
+    ("late", {"engine": {"max_iter": 1.0e5}}, "engine.max_iter: 100000.0 is not of type 'integer'"),
+    ("late", smoke2d_packing(seed=2**64), "scenes.smoke2d.packings.a.seed: 18446744073709551616 is beyond the largest seed"),
+    ("late", {"figures": {"region_size_d": 1.0e-6}}, "figures.region_size_d: 1e-06 d holds too few grains"),
+    ("late", {"figures": {"slab_thickness_d": 1.0e-6}}, "figures.slab_thickness_d: 1e-06 d may hold no grain centre"),
+    (
+        "late",
+        {"scenes": {"smoke2d": {"pressures": [1.0e-30]}}},
+        "scenes.smoke2d.pressures.0: 1e-30 units (0.005 E) is below the engine's precision for the contact law 'paper2d'",
+    ),
+    (
+        "late",
+        {"scenes": {"smoke3d": {"pressures": [1.0e-20]}}},
+        "scenes.smoke3d.pressures.0: 1e-20 GPa is below the engine's precision",
     ),
     # fits that cannot inform kappa
     ("fit", {"histogram": {"n_bins": 1}}, "histogram.n_bins: 1 bin(s) cannot inform kappa"),
@@ -295,3 +324,30 @@ def test_a_compaction_off_its_wall_stress_or_without_a_network_is_no_result():
     loose = _result(square, [0.5] * 4, [(0, 1)], [0], 1e-7)  # two grains touch once: every grain rattles
     (msg,) = result_errors(loose, prm)
     assert "no load-bearing network: all 4 grains are rattlers" in msg and "engine.tol_force" in msg
+
+
+# ------------------------------------------------------------------ config files that are no config
+@pytest.mark.parametrize(
+    "text, message",
+    [
+        ("", "config file config/config.yaml is empty"),
+        ("- a\n- b\n", "config file config/config.yaml holds a list"),
+        ("42\n", "config file config/config.yaml holds a single value"),
+        ("a: [1, 2\nb: }\n", "config file config/config.yaml is not valid YAML"),
+        ("fit: {n_boot: 5}\nfit: {seed: 3}\n", "config file config/config.yaml is not valid YAML: key 'fit' is given twice"),
+    ],
+)
+def test_a_config_file_that_is_no_mapping_is_named(tmp_path, text, message):
+    wf = copy_workflow(tmp_path / "wf")
+    (wf / "config/config.yaml").write_text(text)
+    rc, out = snakemake(wf, TARGET)
+    assert rc != 0 and message in out, out[-3000:]
+    assert written(wf) == []
+
+
+def test_a_key_given_twice_in_a_configfile_is_named(workflow_copy):
+    f = workflow_copy / "dup.yaml"
+    f.write_text("fit:\n  n_boot: 100\nfit:\n  seed: 3\n")
+    rc, out = snakemake(workflow_copy, TARGET, None, "--configfile", str(f))
+    assert rc != 0 and f"config file {f} is not valid YAML: key 'fit' is given twice in one mapping (lines 1 and 3)" in out, out[-3000:]
+    assert written(workflow_copy) == []

@@ -33,6 +33,13 @@ GRAIN_VOLUME = {2: math.pi / 4, 3: math.pi / 6}  # of a grain of the mean diamet
 # overlap by less than a quarter diameter (the laws are small-strain laws, ~0.1 d; the paper's
 # highest loads reach 0.06 d (2D, 10 units) and 0.12 d (3D, 10 GPa) at the mean force)
 MAX_MEAN_OVERLAP_D = 0.25
+# the engine's precision: float64 positions of a packing ~100 d across resolve overlaps down to
+# ~1e-14 d; a contact carrying the mean force must overlap by at least 1e-9 d (the stability
+# study's precision floor converges there), else no max_iter makes the compaction converge
+MIN_MEAN_OVERLAP_D = 1e-9
+MAX_SEED = 2**64 - 1  # the largest seed a result file's attributes can record (uint64)
+MIN_PICTURE_REGION_D = 3.0  # a picture region holds at least 3 x 3 grains
+MIN_SLAB_D = 1.0  # a 3D picture's slab is at least one mean diameter thick
 MAX_JOB_MINUTES = 7 * 24 * 60  # longest job accepted unless --resources runtime=... says
 
 
@@ -44,6 +51,83 @@ class ConfigError(ValueError):
 
 #: the shipped config of a source checkout (src/mechtemp/config.py -> config/config.yaml)
 DEFAULT_CONFIG = Path(__file__).resolve().parents[2] / "config" / "config.yaml"
+
+
+class _StrictLoader(yaml.SafeLoader):
+    """YAML's safe loader that refuses a key given twice in one mapping (PyYAML keeps the last
+    silently: a second ``fit:`` block would drop the first without a word)."""
+
+
+def _strict_mapping(loader, node, deep=False):
+    seen = {}
+    for key_node, _ in node.value:
+        key = loader.construct_object(key_node, deep=deep)
+        if key in seen:
+            raise yaml.constructor.ConstructorError(
+                None,
+                None,
+                f"key {key!r} is given twice in one mapping (lines {seen[key] + 1} and {key_node.start_mark.line + 1}); "
+                f"the second would replace the first: merge them",
+                key_node.start_mark,
+            )
+        seen[key] = key_node.start_mark.line
+    return yaml.SafeLoader.construct_mapping(loader, node, deep=deep)
+
+
+_StrictLoader.add_constructor(yaml.resolver.BaseResolver.DEFAULT_MAPPING_TAG, _strict_mapping)
+
+
+def read_config_file(path: str | Path) -> dict:
+    """A config file's mapping, or a :class:`ConfigError` naming the file: missing, not YAML, a
+    key given twice in one mapping, empty, or not a mapping (a list or a single value).
+
+    Parameters
+    ----------
+    path : str or Path
+        The config file (YAML; JSON is YAML too).
+
+    Returns
+    -------
+    dict
+        The parsed mapping.
+
+    Raises
+    ------
+    ConfigError
+        If the file cannot be read as a YAML mapping, naming it and why.
+    """
+    f = Path(path)
+    if not f.is_file():
+        raise ConfigError(f"config file {f}: no such file")
+    try:
+        data = yaml.load(f.read_text(), Loader=_StrictLoader)  # noqa: S506 (a SafeLoader)
+    except yaml.YAMLError as exc:
+        raise ConfigError(f"config file {f} is not valid YAML: {exc}") from None
+    except UnicodeDecodeError as exc:
+        raise ConfigError(f"config file {f} is not a text file: {exc}") from None
+    if data is None:
+        raise ConfigError(f"config file {f} is empty: give a mapping of config keys (config/config.yaml shows them)")
+    if not isinstance(data, dict):
+        kind = "a list" if isinstance(data, list) else "a single value"
+        raise ConfigError(
+            f"config file {f} holds {kind} ({str(data)[:60]!r}), not a mapping of config keys "
+            f"(key: value lines, as config/config.yaml)"
+        )
+    return data
+
+
+def check_config_files(paths) -> None:
+    """:func:`read_config_file` of each file that exists (the Snakefile calls it on its own
+    config file and on every ``--configfile``).
+
+    Parameters
+    ----------
+    paths : iterable of str or Path
+        Config files.
+    """
+    for p in paths:
+        if Path(p).is_file():
+            read_config_file(p)
 
 
 def load_config(path: str | Path | None = None) -> dict:
@@ -63,6 +147,8 @@ def load_config(path: str | Path | None = None) -> dict:
     ------
     FileNotFoundError
         If there is no file at ``path``.
+    ConfigError
+        If the file is not a YAML mapping (:func:`read_config_file`).
     """
     f = Path(DEFAULT_CONFIG if path is None else path)
     if not f.is_file():
@@ -70,7 +156,7 @@ def load_config(path: str | Path | None = None) -> dict:
             f"no config at {f}: pass the path of a config.yaml (the shipped one is "
             f"config/config.yaml of the repository)"
         )
-    return yaml.safe_load(f.read_text())
+    return read_config_file(f)
 
 
 def _path(parts) -> str:
@@ -94,10 +180,20 @@ def _is_number(x) -> bool:
 
 
 # ------------------------------------------------------------------ pass 1: structure
-def _schema_errors(config: dict, schema: dict) -> list[str]:
+def _validator_class():
+    """Draft 2020-12 with "integer" meaning an int: JSON schema counts 300.0 as an integer, which
+    then fails deep inside a job (range(300.0)); a count or seed must be written 300."""
     import jsonschema
 
-    validator = jsonschema.Draft202012Validator(schema)
+    base = jsonschema.Draft202012Validator
+    checker = base.TYPE_CHECKER.redefine(
+        "integer", lambda _, x: isinstance(x, int) and not isinstance(x, bool)
+    )
+    return jsonschema.validators.extend(base, type_checker=checker)
+
+
+def _schema_errors(config: dict, schema: dict) -> list[str]:
+    validator = _validator_class()(schema)
     out = []
     for e in sorted(validator.iter_errors(config), key=lambda e: list(map(str, e.absolute_path))):
         bad = "" if e.validator in ("required", "additionalProperties") else f" (got {e.instance!r})"
@@ -122,7 +218,7 @@ def _with_defaults(config: dict, schema: dict) -> dict:
     """A copy of ``config`` with the schema's defaults filled in (as Snakemake's validate)."""
     import jsonschema
 
-    base = jsonschema.Draft202012Validator
+    base = _validator_class()
 
     def properties(validator, props, instance, sch):
         if isinstance(instance, dict):
@@ -363,6 +459,45 @@ def max_valid_pressure(config: dict, dim: int, law: str) -> float:
     return f / pressure_over_E(config, dim, 1.0)
 
 
+def min_valid_pressure(config: dict, dim: int, law: str) -> float:
+    """Smallest pressure (paper units) the engine resolves: a grain of the mean diameter at a
+    wall, loaded by the mean force p d^(D-1), overlaps by MIN_MEAN_OVERLAP_D.
+
+    Parameters
+    ----------
+    config : dict
+        The config (uses ``material.nu`` and the pressure units).
+    dim : int
+        Dimension, 2 or 3.
+    law : str
+        Contact law name.
+
+    Returns
+    -------
+    float
+        The pressure, in the paper's unit.
+    """
+    from mechtemp.core.units import reduced_modulus
+    from mechtemp.dem.contact import LAWS, wall_force_energy
+
+    R = 0.5
+    Es = reduced_modulus(1.0, config["material"]["nu"])
+    f = float(wall_force_energy.py_func(LAWS[law], R - MIN_MEAN_OVERLAP_D, R, Es)[0])
+    return f / pressure_over_E(config, dim, 1.0)
+
+
+def _pressure_floor_error(config: dict, key: str, p: float, dim: int, law: str) -> list[str]:
+    p_min = min_valid_pressure(config, dim, law)
+    if p >= p_min:
+        return []
+    unit = "GPa" if dim == 3 else f"units ({config['pressure_unit_2d']:g} E)"
+    return [
+        f"{key}: {p!r} {unit} is below the engine's precision for the contact law {law!r}: a contact "
+        f"carrying the mean force would overlap a wall by less than {MIN_MEAN_OVERLAP_D:g} d, which float64 "
+        f"positions do not resolve (no engine.max_iter converges it); give at least {p_min:.3g} {unit}"
+    ]
+
+
 def _pressure_errors(config: dict, where: str, block: dict) -> list[str]:
     """Pressures within the contact law's validity, each with its own file name p<label>."""
     out = []
@@ -380,6 +515,7 @@ def _pressure_errors(config: dict, where: str, block: dict) -> list[str]:
                 f"{MAX_MEAN_OVERLAP_D:g} d (the law is a small-strain law); give at most "
                 f"{p_max:.3g} {unit}"
             )
+        out += _pressure_floor_error(config, f"{where}.pressures.{i}", p, dim, law)
         labels.setdefault(f"{p:g}", []).append(p)
     for label, ps in labels.items():
         if len(ps) > 1:
@@ -561,6 +697,9 @@ def _other_errors(config: dict) -> list[str]:
                     f"convergence_dem.systems.{dim}.pressure: {sys['pressure']!r} is beyond the validity "
                     f"of the contact law {sys['law']!r}; give at most {p_max:.3g}"
                 )
+            out += _pressure_floor_error(
+                config, f"convergence_dem.systems.{dim}.pressure", sys["pressure"], int(dim[0]), sys["law"]
+            )
     return out
 
 
@@ -604,6 +743,7 @@ def _sensitivity_errors(config: dict) -> list[str]:
                         f"sensitivity.loads.{i}: {p!r} is beyond the validity of the contact law {law!r} "
                         f"({dim}D); give at most {p_max:.3g}"
                     )
+                out += _pressure_floor_error(config, f"sensitivity.loads.{i}", p, dim, law)
         for i, job in enumerate(s.get("budget") or []):
             d, f = job.split("/")
             if d == key and f not in factors:
@@ -625,6 +765,47 @@ def _sensitivity_errors(config: dict) -> list[str]:
                 out += _packing_errors(
                     config, f"sensitivity.factors.{f}.{key}.{i} ({f} = {v!r})", blk, item, f"scenes.{sysd['scene']}"
                 )
+    return out
+
+
+def _late_errors(config: dict) -> list[str]:
+    """Values that pass the schema but would fail only late, deep inside a job: seeds a result
+    file cannot record, picture regions and slabs that hold no grain."""
+    out = []
+
+    def seed(key, value):
+        if value > MAX_SEED:
+            out.append(
+                f"{key}: {value!r} is beyond the largest seed a result file records (2^64 - 1 = {MAX_SEED}); "
+                f"give a smaller seed"
+            )
+
+    for name, sc in config["scenes"].items():
+        for key, pk in sc["packings"].items():
+            seed(f"scenes.{name}.packings.{key}.seed", pk["seed"])
+    for name, sw in config["sweeps"].items():
+        seed(f"sweeps.{name}.seeds (first + count - 1)", sw["seeds"]["first"] + sw["seeds"]["count"] - 1)
+    sens = config.get("sensitivity") or {}
+    for d, sysd in (sens.get("systems") or {}).items():
+        n = sysd.get("n_packings", sens.get("n_packings", 1))
+        seed(f"sensitivity.systems.{d}.first_seed (+ n_packings - 1)", sysd["first_seed"] + n - 1)
+    for d, sysd in ((config.get("convergence_dem") or {}).get("systems") or {}).items():
+        for i, v in enumerate(sysd["seeds"]):
+            seed(f"convergence_dem.systems.{d}.seeds.{i}", v)
+    stab = (config.get("stability") or {}).get("packings") or {}
+    if "seed" in stab:
+        seed("stability.packings.seed", stab["seed"])
+    fig = config["figures"]
+    if fig["region_size_d"] < MIN_PICTURE_REGION_D:
+        out.append(
+            f"figures.region_size_d: {fig['region_size_d']!r} d holds too few grains to draw; give at least "
+            f"{MIN_PICTURE_REGION_D:g} d"
+        )
+    if fig["slab_thickness_d"] < MIN_SLAB_D:
+        out.append(
+            f"figures.slab_thickness_d: {fig['slab_thickness_d']!r} d may hold no grain centre; give at least "
+            f"{MIN_SLAB_D:g} d (one mean diameter)"
+        )
     return out
 
 
@@ -721,6 +902,7 @@ def config_errors(config: dict, schema_file: str | Path) -> list[str]:
         + _other_errors(cfg)
         + _sensitivity_errors(cfg)
         + _fit_errors(cfg)
+        + _late_errors(cfg)
     )
 
 
