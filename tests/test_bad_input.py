@@ -216,6 +216,21 @@ def test_shipped_config_passes_the_door(workflow_copy):
     assert "Job stats" in out
 
 
+def test_a_top_cut_counts_in_the_resource_model(workflow_copy):
+    """deposition.top_cut: 1000 deposits ~16,000 grains above smoke2d's 300: the packing job's
+    run time counts them (132 min, over a 100-min limit that every job of the shipped config fits)."""
+    rc, out = snakemake(workflow_copy, TARGET, None, "--resources", "runtime=100")
+    assert rc == 0, out[-3000:]
+    over = {"scenes": {"smoke2d": {"deposition": {"top_cut": 1000.0}}}}
+    rc, out = snakemake(workflow_copy, TARGET, over, "--resources", "runtime=100")
+    assert rc != 0
+    assert (
+        "scenes.smoke2d.packings.a.n_grains: 300 grains (+ 15990 deposited above them for deposition.top_cut): "
+        "the packing job needs ~132 min"
+    ) in out, out[-3000:]
+    assert written(workflow_copy) == []
+
+
 def test_the_profile_limit_is_named(workflow_copy):
     rc, out = snakemake(workflow_copy, TARGET, None, "--resources", "mem_mb=500")
     assert rc != 0

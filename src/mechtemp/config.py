@@ -1005,10 +1005,13 @@ def resource_errors(config: dict, estimate, limits: dict) -> list[str]:
         for key, pk in sc["packings"].items():
             n_key = f"{n_where or f'scenes.{name}.packings.{key}'}.n_grains"
             what = f"{pk['n_grains']} grains"
+            dep = {**config["deposition"], **sc.get("deposition", {})}
+            extra = top_cut_count(sc["dim"], pk["width"], sc["polydispersity"], dep.get("top_cut", 0.0))
+            deposited = f"{what} (+ {extra} deposited above them for deposition.top_cut)" if extra else what
             jobs = (
                 []
                 if "packings_from" in sc
-                else [(n_key, what, "lower n_grains", "packing", {"scene": name, "packing": key})]
+                else [(n_key, deposited, "lower n_grains (or top_cut)", "packing", {"scene": name, "packing": key})]
             )
             jobs += [
                 (

@@ -321,14 +321,37 @@ def compaction_runtime(wc):
     return _minutes(30.0 + T * (_n_grains(wc) / n_ref) ** 1.5 * (p_E / 5e-3) ** -beta)
 
 
+def _deposited(wc):
+    """Grains a packing job deposits: its n_grains and those a top cut adds (deposition.top_cut)."""
+    from mechtemp.config import top_cut_count
+
+    sc = scene(wc.scene)
+    dep = {**config["deposition"], **sc.get("deposition", {})}
+    pk = sc["packings"][wc.packing]
+    return pk["n_grains"] + top_cut_count(sc["dim"], pk["width"], sc["polydispersity"], dep.get("top_cut", 0.0))
+
+
 def packing_runtime(wc):
-    return _minutes(30.0 + PACKING_COST[scene(wc.scene)["dim"]] * (_n_grains(wc) / 1e4) ** 1.5)
+    """The packing model above for every grain deposited, times the fall's extra steps when its
+    time step is shorter than the records' (dt ~ dt_safety x the smallest grain's contact time:
+    smallest diameter 1 - w, times d^1 in 2D, d^1.25 in 3D; records at dt_safety 0.15, w = 0.1)."""
+    sc = scene(wc.scene)
+    dep = {**config["deposition"], **sc.get("deposition", {})}
+    steps = (0.15 / dep["dt_safety"]) * (0.9 / (1.0 - sc["polydispersity"])) ** (1.0 if sc["dim"] == 2 else 1.25)
+    return _minutes(30.0 + PACKING_COST[sc["dim"]] * (_deposited(wc) / 1e4) ** 1.5 * max(1.0, steps))
 
 
 def dem_mem_mb(wc):
     import math
 
     return int(math.ceil(SAFETY_MEM * (260 + 1e-3 * _n_grains(wc))))
+
+
+def packing_mem_mb(wc):
+    """dem_mem_mb for every grain deposited (a top cut's too)."""
+    import math
+
+    return int(math.ceil(SAFETY_MEM * (260 + 1e-3 * _deposited(wc))))
 
 
 def scene_mem_mb(wc):
@@ -363,7 +386,9 @@ def job_estimate(job, scene, packing=None, pressure=None):
     wc = SimpleNamespace(scene=scene, packing=packing, pressure=None if pressure is None else pressure_label(pressure))
     if job == "scene":
         return {"mem_mb": scene_mem_mb(wc), "runtime": 0}
-    return {"mem_mb": dem_mem_mb(wc), "runtime": (packing_runtime if job == "packing" else compaction_runtime)(wc)}
+    if job == "packing":
+        return {"mem_mb": packing_mem_mb(wc), "runtime": packing_runtime(wc)}
+    return {"mem_mb": dem_mem_mb(wc), "runtime": compaction_runtime(wc)}
 
 
 # ------------------------------------------------------------------ sensitivity budget

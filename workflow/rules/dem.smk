@@ -14,7 +14,7 @@ rule packing:
     priority: PACKING_PRIORITY
     threads: 1
     resources:
-        mem_mb=dem_mem_mb,
+        mem_mb=packing_mem_mb,
         runtime=packing_runtime,
     params:
         packing=packing_params,
