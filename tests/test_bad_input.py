@@ -113,7 +113,11 @@ MATRIX = [
     ("combination", {"reproduce": ["paper2d", "paper2d_unload"]}, "reproduce: fig3 is declared by scenes"),
     (
         "combination",
-        {"scenes": {"smoke2d": {"packings_from": "smoke2d", "packings": {"a": {"n_grains": 5, "width": [1.0], "seed": 1}}}}},
+        {
+            "scenes": {
+                "smoke2d": {"packings_from": "smoke2d", "packings": {"a": {"n_grains": 5, "width": [1.0], "seed": 1}}}
+            }
+        },
         "scenes.smoke2d.packings_from: 'smoke2d' names the scene itself",
     ),
     (
@@ -126,13 +130,18 @@ MATRIX = [
     ("late", smoke2d_packing(seed=11.0), "scenes.smoke2d.packings.a.seed: 11.0 is not of type 'integer'"),
     ("late", {"figures": {"n_pictures": 3.0}}, "figures.n_pictures: 3.0 is not of type 'integer'"),
     ("late", {"engine": {"max_iter": 1.0e5}}, "engine.max_iter: 100000.0 is not of type 'integer'"),
-    ("late", smoke2d_packing(seed=2**64), "scenes.smoke2d.packings.a.seed: 18446744073709551616 is beyond the largest seed"),
+    (
+        "late",
+        smoke2d_packing(seed=2**64),
+        "scenes.smoke2d.packings.a.seed: 18446744073709551616 is beyond the largest seed",
+    ),
     ("late", {"figures": {"region_size_d": 1.0e-6}}, "figures.region_size_d: 1e-06 d holds too few grains"),
     ("late", {"figures": {"slab_thickness_d": 1.0e-6}}, "figures.slab_thickness_d: 1e-06 d may hold no grain centre"),
     (
         "late",
         {"scenes": {"smoke2d": {"pressures": [1.0e-30]}}},
-        "scenes.smoke2d.pressures.0: 1e-30 units (0.005 E) is below the engine's precision for the contact law 'paper2d'",
+        "scenes.smoke2d.pressures.0: 1e-30 units (0.005 E) is below the engine's precision for the contact law "
+        "'paper2d'",
     ),
     (
         "late",
@@ -349,7 +358,10 @@ def test_a_compaction_off_its_wall_stress_or_without_a_network_is_no_result():
         ("- a\n- b\n", "config file config/config.yaml holds a list"),
         ("42\n", "config file config/config.yaml holds a single value"),
         ("a: [1, 2\nb: }\n", "config file config/config.yaml is not valid YAML"),
-        ("fit: {n_boot: 5}\nfit: {seed: 3}\n", "config file config/config.yaml is not valid YAML: key 'fit' is given twice"),
+        (
+            "fit: {n_boot: 5}\nfit: {seed: 3}\n",
+            "config file config/config.yaml is not valid YAML: key 'fit' is given twice",
+        ),
     ],
 )
 def test_a_config_file_that_is_no_mapping_is_named(tmp_path, text, message):
@@ -364,5 +376,7 @@ def test_a_key_given_twice_in_a_configfile_is_named(workflow_copy):
     f = workflow_copy / "dup.yaml"
     f.write_text("fit:\n  n_boot: 100\nfit:\n  seed: 3\n")
     rc, out = snakemake(workflow_copy, TARGET, None, "--configfile", str(f))
-    assert rc != 0 and f"config file {f} is not valid YAML: key 'fit' is given twice in one mapping (lines 1 and 3)" in out, out[-3000:]
+    assert (
+        rc != 0 and f"config file {f} is not valid YAML: key 'fit' is given twice in one mapping (lines 1 and 3)" in out
+    ), out[-3000:]
     assert written(workflow_copy) == []

@@ -140,7 +140,11 @@ def _args(gas2d, **change):
     [
         (lambda g: {"positions": g[0][:, 0]}, "positions", ValueError),  # 1-D
         (lambda g: {"positions": np.hstack([g[0], g[0]])}, "positions", ValueError),  # 4 columns
-        (lambda g: {"positions": np.where(np.arange(g[0].size).reshape(g[0].shape) == 3, np.nan, g[0])}, "positions", ValueError),
+        (
+            lambda g: {"positions": np.where(np.arange(g[0].size).reshape(g[0].shape) == 3, np.nan, g[0])},
+            "positions",
+            ValueError,
+        ),
         (lambda g: {"radii": g[1][:-1]}, "radii", ValueError),
         (lambda g: {"radii": -g[1]}, "radii", ValueError),
         (lambda g: {"box_lo": 0.0}, "box_lo", ValueError),  # a scalar box
@@ -212,13 +216,25 @@ SCHEMA = __import__("pathlib").Path(__file__).resolve().parents[1] / "workflow/s
 @pytest.mark.parametrize(
     "make, says",
     [
-        (lambda c: _packing_file(c, seed=12), "it was deposited with seed 12, but scenes.smoke2d.packings.a.seed is 11"),
+        (
+            lambda c: _packing_file(c, seed=12),
+            "it was deposited with seed 12, but scenes.smoke2d.packings.a.seed is 11",
+        ),
         (lambda c: _packing_file(c, scale=0.5), "its mean grain diameter is 0.5 d"),
-        (lambda c: _packing_file(c, n_grains=299), "it holds 299 grains, but scenes.smoke2d.packings.a.n_grains is 300"),
+        (
+            lambda c: _packing_file(c, n_grains=299),
+            "it holds 299 grains, but scenes.smoke2d.packings.a.n_grains is 300",
+        ),
         (lambda c: _packing_file(c, dim=3, law="paper3d"), "its grains are 3D, but scenes.smoke2d.dim is 2"),
         (lambda c: _packing_file(c, law="paper3d"), "its contact law 'paper3d' does not fit its 2D grains"),
-        (lambda c: _packing_file(c, law="linear2d"), "its contact law is 'linear2d', but scenes.smoke2d.law is 'paper2d'"),
-        (lambda c: _packing_file(c, polydispersity=0.3), "its polydispersity is 0.3, but scenes.smoke2d.polydispersity is 0.1"),
+        (
+            lambda c: _packing_file(c, law="linear2d"),
+            "its contact law is 'linear2d', but scenes.smoke2d.law is 'paper2d'",
+        ),
+        (
+            lambda c: _packing_file(c, polydispersity=0.3),
+            "its polydispersity is 0.3, but scenes.smoke2d.polydispersity is 0.1",
+        ),
     ],
 )
 def test_a_packing_file_of_another_config_is_named_with_its_first_difference(cfg, make, says):
@@ -245,7 +261,10 @@ def test_a_foreign_packing_file_fails_the_compaction_job_naming_it(tmp_path, cfg
     r, _ = run_snakemake(wf, ["results/smoke2d/compactions/a/p1.nc"], "-j1", timeout=600)
     out = r.stdout + r.stderr
     assert r.returncode != 0
-    assert "results/smoke2d/packings/a.nc is not the packing smoke2d/a of this config: it was deposited with seed 12" in out, out[-3000:]
+    assert (
+        "results/smoke2d/packings/a.nc is not the packing smoke2d/a of this config: it was deposited with seed 12"
+        in out
+    ), out[-3000:]
     assert not (wf / "results/smoke2d/compactions/a/p1.nc").exists()
 
 
@@ -287,3 +306,20 @@ def test_log_and_benchmark_paths_separate_their_wildcards():
 
 
 ROOT = __import__("pathlib").Path(__file__).resolve().parents[1]
+
+
+@pytest.mark.parametrize(
+    "change, arg, exc",
+    [
+        ({"n_grains": 300.0}, "n_grains", TypeError),
+        ({"seed": -1}, "seed", ValueError),
+        ({"width": (0.0,)}, "width", ValueError),
+        ({"gravity": 0.0}, "gravity", ValueError),
+        ({"dt_safety": float("nan")}, "dt_safety", ValueError),
+        ({"restitution": 1.0}, "restitution", ValueError),
+        ({"law": "paper3d"}, "law", ValueError),
+    ],
+)
+def test_make_packing_refuses_bad_parameters_by_name(change, arg, exc):
+    with pytest.raises(exc, match=arg):
+        make_packing(PackingParams(**{"n_grains": 80, "width": (6.0,), **change}))

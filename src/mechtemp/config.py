@@ -66,7 +66,8 @@ def _strict_mapping(loader, node, deep=False):
             raise yaml.constructor.ConstructorError(
                 None,
                 None,
-                f"key {key!r} is given twice in one mapping (lines {seen[key] + 1} and {key_node.start_mark.line + 1}); "
+                f"key {key!r} is given twice in one mapping (lines {seen[key] + 1} and "
+                f"{key_node.start_mark.line + 1}); "
                 f"the second would replace the first: merge them",
                 key_node.start_mark,
             )
@@ -186,9 +187,7 @@ def _validator_class():
     import jsonschema
 
     base = jsonschema.Draft202012Validator
-    checker = base.TYPE_CHECKER.redefine(
-        "integer", lambda _, x: isinstance(x, int) and not isinstance(x, bool)
-    )
+    checker = base.TYPE_CHECKER.redefine("integer", lambda _, x: isinstance(x, int) and not isinstance(x, bool))
     return jsonschema.validators.extend(base, type_checker=checker)
 
 

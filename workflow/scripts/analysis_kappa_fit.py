@@ -15,7 +15,9 @@ hist = io.read_netcdf(sm.input.histograms, required_vars=("count",))
 edges = np.append(hist["x_lower"].values, hist["x_upper"].values[-1])  # the histograms' own bins
 for path in sm.input.compactions:  # results/{scene}/compactions/{packing}/p{label}.nc: made by this config?
     ds = io.read_netcdf(path, required_vars=("positions", "radii"))
-    check_input_file(path, ds, sm.config, sm.wildcards.scene, path.split("/")[-2], pressure=float(path.split("/")[-1][1:-3]))
+    check_input_file(
+        path, ds, sm.config, sm.wildcards.scene, path.split("/")[-2], pressure=float(path.split("/")[-1][1:-3])
+    )
 sets = read_force_sets(sm.input.compactions)
 table = kappa_fit_table(sets, sm.params.dim, edges, dict(sm.params.fit), sm.params.pooled_max, n_quad=sm.params.n_quad)
 for r in table.itertuples():

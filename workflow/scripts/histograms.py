@@ -11,7 +11,9 @@ unit = None
 for path in sm.input:
     ds = io.read_netcdf(path, required_vars=("contact_force", "positions", "radii"))
     # results/{scene}/compactions/{packing}/p{label}.nc: made by this config?
-    check_input_file(path, ds, sm.config, sm.wildcards.scene, path.split("/")[-2], pressure=float(path.split("/")[-1][1:-3]))
+    check_input_file(
+        path, ds, sm.config, sm.wildcards.scene, path.split("/")[-2], pressure=float(path.split("/")[-1][1:-3])
+    )
     by_pressure.setdefault(float(ds.attrs["pressure"]), []).append(ds["contact_force"].values)
     unit = ds.attrs["pressure_unit"]
 pressures = sorted(by_pressure)

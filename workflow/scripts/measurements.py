@@ -22,7 +22,9 @@ rows = []
 for path in sm.input:
     ds = io.read_netcdf(path, required_vars=("positions", "contact_force"))
     # results/{scene}/compactions/{packing}/p{label}.nc: made by this config?
-    check_input_file(path, ds, sm.config, sm.wildcards.scene, path.split("/")[-2], pressure=float(path.split("/")[-1][1:-3]))
+    check_input_file(
+        path, ds, sm.config, sm.wildcards.scene, path.split("/")[-2], pressure=float(path.split("/")[-1][1:-3])
+    )
     data = {k: ds[k].values for k in ds.data_vars}
     data["pressure"] = ds.attrs["pressure_over_E"]
     row = {"packing": path.split("/")[-2], "pressure": ds.attrs["pressure"], "pressure_unit": ds.attrs["pressure_unit"]}

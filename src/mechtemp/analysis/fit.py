@@ -589,7 +589,9 @@ def fit_lsq(
     if not (np.all(np.isfinite(e)) and e[0] >= 0 and np.all(np.diff(e) > 0)):
         raise ValueError(f"edges must be finite, >= 0 and strictly increasing, got {e!r}")
     if isinstance(n_total, bool) or not (np.isfinite(n_total) and n_total >= counts.sum() and n_total > 0):
-        raise ValueError(f"n_total must be the number of all forces, >= sum(counts) = {counts.sum():g} and > 0, got {n_total!r}")
+        raise ValueError(
+            f"n_total must be the number of all forces, >= sum(counts) = {counts.sum():g} and > 0, got {n_total!r}"
+        )
     if counts.sum() == 0:
         raise ValueError("empty histogram")
     n_fit = int(np.sum(counts > 0)) if weighting in ("poisson", "log") else int(counts.size)

@@ -105,7 +105,13 @@ def check_compact_arguments(positions, radii, box_lo, box_hi, *, pressure, law, 
         v = _real("params.overlap_warn", params.overlap_warn)
         if not v > 0:
             raise ValueError(f"params.overlap_warn must be > 0 [d], got {params.overlap_warn!r}")
-        for name, least in (("max_iter", 1), ("history_every", 1), ("checkpoint_every", 1), ("log_every", 0), ("sort_above", 0)):
+        for name, least in (
+            ("max_iter", 1),
+            ("history_every", 1),
+            ("checkpoint_every", 1),
+            ("log_every", 0),
+            ("sort_above", 0),
+        ):
             v = getattr(params, name)
             if isinstance(v, (bool, np.bool_)) or not isinstance(v, numbers.Integral):
                 raise TypeError(f"params.{name} must be an integer, got {v!r}")
@@ -138,6 +144,48 @@ def discard_damaged_checkpoint(path) -> bool:
         return False
     if all(np.all(np.isfinite(a)) for a in state):
         return False
-    log.warning("checkpoint %s holds a non-finite minimiser state (damaged); discarded, starting from the packing", path)
+    log.warning(
+        "checkpoint %s holds a non-finite minimiser state (damaged); discarded, starting from the packing", path
+    )
     path.unlink()
     return True
+
+
+def check_packing_params(prm) -> None:
+    """Refuse :class:`mechtemp.dem.deposition.PackingParams` that cannot make a packing, naming
+    the field: counts and seeds must be integers, sizes and rates finite and positive.
+
+    Parameters
+    ----------
+    prm : PackingParams
+        The deposition's parameters.
+
+    Raises
+    ------
+    ValueError
+        If a field is out of its range, naming it.
+    TypeError
+        If a count or seed is not an integer, or a size or rate not a number, naming it.
+    """
+    for name, least in (("dim", 2), ("n_grains", 1), ("seed", 0), ("block_steps", 1), ("unload_max_iter", 1)):
+        v = getattr(prm, name)
+        if isinstance(v, (bool, np.bool_)) or not isinstance(v, numbers.Integral):
+            raise TypeError(f"{name} must be an integer, got {v!r}")
+        if v < least:
+            raise ValueError(f"{name} must be >= {least}, got {v!r}")
+    if prm.dim > 3:
+        raise ValueError(f"dim must be 2 or 3, got {prm.dim!r}")
+    check_law(prm.law, prm.dim)
+    w = [_real("width", v) for v in prm.width]
+    if not all(np.isfinite(v) and v > 0 for v in w):
+        raise ValueError(f"width must be finite and > 0 [d], got {prm.width!r}")
+    for name in ("gravity", "max_time", "ke_tol", "overlap_tol", "dt_safety", "Es", "phi_start"):
+        v = _real(name, getattr(prm, name))
+        if not (np.isfinite(v) and v > 0):
+            raise ValueError(f"{name} must be finite and > 0, got {v!r}")
+    v = _real("drag", prm.drag)
+    if not (np.isfinite(v) and v >= 0):
+        raise ValueError(f"drag must be finite and >= 0 [1/tau], got {v!r}")
+    v = _real("restitution", prm.restitution)
+    if not 0 < v < 1:
+        raise ValueError(f"restitution must lie in (0, 1), got {v!r}")

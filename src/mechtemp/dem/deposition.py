@@ -408,13 +408,18 @@ def make_packing(prm: PackingParams, progress=None) -> Packing:
     Raises
     ------
     ValueError
-        If ``strain_free``, ``width``, the law or the unloading pressures are invalid.
+        If ``strain_free``, ``width``, the law or the unloading pressures are invalid, or another
+        field is out of its range (:func:`mechtemp.dem.arguments.check_packing_params`).
+    TypeError
+        If a count or seed is not an integer (:func:`mechtemp.dem.arguments.check_packing_params`).
     RuntimeError
         If the fall does not come to rest within ``max_time``, or the strain-free
         relaxation leaves an overlap above ``overlap_tol``.
     """
+    from mechtemp.dem.arguments import check_packing_params
     from mechtemp.dem.contact import law_id
 
+    check_packing_params(prm)  # each bad field named, before any compute
     t0 = time.perf_counter()
     if prm.strain_free not in ("quasistatic", "dynamic"):
         raise ValueError(f"deposition.strain_free must be 'quasistatic' or 'dynamic', got {prm.strain_free!r}")
