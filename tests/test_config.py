@@ -114,7 +114,8 @@ def test_every_shipped_packing_is_made_from_its_config_values():
         for key, spec in sc["packings"].items():
             prm = PackingParams.from_config(scene_packing(cfg, name, key))
             assert (prm.dim, prm.law, prm.polydispersity) == (sc["dim"], sc["law"], sc["polydispersity"])
-            assert (prm.n_grains, prm.width, prm.seed) == (spec["n_grains"], tuple(spec["width"]), spec["seed"])
+            assert (prm.n_grains, prm.width, prm.seed) == (spec["n_grains"], tuple(spec.get("width", ())), spec["seed"])
+            assert prm.boundary == sc.get("boundary", "walls")
             assert prm.phi_start == dep[f"phi_start_{sc['dim']}d"]
             assert prm.Es == pytest.approx(0.5 / (1.0 - nu * nu), rel=1e-15)
             for k, v in dep.items():

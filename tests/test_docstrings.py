@@ -45,6 +45,8 @@ MODULES = [
     "mechtemp.dem.contact",
     "mechtemp.dem.neighbours",
     "mechtemp.dem.deposition",
+    "mechtemp.dem.settling",
+    "mechtemp.dem.arguments",
     "mechtemp.dem.compaction",
     "mechtemp.config",
     "mechtemp.studies.sensitivity",

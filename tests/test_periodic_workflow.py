@@ -98,7 +98,7 @@ def test_boundary_table_puts_each_scene_in_its_column():
 @pytest.fixture(scope="module")
 def periodic_run(tmp_path_factory):
     wd = copy_workflow(tmp_path_factory.mktemp("periodic"))
-    r, _ = run_snakemake(wd, ["results/smoke2d_periodic/summary.csv"], "-j2", override={"fit": {"n_boot": 20}})
+    r, _ = run_snakemake(wd, ["results/smoke2d_periodic/summary.csv"], "-j2", override={"fit": {"n_boot": 40}})
     assert r.returncode == 0, (r.stdout + r.stderr)[-5000:]
     return wd
 

@@ -16,6 +16,8 @@ from pathlib import Path
 
 import yaml
 
+from mechtemp.dem import settling
+
 LAW_DIM = {"paper2d": 2, "linear2d": 2, "paper3d": 3, "hertz3d": 3}
 # figures only one dimension can make (the others, summary, fig6 and fig9, work in both)
 FIGURE_DIM = {"fig3": 2, "fig4": 2, "fig5": 2, "fig7": 3, "fig8": 3}
@@ -23,8 +25,9 @@ FIGURE_DIM = {"fig3": 2, "fig4": 2, "fig5": 2, "fig7": 3, "fig8": 3}
 # wall, mechtemp.measure.bulk_mask) and one largest grain in it
 BULK_MARGIN_D = 2.0
 # lowest box packing fraction of a settled frictionless packing (tests/test_compaction.py sees
-# 0.70-0.86 in 2D, 0.45-0.66 in 3D): bounds the settled height from above
-LOOSEST = {2: 0.70, 3: 0.45}
+# 0.70-0.86 in 2D, 0.45-0.66 in 3D): bounds the settled height from above (mechtemp.dem.settling,
+# which the deposition's at-rest test uses too)
+LOOSEST = settling.LOOSEST
 RANDOM_CLOSE = {2: 0.86, 3: 0.65}  # densest jammed packing fractions (2D: polydisperse disks)
 MIN_PERIODIC_SIDE_D = 6.0  # a periodic cell at least this many mean diameters across
 GRAIN_VOLUME = {2: math.pi / 4, 3: math.pi / 6}  # of a grain of the mean diameter d = 1
@@ -32,6 +35,13 @@ GRAIN_VOLUME = {2: math.pi / 4, 3: math.pi / 6}  # of a grain of the mean diamet
 # overlap by less than a quarter diameter (the laws are small-strain laws, ~0.1 d; the paper's
 # highest loads reach 0.06 d (2D, 10 units) and 0.12 d (3D, 10 GPa) at the mean force)
 MAX_MEAN_OVERLAP_D = 0.25
+# the engine's precision: float64 positions of a packing ~100 d across resolve overlaps down to
+# ~1e-14 d; a contact carrying the mean force must overlap by at least 1e-9 d (the stability
+# study's precision floor converges there), else no max_iter makes the compaction converge
+MIN_MEAN_OVERLAP_D = 1e-9
+MAX_SEED = 2**64 - 1  # the largest seed a result file's attributes can record (uint64)
+MIN_PICTURE_REGION_D = 3.0  # a picture region holds at least 3 x 3 grains
+MIN_SLAB_D = 1.0  # a 3D picture's slab is at least one mean diameter thick
 MAX_JOB_MINUTES = 7 * 24 * 60  # longest job accepted unless --resources runtime=... says
 
 
@@ -43,6 +53,84 @@ class ConfigError(ValueError):
 
 #: the shipped config of a source checkout (src/mechtemp/config.py -> config/config.yaml)
 DEFAULT_CONFIG = Path(__file__).resolve().parents[2] / "config" / "config.yaml"
+
+
+class _StrictLoader(yaml.SafeLoader):
+    """YAML's safe loader that refuses a key given twice in one mapping (PyYAML keeps the last
+    silently: a second ``fit:`` block would drop the first without a word)."""
+
+
+def _strict_mapping(loader, node, deep=False):
+    seen = {}
+    for key_node, _ in node.value:
+        key = loader.construct_object(key_node, deep=deep)
+        if key in seen:
+            raise yaml.constructor.ConstructorError(
+                None,
+                None,
+                f"key {key!r} is given twice in one mapping (lines {seen[key] + 1} and "
+                f"{key_node.start_mark.line + 1}); "
+                f"the second would replace the first: merge them",
+                key_node.start_mark,
+            )
+        seen[key] = key_node.start_mark.line
+    return yaml.SafeLoader.construct_mapping(loader, node, deep=deep)
+
+
+_StrictLoader.add_constructor(yaml.resolver.BaseResolver.DEFAULT_MAPPING_TAG, _strict_mapping)
+
+
+def read_config_file(path: str | Path) -> dict:
+    """A config file's mapping, or a :class:`ConfigError` naming the file: missing, not YAML, a
+    key given twice in one mapping, empty, or not a mapping (a list or a single value).
+
+    Parameters
+    ----------
+    path : str or Path
+        The config file (YAML; JSON is YAML too).
+
+    Returns
+    -------
+    dict
+        The parsed mapping.
+
+    Raises
+    ------
+    ConfigError
+        If the file cannot be read as a YAML mapping, naming it and why.
+    """
+    f = Path(path)
+    if not f.is_file():
+        raise ConfigError(f"config file {f}: no such file")
+    try:
+        data = yaml.load(f.read_text(), Loader=_StrictLoader)  # noqa: S506 (a SafeLoader)
+    except yaml.YAMLError as exc:
+        raise ConfigError(f"config file {f} is not valid YAML: {exc}") from None
+    except UnicodeDecodeError as exc:
+        raise ConfigError(f"config file {f} is not a text file: {exc}") from None
+    if data is None:
+        raise ConfigError(f"config file {f} is empty: give a mapping of config keys (config/config.yaml shows them)")
+    if not isinstance(data, dict):
+        kind = "a list" if isinstance(data, list) else "a single value"
+        raise ConfigError(
+            f"config file {f} holds {kind} ({str(data)[:60]!r}), not a mapping of config keys "
+            f"(key: value lines, as config/config.yaml)"
+        )
+    return data
+
+
+def check_config_files(paths) -> None:
+    """:func:`read_config_file` of each file that exists (the Snakefile calls it on its own
+    config file and on every ``--configfile``).
+
+    Parameters
+    ----------
+    paths : iterable of str or Path
+        Config files.
+    """
+    for p in paths:
+        if Path(p).is_file():
+            read_config_file(p)
 
 
 def load_config(path: str | Path | None = None) -> dict:
@@ -62,6 +150,8 @@ def load_config(path: str | Path | None = None) -> dict:
     ------
     FileNotFoundError
         If there is no file at ``path``.
+    ConfigError
+        If the file is not a YAML mapping (:func:`read_config_file`).
     """
     f = Path(DEFAULT_CONFIG if path is None else path)
     if not f.is_file():
@@ -69,7 +159,7 @@ def load_config(path: str | Path | None = None) -> dict:
             f"no config at {f}: pass the path of a config.yaml (the shipped one is "
             f"config/config.yaml of the repository)"
         )
-    return yaml.safe_load(f.read_text())
+    return read_config_file(f)
 
 
 def _path(parts) -> str:
@@ -93,10 +183,18 @@ def _is_number(x) -> bool:
 
 
 # ------------------------------------------------------------------ pass 1: structure
-def _schema_errors(config: dict, schema: dict) -> list[str]:
+def _validator_class():
+    """Draft 2020-12 with "integer" meaning an int: JSON schema counts 300.0 as an integer, which
+    then fails deep inside a job (range(300.0)); a count or seed must be written 300."""
     import jsonschema
 
-    validator = jsonschema.Draft202012Validator(schema)
+    base = jsonschema.Draft202012Validator
+    checker = base.TYPE_CHECKER.redefine("integer", lambda _, x: isinstance(x, int) and not isinstance(x, bool))
+    return jsonschema.validators.extend(base, type_checker=checker)
+
+
+def _schema_errors(config: dict, schema: dict) -> list[str]:
+    validator = _validator_class()(schema)
     out = []
     for e in sorted(validator.iter_errors(config), key=lambda e: list(map(str, e.absolute_path))):
         bad = "" if e.validator in ("required", "additionalProperties") else f" (got {e.instance!r})"
@@ -121,7 +219,7 @@ def _with_defaults(config: dict, schema: dict) -> dict:
     """A copy of ``config`` with the schema's defaults filled in (as Snakemake's validate)."""
     import jsonschema
 
-    base = jsonschema.Draft202012Validator
+    base = _validator_class()
 
     def properties(validator, props, instance, sch):
         if isinstance(instance, dict):
@@ -145,12 +243,24 @@ def _tolerance_errors(config: dict) -> list[str]:
     ]
 
 
+def _law_fits(law: str, dim: int) -> bool:
+    """Whether ``law`` is a ``dim``-D contact law (:func:`mechtemp.dem.contact.check_law`, the
+    check the engine and the packing files use too)."""
+    from mechtemp.dem.contact import check_law
+
+    try:
+        check_law(law, dim)
+    except ValueError:
+        return False
+    return True
+
+
 def _law_and_width_errors(where: str, block: dict, items_key: str) -> list[str]:
     """A scene's / sweep's contact law must match its dim, and each of its packings / sizes
     (``items_key``) needs dim - 1 container widths (walls) or none (a periodic cell)."""
     out = []
     dim, law = block["dim"], block["law"]
-    if LAW_DIM[law] != dim:
+    if not _law_fits(law, dim):
         out.append(f"{where}.law: {law!r} is a {LAW_DIM[law]}D contact law but {where}.dim is {dim}")
     periodic = block.get("boundary", "walls") == "periodic"
     for key, item in block[items_key].items():
@@ -213,6 +323,110 @@ def scene_packing(config: dict, scene: str, packing: str) -> dict:
     return out
 
 
+def input_file_difference(ds, config: dict, scene: str, packing: str, *, pressure: float | None = None) -> str | None:
+    """The first way a packing or compaction file differs from what the config asks of it, or None.
+
+    Compared: the dimension of its grains, its contact law (:func:`mechtemp.dem.contact.check_law`,
+    against that dimension and the scene's), its number of grains, the deposition seed and
+    size spread it records, its mean grain diameter (the length unit, 1 d) and the spread of its
+    diameters (within the scene's polydispersity), and for a compaction (``pressure`` given,
+    in the paper's unit) its pressure.
+
+    Parameters
+    ----------
+    ds : xarray.Dataset
+        The file's contents (``positions``, ``radii`` and its attributes).
+    config : dict
+        The validated config.
+    scene, packing : str
+        The scene and packing the file stands for.
+    pressure : float, optional
+        The pressure of a compaction file; None for a packing file.
+
+    Returns
+    -------
+    str or None
+        "its <what> is <recorded>, but <key> is <value>", or None if it matches.
+    """
+    import json
+
+    import numpy as np
+
+    from mechtemp.dem.contact import LAW_NAMES, check_law
+
+    spec = scene_packing(config, scene, packing)
+    where = f"scenes.{scene}"
+    key = f"{where}.packings.{packing}"
+    x, radii = ds["positions"].values, np.asarray(ds["radii"].values, dtype=float)
+    dim = x.shape[1] if x.ndim == 2 else None
+    if dim != spec["dim"]:
+        return f"its grains are {dim}D, but {where}.dim is {spec['dim']}"
+    law = ds.attrs.get("law")
+    law = int(law) if isinstance(law, (int, np.integer)) and not isinstance(law, bool) else law
+    try:
+        lid = check_law(law, dim)
+    except (ValueError, TypeError) as exc:
+        return f"its contact law {law!r} does not fit its {dim}D grains ({exc})"
+    if lid != check_law(spec["law"], dim):
+        return f"its contact law is {LAW_NAMES[lid]!r}, but {where}.law is {spec['law']!r}"
+    if radii.size != spec["n_grains"]:
+        return f"it holds {radii.size} grains, but {key}.n_grains is {spec['n_grains']}"
+    try:
+        rec = json.loads(ds.attrs.get("config_json", "{}"))
+    except (TypeError, ValueError):
+        rec = {}
+    seed = rec.get("seed", ds.attrs.get("packing_seed"))
+    if seed is None:
+        seed = ds.attrs.get("seed")
+    if seed is not None and int(seed) != spec["seed"]:
+        return f"it was deposited with seed {int(seed)}, but {key}.seed is {spec['seed']}"
+    poly = rec.get("polydispersity", ds.attrs.get("polydispersity"))
+    if poly is not None and float(poly) != float(spec["polydispersity"]):
+        return f"its polydispersity is {float(poly)!r}, but {where}.polydispersity is {spec['polydispersity']!r}"
+    mean_d = 2.0 * float(radii.mean())
+    if not abs(mean_d - 1.0) <= 1e-6:
+        return f"its mean grain diameter is {mean_d:.6g} d, but the length unit d is the mean diameter (1 d)"
+    w = spec["polydispersity"]
+    spread = float(radii.max() / radii.min())
+    if spread > (1 + w) / (1 - w) * (1 + 1e-9):
+        return (
+            f"its diameters spread by a factor {spread:.4g}, more than {where}.polydispersity = {w!r} "
+            f"allows ({(1 + w) / (1 - w):.4g})"
+        )
+    if pressure is not None and "pressure" in ds.attrs and f"{float(ds.attrs['pressure']):g}" != f"{pressure:g}":
+        return f"it was compacted at pressure {float(ds.attrs['pressure']):g}, but the file stands for {pressure:g}"
+    return None
+
+
+def check_input_file(path, ds, config: dict, scene: str, packing: str, *, pressure: float | None = None):
+    """Refuse a packing or compaction file that another config made (:func:`input_file_difference`).
+
+    Parameters
+    ----------
+    path : str or Path
+        The file, for the message.
+    ds : xarray.Dataset
+        Its contents.
+    config : dict
+        The validated config.
+    scene, packing : str
+        The scene and packing it stands for.
+    pressure : float, optional
+        The pressure of a compaction file (the paper's unit).
+
+    Raises
+    ------
+    ValueError
+        Naming the file and the first difference.
+    """
+    diff = input_file_difference(ds, config, scene, packing, pressure=pressure)
+    if diff:
+        raise ValueError(
+            f"{path} is not the {'compaction' if pressure is not None else 'packing'} {scene}/{packing} of this "
+            f"config: {diff}; delete the file (Snakemake makes it again) or use the config that made it"
+        )
+
+
 def pressure_over_E(config: dict, dim: int, p: float) -> float:
     """A pressure in the paper's units (2D: units of pressure_unit_2d E, 3D: GPa) over E.
 
@@ -260,11 +474,50 @@ def max_valid_pressure(config: dict, dim: int, law: str) -> float:
     return f / pressure_over_E(config, dim, 1.0)
 
 
+def min_valid_pressure(config: dict, dim: int, law: str) -> float:
+    """Smallest pressure (paper units) the engine resolves: a grain of the mean diameter at a
+    wall, loaded by the mean force p d^(D-1), overlaps by MIN_MEAN_OVERLAP_D.
+
+    Parameters
+    ----------
+    config : dict
+        The config (uses ``material.nu`` and the pressure units).
+    dim : int
+        Dimension, 2 or 3.
+    law : str
+        Contact law name.
+
+    Returns
+    -------
+    float
+        The pressure, in the paper's unit.
+    """
+    from mechtemp.core.units import reduced_modulus
+    from mechtemp.dem.contact import LAWS, wall_force_energy
+
+    R = 0.5
+    Es = reduced_modulus(1.0, config["material"]["nu"])
+    f = float(wall_force_energy.py_func(LAWS[law], R - MIN_MEAN_OVERLAP_D, R, Es)[0])
+    return f / pressure_over_E(config, dim, 1.0)
+
+
+def _pressure_floor_error(config: dict, key: str, p: float, dim: int, law: str) -> list[str]:
+    p_min = min_valid_pressure(config, dim, law)
+    if p >= p_min:
+        return []
+    unit = "GPa" if dim == 3 else f"units ({config['pressure_unit_2d']:g} E)"
+    return [
+        f"{key}: {p!r} {unit} is below the engine's precision for the contact law {law!r}: a contact "
+        f"carrying the mean force would overlap a wall by less than {MIN_MEAN_OVERLAP_D:g} d, which float64 "
+        f"positions do not resolve (no engine.max_iter converges it); give at least {p_min:.3g} {unit}"
+    ]
+
+
 def _pressure_errors(config: dict, where: str, block: dict) -> list[str]:
     """Pressures within the contact law's validity, each with its own file name p<label>."""
     out = []
     dim, law = block["dim"], block["law"]
-    if LAW_DIM[law] != dim:
+    if not _law_fits(law, dim):
         return out  # named by _law_and_width_errors
     unit = "GPa" if dim == 3 else f"units ({config['pressure_unit_2d']:g} E)"
     p_max = max_valid_pressure(config, dim, law)
@@ -277,6 +530,7 @@ def _pressure_errors(config: dict, where: str, block: dict) -> list[str]:
                 f"{MAX_MEAN_OVERLAP_D:g} d (the law is a small-strain law); give at most "
                 f"{p_max:.3g} {unit}"
             )
+        out += _pressure_floor_error(config, f"{where}.pressures.{i}", p, dim, law)
         labels.setdefault(f"{p:g}", []).append(p)
     for label, ps in labels.items():
         if len(ps) > 1:
@@ -341,8 +595,12 @@ def _packing_errors(config: dict, where: str, block: dict, item: dict, dep_where
     phi0, g, drag, t_max = (dep.get(k) for k in (f"phi_start_{dim}d", "gravity", "drag", "max_time"))
     if None in (phi0, g, t_max):  # deposition keys renamed: nothing to estimate from
         return out
-    fall = max(volume / (phi0 * area) - h_settled, 0.0)  # the top of the initial gas falls at least this far
-    t_fall = max(math.sqrt(2 * fall / g), (drag or 0.0) * fall / g)  # free fall, drag-limited fall
+    # the fall, as the deposition's at-rest test bounds it (mechtemp.dem.settling): every grain
+    # deposited (those a top cut adds too), of the mean volume of the size distribution
+    n_fall = n + top_cut_count(dim, width, block["polydispersity"], dep.get("top_cut", 0.0))
+    volume = n_fall * settling.mean_grain_volume(dim, block["polydispersity"])
+    fall = max(volume / (phi0 * area) - settling.settled_height_max(volume, area, dim), 0.0)
+    t_fall = settling.min_fall_time(volume, area, dim, phi_start=phi0, gravity=g, drag=drag or 0.0)
     if t_max < t_fall:
         key = f"{dep_where}.deposition.max_time" if "max_time" in block.get("deposition", {}) else "deposition.max_time"
         out.append(
@@ -351,6 +609,34 @@ def _packing_errors(config: dict, where: str, block: dict, item: dict, dep_where
             f"least {t_fall:.4g} tau; raise max_time well above that (or gravity)"
         )
     return out
+
+
+def top_cut_count(dim: int, width, polydispersity: float, top_cut: float) -> int:
+    """Grains a top cut of ``top_cut`` d deposits above ``n_grains`` (as the deposition counts
+    them, :func:`mechtemp.dem.deposition.top_cut_grains`).
+
+    Parameters
+    ----------
+    dim : int
+        Dimension, 2 or 3.
+    width : sequence of float
+        Container widths [d].
+    polydispersity : float
+        Half-width of the diameter distribution.
+    top_cut : float
+        Depth cut off the top [d] (0: no cut).
+
+    Returns
+    -------
+    int
+        The number of extra grains.
+    """
+    from types import SimpleNamespace
+
+    from mechtemp.dem.deposition import top_cut_grains
+
+    prm = SimpleNamespace(dim=dim, width=tuple(width), polydispersity=polydispersity, top_cut=float(top_cut or 0.0))
+    return top_cut_grains(prm)
 
 
 def _scene_errors(config: dict) -> list[str]:
@@ -373,6 +659,18 @@ def _scene_errors(config: dict) -> list[str]:
         src = sc["packings_from"]
         if src not in scenes:
             out.append(f"{where}.packings_from: scene {src!r} is not defined under scenes")
+            continue
+        if src == name:  # its packings would be its own, unchecked: name none
+            out.append(
+                f"{where}.packings_from: {src!r} names the scene itself; remove packings_from (the scene "
+                f"then deposits its own packings) or name another scene"
+            )
+            continue
+        if "packings_from" in scenes[src]:
+            out.append(
+                f"{where}.packings_from: scene {src!r} takes its packings from scene "
+                f"{scenes[src]['packings_from']!r}; name the scene that deposits them"
+            )
             continue
         for key in ("dim", "law", "polydispersity", "packings", "boundary"):
             if sc.get(key) != scenes[src].get(key):
@@ -430,13 +728,16 @@ def _other_errors(config: dict) -> list[str]:
     if not lo < hi:
         out.append(f"fit.kappa_bounds: {[lo, hi]!r} is not an interval [low, high] with low < high")
     for dim, sys in config.get("convergence_dem", {}).get("systems", {}).items():
-        if LAW_DIM[sys["law"]] == int(dim[0]):
+        if _law_fits(sys["law"], int(dim[0])):
             p_max = max_valid_pressure(config, int(dim[0]), sys["law"])
             if sys["pressure"] > p_max:
                 out.append(
                     f"convergence_dem.systems.{dim}.pressure: {sys['pressure']!r} is beyond the validity "
                     f"of the contact law {sys['law']!r}; give at most {p_max:.3g}"
                 )
+            out += _pressure_floor_error(
+                config, f"convergence_dem.systems.{dim}.pressure", sys["pressure"], int(dim[0]), sys["law"]
+            )
     return out
 
 
@@ -466,7 +767,7 @@ def _sensitivity_errors(config: dict) -> list[str]:
         factors = {f: lv[key] for f, lv in s["factors"].items() if key in lv}
         laws = [sc["law"]]
         for i, law in enumerate(factors.get("law", [])):
-            if LAW_DIM[law] != dim:
+            if not _law_fits(law, dim):
                 out.append(
                     f"sensitivity.factors.law.{key}.{i}: {law!r} is a {LAW_DIM[law]}D contact law; give a {dim}D one"
                 )
@@ -480,6 +781,7 @@ def _sensitivity_errors(config: dict) -> list[str]:
                         f"sensitivity.loads.{i}: {p!r} is beyond the validity of the contact law {law!r} "
                         f"({dim}D); give at most {p_max:.3g}"
                     )
+                out += _pressure_floor_error(config, f"sensitivity.loads.{i}", p, dim, law)
         for i, job in enumerate(s.get("budget") or []):
             d, f = job.split("/")
             if d == key and f not in factors:
@@ -501,6 +803,112 @@ def _sensitivity_errors(config: dict) -> list[str]:
                 out += _packing_errors(
                     config, f"sensitivity.factors.{f}.{key}.{i} ({f} = {v!r})", blk, item, f"scenes.{sysd['scene']}"
                 )
+    return out
+
+
+def _late_errors(config: dict) -> list[str]:
+    """Values that pass the schema but would fail only late, deep inside a job: seeds a result
+    file cannot record, picture regions and slabs that hold no grain."""
+    out = []
+
+    def seed(key, value):
+        if value > MAX_SEED:
+            out.append(
+                f"{key}: {value!r} is beyond the largest seed a result file records (2^64 - 1 = {MAX_SEED}); "
+                f"give a smaller seed"
+            )
+
+    for name, sc in config["scenes"].items():
+        for key, pk in sc["packings"].items():
+            seed(f"scenes.{name}.packings.{key}.seed", pk["seed"])
+    for name, sw in config["sweeps"].items():
+        seed(f"sweeps.{name}.seeds (first + count - 1)", sw["seeds"]["first"] + sw["seeds"]["count"] - 1)
+    sens = config.get("sensitivity") or {}
+    for d, sysd in (sens.get("systems") or {}).items():
+        n = sysd.get("n_packings", sens.get("n_packings", 1))
+        seed(f"sensitivity.systems.{d}.first_seed (+ n_packings - 1)", sysd["first_seed"] + n - 1)
+    for d, sysd in ((config.get("convergence_dem") or {}).get("systems") or {}).items():
+        for i, v in enumerate(sysd["seeds"]):
+            seed(f"convergence_dem.systems.{d}.seeds.{i}", v)
+    stab = (config.get("stability") or {}).get("packings") or {}
+    if "seed" in stab:
+        seed("stability.packings.seed", stab["seed"])
+    fig = config["figures"]
+    if fig["region_size_d"] < MIN_PICTURE_REGION_D:
+        out.append(
+            f"figures.region_size_d: {fig['region_size_d']!r} d holds too few grains to draw; give at least "
+            f"{MIN_PICTURE_REGION_D:g} d"
+        )
+    if fig["slab_thickness_d"] < MIN_SLAB_D:
+        out.append(
+            f"figures.slab_thickness_d: {fig['slab_thickness_d']!r} d may hold no grain centre; give at least "
+            f"{MIN_SLAB_D:g} d (one mean diameter)"
+        )
+    return out
+
+
+def _fit_errors(config: dict) -> list[str]:
+    """Fits that cannot inform kappa: too few histogram bins, a fitted range that cannot see the
+    decay kappa sets, bounds too narrow to hold an estimate off their ends, too few bootstrap
+    replicates for the interval's level, a pooled range that holds no pressure."""
+    from mechtemp.analysis import fit as F
+
+    out = []
+    h, f = config["histogram"], config["fit"]
+    if h["n_bins"] < F.MIN_LSQ_BINS:
+        out.append(
+            f"histogram.n_bins: {h['n_bins']!r} bin(s) cannot inform kappa (the least-squares fit has one "
+            f"parameter and the normalisation ties one bin); give at least {F.MIN_LSQ_BINS}"
+        )
+    if h["x_max"] < F.MIN_FIT_RANGE:
+        out.append(
+            f"histogram.x_max: {h['x_max']!r} holds the peak of P(f / fbar) only; the fit needs the bins up to "
+            f"at least x = {F.MIN_FIT_RANGE:g} (twice the mean force) to see the decay kappa sets"
+        )
+    lo, hi = f["kappa_bounds"]
+    if lo < hi < 10.0 * lo:
+        out.append(
+            f"fit.kappa_bounds: {[lo, hi]!r} spans less than a decade: the estimates would sit on its ends "
+            f"(pinned, meaning nothing); give bounds at least a factor 10 apart (default [0.001, 1000])"
+        )
+    need = F.min_boot(f["ci_level"])
+    if 0 < f["n_boot"] < need:
+        out.append(
+            f"fit.n_boot: {f['n_boot']!r} replicates cannot give a {f['ci_level']:g} percentile interval "
+            f"(fit.ci_level): each end needs one replicate beyond it; give n_boot >= {need}, or 0 for no interval"
+        )
+    cdem = config.get("convergence_dem") or {}
+    if cdem.get("n_boot") == 1:
+        out.append("convergence_dem.n_boot: 1 replicate has no spread; give 0 (none) or at least 2")
+    scenes = {**config["scenes"], **sweep_scenes(config)}
+    for name, sc in scenes.items():
+        key = f"fit.pooled_max_pressure_{sc['dim']}d"
+        if min(sc["pressures"]) > f[f"pooled_max_pressure_{sc['dim']}d"] * (1 + 1e-12):
+            out.append(
+                f"{key}: {f[key.split('.')[1]]!r} is below every pressure of scene {name} "
+                f"({sorted(sc['pressures'])}): its pooled kappa would pool nothing; raise it to at least "
+                f"{min(sc['pressures'])!r} or add a lower pressure"
+            )
+    s = config.get("sensitivity") or {}
+    width0 = h["x_max"] / h["n_bins"]
+    for factor, levels in (s.get("factors") or {}).items():
+        if factor not in ("bin_width", "bin_range", "fit_range"):
+            continue
+        for d, vals in levels.items():
+            for i, v in enumerate(vals):
+                where = f"sensitivity.factors.{factor}.{d}.{i}"
+                x_max, width = (h["x_max"], v) if factor == "bin_width" else (v, width0)
+                n_bins = max(1, int(round(x_max / width))) if factor != "fit_range" else int(v / width0 + 1e-9)
+                if factor != "bin_width" and v < F.MIN_FIT_RANGE:
+                    out.append(
+                        f"{where}: {v!r}: a fitted range up to x = {v:g} holds the peak of P(f / fbar) only; "
+                        f"give at least {F.MIN_FIT_RANGE:g} (twice the mean force)"
+                    )
+                elif n_bins < F.MIN_LSQ_BINS:
+                    out.append(
+                        f"{where}: {v!r} leaves {n_bins} bin(s) of width {width:g} on [0, {x_max:g}]; a "
+                        f"least-squares kappa needs at least {F.MIN_LSQ_BINS}"
+                    )
     return out
 
 
@@ -526,7 +934,13 @@ def config_errors(config: dict, schema_file: str | Path) -> list[str]:
     cfg = _with_defaults(config, schema)
     cfg.setdefault("scenes", {})
     return (
-        _tolerance_errors(cfg) + _scene_errors(cfg) + _sweep_errors(cfg) + _other_errors(cfg) + _sensitivity_errors(cfg)
+        _tolerance_errors(cfg)
+        + _scene_errors(cfg)
+        + _sweep_errors(cfg)
+        + _other_errors(cfg)
+        + _sensitivity_errors(cfg)
+        + _fit_errors(cfg)
+        + _late_errors(cfg)
     )
 
 
@@ -629,10 +1043,16 @@ def resource_errors(config: dict, estimate, limits: dict) -> list[str]:
         for key, pk in sc["packings"].items():
             n_key = f"{n_where or f'scenes.{name}.packings.{key}'}.n_grains"
             what = f"{pk['n_grains']} grains"
+            dep = {**config["deposition"], **sc.get("deposition", {})}
+            periodic = sc.get("boundary", "walls") == "periodic"  # no fall, no top cut
+            extra = (
+                0 if periodic else top_cut_count(sc["dim"], pk["width"], sc["polydispersity"], dep.get("top_cut", 0.0))
+            )
+            deposited = f"{what} (+ {extra} deposited above them for deposition.top_cut)" if extra else what
             jobs = (
                 []
                 if "packings_from" in sc
-                else [(n_key, what, "lower n_grains", "packing", {"scene": name, "packing": key})]
+                else [(n_key, deposited, "lower n_grains (or top_cut)", "packing", {"scene": name, "packing": key})]
             )
             jobs += [
                 (

@@ -27,9 +27,10 @@ rule kappa_fit:
         mem_mb=scene_mem_mb,
         runtime=10,
     params:
-        fit=lambda wc: config["fit"],
+        fit=lambda wc: canonical(config["fit"]),
         dim=lambda wc: scene(wc.scene)["dim"],
         pooled_max=lambda wc: pooled_max_pressure(wc.scene),
+        n_quad=lambda wc: config["theory"]["n_quad_3d"] if scene(wc.scene)["dim"] == 3 else None,
         code=code_version("analysis_kappa_fit.py"),
     script:
         "../scripts/analysis_kappa_fit.py"
@@ -80,9 +81,9 @@ rule scene_figure:
         png_provenance="results/{scene}/figures/fig{fig}.png.json",
         pdf_provenance="results/{scene}/figures/fig{fig}.pdf.json",
     log:
-        "logs/scene_figure/{scene}_fig{fig}.log",
+        "logs/scene_figure/{scene}-fig{fig}.log",
     benchmark:
-        "benchmarks/scene_figure/{scene}_fig{fig}.tsv"
+        "benchmarks/scene_figure/{scene}-fig{fig}.tsv"
     wildcard_constraints:
         fig="[3-9]",
     threads: 1
@@ -90,8 +91,8 @@ rule scene_figure:
         mem_mb=scene_mem_mb,
         runtime=5,
     params:
-        meta=lambda wc: scene_meta(wc.scene),
-        figures=config["figures"],
+        meta=lambda wc: canonical(scene_meta(wc.scene)),
+        figures=canonical(config["figures"]),
         primary=config["fit"]["primary"],
         d_length_units=config["material"]["d_length_units"],
         prefactor_2d=config["theory"]["work_prefactor_2d"],
@@ -109,7 +110,7 @@ rule paper_figure:
         figure="results/figures/fig{fig}.{ext}",
         provenance="results/figures/fig{fig}.{ext}.json",
     log:
-        "logs/paper_figure/fig{fig}_{ext}.log",
+        "logs/paper_figure/fig{fig}-{ext}.log",
     wildcard_constraints:
         fig="[3-9]",
         ext="png|pdf",
@@ -209,7 +210,7 @@ rule comparison_pair:
         runtime=5,
     params:
         scenes=lambda wc: [wc.scene2d, wc.scene3d],
-        meta=lambda wc: [scene_meta(wc.scene2d), scene_meta(wc.scene3d)],
+        meta=lambda wc: canonical([scene_meta(wc.scene2d), scene_meta(wc.scene3d)]),
         n_table_rows=config["comparison"]["n_table_rows"],
         code=code_version("analysis_comparison.py"),
     script:

@@ -23,6 +23,18 @@ PAPER_VALUES = "config/paper/paper_values.yaml"
 SCRIPTS = Path(workflow.basedir) / "workflow" / "scripts"
 
 
+def canonical(value):
+    """``value`` with the keys of every mapping in it sorted (recursively): what a params value
+    is compared by.  Snakemake compares params by their repr, in which a dict shows its keys in
+    insertion order, so without this the same config with its keys in another order (as a YAML
+    formatter or yaml.safe_dump writes it) would rerun every job."""
+    if isinstance(value, dict):
+        return {k: canonical(value[k]) for k in sorted(value, key=str)}
+    if isinstance(value, (list, tuple)):
+        return type(value)(canonical(v) for v in value)
+    return value
+
+
 def code_version(script):
     """Version of the code behind workflow/scripts/<script> (a params value: see above)."""
     return provenance.code_hash(str(SCRIPTS / script))
@@ -73,7 +85,7 @@ def scene_pressure(scene_name, label):
 
 def packing_params(wc):
     """Everything a packing depends on (as params, changing any value reruns it)."""
-    return scene_packing(config, wc.scene, wc.packing)
+    return canonical(scene_packing(config, wc.scene, wc.packing))
 
 
 def compaction_params(wc):
@@ -97,7 +109,7 @@ def compaction_params(wc):
         out["undo_dilation"] = True
     if sc.get("boundary", "walls") != "walls":  # (absent for walls: those runs stay valid)
         out["boundary"] = sc["boundary"]
-    return out
+    return canonical(out)
 
 
 def packing_file(scene_name, packing):
@@ -120,9 +132,13 @@ def compaction_inputs(wc):
 
 
 def compactions_of(scene_name):
+    """Every compaction of a scene, packing by packing in the order of their names (so that the
+    order of the config's keys changes no result)."""
     sc = scene(scene_name)
     return [
-        f"results/{scene_name}/compactions/{k}/p{pressure_label(p)}.nc" for k in sc["packings"] for p in sc["pressures"]
+        f"results/{scene_name}/compactions/{k}/p{pressure_label(p)}.nc"
+        for k in sorted(sc["packings"])
+        for p in sc["pressures"]
     ]
 
 
@@ -209,7 +225,7 @@ def boundary_inputs(wc=None):
 def scene_meta(scene_name):
     """Grain counts and packing count of a scene, for figure footers and the comparison."""
     sc = scene(scene_name)
-    counts = [str(p["n_grains"]) for p in sc["packings"].values()]
+    counts = [str(sc["packings"][k]["n_grains"]) for k in sorted(sc["packings"])]
     n_grains = "/".join(counts)
     return {
         "n_grains": n_grains,
@@ -335,14 +351,39 @@ def compaction_runtime(wc):
     return _minutes(30.0 + T * (_n_grains(wc) / n_ref) ** 1.5 * (p_E / 5e-3) ** -beta)
 
 
+def _deposited(wc):
+    """Grains a packing job deposits: its n_grains and those a top cut adds (deposition.top_cut)."""
+    from mechtemp.config import top_cut_count
+
+    sc = scene(wc.scene)
+    dep = {**config["deposition"], **sc.get("deposition", {})}
+    pk = sc["packings"][wc.packing]
+    if sc.get("boundary", "walls") == "periodic":  # no fall, no top cut
+        return pk["n_grains"]
+    return pk["n_grains"] + top_cut_count(sc["dim"], pk["width"], sc["polydispersity"], dep.get("top_cut", 0.0))
+
+
 def packing_runtime(wc):
-    return _minutes(30.0 + PACKING_COST[scene(wc.scene)["dim"]] * (_n_grains(wc) / 1e4) ** 1.5)
+    """The packing model above for every grain deposited, times the fall's extra steps when its
+    time step is shorter than the records' (dt ~ dt_safety x the smallest grain's contact time:
+    smallest diameter 1 - w, times d^1 in 2D, d^1.25 in 3D; records at dt_safety 0.15, w = 0.1)."""
+    sc = scene(wc.scene)
+    dep = {**config["deposition"], **sc.get("deposition", {})}
+    steps = (0.15 / dep["dt_safety"]) * (0.9 / (1.0 - sc["polydispersity"])) ** (1.0 if sc["dim"] == 2 else 1.25)
+    return _minutes(30.0 + PACKING_COST[sc["dim"]] * (_deposited(wc) / 1e4) ** 1.5 * max(1.0, steps))
 
 
 def dem_mem_mb(wc):
     import math
 
     return int(math.ceil(SAFETY_MEM * (260 + 1e-3 * _n_grains(wc))))
+
+
+def packing_mem_mb(wc):
+    """dem_mem_mb for every grain deposited (a top cut's too)."""
+    import math
+
+    return int(math.ceil(SAFETY_MEM * (260 + 1e-3 * _deposited(wc))))
 
 
 def scene_mem_mb(wc):
@@ -377,7 +418,9 @@ def job_estimate(job, scene, packing=None, pressure=None):
     wc = SimpleNamespace(scene=scene, packing=packing, pressure=None if pressure is None else pressure_label(pressure))
     if job == "scene":
         return {"mem_mb": scene_mem_mb(wc), "runtime": 0}
-    return {"mem_mb": dem_mem_mb(wc), "runtime": (packing_runtime if job == "packing" else compaction_runtime)(wc)}
+    if job == "packing":
+        return {"mem_mb": packing_mem_mb(wc), "runtime": packing_runtime(wc)}
+    return {"mem_mb": dem_mem_mb(wc), "runtime": compaction_runtime(wc)}
 
 
 # ------------------------------------------------------------------ sensitivity budget
@@ -406,4 +449,4 @@ def sensitivity_study(wc):
             f"results/sensitivity/{wc.dim}/{wc.factor}.csv: no sensitivity.factors.{wc.factor}.{wc.dim} "
             f"levels in the config (configured: {sorted(set(f for _, f in sensitivity_jobs()))})"
         )
-    return SENS.study_config(config, int(wc.dim[0]), wc.factor)
+    return canonical(SENS.study_config(config, int(wc.dim[0]), wc.factor))

@@ -8,13 +8,13 @@ rule packing:
     output:
         "results/{scene}/packings/{packing}.nc",
     log:
-        "logs/packing/{scene}_{packing}.log",
+        "logs/packing/{scene}-{packing}.log",
     benchmark:
-        "benchmarks/packing/{scene}_{packing}.tsv"
+        "benchmarks/packing/{scene}-{packing}.tsv"
     priority: PACKING_PRIORITY
     threads: 1
     resources:
-        mem_mb=dem_mem_mb,
+        mem_mb=packing_mem_mb,
         runtime=packing_runtime,
     params:
         packing=packing_params,
@@ -32,9 +32,9 @@ rule compaction:
     output:
         "results/{scene}/compactions/{packing}/p{pressure}.nc",
     log:
-        "logs/compaction/{scene}_{packing}_p{pressure}.log",
+        "logs/compaction/{scene}-{packing}-p{pressure}.log",
     benchmark:
-        "benchmarks/compaction/{scene}_{packing}_p{pressure}.tsv"
+        "benchmarks/compaction/{scene}-{packing}-p{pressure}.tsv"
     priority: compaction_runtime
     threads: 1
     resources:
@@ -86,8 +86,8 @@ rule histograms:
         runtime=10,
     params:
         dim=lambda wc: scene(wc.scene)["dim"],
-        packings=lambda wc: list(scene(wc.scene)["packings"]),
-        bins=config["histogram"],
+        packings=lambda wc: sorted(scene(wc.scene)["packings"]),  # as compactions_of orders them
+        bins=canonical(config["histogram"]),
         code=code_version("histograms.py"),
     script:
         "../scripts/histograms.py"
