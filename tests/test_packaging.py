@@ -31,11 +31,13 @@ def _third_party_imports(files) -> set[str]:
     return {n for n in names if n not in sys.stdlib_module_names and n not in ("mechtemp", "__future__")}
 
 
-def _distributions(modules) -> set[str]:
+def _distributions(modules, optional=frozenset()) -> set[str]:
+    """The distributions of ``modules``; a module of ``optional`` (a test-only reader, each of
+    its tests skipped without it) may be missing and stands for itself."""
     dists = packages_distributions()
-    missing = [m for m in modules if m not in dists]
+    missing = [m for m in modules if m not in dists and m not in optional]
     assert not missing, f"imported but not installed: {missing}"
-    return {d.lower().replace("_", "-") for m in modules for d in dists[m]}
+    return {d.lower().replace("_", "-") for m in modules for d in dists.get(m, [m])}
 
 
 def test_every_imported_package_is_declared():
@@ -44,9 +46,10 @@ def test_every_imported_package_is_declared():
     code = list((ROOT / "src/mechtemp").glob("*.py")) + list((ROOT / "workflow/scripts").glob("*.py"))
     assert _distributions(_third_party_imports(code)) <= core
     assert {"pandas", "jsonschema", "mpmath"} <= core  # jsonschema: imported by name in a function
+    readers = {_name(r) for r in PYPROJECT["project"]["optional-dependencies"]["test-readers"]}
     tests = list((ROOT / "tests").glob("*.py"))
     imported = _third_party_imports(tests) - {f.stem for f in tests}  # (tests import conftest, each other)
-    assert _distributions(imported) <= core | test
+    assert _distributions(imported, optional=readers) <= core | test | readers
 
 
 def test_licence_file_is_the_declared_one():

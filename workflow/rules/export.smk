@@ -1,7 +1,9 @@
 # Export (not part of the default target): any packing or compaction as extended XYZ (OVITO)
-# plus its contact network as VTK PolyData (ParaView), each with a JSON provenance sidecar.
+# plus its contact network as VTK PolyData (ParaView), or as GSD (OVITO, HOOMD-blue: the
+# contacts as bonds), each with a JSON provenance sidecar.
 #     snakemake -j1 results/smoke2d/export/a/p1.xyz            (a compaction; the .vtp with it)
 #     snakemake -j1 results/smoke2d/export/a/strain_free.xyz   (the strain-free packing)
+#     snakemake -j1 results/smoke2d/export/a/p1.gsd results/smoke2d/export/a/strain_free.gsd
 # Wiring only; the work is in mechtemp.analysis.export.
 
 
@@ -30,8 +32,8 @@ rule export_compaction:
 
 
 rule export_packing:
-    """The strain-free packing (before any compaction) as .xyz + .vtp; its contacts are the
-    pairs closer than mechtemp.analysis.export.PACKING_CONTACT_GAP."""
+    """The strain-free packing (before any compaction) as .xyz + .vtp; its contacts are those
+    its dilation opened (mechtemp.analysis.export.packing_contact_gaps)."""
     input:
         state=lambda wc: packing_file(wc.scene, wc.packing),
     output:
@@ -43,6 +45,50 @@ rule export_packing:
         "logs/export/{scene}_{packing}_strain_free.log",
     benchmark:
         "benchmarks/export/{scene}_{packing}_strain_free.tsv"
+    threads: 1
+    resources:
+        mem_mb=dem_mem_mb,
+        runtime=5,
+    params:
+        what="strain-free packing",
+        code=code_version("export.py"),
+    script:
+        "../scripts/export.py"
+
+
+rule export_compaction_gsd:
+    """A compaction as GSD: grains as particles, contacts as bonds with their forces."""
+    input:
+        state="results/{scene}/compactions/{packing}/p{pressure}.nc",
+    output:
+        gsd="results/{scene}/export/{packing}/p{pressure}.gsd",
+        gsd_provenance="results/{scene}/export/{packing}/p{pressure}.gsd.json",
+    log:
+        "logs/export/{scene}_{packing}_p{pressure}_gsd.log",
+    benchmark:
+        "benchmarks/export/{scene}_{packing}_p{pressure}_gsd.tsv"
+    threads: 1
+    resources:
+        mem_mb=dem_mem_mb,
+        runtime=5,
+    params:
+        what="compaction",
+        code=code_version("export.py"),
+    script:
+        "../scripts/export.py"
+
+
+rule export_packing_gsd:
+    """The strain-free packing as GSD, with the contacts its dilation opened as bonds."""
+    input:
+        state=lambda wc: packing_file(wc.scene, wc.packing),
+    output:
+        gsd="results/{scene}/export/{packing}/strain_free.gsd",
+        gsd_provenance="results/{scene}/export/{packing}/strain_free.gsd.json",
+    log:
+        "logs/export/{scene}_{packing}_strain_free_gsd.log",
+    benchmark:
+        "benchmarks/export/{scene}_{packing}_strain_free_gsd.tsv"
     threads: 1
     resources:
         mem_mb=dem_mem_mb,

@@ -1,5 +1,6 @@
 """Rules export_compaction / export_packing: a state as extended XYZ + VTK PolyData
-(results/{scene}/export/{packing}/p{pressure}.{xyz,vtp}, .../strain_free.{xyz,vtp})."""
+(results/{scene}/export/{packing}/p{pressure}.{xyz,vtp}, .../strain_free.{xyz,vtp}); their
+_gsd twins: the same state as GSD (.../p{pressure}.gsd, .../strain_free.gsd)."""
 
 import json
 
@@ -28,7 +29,7 @@ if what == "compaction":
         pressure_over_E=float(ds.attrs["pressure_over_E"]),
     )
 else:
-    info.update(contact_gap=export.PACKING_CONTACT_GAP)
+    info.update(dilation=float(ds.attrs.get("dilation", 0.0)), contact_margin=export.CONTACT_MARGIN)
 src_attrs = {
     k: ds.attrs[k] for k in ("git_commit", "git_dirty", "code_version", "config_json", "inputs_sha256") if k in ds.attrs
 }
@@ -46,14 +47,15 @@ info.update(
     source=src,
     source_sha256=json.loads(attrs["inputs_sha256"])[src],
 )
-grains, contacts = export.export_state(ds, sm.output.xyz, sm.output.vtp, info=info, provenance=attrs)
-for out in ("xyz", "vtp"):
+formats = [k for k in ("xyz", "vtp", "gsd") if k in sm.output.keys()]
+paths = {f"{k}_path": getattr(sm.output, k) for k in formats}
+grains, contacts = export.export_state(ds, **paths, info=info, provenance=attrs)
+for out in formats:
     io.write_json(attrs, getattr(sm.output, f"{out}_provenance"))
 log.info(
-    "wrote %s (%d grains, %d rattlers) and %s (%d contacts)",
-    sm.output.xyz,
+    "wrote %s: %d grains, %d rattlers, %d contacts",
+    ", ".join(paths.values()),
     len(grains["radius"]),
     int(grains["rattler"].sum()),
-    sm.output.vtp,
     len(contacts["force"]),
 )
