@@ -94,10 +94,16 @@ def test_histogram_dataset(tmp_path):
     ds = H.histogram_dataset(forces, pressures, x_max=4.0, n_bins=20, dim=2, pressure_units="E")
     assert ds["density"].dims == ("pressure", "bin")
     assert ds["density_packing"].dims == ("pressure", "packing", "bin")
-    assert ds.sizes == {"pressure": 3, "bin": 20, "packing": 2}
+    assert ds.sizes == {"pressure": 3, "bin": 20, "packing": 2, "nv": 2}
     for name in list(ds.data_vars) + list(ds.coords):
         assert "units" in ds[name].attrs and "long_name" in ds[name].attrs, name
-    assert ds["mean_force"].attrs["units"] == "E d"
+    assert ds["mean_force"].attrs["units"] == "1" and ds["mean_force"].attrs["reduced_unit"] == "E d"
+    assert ds["pressure"].attrs["units"] == "1" and ds["pressure"].attrs["reduced_unit"] == "E"
+    # the bin edges as the CF bounds of the bin centres
+    assert ds["x"].attrs["bounds"] == "x_bounds" and ds["x_bounds"].dims == ("bin", "nv")
+    np.testing.assert_array_equal(ds["x_bounds"], np.column_stack([ds["x_lower"], ds["x_upper"]]))
+    np.testing.assert_array_equal(ds["x_bounds"][:, 0], np.linspace(0, 4, 21)[:-1])
+    np.testing.assert_allclose(ds["x"], ds["x_bounds"].mean("nv"), rtol=1e-15)
     np.testing.assert_allclose(ds["mean_x"], 1.0, atol=1e-12)
     width = ds["x_upper"] - ds["x_lower"]
     integral = (ds["density"] * width).sum("bin")

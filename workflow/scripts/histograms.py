@@ -20,7 +20,8 @@ out = histogram_dataset(
     dim=sm.params.dim,
     pressure_units=unit,
 )
-out = out.assign_coords(packing=list(sm.params.packings)) if "packing" in out.dims else out
+if "packing" in out.dims:
+    out = out.assign_coords(packing=("packing", list(sm.params.packings), {"long_name": "packing name (config key)"}))
 attrs = provenance.provenance_attrs(
     {
         "scene": sm.wildcards.scene,

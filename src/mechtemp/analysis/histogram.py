@@ -27,6 +27,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from mechtemp.core.units import force_unit, reduced_attrs
+
 __all__ = ["bin_edges", "ForceHistogram", "force_histogram", "pool_packings", "histogram_dataset"]
 
 
@@ -203,8 +205,7 @@ def pool_packings(forces: Sequence, *, normalise: str = "each"):
     return x, fbar
 
 
-def _force_units(dim):
-    return {2: "E d", 3: "E d^2"}.get(dim, "E d^(D-1)")
+PHYSICAL_PRESSURE_UNITS = ("Pa", "kPa", "MPa", "GPa")  # written as they are; any other is a reduced unit
 
 
 def histogram_dataset(
@@ -231,8 +232,10 @@ def histogram_dataset(
     ``density_packing``, ``density_error_packing`` (each packing normalised by its own
     f-bar), and on (pressure, packing): ``mean_force``, ``n_forces_packing``,
     ``n_overflow_packing``; a pressure with fewer packings is padded with NaN.
-    Coordinates: ``pressure``, ``packing``, and on ``bin``: ``x`` (centre), ``x_lower``, ``x_upper``.
-    Every variable and coordinate has ``units`` and ``long_name``.
+    Coordinates: ``pressure``, ``packing``, and on ``bin``: ``x`` (centre), ``x_lower``, ``x_upper``;
+    the variable ``x_bounds`` (bin, nv) holds the edges as the CF ``bounds`` of ``x``.  Every variable and
+    coordinate has ``units`` (UDUNITS strings: a reduced quantity has units "1" and its scale in
+    ``reduced_unit``, :func:`mechtemp.core.units.reduced_attrs`) and ``long_name``.
 
     Parameters
     ----------
@@ -253,7 +256,8 @@ def histogram_dataset(
     dim : int, optional
         Dimension, 2 or 3; only sets the force units.
     pressure_units : str
-        ``units`` attribute of the ``pressure`` coordinate.
+        The unit of ``pressures``: one of :data:`PHYSICAL_PRESSURE_UNITS` is the coordinate's
+        ``units``; any other (E, "unit (0.005 E)") is a reduced unit (units "1", ``reduced_unit``).
     pressure_long_name : str
         ``long_name`` attribute of the ``pressure`` coordinate.
 
@@ -276,7 +280,7 @@ def histogram_dataset(
         raise ValueError(f"{len(forces)} force sets for {P.size} pressures")
     nb = e.size - 1
     npk = max(len(fs) for fs in forces)
-    fu = _force_units(dim)
+    fu = reduced_attrs(force_unit(dim) if dim in (2, 3) else "E d^(D-1)")
 
     count = np.zeros((P.size, nb), dtype=np.int64)
     dens, derr = np.zeros((P.size, nb)), np.zeros((P.size, nb))
@@ -299,7 +303,8 @@ def histogram_dataset(
             fbar_k[ip, k], nf_k[ip, k], no_k[ip, k] = fb[k], hk.n_total, hk.n_overflow
 
     def var(dims, data, units, long_name, **extra):
-        return xr.Variable(dims, data, attrs={"units": units, "long_name": long_name, **extra})
+        u = units if isinstance(units, dict) else {"units": units}
+        return xr.Variable(dims, data, attrs={**u, "long_name": long_name, **extra})
 
     norm_text = (
         "each packing's forces divided by its own mean force"
@@ -346,13 +351,25 @@ def histogram_dataset(
             }
         )
     coords = {
-        "pressure": var(("pressure",), P, pressure_units, pressure_long_name),
-        "x": var(("bin",), 0.5 * (e[1:] + e[:-1]), "1", "bin centre of normalised contact force x = f/fbar"),
+        "pressure": var(
+            ("pressure",),
+            P,
+            pressure_units if pressure_units in PHYSICAL_PRESSURE_UNITS else reduced_attrs(pressure_units),
+            pressure_long_name,
+        ),
+        "x": var(
+            ("bin",),
+            0.5 * (e[1:] + e[:-1]),
+            "1",
+            "bin centre of normalised contact force x = f/fbar",
+            bounds="x_bounds",
+        ),
         "x_lower": var(("bin",), e[:-1], "1", "lower bin edge of x = f/fbar"),
         "x_upper": var(("bin",), e[1:], "1", "upper bin edge of x = f/fbar"),
     }
     if per_packing:
         coords["packing"] = var(("packing",), np.arange(npk), "1", "packing index at a given pressure")
+    data_vars["x_bounds"] = var(("bin", "nv"), np.column_stack([e[:-1], e[1:]]), "1", "bin edges of x = f/fbar")
     ds = xr.Dataset(data_vars, coords=coords)
     ds.attrs.update(
         {

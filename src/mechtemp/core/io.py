@@ -53,6 +53,10 @@ def write_netcdf(ds, path, attrs: dict | None = None):
     ``attrs`` (e.g. :func:`mechtemp.core.provenance.provenance_attrs`) are merged into the
     global attributes.
 
+    String variables (coordinates such as ``axis``, ``wall``, ``packing``) are written as
+    netCDF character arrays (UTF-8), as the CF conventions have them; xarray reads them back as
+    strings.  A variable named by another's ``bounds`` attribute gets no fill value (CF 7.1).
+
     Parameters
     ----------
     ds : xarray.Dataset
@@ -65,8 +69,14 @@ def write_netcdf(ds, path, attrs: dict | None = None):
     if attrs:
         ds = ds.copy()
         ds.attrs.update(attrs)
+    encoding = {
+        name: {"dtype": "S1"} for name, v in ds.variables.items() if v.dtype.kind in "OU" and "dtype" not in v.encoding
+    }
+    for v in ds.variables.values():  # CF: a bounds variable has no fill value
+        if v.attrs.get("bounds") in ds.variables:
+            encoding.setdefault(v.attrs["bounds"], {})["_FillValue"] = None
     with atomic_path(path, suffix=".nc") as tmp:
-        ds.to_netcdf(tmp, engine="netcdf4")
+        ds.to_netcdf(tmp, engine="netcdf4", encoding=encoding)
 
 
 def read_netcdf(path, required_vars=()):

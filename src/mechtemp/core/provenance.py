@@ -23,6 +23,8 @@ from pathlib import Path
 
 from mechtemp import REFERENCE, __version__
 
+# CF-1.8: the newest version the CF checker (cfchecker 4.1) knows; the files follow it
+CF_CONVENTIONS = "CF-1.8"
 PACKAGES = ("numpy", "scipy", "numba", "llvmlite", "xarray", "netCDF4", "matplotlib", "snakemake")
 
 
@@ -237,7 +239,7 @@ def provenance_attrs(config: dict, inputs=(), *, title: str = "", extra: dict | 
     """
     cv = code_version()
     attrs = {
-        "Conventions": "CF-1.10",
+        "Conventions": CF_CONVENTIONS,
         "title": title,
         "source": f"mechtemp {__version__}",
         "references": REFERENCE,

@@ -116,3 +116,44 @@ def pressure_unit_name(dim: int, pressure_unit_2d: float = 5e-3) -> str:
         The unit's name, for axis labels and tables.
     """
     return f"unit ({pressure_unit_2d:g} E)" if dim == 2 else "GPa"
+
+
+# The reduced units as named in the files' metadata (netCDF attribute ``reduced_unit``).
+LENGTH_UNIT = "d (mean grain diameter)"
+
+
+def force_unit(dim: int) -> str:
+    """The reduced unit of a contact force: E d (2D, per unit disk thickness) or E d^2 (3D).
+
+    Parameters
+    ----------
+    dim : int
+        2 or 3.
+
+    Returns
+    -------
+    str
+        The unit's name.
+    """
+    return {2: "E d", 3: "E d^2"}.get(dim, "E d^(D-1)")
+
+
+def reduced_attrs(unit: str) -> dict:
+    """CF attributes of a quantity in a reduced unit: ``units`` = "1" (a number, as UDUNITS and
+    the CF conventions read it) and the scale it is a number of in ``reduced_unit``.
+
+    A length in d is stored as L / d, a 2D force as f / (E d): pure numbers.  The netCDF files
+    carry these attributes instead of a ``units`` string such as "d" or "E d", which no UDUNITS
+    parser accepts.
+
+    Parameters
+    ----------
+    unit : str
+        The reduced unit, e.g. :data:`LENGTH_UNIT`, ``force_unit(dim)``, "unit (0.005 E)".
+
+    Returns
+    -------
+    dict
+        ``{"units": "1", "reduced_unit": unit}``.
+    """
+    return {"units": "1", "reduced_unit": unit}

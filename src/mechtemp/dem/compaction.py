@@ -34,6 +34,7 @@ import numpy as np
 
 from mechtemp.core.io import atomic_path
 from mechtemp.core.provenance import code_hash, software_versions
+from mechtemp.core.units import LENGTH_UNIT, force_unit, reduced_attrs
 from mechtemp.dem.forces import contact_list, wall_contact_list
 from mechtemp.dem.minimize import FireParams, FireState, Problem, relax
 from mechtemp.dem.neighbours import cell_order
@@ -463,28 +464,30 @@ def compaction_dataset(r: CompactionResult, *, pressure_paper: float, pressure_u
     dim = r.positions.shape[1]
     axes = ["x", "y", "z"][:dim]
     wall_names = [f"{a}{s}" for a in axes for s in ("lo", "hi")]
-    L = "d (mean grain diameter)"
-    F = "E d" if dim == 2 else "E d^2"
+    L = reduced_attrs(LENGTH_UNIT)
+    F = reduced_attrs(force_unit(dim))
+    area = reduced_attrs("d" if dim == 2 else "d^2")
+    energy = reduced_attrs(force_unit(dim) + " d")
     ds = xr.Dataset(
         {
-            "positions": (("grain", "axis"), r.positions, {"units": L, "long_name": "grain centre"}),
-            "radii": (("grain",), r.radii, {"units": L, "long_name": "grain radius"}),
+            "positions": (("grain", "axis"), r.positions, {**L, "long_name": "grain centre"}),
+            "radii": (("grain",), r.radii, {**L, "long_name": "grain radius"}),
             "contact_i": (("contact",), r.contacts["i"], {"long_name": "first grain (i < j)"}),
             "contact_j": (("contact",), r.contacts["j"], {"long_name": "second grain"}),
             "contact_force": (
                 ("contact",),
                 r.contacts["force"],
-                {"units": F, "long_name": "normal contact force (repulsive > 0)"},
+                {**F, "long_name": "normal contact force (repulsive > 0)"},
             ),
             "contact_overlap": (
                 ("contact",),
                 r.contacts["overlap"],
-                {"units": L, "long_name": "overlap R_i + R_j - |x_j - x_i|"},
+                {**L, "long_name": "overlap R_i + R_j - |x_j - x_i|"},
             ),
             "contact_branch": (
                 ("contact", "axis"),
                 r.contacts["branch"],
-                {"units": L, "long_name": "branch vector x_j - x_i"},
+                {**L, "long_name": "branch vector x_j - x_i"},
             ),
             "wall_grain": (("wall_contact",), r.wall_contacts["grain"], {"long_name": "grain touching a wall"}),
             "wall_id": (
@@ -495,20 +498,20 @@ def compaction_dataset(r: CompactionResult, *, pressure_paper: float, pressure_u
             "wall_contact_force": (
                 ("wall_contact",),
                 r.wall_contacts["force"],
-                {"units": F, "long_name": "grain-wall normal force"},
+                {**F, "long_name": "grain-wall normal force"},
             ),
             "wall_contact_overlap": (
                 ("wall_contact",),
                 r.wall_contacts["overlap"],
-                {"units": L, "long_name": "grain-wall overlap R - h"},
+                {**L, "long_name": "grain-wall overlap R - h"},
             ),
-            "box_lo": (("axis",), r.box_lo, {"units": L, "long_name": "lower wall positions"}),
-            "box_hi": (("axis",), r.box_hi, {"units": L, "long_name": "upper wall positions"}),
-            "wall_load": (("wall",), r.wall_load, {"units": F, "long_name": "total force on each wall"}),
+            "box_lo": (("axis",), r.box_lo, {**L, "long_name": "lower wall positions"}),
+            "box_hi": (("axis",), r.box_hi, {**L, "long_name": "upper wall positions"}),
+            "wall_load": (("wall",), r.wall_load, {**F, "long_name": "total force on each wall"}),
             "wall_area": (
                 ("wall",),
                 r.wall_area,
-                {"units": L if dim == 2 else "d^2", "long_name": "wall length (2D) / area (3D)"},
+                {**area, "long_name": "wall length (2D) / area (3D)"},
             ),
             "history_residual": (
                 ("record",),
@@ -523,16 +526,16 @@ def compaction_dataset(r: CompactionResult, *, pressure_paper: float, pressure_u
             "history_enthalpy": (
                 ("record",),
                 np.asarray(r.history.get("enthalpy", [])),
-                {"units": F + " d", "long_name": "enthalpy U + pV"},
+                {**energy, "long_name": "enthalpy U + pV"},
             ),
         },
         coords={
-            "axis": ("axis", axes),
-            "wall": ("wall", wall_names),
+            "axis": ("axis", axes, {"long_name": "Cartesian axis"}),
+            "wall": ("wall", wall_names, {"long_name": "wall: lower (lo) and upper (hi) wall of each axis"}),
             "record": (
                 "record",
                 np.asarray(r.history.get("iteration", []), dtype=np.int64),
-                {"long_name": "FIRE iteration"},
+                {"units": "1", "long_name": "FIRE iteration"},
             ),
         },
     )

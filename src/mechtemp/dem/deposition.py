@@ -44,7 +44,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from numba import njit
 
-from mechtemp.core.units import reduced_modulus
+from mechtemp.core.units import LENGTH_UNIT, reduced_attrs, reduced_modulus
 from mechtemp.dem.integrate import MDState, VelocityVerlet
 from mechtemp.dem.minimize import FireParams, Problem, relax
 
@@ -730,22 +730,22 @@ def packing_dataset(pk: Packing, *, law: str, Es: float):
     Returns
     -------
     xarray.Dataset
-        positions, radii, box_lo, box_hi [d]; attributes: dim, law, Es_over_E, n_grains,
-        packing_fraction and the diagnostics.
+        positions, radii, box_lo, box_hi [d: units "1", reduced_unit d]; attributes: dim, law,
+        Es_over_E, n_grains, packing_fraction and the diagnostics.
     """
     import xarray as xr
 
     dim = pk.positions.shape[1]
     axes = ["x", "y", "z"][:dim]
-    L = "d (mean grain diameter)"
+    L = reduced_attrs(LENGTH_UNIT)
     ds = xr.Dataset(
         {
-            "positions": (("grain", "axis"), pk.positions, {"units": L, "long_name": "grain centre"}),
-            "radii": (("grain",), pk.radii, {"units": L, "long_name": "grain radius"}),
-            "box_lo": (("axis",), pk.box_lo, {"units": L, "long_name": "lower wall positions"}),
-            "box_hi": (("axis",), pk.box_hi, {"units": L, "long_name": "upper wall positions"}),
+            "positions": (("grain", "axis"), pk.positions, {**L, "long_name": "grain centre"}),
+            "radii": (("grain",), pk.radii, {**L, "long_name": "grain radius"}),
+            "box_lo": (("axis",), pk.box_lo, {**L, "long_name": "lower wall positions"}),
+            "box_hi": (("axis",), pk.box_hi, {**L, "long_name": "upper wall positions"}),
         },
-        coords={"axis": ("axis", axes)},
+        coords={"axis": ("axis", axes, {"long_name": "Cartesian axis"})},
     )
     diag = {k: (int(v) if isinstance(v, (bool, np.bool_)) else v) for k, v in pk.diagnostics.items()}
     ds.attrs.update(
