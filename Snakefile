@@ -8,10 +8,11 @@ min_version("9.0")
 configfile: "config/config.yaml"
 
 
-from mechtemp.config import check_config, check_resources, machine_limits
+from mechtemp.config import check_config, check_resources, machine_limits, resolve_packing_files
 
 check_config(config, "workflow/schemas/config.schema.yaml")  # names every bad key, before any job
 validate(config, "workflow/schemas/config.schema.yaml")  # fills the schema's defaults
+resolve_packing_files(config)  # a packing given as a file: its n_grains, box and SHA-256
 
 
 # File-name parts: scene and packing names as the config schema allows them, pressure labels

@@ -46,6 +46,7 @@ MODULES = [
     "mechtemp.dem.neighbours",
     "mechtemp.dem.deposition",
     "mechtemp.dem.compaction",
+    "mechtemp.dem.importers",
     "mechtemp.config",
     "mechtemp.studies.sensitivity",
     "mechtemp.studies.sensitivity_cache",

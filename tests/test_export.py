@@ -450,3 +450,54 @@ def test_gsd_of_a_3d_state(tmp_path):
     with pytest.raises(ValueError, match="GSD log value 'box_lo'"):
         X.write_gsd(tmp_path / "bad.gsd", g, c, s["box_lo"], s["box_hi"], {"box_lo": 1.0})
     assert sorted(p.name for p in tmp_path.iterdir()) == ["s.gsd"]
+
+
+# ------------------------------------------------------------------ and back in: a file as a scene's packing
+def _lammps_data(path, nc):
+    """The compaction as a LAMMPS data file (atom_style sphere), written here by hand."""
+    x, r, lo, hi = nc.positions.values, nc.radii.values, nc.box_lo.values, nc.box_hi.values
+    lines = ["LAMMPS data file (mechtemp test)", "", f"{len(r)} atoms", "1 atom types", ""]
+    lines += [f"{float(lo[0])!r} {float(hi[0])!r} xlo xhi", f"{float(lo[1])!r} {float(hi[1])!r} ylo yhi"]
+    lines += ["-0.5 0.5 zlo zhi", "", "Atoms # sphere", ""]
+    order = np.random.default_rng(0).permutation(len(r))  # any order: the ids say which grain
+    lines += [f"{k + 1} 1 {float(2 * r[k])!r} 1.0 {float(x[k, 0])!r} {float(x[k, 1])!r} 0.0" for k in order]
+    path.write_text("\n".join(lines) + "\n")
+
+
+def test_exported_state_imported_as_a_scene_compacts_to_the_same_network(exported):
+    """The compaction at 1 unit, exported as GSD and XYZ (and written as a LAMMPS data file), is
+    the packing of a new scene; compacted at the same pressure it ends in the same contact
+    network with the same forces (to 1e-8 f-bar), and the file's SHA-256 is in the provenance."""
+    ref = xr.load_dataset(exported / "results/smoke2d/compactions/a/p1.nc")
+    _lammps_data(exported / "state.data", ref)
+    files = {"g": COMPACTION + ".gsd", "x": COMPACTION + ".xyz", "l": "state.data"}
+    override = {
+        "scenes": {
+            "ext2d": {
+                "outputs": ["summary"],
+                "dim": 2,
+                "law": "paper2d",
+                "polydispersity": 0.1,
+                "pressures": [1.0],
+                "packings": {
+                    k: {"file": f, "length_unit": 1.0 if k != "l" else "mean_diameter"} for k, f in files.items()
+                },
+            }
+        }
+    }
+    targets = [f"results/ext2d/compactions/{k}/p1.nc" for k in files]
+    r, _ = run_snakemake(exported, targets, "-j1", override=override, timeout=900)
+    assert r.returncode == 0, (r.stdout + r.stderr)[-5000:]
+    f = ref.contact_force.values
+    for k, src in files.items():
+        d = xr.load_dataset(exported / f"results/ext2d/compactions/{k}/p1.nc")
+        assert np.array_equal(d.contact_i.values, ref.contact_i.values), k
+        assert np.array_equal(d.contact_j.values, ref.contact_j.values), k
+        np.testing.assert_allclose(d.contact_force.values, f, rtol=0, atol=1e-8 * f.mean())
+        assert np.array_equal(d.wall_grain.values, ref.wall_grain.values)
+        sha = sha256_file(exported / src)
+        assert json.loads(d.attrs["config_json"])["packing_file_sha256"] == sha
+        p = xr.load_dataset(exported / f"results/ext2d/packings/{k}.nc")
+        assert p.attrs["external"] == 1 and p.attrs["boundary"] == "walls" and p.attrs["source_sha256"] == sha
+        assert json.loads(p.attrs["inputs_sha256"]) == {src: sha}
+        assert p.attrs["n_overlaps"] > 0.9 * f.size  # the compacted state's contacts, reported

@@ -151,6 +151,8 @@ def _law_and_width_errors(where: str, block: dict, items_key: str) -> list[str]:
     if LAW_DIM[law] != dim:
         out.append(f"{where}.law: {law!r} is a {LAW_DIM[law]}D contact law but {where}.dim is {dim}")
     for key, item in block[items_key].items():
+        if "file" in item:  # a packing from a file: its box is the file's (_packing_file_errors)
+            continue
         if len(item["width"]) != dim - 1:
             out.append(
                 f"{where}.{items_key}.{key}.width: a {dim}D container needs {dim - 1} width(s), got {item['width']!r}"
@@ -332,7 +334,8 @@ def _scene_errors(config: dict) -> list[str]:
                 )
         if "packings_from" not in sc:
             for key, item in sc["packings"].items():
-                out += _packing_errors(config, f"{where}.packings.{key}", sc, item, where)
+                if "file" not in item:  # (a file's packing: resolve_packing_files checks it)
+                    out += _packing_errors(config, f"{where}.packings.{key}", sc, item, where)
             continue
         src = sc["packings_from"]
         if src not in scenes:
@@ -486,9 +489,80 @@ def config_errors(config: dict, schema_file: str | Path) -> list[str]:
         return errors
     cfg = _with_defaults(config, schema)
     cfg.setdefault("scenes", {})
+    errors = resolve_packing_files(cfg)
     return (
-        _tolerance_errors(cfg) + _scene_errors(cfg) + _sweep_errors(cfg) + _other_errors(cfg) + _sensitivity_errors(cfg)
+        errors
+        + _tolerance_errors(cfg)
+        + _scene_errors(cfg)
+        + _sweep_errors(cfg)
+        + _other_errors(cfg)
+        + _sensitivity_errors(cfg)
     )
+
+
+DEPOSITION_KEYS = ("n_grains", "width", "seed")
+FILE_KEYS = ("file", "format", "length_unit", "frame", "max_overlap")
+
+
+def resolve_packing_files(config: dict) -> list[str]:
+    """Read every scene packing given as a file, check it at the door and fill in what the
+    workflow needs of a packing: ``n_grains``, ``width`` (the box's extent along the first D - 1
+    axes), ``seed`` (0) and the file's ``sha256`` (a changed file reruns its packing and
+    compactions).  ``config`` is modified in place; a packing without ``file`` is left as it is.
+
+    Parameters
+    ----------
+    config : dict
+        The config, with the schema's defaults.
+
+    Returns
+    -------
+    list of str
+        One message per problem, naming the key path, the file and the problem.
+    """
+    from mechtemp.dem.importers import boundary_of, read_packing_file
+
+    out = []
+    for name, sc in config.get("scenes", {}).items():
+        for key, item in sc.get("packings", {}).items():
+            where = f"scenes.{name}.packings.{key}"
+            has_file = "file" in item
+            if not has_file:
+                missing = [k for k in DEPOSITION_KEYS if k not in item]
+                if missing:
+                    out.append(f"{where}: needs {missing} (a deposition) or 'file' and 'length_unit' (a file)")
+                continue
+            mixed = [k for k in ("n_grains", "width") if k in item and "sha256" not in item]
+            if mixed:
+                out.append(f"{where}: {mixed} belong to a deposition; a packing from 'file' takes them from the file")
+                continue
+            if "length_unit" not in item:
+                out.append(
+                    f"{where}.length_unit: missing; say what the file's lengths are in "
+                    "(mean_diameter, or the file unit's length in d)"
+                )
+                continue
+            boundary = sc.get("boundary", "walls")
+            try:
+                imp = read_packing_file(
+                    item["file"],
+                    dim=sc["dim"],
+                    length_unit=item["length_unit"],
+                    fmt=item.get("format"),
+                    frame=item.get("frame", -1),
+                    **({"max_overlap": item["max_overlap"]} if "max_overlap" in item else {}),
+                )
+                boundary_of(item["file"], imp.periodic, boundary)
+            except ValueError as exc:
+                out.append(f"{where}.file: {exc}")
+                continue
+            item.update(
+                n_grains=len(imp.radii),
+                width=[float(w) for w in (imp.box_hi - imp.box_lo)[: sc["dim"] - 1]],
+                seed=0,
+                sha256=imp.info["sha256"],
+            )
+    return out
 
 
 def check_config(

@@ -76,6 +76,12 @@ def packing_params(wc):
     return scene_packing(config, wc.scene, wc.packing)
 
 
+def packing_inputs(wc):
+    """A packing given as a file (config `file:`) has it as its input; a deposition none."""
+    item = scene(wc.scene)["packings"][wc.packing]
+    return {"file": item["file"]} if "file" in item else {}
+
+
 def compaction_params(wc):
     """Everything a compaction's result depends on besides its input files: the law, the
     pressure (in units of E: E_GPa and pressure_unit_2d count only through it), nu (E*) and the
@@ -93,6 +99,9 @@ def compaction_params(wc):
     }
     if sc.get("protocol", "fresh") != "fresh":  # (absent for 'fresh': its runs stay valid)
         out["protocol"] = sc["protocol"]
+    item = scene(sc.get("packings_from", wc.scene))["packings"][wc.packing]
+    if "sha256" in item:  # a packing from a file (absent otherwise: those runs stay valid)
+        out["packing_file_sha256"] = item["sha256"]
     if sc.get("undo_dilation", False):  # (absent when false: those runs stay valid)
         out["undo_dilation"] = True
     return out

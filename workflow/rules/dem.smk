@@ -4,7 +4,9 @@
 
 rule packing:
     """Gravity deposition and strain-free relaxation of one packing (a pure function of its
-    config and seed)."""
+    config and seed), or a packing read from a file (config `file:`, mechtemp.dem.importers)."""
+    input:
+        unpack(packing_inputs),
     output:
         "results/{scene}/packings/{packing}.nc",
     log:

@@ -206,11 +206,21 @@ properties:
           additionalProperties:
             type: object
             additionalProperties: false
+            description: "a deposition (n_grains, width, seed) or a file (file, length_unit; mechtemp.dem.importers)"
             properties:
               n_grains: {type: integer, minimum: 1}
               width: {type: array, minItems: 1, maxItems: 2, items: {type: number, exclusiveMinimum: 0}}
               seed: {type: integer, minimum: 0}
-            required: [n_grains, width, seed]
+              file: {type: string, minLength: 1, description: "the packing as a file (GSD, extended XYZ, LAMMPS data with atom_style sphere), relative to the working directory"}
+              format: {type: string, enum: [gsd, extxyz, lammps-data], description: "the file's format; default: the one its suffix names (.gsd, .xyz / .extxyz, .data / .lmp / .lammps)"}
+              length_unit:
+                description: "the file's length unit: mean_diameter (divide by the file's mean diameter) or its length in d"
+                anyOf:
+                  - {type: string, enum: [mean_diameter]}
+                  - {type: number, exclusiveMinimum: 0}
+              frame: {type: integer, description: "which frame of a GSD / XYZ trajectory (default -1: the last)"}
+              max_overlap: {type: number, exclusiveMinimum: 0, description: "largest grain-grain or grain-wall overlap accepted [d] (default 0.1)"}
+              sha256: {type: string, description: "the file's SHA-256, filled in by the workflow (mechtemp.config.resolve_packing_files)"}
       required: [dim, law, polydispersity, pressures, packings]
   stability:
     type: object
