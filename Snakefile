@@ -4,7 +4,7 @@ from snakemake.utils import min_version, validate
 
 min_version("9.0")
 
-from mechtemp.config import check_config, check_config_files, check_resources, machine_limits
+from mechtemp.config import check_config, check_config_files, check_resources, machine_limits, resolve_packing_files
 
 # each config file a mapping, no key twice, named if not (Snakemake's own message names no file)
 check_config_files(["config/config.yaml", *workflow.overwrite_configfiles])
@@ -15,6 +15,7 @@ configfile: "config/config.yaml"
 
 check_config(config, "workflow/schemas/config.schema.yaml")  # names every bad key, before any job
 validate(config, "workflow/schemas/config.schema.yaml")  # fills the schema's defaults
+resolve_packing_files(config)  # a packing given as a file: its n_grains, box and SHA-256
 
 
 # File-name parts: scene and packing names as the config schema allows them, pressure labels

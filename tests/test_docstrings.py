@@ -48,6 +48,7 @@ MODULES = [
     "mechtemp.dem.settling",
     "mechtemp.dem.arguments",
     "mechtemp.dem.compaction",
+    "mechtemp.dem.importers",
     "mechtemp.config",
     "mechtemp.studies.sensitivity",
     "mechtemp.studies.sensitivity_cache",
