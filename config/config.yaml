@@ -58,7 +58,7 @@ deposition:
   ke_tol: 1.0e-3           # at rest when kinetic energy per grain < ke_tol * m g d [-]: a grain with
                            # that energy rises 1e-3 d; the quasi-static route below presses and
                            # relaxes the deposit anyway (1e-6: 2.3x the MD steps, same Z, phi, kappa
-                           # within the packing-to-packing intervals: perf/protocol_fast_packing.md)
+                           # within the packing-to-packing intervals: docs/engine.md)
   max_time: 1.0e+5         # [tau]
   overlap_tol: 1.0e-9      # strain-free: largest overlap left after relaxation [d]
   dt_safety: 0.15          # deposition dt = dt_safety * sqrt(m_min / k_max) [-]
@@ -76,8 +76,8 @@ deposition:
   jam_pressure: 5.0e-5     # [E] stress of the press (0.01 units in 2D, 0.01 GPa in 3D): inside the
                            # rigid-grain range, where the fresh compactions' Z, phi and kappa no
                            # longer depend on the load (a press at 1 unit, unloaded, gives kappa
-                           # 0.08-0.16 instead of 0.21 at 1e-3 units: CHANGELOG.md; the 0.01-unit press
-                           # against the dynamic route: perf/strain_free_validation_2d.md)
+                           # 0.08-0.16 instead of 0.21 at 1e-3 units; the 0.01-unit press
+                           # against the dynamic route: docs/engine.md)
   unload_pressure: 5.0e-7  # [E] lowest stress of the unloading (1e-4 units), below every scene's
   unload_tol: 1.0e-6       # FIRE tolerance (max force / fbar and wall stress) of each stage [-]: tight,
                            # so that a slow rearrangement left at a looser tolerance (1e-4) is not
@@ -154,12 +154,12 @@ scenes:
     pressures: [1.0e-4, 1.0e-3, 0.01, 0.1, 1.0, 10.0]
     # a flat top (deposition.top_cut above): ~3 rows more fall and are cut off, so the press at
     # jam_pressure does not re-jam a rough surface (fewer FIRE iterations for the packing; Z, phi,
-    # fbar/p, kappa and P(f/fbar) within the packing-to-packing intervals: perf/protocol_top_cut.md)
+    # fbar/p, kappa and P(f/fbar) within the packing-to-packing intervals: docs/engine.md)
     deposition: {top_cut: 3.0}
     # every compaction starts from the strain-free packing compressed back by the uniform dilation
     # that made it strain-free (the unloading's state at 1e-4 units, its contacts closed): the same
     # Z, phi, fbar/p, kappa and P(f/fbar) as from the dilated packing, without re-jamming an opened
-    # network (perf/protocol_undo_dilation.md); false: from the strain-free packing as it is
+    # network (docs/engine.md); false: from the strain-free packing as it is
     undo_dilation: true
     packings:
       w148: {n_grains: 11112, width: [148.0], seed: 2003}   # 148 d x ~70 d, as in the paper
@@ -174,7 +174,7 @@ scenes:
     # and every compaction from that state (undo_dilation): against the dynamic release on 10
     # paired 1,000-sphere packings the same phi, fbar/p, kappa and P(f/fbar) within the
     # packing-to-packing intervals, Z too except at 0.01 GPa (-0.010 +- 0.009, 0.2 %), and the
-    # 1e-3 GPa compaction 43x cheaper (perf/protocol_quasistatic_3d.md).  (A press at 1 GPa,
+    # 1e-3 GPa compaction 43x cheaper (docs/engine.md).  (A press at 1 GPa,
     # unloaded, broadens P(f): kappa 0.01 instead of 0.36 at 1e-3 GPa; strain_free: dynamic
     # gives the earlier route.)
     deposition: {ke_tol: 1.0e-4, max_time: 3.0e+4, unload_pressure: 5.0e-6}

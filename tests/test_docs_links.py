@@ -8,7 +8,9 @@ other (``[text](file#anchor)``), name code by its dotted path
 parts, ``*`` globs and ``{scene}`` / ``<name>`` placeholders each matching at least one file),
 a link target with its heading, a dotted name that imports and resolves attribute by
 attribute, a bare file name somewhere under src/, workflow/, tests/ or perf/.  A renamed module
-or file then fails here instead of leaving the docs pointing at nothing.
+or file then fails here instead of leaving the docs pointing at nothing.  A path followed by
+"at commit <sha>" names a file that has since left the tree (a script kept in the history): it
+must exist at that commit, checked where the clone has the full history.
 """
 
 from __future__ import annotations
@@ -17,6 +19,8 @@ import dataclasses
 import importlib
 import itertools
 import re
+import subprocess
+from functools import cache
 from pathlib import Path
 
 import pytest
@@ -33,6 +37,8 @@ LINK_RE = re.compile(r"\[[^\]]*\]\(([^)\s]+)\)")
 # A file named without its folder (`contact.py`): it must be a module, script, test or benchmark.
 BARE_PY_RE = re.compile(r"`([A-Za-z_]\w*\.py)`")
 PY_FOLDERS = ("src", "workflow", "tests", "perf")
+# "`perf/x.py` at commit 25eb81c": the file is in the history, not in the tree.
+AT_COMMIT_RE = re.compile(r"`?\)?\s+at\s+commit\s+([0-9a-f]{7,40})\b")
 
 
 def _alternatives(pattern: str) -> list[str]:
@@ -58,6 +64,36 @@ def path_exists(pattern: str, root: Path = ROOT) -> bool:
             if not any(root.glob(alt)):
                 return False
         elif not (root / alt).exists():
+            return False
+    return True
+
+
+@cache
+def _files_at(commit: str) -> tuple[str, ...] | None:
+    """The files of the tree at ``commit``, or None where that cannot be told (no git, a shallow
+    clone); an empty tuple for a commit the full history does not have."""
+    def git(*args):
+        return subprocess.run(["git", "-C", str(ROOT), *args], capture_output=True, text=True)
+
+    try:
+        shallow = git("rev-parse", "--is-shallow-repository")
+    except OSError:
+        return None
+    if shallow.returncode != 0 or shallow.stdout.strip() != "false":
+        return None
+    tree = git("ls-tree", "-r", "--name-only", commit)
+    return tuple(tree.stdout.split()) if tree.returncode == 0 else ()
+
+
+def path_existed(pattern: str, commit: str) -> bool:
+    """Every alternative of ``pattern`` matches a file of the tree at ``commit`` (True where the
+    history is not there to tell)."""
+    files = _files_at(commit)
+    if files is None:
+        return True
+    dirs = {str(Path(f).parent) for f in files}
+    for alt in _alternatives(pattern.rstrip("/")):
+        if not any(Path(f).match(alt) and f.count("/") == alt.count("/") for f in files) and alt not in dirs:
             return False
     return True
 
@@ -109,7 +145,10 @@ def broken_references(text: str, source: Path | None = None) -> list[str]:
     bad = []
     for m in PATH_RE.finditer(text):
         path = m.group(1).split("#")[0].rstrip(".,;:")
-        if not path_exists(path):
+        if at := AT_COMMIT_RE.match(text, m.end()):
+            if not path_existed(path, at.group(1)):
+                bad.append(f"{path} at commit {at.group(1)}")
+        elif not path_exists(path):
             bad.append(path)
     for m in LINK_RE.finditer(text):
         target = m.group(1)
@@ -163,3 +202,17 @@ def test_real_references_pass():
         "`mechtemp.dem.compaction.CompactionParams.sort_above`, `mechtemp.measure`, `contact.py`."
     )
     assert broken_references(text) == []
+
+
+def test_paths_at_a_commit_are_checked_in_the_history():
+    if _files_at("HEAD") is None:
+        pytest.skip("no full git history here")
+    text = (
+        "`perf/probe_press_variants.py` at commit 25eb81c, `perf/protocol_top_cut_{a,b}.csv` at commit\n"
+        "d536f6d; `perf/no_such_probe.py` at commit 25eb81c and `perf/probe_press_variants.py` at "
+        "commit 1234567 are not."
+    )
+    assert broken_references(text) == [
+        "perf/no_such_probe.py at commit 25eb81c",
+        "perf/probe_press_variants.py at commit 1234567",
+    ]
