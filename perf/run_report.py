@@ -1,5 +1,5 @@
 """What a finished `snakemake -j2` cost and found: per-rule job times from the benchmark records,
-the packings' fall / press / unloading, and the paper-size rows (docs/results.md, CHANGELOG.md).
+the packings' fall / press / unloading, and the paper-size rows (docs/results.md, docs/history.md).
 
     .venv/bin/python perf/run_report.py RUN_DIR [--compare OTHER_RUN_DIR]
 
