@@ -72,6 +72,7 @@ def path_exists(pattern: str, root: Path = ROOT) -> bool:
 def _files_at(commit: str) -> tuple[str, ...] | None:
     """The files of the tree at ``commit``, or None where that cannot be told (no git, a shallow
     clone); an empty tuple for a commit the full history does not have."""
+
     def git(*args):
         return subprocess.run(["git", "-C", str(ROOT), *args], capture_output=True, text=True)
 
