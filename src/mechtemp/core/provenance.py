@@ -81,7 +81,8 @@ def code_version(root: str | Path | None = None) -> dict:
 
 
 # Modules that read, write, log and describe results but compute none of them: no part of any
-# code version, so editing them reruns nothing.
+# code version, so editing them reruns nothing; nor are the modules they import for their own
+# purposes (the config check reads the figure table) followed into a code version.
 PLUMBING = frozenset(
     {
         "mechtemp",
@@ -146,7 +147,8 @@ def _normalised_source(path: Path) -> str:
 @functools.cache
 def module_closure(*roots: str) -> tuple[str, ...]:
     """``roots`` and every ``mechtemp`` module they import, directly or through each other,
-    less :data:`PLUMBING`; sorted.  A root may be a module name or the path of a script.
+    less :data:`PLUMBING` (whose own imports are not followed); sorted.  A root may be a module
+    name or the path of a script.
 
     Parameters
     ----------
@@ -169,7 +171,8 @@ def module_closure(*roots: str) -> tuple[str, ...]:
         if m in seen or _module_file(m) is None:
             continue
         seen.add(m)
-        todo += sorted(_imported_modules(ast.parse(_module_file(m).read_text()), m))
+        if m not in PLUMBING:
+            todo += sorted(_imported_modules(ast.parse(_module_file(m).read_text()), m))
     return tuple(sorted(seen - PLUMBING))
 
 
