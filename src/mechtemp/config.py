@@ -158,6 +158,33 @@ def _law_and_width_errors(where: str, block: dict, items_key: str) -> list[str]:
     return out
 
 
+def scene_config(config: dict, scene: str) -> dict:
+    """The block ``scenes.<scene>`` of the config, or an error naming the defined scenes.
+
+    Parameters
+    ----------
+    config : dict
+        The validated config.
+    scene : str
+        A scene's name.
+
+    Returns
+    -------
+    dict
+        The scene's block.
+
+    Raises
+    ------
+    ValueError
+        If the scene is not defined under ``scenes:``.
+    """
+    if scene not in config["scenes"]:
+        raise ValueError(
+            f"scene {scene!r} is not defined under 'scenes:' in the config (defined: {sorted(config['scenes'])})"
+        )
+    return config["scenes"][scene]
+
+
 def scene_packing(config: dict, scene: str, packing: str) -> dict:
     """Everything one packing of a scene depends on: the packing rule's params
     (:meth:`mechtemp.dem.deposition.PackingParams.from_config` reads them).
@@ -180,11 +207,7 @@ def scene_packing(config: dict, scene: str, packing: str) -> dict:
     ValueError
         If the scene or the packing is not defined.
     """
-    if scene not in config["scenes"]:
-        raise ValueError(
-            f"scene {scene!r} is not defined under 'scenes:' in the config (defined: {sorted(config['scenes'])})"
-        )
-    sc = config["scenes"][scene]
+    sc = scene_config(config, scene)
     if packing not in sc["packings"]:
         raise ValueError(f"packing {packing!r} is not defined in scene {scene!r}")
     return {
@@ -214,7 +237,9 @@ def pressure_over_E(config: dict, dim: int, p: float) -> float:
     float
         p / E.
     """
-    return p * config["pressure_unit_2d"] if dim == 2 else p / config["material"]["E_GPa"]
+    from mechtemp.core.units import pressure_to_reduced
+
+    return pressure_to_reduced(p, dim, E_GPa=config["material"]["E_GPa"], pressure_unit_2d=config["pressure_unit_2d"])
 
 
 def max_valid_pressure(config: dict, dim: int, law: str) -> float:

@@ -15,7 +15,8 @@ import os
 from pathlib import Path
 from types import SimpleNamespace
 
-from mechtemp.config import scene_packing
+from mechtemp.config import pressure_over_E as config_pressure_over_E
+from mechtemp.config import scene_config, scene_packing
 from mechtemp.core import provenance, units
 from mechtemp.dem.compaction import RUN_CONTROL
 
@@ -49,11 +50,8 @@ def config_json(*keys):
 
 # ------------------------------------------------------------------ scenes
 def scene(name):
-    if name not in config["scenes"]:
-        raise ValueError(
-            f"scene {name!r} is not defined under 'scenes:' in the config " f"(defined: {sorted(config['scenes'])})"
-        )
-    return config["scenes"][name]
+    """The config block of scene `name` (a named error if it is not defined)."""
+    return scene_config(config, name)
 
 
 def pressure_label(p):
@@ -284,9 +282,7 @@ def _n_grains(wc):
 
 def pressure_over_E(scene_name, p):
     """A scene's pressure (paper units) in units of E."""
-    return units.pressure_to_reduced(
-        p, scene(scene_name)["dim"], E_GPa=config["material"]["E_GPa"], pressure_unit_2d=config["pressure_unit_2d"]
-    )
+    return config_pressure_over_E(config, scene(scene_name)["dim"], p)
 
 
 # Job order on a few cores (Snakemake's `priority`, highest first): packings before anything
