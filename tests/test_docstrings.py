@@ -38,6 +38,7 @@ MODULES = [
     "mechtemp.analysis.comparison",
     "mechtemp.analysis.export",
     "mechtemp.analysis.figures",
+    "mechtemp.analysis.figure_registry",
     "mechtemp.analysis.pictures",
     "mechtemp.analysis.fit",
     "mechtemp.analysis.histogram",

@@ -120,9 +120,12 @@ def test_each_script_depends_on_the_modules_it_imports():
     engine = {"mechtemp.dem.contact", "mechtemp.dem.forces", "mechtemp.dem.neighbours", "mechtemp.dem.minimize"}
     assert engine | {"mechtemp.dem.compaction"} <= closure("compaction.py")
     assert engine | {"mechtemp.dem.deposition", "mechtemp.dem.integrate"} <= closure("packing.py")
-    assert "mechtemp.analysis.figures" in closure("analysis_figure.py")
-    for s in ("compaction.py", "packing.py", "measurements.py", "analysis_kappa_fit.py", "analysis_summary.py"):
-        assert "mechtemp.analysis.figures" not in closure(s), s
+    figure_code = {"mechtemp.analysis.figure_registry", "mechtemp.analysis.figures", "mechtemp.analysis.pictures"}
+    assert figure_code <= closure("analysis_figure.py")
+    # the figure code reruns the figures only, also where a script reaches the config check
+    # (which reads the figure table) through the studies
+    for s in sorted(p.name for p in scripts.glob("*.py") if p.name != "analysis_figure.py"):
+        assert not figure_code & closure(s), s
     assert not engine & closure("analysis_figure.py")
     assert not provenance.PLUMBING & closure("compaction.py")
 

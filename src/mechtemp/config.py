@@ -16,9 +16,9 @@ from pathlib import Path
 
 import yaml
 
+from mechtemp.analysis.figure_registry import FIGURES
+
 LAW_DIM = {"paper2d": 2, "linear2d": 2, "paper3d": 3, "hertz3d": 3}
-# figures only one dimension can make (the others, summary, fig6 and fig9, work in both)
-FIGURE_DIM = {"fig3": 2, "fig4": 2, "fig5": 2, "fig7": 3, "fig8": 3}
 # a container side must hold the measurements' bulk region (grains farther than 2 d from every
 # wall, mechtemp.measure.bulk_mask) and one largest grain in it
 BULK_MARGIN_D = 2.0
@@ -350,9 +350,10 @@ def _scene_errors(config: dict) -> list[str]:
         out += _law_and_width_errors(where, sc, "packings")
         out += _pressure_errors(config, where, sc)
         for i, o in enumerate(sc["outputs"]):
-            if FIGURE_DIM.get(o, sc["dim"]) != sc["dim"]:
+            dims = FIGURES[o].dims if o in FIGURES else (sc["dim"],)
+            if sc["dim"] not in dims:
                 out.append(
-                    f"{where}.outputs.{i}: {o} is a {FIGURE_DIM[o]}D figure but {where}.dim is "
+                    f"{where}.outputs.{i}: {o} is a {'/'.join(map(str, dims))}D figure but {where}.dim is "
                     f"{sc['dim']}; remove it from the outputs"
                 )
         if "packings_from" not in sc:

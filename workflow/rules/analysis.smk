@@ -66,7 +66,8 @@ rule summary:
 
 
 rule scene_figure:
-    """Figs. 3-9 of one scene (only those the scene declares in its outputs)."""
+    """A figure of one scene (a row of mechtemp.analysis.figure_registry.FIGURES; only those the
+    scene declares in its outputs)."""
     input:
         unpack(scene_figure_inputs),
     output:
@@ -84,13 +85,14 @@ rule scene_figure:
     benchmark:
         "benchmarks/scene_figure/{scene}_fig{fig}.tsv"
     wildcard_constraints:
-        fig="[3-9]",
+        fig=FIGURE_WILDCARD,
     threads: 1
     resources:
         mem_mb=scene_mem_mb,
         runtime=5,
     params:
         meta=lambda wc: scene_meta(wc.scene),
+        caption=lambda wc: figure_spec(wc.fig).caption,
         figures=config["figures"],
         primary=config["fit"]["primary"],
         d_length_units=config["material"]["d_length_units"],
@@ -101,7 +103,7 @@ rule scene_figure:
 
 
 rule paper_figure:
-    """results/figures/fig3-9: the copy from the reproduce scene that declares the figure."""
+    """results/figures/fig<n>: the copy from the reproduce scene that declares the figure."""
     input:
         figure=lambda wc: f"results/{paper_figure_scene(wc.fig)}/figures/fig{wc.fig}.{wc.ext}",
         provenance=lambda wc: f"results/{paper_figure_scene(wc.fig)}/figures/fig{wc.fig}.{wc.ext}.json",
@@ -111,7 +113,7 @@ rule paper_figure:
     log:
         "logs/paper_figure/fig{fig}_{ext}.log",
     wildcard_constraints:
-        fig="[3-9]",
+        fig=FIGURE_WILDCARD,
         ext="png|pdf",
     threads: 1
     resources:

@@ -15,6 +15,7 @@ import os
 from pathlib import Path
 from types import SimpleNamespace
 
+from mechtemp.analysis.figure_registry import figure_spec, figure_wildcard
 from mechtemp.config import pressure_over_E as config_pressure_over_E
 from mechtemp.config import scene_config, scene_packing
 from mechtemp.core import provenance, units
@@ -123,8 +124,16 @@ def compactions_of(scene_name):
 
 
 # ------------------------------------------------------------------ analysis (Figs. 3-9)
-# Which dimension each scene figure belongs to (None: either).
-FIGURE_DIM = {"3": 2, "4": 2, "5": 2, "6": None, "7": 3, "8": 3, "9": None}
+# The scene figures are the rows of mechtemp.analysis.figure_registry.FIGURES: the `fig`
+# wildcard matches their numbers, and each figure job's inputs are the files its row names.
+FIGURE_WILDCARD = figure_wildcard()
+FIGURE_INPUT_PATHS = {
+    "histograms": lambda s: f"results/{s}/histograms.nc",
+    "fits": lambda s: f"results/{s}/kappa_fits.csv",
+    "summary": lambda s: f"results/{s}/summary.csv",
+    "paper": lambda s: PAPER_VALUES,
+    "compactions": lambda s: compactions_of(s),
+}
 
 
 def scene_outputs(scene_name):
@@ -140,8 +149,9 @@ def declared_figure(scene_name, fig):
             f"scene {scene_name!r} does not declare fig{fig} in its outputs "
             f"{scene_outputs(scene_name)}: a scene builds only what it declares"
         )
-    if FIGURE_DIM.get(str(fig)) not in (None, sc["dim"]):
-        raise ValueError(f"fig{fig} is a {FIGURE_DIM[str(fig)]}D figure; scene {scene_name!r} is {sc['dim']}D")
+    dims = figure_spec(fig).dims
+    if sc["dim"] not in dims:
+        raise ValueError(f"fig{fig} is a {'/'.join(map(str, dims))}D figure; scene {scene_name!r} is {sc['dim']}D")
     return sc
 
 
@@ -192,17 +202,9 @@ def scene_meta(scene_name):
 
 
 def scene_figure_inputs(wc):
+    """The files figure fig{wc.fig} of scene {wc.scene} is drawn from (its row's inputs)."""
     declared_figure(wc.scene, wc.fig)
-    if wc.fig in ("3", "7"):
-        return {
-            "histograms": f"results/{wc.scene}/histograms.nc",
-            "fits": f"results/{wc.scene}/kappa_fits.csv",
-            "summary": f"results/{wc.scene}/summary.csv",
-            "paper": PAPER_VALUES,
-        }
-    if wc.fig in ("4", "5", "8"):
-        return {"summary": f"results/{wc.scene}/summary.csv", "compactions": compactions_of(wc.scene)}
-    return {"summary": f"results/{wc.scene}/summary.csv"}
+    return {name: FIGURE_INPUT_PATHS[name](wc.scene) for name in figure_spec(wc.fig).inputs}
 
 
 def comparison_inputs(scene_2d, scene_3d):

@@ -164,7 +164,7 @@ properties:
           uniqueItems: true
           items: {type: string, enum: [summary, fig3, fig4, fig5, fig6, fig7, fig8, fig9]}
           default: [summary]
-          description: "figures/tables this scene builds (fig3-6, 9: 2D; fig7, 8: 3D)"
+          description: "the tables (summary) and figures this scene builds: the figures are the rows of mechtemp.analysis.figure_registry.FIGURES, each for the dimensions its row names"
         dim: {type: integer, enum: [2, 3]}
         law: {type: string, enum: [paper2d, linear2d, paper3d, hertz3d]}
         polydispersity: {type: number, minimum: 0, exclusiveMaximum: 1}
