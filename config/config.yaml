@@ -70,8 +70,7 @@ deposition:
   #     by a uniform dilation: a strain-free packing at its own jamming point, flat on top.
   #   dynamic: released dynamically (the elastic energy relaxed by FIRE with the top open):
   #     the grains fly apart, the packing is left loose with a rough top and every compaction
-  #     must re-jam it: tens to hundreds of times the iterations at low loads.  The earlier
-  #     default (with ke_tol 1e-6).
+  #     must re-jam it: tens to hundreds of times the iterations at low loads.
   strain_free: quasistatic
   jam_pressure: 5.0e-5     # [E] stress of the press (0.01 units in 2D, 0.01 GPa in 3D): inside the
                            # rigid-grain range, where the fresh compactions' Z, phi and kappa no
@@ -176,7 +175,7 @@ scenes:
     # packing-to-packing intervals, Z too except at 0.01 GPa (-0.010 +- 0.009, 0.2 %), and the
     # 1e-3 GPa compaction 43x cheaper (docs/engine.md).  (A press at 1 GPa,
     # unloaded, broadens P(f): kappa 0.01 instead of 0.36 at 1e-3 GPa; strain_free: dynamic
-    # gives the earlier route.)
+    # gives the dynamic release.)
     deposition: {ke_tol: 1.0e-4, max_time: 3.0e+4, unload_pressure: 5.0e-6}
     undo_dilation: true
     dim: 3
@@ -338,9 +337,9 @@ sensitivity:
   n_packings: 10              # independent packings per level (>= 2: packing-to-packing t-interval); a system may set its own
   loads: [1.0e-3, 10.0]       # [units of pressure_unit_2d E (2D) / GPa (3D)]: low load and the highest
   systems:
-    2d: {scene: paper2d, n_grains: 1000, width: [30.0], first_seed: 16001, top_cut: 0.0}   # the base as measured (uncut top)
-    # 3D: ~2x the cost per packing; the base as measured (the dynamic release, where paper3d now
-    # uses the quasi-static route)
+    2d: {scene: paper2d, n_grains: 1000, width: [30.0], first_seed: 16001, top_cut: 0.0}   # the budget's base: an uncut top
+    # 3D: ~2x the cost per packing; the budget's base is the dynamic release (paper3d itself uses
+    # the quasi-static route), so that the budget of docs/sensitivity.md stays comparable
     3d: {scene: paper3d, n_grains: 1000, width: [9.0, 9.0], first_seed: 17001, n_packings: 6, strain_free: dynamic}
   # budget: [2d/rattlers, ...]   # the <dim>/<factor> jobs kappa_budget pools (default: all below)
   factors:                    # factor: {2d: levels, 3d: levels}; a dimension left out is not studied

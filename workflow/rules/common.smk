@@ -232,32 +232,32 @@ def budget_param(scene_2d, scene_3d):
 
 
 # ------------------------------------------------------------------ cluster resources
-# What each job asks the scheduler for (threads, mem_mb, runtime in minutes), scaled from
-# the Snakemake benchmark records (benchmarks/<rule>/*.tsv: s = wall seconds, max_rss MB)
-# of one-thread runs on the project's shared 2-core machine, times SAFETY.  Measured:
+# What each job asks the scheduler for (threads, mem_mb, runtime in minutes): models that bound
+# Snakemake's benchmark records of one-thread jobs (benchmarks/<rule>/*.tsv: s = wall seconds,
+# max_rss MB), times SAFETY.  The records:
 #   compaction  max_rss 219-264 MB for every size (300-11,112 grains; Python + numba + xarray
 #               dominate, the grains add < 0.3 kB each); wall s at paper size, 2D (11,112
 #               disks) from the dynamic strain-free packing: 50, 74, 201, 746, 3189 at 10, 1, 0.1,
-#               0.01, 1e-3 units; from the quasi-static one (fresh clone, 2026-12-17, 10,176 /
-#               11,112 disks): 6 / 8, 15 / 28, 39 / 91, 29 / 52, 53 / 89, 67 / 109 at 10, 1, 0.1,
-#               0.01, 1e-3, 1e-4 units; 3D (5,000 spheres) from the dynamic one: 10, 20, 81, 167,
-#               450 at 10, 1, 0.1, 0.01, 1e-3 GPa; from the quasi-static one (fresh clone, 2026-12-21):
-#               6, 7, 24, 9, 3; 300 grains: 1-3 s.
-#   packing     2D 10,176 / 11,112 disks 692 / 1,029 s, 3D 5,000 spheres 148 s (quasi-static: 121 s
-#               on a faster day), 300 grains 5-8 s;
-#               max_rss 180-222 MB.  On a 3.2x slower host (2026-12-16): 11,112 disks 1,474 s
-#               (beside two other jobs), 5,000 spheres 233 s; its paper3d compactions 14-434 s.
+#               0.01, 1e-3 units; from the quasi-static one (10,176 / 11,112 disks): 6 / 8, 15 / 28,
+#               39 / 91, 29 / 52, 53 / 89, 67 / 109 at 10, 1, 0.1, 0.01, 1e-3, 1e-4 units; 3D (5,000
+#               spheres) from the dynamic one: 10, 20, 81, 167, 450 at 10, 1, 0.1, 0.01, 1e-3 GPa;
+#               from the quasi-static one: 6, 7, 24, 9, 3; 300 grains: 1-3 s.
+#   packing     2D 10,176 disks 692 s, 11,112 disks 1,029-1,474 s, 3D 5,000 spheres 121-233 s, 300
+#               grains 5-8 s;
+#               max_rss 180-222 MB.
 #   analysis    measurements, histograms, summary, figures, comparison, theory: <= 7 s and
 #               <= 246 MB each; kappa_fit <= 23 s; stability 57 s; convergence_dem 281 s, 251 MB.
 # Models (upper envelopes of those records):
 #   compaction wall s = 30 + T * (N / N_ref)^1.5 * (p_E / 5e-3)^-beta, p_E = p / E, with (T, N_ref,
 #       beta) by the scene's strain-free route: dynamic 2D (74 s, 11,112, 0.55), 3D (29 s, 5,000,
 #       0.45); quasistatic 2D (40 s, 11,112, 0.2), 3D (10 s, 5,000, 0: 3-24 s at every load).
-#       The cost at fixed p grows as N^1.5 between 300 and 11,112 grains; from the dynamic start FIRE iterations grow as p^-1/2
-#       and faster below 1e-3 units (docs/engine.md, "Cost at low load"), which SAFETY covers one
-#       decade down; from the quasi-static start they depend little on p.
-#   packing wall s = 30 + T_dim * (N / 1e4)^1.5, 2D: T = 1250 s, 3D: T = 800 s (the slower
-#       host's records; the quasi-static 3D packing, 121 s, times that host's 3.2).
+#       The cost at fixed p grows as N^1.5 between 300 and 11,112 grains; from the dynamic start
+#       FIRE iterations grow as p^-1/2 and faster below 1e-3 units (docs/engine.md, "Cost at low
+#       load"), which SAFETY covers one decade down; from the quasi-static start they depend
+#       little on p.
+#   packing wall s = 30 + T_dim * (N / 1e4)^1.5, 2D: T = 1250 s, 3D: T = 800 s: above the slowest
+#       packing records (1,474 s for 11,112 disks, 233 s for 5,000 spheres), so that SAFETY is
+#       left for a slower or busier node.
 #   memory MB = SAFETY_MEM * (260 + 1e-3 * N) (1 kB a grain, 3x what was measured).
 # runtime is rounded up to whole minutes with a floor of RUNTIME_MIN_MIN.
 SAFETY = 3.0
@@ -290,8 +290,8 @@ def pressure_over_E(scene_name, p):
 # Job order on a few cores (Snakemake's `priority`, highest first): packings before anything
 # else, then compactions longest first (priority = the runtime request in minutes).  Without
 # this the scheduler prefers jobs with the largest input files, i.e. compactions, so a
-# packing (no input) waited until every ready compaction had run: with -j2 the second paper2d
-# packing and its 90-min 1e-4-unit compaction started last and set the wall time.
+# packing (no input) would wait until every ready compaction had run, and the last packing
+# and its compactions would set the wall time.
 PACKING_PRIORITY = 100_000
 
 
