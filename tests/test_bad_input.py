@@ -133,6 +133,7 @@ def workflow_copy(tmp_path_factory):
     return copy_workflow(tmp_path_factory.mktemp("wf"))
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("cls,override,message", MATRIX, ids=IDS)
 def test_bad_value_is_refused_at_the_door_naming_its_key(workflow_copy, cls, override, message):
     target = TARGET.replace("smoke2d", "smoke3d") if "smoke3d" in str(override) else TARGET
@@ -144,12 +145,14 @@ def test_bad_value_is_refused_at_the_door_naming_its_key(workflow_copy, cls, ove
     assert written(workflow_copy) == []
 
 
+@pytest.mark.slow
 def test_shipped_config_passes_the_door(workflow_copy):
     rc, out = snakemake(workflow_copy, TARGET)
     assert rc == 0, out[-3000:]
     assert "Job stats" in out
 
 
+@pytest.mark.slow
 def test_the_profile_limit_is_named(workflow_copy):
     rc, out = snakemake(workflow_copy, TARGET, None, "--resources", "mem_mb=500")
     assert rc != 0
@@ -184,6 +187,7 @@ TINY = {
 }
 
 
+@pytest.mark.slow
 def test_a_real_run_refused_at_the_door_writes_nothing(tmp_path):
     wf = copy_workflow(tmp_path / "wf")
     bad = copy.deepcopy(TINY["scenes"]["tiny"])
@@ -194,6 +198,7 @@ def test_a_real_run_refused_at_the_door_writes_nothing(tmp_path):
     assert written(wf) == []
 
 
+@pytest.mark.slow
 def test_unconverged_compaction_fails_naming_max_iter_and_the_checkpoint_truthfully(tmp_path):
     wf = copy_workflow(tmp_path / "wf")
     rc, out = snakemake(
@@ -209,6 +214,7 @@ def test_unconverged_compaction_fails_naming_max_iter_and_the_checkpoint_truthfu
 
 
 # ------------------------------------------------------------------ compaction: fail, never warn
+@pytest.mark.slow
 def test_n_rebuilds_is_cumulative_across_a_resume(tmp_path):
     """A run stopped after its last checkpoint (here: converged, file kept) and resumed counts
     the Verlet rebuilds before the checkpoint too; it restarted at 0 before."""

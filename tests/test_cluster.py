@@ -40,6 +40,7 @@ def workflow_copy(tmp_path_factory):
 
 
 # ------------------------------------------------------------------ profiles
+@pytest.mark.slow
 @pytest.mark.parametrize("profile", ["slurm", "local"])
 def test_profile_parses_and_dry_runs(workflow_copy, profile):
     conf = yaml.safe_load((ROOT / "profiles" / profile / "config.yaml").read_text())
@@ -92,6 +93,7 @@ MEASURED_SLOW_HOST = {
 }
 
 
+@pytest.mark.slow
 def test_requests_cover_the_benchmark_records_with_margin(workflow_copy):
     """runtime >= 2x and mem_mb >= 1.5x what each measured job took (the model's SAFETY is 3
     and 2 over an upper envelope of the same records)."""
@@ -134,6 +136,7 @@ def test_requests_cover_the_benchmark_records_with_margin(workflow_copy):
     assert req[("w148", "1")] < req[("w148", "0.0001")] < 60
 
 
+@pytest.mark.slow
 def test_numba_pool_follows_the_snakemake_jobs_threads():
     code = (
         "import __main__\n"
@@ -181,6 +184,7 @@ def test_sweep_scenes_multiply_seeds_and_sizes():
     assert config_errors(plain, SCHEMA) == []
 
 
+@pytest.mark.slow
 def test_thousand_job_sweep_dag_builds_fast(workflow_copy):
     """3 sizes x 60 seeds x 5 pressures: 180 packings, 900 compactions, 4 analysis jobs per
     size and the pooled table = 1,093 jobs.  (The dry run's wall time is printed, not asserted.)"""
@@ -241,6 +245,7 @@ def test_bad_sweep_key_is_named(override, message):
     assert any(message in e for e in errors), errors
 
 
+@pytest.mark.slow
 def test_snakemake_refuses_a_bad_sweep_before_the_dag(workflow_copy):
     r, _ = dry_run(
         workflow_copy,
@@ -253,12 +258,14 @@ def test_snakemake_refuses_a_bad_sweep_before_the_dag(workflow_copy):
     assert "Job stats" not in out
 
 
+@pytest.mark.slow
 def test_undefined_sweep_is_named(workflow_copy):
     r, _ = dry_run(workflow_copy, ["results/sweeps/nosuch/pooled.csv"])
     assert r.returncode != 0
     assert "sweep 'nosuch' is not defined" in r.stdout + r.stderr
 
 
+@pytest.mark.slow
 def test_packings_first_then_compactions_longest_first(workflow_copy):
     """On a few cores the job order sets the wall time.  Snakemake ranks ready jobs by priority,
     then by input size, so without priorities a packing (no input) waited until every ready

@@ -9,6 +9,8 @@ from mechtemp.dem.compaction import CompactionParams, compact, compaction_datase
 from mechtemp.dem.deposition import PackingParams, make_packing, packing_dataset
 from mechtemp.measure import love_weber_stress, measure_packing
 
+pytestmark = pytest.mark.slow  # packings and compactions end to end
+
 ES = 0.5494505494505495
 
 

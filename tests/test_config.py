@@ -68,6 +68,7 @@ def test_bad_value_is_named(override, message):
     assert any(message in e for e in errors), errors
 
 
+@pytest.mark.slow
 def test_snakemake_refuses_bad_config_before_building_the_dag(tmp_path):
     r = dry_run(
         tmp_path,
@@ -81,17 +82,20 @@ def test_snakemake_refuses_bad_config_before_building_the_dag(tmp_path):
     assert not (ROOT / "results/smoke2d/packings/.a.nc").exists()
 
 
+@pytest.mark.slow
 def test_undefined_scene_is_named(tmp_path):
     r = dry_run(tmp_path, None, "results/nosuchscene/measurements.csv")
     assert r.returncode != 0
     assert "scene 'nosuchscene' is not defined" in r.stdout + r.stderr
 
 
+@pytest.mark.slow
 def test_good_config_dry_runs(tmp_path):
     r = dry_run(tmp_path, None, "results/smoke2d/measurements.csv")
     assert r.returncode == 0, r.stdout + r.stderr
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("override,message", BAD)
 def test_each_bad_config_is_refused_by_snakemake(tmp_path, override, message):
     """The same messages through `snakemake -n`, before any job is scheduled."""

@@ -9,6 +9,8 @@ from mechtemp.dem.contact import law_id
 from mechtemp.dem.deposition import PackingParams, make_packing
 from mechtemp.studies import convergence as C
 
+pytestmark = pytest.mark.slow  # the convergence study on a tiny configuration, end to end
+
 ES = reduced_modulus(1.0, 0.3)
 DEPOSITION = {
     "phi_start_2d": 0.35,

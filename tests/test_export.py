@@ -18,6 +18,8 @@ from mechtemp.core import io
 from mechtemp.core.provenance import sha256_file
 from mechtemp.measure import coordination_summary
 
+pytestmark = pytest.mark.slow  # the export through Snakemake
+
 COMPACTION, PACKING = "results/smoke2d/export/a/p1", "results/smoke2d/export/a/strain_free"
 
 

@@ -17,6 +17,8 @@ from mechtemp.dem.compaction import CompactionParams, compact
 from mechtemp.dem.contact import PAPER2D
 from mechtemp.dem.deposition import PackingParams, make_packing, packing_dataset
 
+pytestmark = pytest.mark.slow  # killed and resumed runs through Snakemake
+
 ES = 0.5494505494505495
 
 

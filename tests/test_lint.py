@@ -35,6 +35,7 @@ def test_python_is_formatted():
     assert r.returncode == 0, r.stdout[-6000:] + r.stderr[-2000:] + "\n(run: ruff format " + " ".join(PYTHON) + ")"
 
 
+@pytest.mark.slow
 def test_snakemake_files_are_formatted():
     r = run(tool("snakefmt"), "--check", *SNAKEMAKE)
     assert r.returncode == 0, r.stdout[-6000:] + r.stderr[-2000:] + "\n(run: snakefmt Snakefile workflow/rules)"

@@ -11,6 +11,7 @@ import sys
 import tomllib
 from importlib.metadata import packages_distributions
 
+import pytest
 from conftest import ROOT
 
 PYPROJECT = tomllib.loads((ROOT / "pyproject.toml").read_text())
@@ -55,6 +56,7 @@ def test_licence_file_is_the_declared_one():
     assert text.startswith("MIT License") and "Copyright (c) The mechtemp authors" in text
 
 
+@pytest.mark.slow
 def test_plain_pytest_skips_the_real_slurm_test_and_installs_nothing(tmp_path):
     """Outside CI the SLURM test is skipped before anything runs: an apt-get on PATH that would
     leave a mark is never called."""

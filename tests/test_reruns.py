@@ -165,6 +165,7 @@ def built(tmp_path_factory):
     return b
 
 
+@pytest.mark.slow
 def test_every_file_a_rule_writes_is_declared(built):
     r, _ = run_snakemake(built.wd, TARGETS, "--summary", override=SMALL, env=built.env)
     assert r.returncode == 0, r.stderr[-3000:]
@@ -192,6 +193,7 @@ COMPACTIONS = {
 }
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     "edit, expected",
     [
@@ -227,6 +229,7 @@ def test_config_edits_rerun_what_they_change(built, edit, expected):
     assert _rules(dry_run(built.wd, TARGETS, override=merged(SMALL, edit), env=built.env)[0]) == expected
 
 
+@pytest.mark.slow
 def test_undo_dilation_starts_from_the_packing_compressed_back(built, tmp_path):
     """The scene key undo_dilation reruns the compactions (not the packing), and the compaction
     records the dilation it undid: the packing's own."""
@@ -246,6 +249,7 @@ def test_undo_dilation_starts_from_the_packing_compressed_back(built, tmp_path):
 DEM = {"packing": 1, **COMPACTIONS}
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     "module, change, expected",
     [
@@ -265,6 +269,7 @@ def test_code_edits_rerun_exactly_what_they_can_change(built, tmp_path, module, 
     assert _rules(r) == expected
 
 
+@pytest.mark.slow
 def test_compaction_stopped_at_max_iter_resumes_with_a_larger_one(tmp_path):
     """smoke2d at 0.01 units (~24 k FIRE iterations) with max_iter 2000 fails and keeps its
     checkpoint; rerun with the default cap and other intervals, it resumes from iteration 2000
@@ -294,6 +299,7 @@ def test_compaction_stopped_at_max_iter_resumes_with_a_larger_one(tmp_path):
         assert np.array_equal(fresh[v].values, resumed[v].values), v
 
 
+@pytest.mark.slow
 def test_lint_reports_only_the_documented_exception(tmp_path):
     """No conda environment or container per rule is a choice (docs/dependencies.md)."""
     wd = copy_workflow(tmp_path / "wf")
@@ -316,6 +322,7 @@ QUICK = {
 }
 
 
+@pytest.mark.slow
 def test_quick_rules_run_on_the_submitting_node_under_slurm(tmp_path):
     """The Snakefile's localrules are the quick rules, and they are rules of the workflow (a
     dry run shows no local/remote decision, so the list is read from the Snakefile)."""
@@ -327,6 +334,7 @@ def test_quick_rules_run_on_the_submitting_node_under_slurm(tmp_path):
     assert QUICK < set(r.stdout.split())
 
 
+@pytest.mark.slow
 def test_file_names_outside_the_wildcard_constraints_match_no_rule(tmp_path):
     wd = copy_workflow(tmp_path / "wf")
     r, _ = dry_run(wd, ["results/smoke2d/compactions/a/b/p1.nc"])  # packing "a/b"

@@ -18,6 +18,8 @@ from mechtemp.config import config_errors, load_config
 from mechtemp.studies import sensitivity as S
 from mechtemp.studies import sensitivity_budget as SB
 
+pytestmark = pytest.mark.slow  # the sensitivity study on small packings
+
 SCHEMA = ROOT / "workflow/schemas/config.schema.yaml"
 TIMING = ["packing_s", "compaction_s", "new_packing_s", "new_compaction_s", "new_packings", "new_compactions"]
 

@@ -41,6 +41,7 @@ ASKED = os.environ.get("CI", "").lower() in ("true", "1") or os.environ.get("MEC
     "1",
 )
 pytestmark = [
+    pytest.mark.slow,
     pytest.mark.slurm,
     pytest.mark.skipif(
         not ASKED,

@@ -13,6 +13,8 @@ from mechtemp.dem import contact as C
 from mechtemp.dem.minimize import DivergenceError, FireParams, Problem, UnstableStepError, relax
 from mechtemp.studies import stability as S
 
+pytestmark = pytest.mark.slow  # the stiff and extreme cases through the engine
+
 SCHEMA = ROOT / "workflow/schemas/config.schema.yaml"
 SETTINGS = S.default_settings()  # from config/config.yaml
 ES = SETTINGS.Es

@@ -11,6 +11,8 @@ from mechtemp.dem.compaction import CompactionParams, compact
 from mechtemp.dem.deposition import PackingParams, dilate_strain_free, make_packing, undilate, unload_stages
 from mechtemp.dem.forces import contact_list, wall_contact_list
 
+pytestmark = pytest.mark.slow  # the strain-free routes on small packings
+
 ES = 0.5494505494505495
 UNIT = 5e-3  # 1 paper unit of 2D pressure, in E
 
