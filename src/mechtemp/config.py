@@ -350,10 +350,9 @@ def _scene_errors(config: dict) -> list[str]:
         out += _law_and_width_errors(where, sc, "packings")
         out += _pressure_errors(config, where, sc)
         for i, o in enumerate(sc["outputs"]):
-            dims = FIGURES[o].dims if o in FIGURES else (sc["dim"],)
-            if sc["dim"] not in dims:
+            if o in FIGURES and sc["dim"] not in FIGURES[o].dims:
                 out.append(
-                    f"{where}.outputs.{i}: {o} is a {'/'.join(map(str, dims))}D figure but {where}.dim is "
+                    f"{where}.outputs.{i}: {o} is a {FIGURES[o].dims_text} figure but {where}.dim is "
                     f"{sc['dim']}; remove it from the outputs"
                 )
         if "packings_from" not in sc:

@@ -149,9 +149,9 @@ def declared_figure(scene_name, fig):
             f"scene {scene_name!r} does not declare fig{fig} in its outputs "
             f"{scene_outputs(scene_name)}: a scene builds only what it declares"
         )
-    dims = figure_spec(fig).dims
-    if sc["dim"] not in dims:
-        raise ValueError(f"fig{fig} is a {'/'.join(map(str, dims))}D figure; scene {scene_name!r} is {sc['dim']}D")
+    spec = figure_spec(fig)
+    if sc["dim"] not in spec.dims:
+        raise ValueError(f"fig{fig} is a {spec.dims_text} figure; scene {scene_name!r} is {sc['dim']}D")
     return sc
 
 

@@ -103,6 +103,11 @@ class SceneFigure:
     inputs: tuple[str, ...]
     caption: str = field(default="")
 
+    @property
+    def dims_text(self) -> str:
+        """Its dimensions as a message names them: ``2D``, ``2D/3D``."""
+        return "/".join(map(str, self.dims)) + "D"
+
 
 # ------------------------------------------------------------------ draw functions
 def _distribution(data: FigureData):
