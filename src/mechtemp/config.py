@@ -16,11 +16,10 @@ from pathlib import Path
 
 import yaml
 
+from mechtemp.analysis.figure_registry import FIGURES
 from mechtemp.dem import settling
 
 LAW_DIM = {"paper2d": 2, "linear2d": 2, "paper3d": 3, "hertz3d": 3}
-# figures only one dimension can make (the others, summary, fig6 and fig9, work in both)
-FIGURE_DIM = {"fig3": 2, "fig4": 2, "fig5": 2, "fig7": 3, "fig8": 3}
 # a container side must hold the measurements' bulk region (grains farther than 2 d from every
 # wall, mechtemp.measure.bulk_mask) and one largest grain in it
 BULK_MARGIN_D = 2.0
@@ -282,6 +281,33 @@ def _law_and_width_errors(where: str, block: dict, items_key: str) -> list[str]:
     return out
 
 
+def scene_config(config: dict, scene: str) -> dict:
+    """The block ``scenes.<scene>`` of the config, or an error naming the defined scenes.
+
+    Parameters
+    ----------
+    config : dict
+        The validated config.
+    scene : str
+        A scene's name.
+
+    Returns
+    -------
+    dict
+        The scene's block.
+
+    Raises
+    ------
+    ValueError
+        If the scene is not defined under ``scenes:``.
+    """
+    if scene not in config["scenes"]:
+        raise ValueError(
+            f"scene {scene!r} is not defined under 'scenes:' in the config (defined: {sorted(config['scenes'])})"
+        )
+    return config["scenes"][scene]
+
+
 def scene_packing(config: dict, scene: str, packing: str) -> dict:
     """Everything one packing of a scene depends on: the packing rule's params
     (:meth:`mechtemp.dem.deposition.PackingParams.from_config` reads them).
@@ -304,11 +330,7 @@ def scene_packing(config: dict, scene: str, packing: str) -> dict:
     ValueError
         If the scene or the packing is not defined.
     """
-    if scene not in config["scenes"]:
-        raise ValueError(
-            f"scene {scene!r} is not defined under 'scenes:' in the config (defined: {sorted(config['scenes'])})"
-        )
-    sc = config["scenes"][scene]
+    sc = scene_config(config, scene)
     if packing not in sc["packings"]:
         raise ValueError(f"packing {packing!r} is not defined in scene {scene!r}")
     out = {
@@ -446,7 +468,9 @@ def pressure_over_E(config: dict, dim: int, p: float) -> float:
     float
         p / E.
     """
-    return p * config["pressure_unit_2d"] if dim == 2 else p / config["material"]["E_GPa"]
+    from mechtemp.core.units import pressure_to_reduced
+
+    return pressure_to_reduced(p, dim, E_GPa=config["material"]["E_GPa"], pressure_unit_2d=config["pressure_unit_2d"])
 
 
 def max_valid_pressure(config: dict, dim: int, law: str) -> float:
@@ -649,9 +673,9 @@ def _scene_errors(config: dict) -> list[str]:
         out += _law_and_width_errors(where, sc, "packings")
         out += _pressure_errors(config, where, sc)
         for i, o in enumerate(sc["outputs"]):
-            if FIGURE_DIM.get(o, sc["dim"]) != sc["dim"]:
+            if o in FIGURES and sc["dim"] not in FIGURES[o].dims:
                 out.append(
-                    f"{where}.outputs.{i}: {o} is a {FIGURE_DIM[o]}D figure but {where}.dim is "
+                    f"{where}.outputs.{i}: {o} is a {FIGURES[o].dims_text} figure but {where}.dim is "
                     f"{sc['dim']}; remove it from the outputs"
                 )
         if "packings_from" not in sc:

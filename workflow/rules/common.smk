@@ -15,7 +15,9 @@ import os
 from pathlib import Path
 from types import SimpleNamespace
 
-from mechtemp.config import scene_packing
+from mechtemp.analysis.figure_registry import figure_spec, figure_wildcard
+from mechtemp.config import pressure_over_E as config_pressure_over_E
+from mechtemp.config import scene_config, scene_packing
 from mechtemp.core import provenance, units
 from mechtemp.dem.compaction import RUN_CONTROL
 
@@ -61,11 +63,8 @@ def config_json(*keys):
 
 # ------------------------------------------------------------------ scenes
 def scene(name):
-    if name not in config["scenes"]:
-        raise ValueError(
-            f"scene {name!r} is not defined under 'scenes:' in the config " f"(defined: {sorted(config['scenes'])})"
-        )
-    return config["scenes"][name]
+    """The config block of scene `name` (a named error if it is not defined)."""
+    return scene_config(config, name)
 
 
 def pressure_label(p):
@@ -152,8 +151,16 @@ def compactions_of(scene_name):
 
 
 # ------------------------------------------------------------------ analysis (Figs. 3-9)
-# Which dimension each scene figure belongs to (None: either).
-FIGURE_DIM = {"3": 2, "4": 2, "5": 2, "6": None, "7": 3, "8": 3, "9": None}
+# The scene figures are the rows of mechtemp.analysis.figure_registry.FIGURES: the `fig`
+# wildcard matches their numbers, and each figure job's inputs are the files its row names.
+FIGURE_WILDCARD = figure_wildcard()
+FIGURE_INPUT_PATHS = {
+    "histograms": lambda s: f"results/{s}/histograms.nc",
+    "fits": lambda s: f"results/{s}/kappa_fits.csv",
+    "summary": lambda s: f"results/{s}/summary.csv",
+    "paper": lambda s: PAPER_VALUES,
+    "compactions": lambda s: compactions_of(s),
+}
 
 
 def scene_outputs(scene_name):
@@ -169,8 +176,9 @@ def declared_figure(scene_name, fig):
             f"scene {scene_name!r} does not declare fig{fig} in its outputs "
             f"{scene_outputs(scene_name)}: a scene builds only what it declares"
         )
-    if FIGURE_DIM.get(str(fig)) not in (None, sc["dim"]):
-        raise ValueError(f"fig{fig} is a {FIGURE_DIM[str(fig)]}D figure; scene {scene_name!r} is {sc['dim']}D")
+    spec = figure_spec(fig)
+    if sc["dim"] not in spec.dims:
+        raise ValueError(f"fig{fig} is a {spec.dims_text} figure; scene {scene_name!r} is {sc['dim']}D")
     return sc
 
 
@@ -246,17 +254,9 @@ def scene_meta(scene_name):
 
 
 def scene_figure_inputs(wc):
+    """The files figure fig{wc.fig} of scene {wc.scene} is drawn from (its row's inputs)."""
     declared_figure(wc.scene, wc.fig)
-    if wc.fig in ("3", "7"):
-        return {
-            "histograms": f"results/{wc.scene}/histograms.nc",
-            "fits": f"results/{wc.scene}/kappa_fits.csv",
-            "summary": f"results/{wc.scene}/summary.csv",
-            "paper": PAPER_VALUES,
-        }
-    if wc.fig in ("4", "5", "8"):
-        return {"summary": f"results/{wc.scene}/summary.csv", "compactions": compactions_of(wc.scene)}
-    return {"summary": f"results/{wc.scene}/summary.csv"}
+    return {name: FIGURE_INPUT_PATHS[name](wc.scene) for name in figure_spec(wc.fig).inputs}
 
 
 def comparison_inputs(scene_2d, scene_3d, with_boundary=False):
@@ -287,32 +287,32 @@ def budget_param(scene_2d, scene_3d):
 
 
 # ------------------------------------------------------------------ cluster resources
-# What each job asks the scheduler for (threads, mem_mb, runtime in minutes), scaled from
-# the Snakemake benchmark records (benchmarks/<rule>/*.tsv: s = wall seconds, max_rss MB)
-# of one-thread runs on the project's shared 2-core machine, times SAFETY.  Measured:
+# What each job asks the scheduler for (threads, mem_mb, runtime in minutes): models that bound
+# Snakemake's benchmark records of one-thread jobs (benchmarks/<rule>/*.tsv: s = wall seconds,
+# max_rss MB), times SAFETY.  The records:
 #   compaction  max_rss 219-264 MB for every size (300-11,112 grains; Python + numba + xarray
 #               dominate, the grains add < 0.3 kB each); wall s at paper size, 2D (11,112
 #               disks) from the dynamic strain-free packing: 50, 74, 201, 746, 3189 at 10, 1, 0.1,
-#               0.01, 1e-3 units; from the quasi-static one (fresh clone, 2026-12-17, 10,176 /
-#               11,112 disks): 6 / 8, 15 / 28, 39 / 91, 29 / 52, 53 / 89, 67 / 109 at 10, 1, 0.1,
-#               0.01, 1e-3, 1e-4 units; 3D (5,000 spheres) from the dynamic one: 10, 20, 81, 167,
-#               450 at 10, 1, 0.1, 0.01, 1e-3 GPa; from the quasi-static one (fresh clone, 2026-12-21):
-#               6, 7, 24, 9, 3; 300 grains: 1-3 s.
-#   packing     2D 10,176 / 11,112 disks 692 / 1,029 s, 3D 5,000 spheres 148 s (quasi-static: 121 s
-#               on a faster day), 300 grains 5-8 s;
-#               max_rss 180-222 MB.  On a 3.2x slower host (2026-12-16): 11,112 disks 1,474 s
-#               (beside two other jobs), 5,000 spheres 233 s; its paper3d compactions 14-434 s.
+#               0.01, 1e-3 units; from the quasi-static one (10,176 / 11,112 disks): 6 / 8, 15 / 28,
+#               39 / 91, 29 / 52, 53 / 89, 67 / 109 at 10, 1, 0.1, 0.01, 1e-3, 1e-4 units; 3D (5,000
+#               spheres) from the dynamic one: 10, 20, 81, 167, 450 at 10, 1, 0.1, 0.01, 1e-3 GPa;
+#               from the quasi-static one: 6, 7, 24, 9, 3; 300 grains: 1-3 s.
+#   packing     2D 10,176 disks 692 s, 11,112 disks 1,029-1,474 s, 3D 5,000 spheres 121-233 s, 300
+#               grains 5-8 s;
+#               max_rss 180-222 MB.
 #   analysis    measurements, histograms, summary, figures, comparison, theory: <= 7 s and
 #               <= 246 MB each; kappa_fit <= 23 s; stability 57 s; convergence_dem 281 s, 251 MB.
 # Models (upper envelopes of those records):
 #   compaction wall s = 30 + T * (N / N_ref)^1.5 * (p_E / 5e-3)^-beta, p_E = p / E, with (T, N_ref,
 #       beta) by the scene's strain-free route: dynamic 2D (74 s, 11,112, 0.55), 3D (29 s, 5,000,
 #       0.45); quasistatic 2D (40 s, 11,112, 0.2), 3D (10 s, 5,000, 0: 3-24 s at every load).
-#       The cost at fixed p grows as N^1.5 between 300 and 11,112 grains; from the dynamic start FIRE iterations grow as p^-1/2
-#       and faster below 1e-3 units (docs/engine.md, "Cost at low load"), which SAFETY covers one
-#       decade down; from the quasi-static start they depend little on p.
-#   packing wall s = 30 + T_dim * (N / 1e4)^1.5, 2D: T = 1250 s, 3D: T = 800 s (the slower
-#       host's records; the quasi-static 3D packing, 121 s, times that host's 3.2).
+#       The cost at fixed p grows as N^1.5 between 300 and 11,112 grains; from the dynamic start
+#       FIRE iterations grow as p^-1/2 and faster below 1e-3 units (docs/engine.md, "Cost at low
+#       load"), which SAFETY covers one decade down; from the quasi-static start they depend
+#       little on p.
+#   packing wall s = 30 + T_dim * (N / 1e4)^1.5, 2D: T = 1250 s, 3D: T = 800 s: above the slowest
+#       packing records (1,474 s for 11,112 disks, 233 s for 5,000 spheres), so that SAFETY is
+#       left for a slower or busier node.
 #   memory MB = SAFETY_MEM * (260 + 1e-3 * N) (1 kB a grain, 3x what was measured).
 # runtime is rounded up to whole minutes with a floor of RUNTIME_MIN_MIN.
 SAFETY = 3.0
@@ -339,16 +339,14 @@ def _n_grains(wc):
 
 def pressure_over_E(scene_name, p):
     """A scene's pressure (paper units) in units of E."""
-    return units.pressure_to_reduced(
-        p, scene(scene_name)["dim"], E_GPa=config["material"]["E_GPa"], pressure_unit_2d=config["pressure_unit_2d"]
-    )
+    return config_pressure_over_E(config, scene(scene_name)["dim"], p)
 
 
 # Job order on a few cores (Snakemake's `priority`, highest first): packings before anything
 # else, then compactions longest first (priority = the runtime request in minutes).  Without
 # this the scheduler prefers jobs with the largest input files, i.e. compactions, so a
-# packing (no input) waited until every ready compaction had run: with -j2 the second paper2d
-# packing and its 90-min 1e-4-unit compaction started last and set the wall time.
+# packing (no input) would wait until every ready compaction had run, and the last packing
+# and its compactions would set the wall time.
 PACKING_PRIORITY = 100_000
 
 
