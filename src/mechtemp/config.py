@@ -1001,7 +1001,8 @@ def resolve_packing_files(config: dict) -> list[str]:
             where = f"scenes.{name}.packings.{key}"
             has_file = "file" in item
             if not has_file:
-                missing = [k for k in DEPOSITION_KEYS if k not in item]
+                needed = DEPOSITION_KEYS if sc.get("boundary", "walls") == "walls" else ("n_grains", "seed")
+                missing = [k for k in needed if k not in item]
                 if missing:
                     out.append(f"{where}: needs {missing} (a deposition) or 'file' and 'length_unit' (a file)")
                 continue
