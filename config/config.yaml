@@ -196,9 +196,11 @@ scenes:
     law: paper2d
     polydispersity: 0.1
     pressures: [1.0e-4, 1.0e-3, 0.01, 0.1, 1.0, 10.0]
+    # 4,000 disks (a square cell ~65 d wide), not the paper's 11,112: jamming 11,112 periodic disks
+    # from a gas at 0.01 units took more than 450 k FIRE iterations (docs/engine.md)
     packings:
-      a: {n_grains: 11112, seed: 4001}   # the paper's 11,112 disks, a square cell ~108 d wide
-      b: {n_grains: 11112, seed: 4002}
+      a: {n_grains: 4000, seed: 4001}
+      b: {n_grains: 4000, seed: 4002}
   bulk3d:
     outputs: [summary, fig7, fig8]
     boundary: periodic

@@ -80,7 +80,15 @@ def main():
     ap.add_argument("--iters", type=int, default=2000)
     ap.add_argument("--rounds", type=int, default=3)
     ap.add_argument("--out", default=str(Path(__file__).with_name("benchmark_boundary")))
+    ap.add_argument("--table-only", action="store_true", help="rewrite the .md from an existing .csv")
     a = ap.parse_args()
+    if a.table_only:
+        with open(a.out + ".csv") as fh:
+            rows = [{k: (v if k == "boundary" else float(v)) for k, v in r.items()} for r in csv.DictReader(fh)]
+        for r in rows:
+            r["seed"] = int(r["seed"])
+        write_table(rows, a)
+        return
     rows = []
     for seed in a.seeds:
         done = {}
@@ -101,11 +109,15 @@ def main():
         cost = per_iteration(done, a.iters, a.rounds)
         for row in rows[-2:]:
             row["s_per_iteration"] = cost[row["boundary"]]
-    keys = list(rows[0])
     with open(a.out + ".csv", "w", newline="") as fh:
-        w = csv.DictWriter(fh, keys)
+        w = csv.DictWriter(fh, list(rows[0]))
         w.writeheader()
         w.writerows(rows)
+    write_table(rows, a)
+
+
+def write_table(rows, a):
+    keys = list(rows[0])
     commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True).stdout.strip()
     lines = [
         f"# Walls against a periodic cell, {a.n} disks (paper2d law, +-10 %), one thread",
@@ -125,8 +137,10 @@ def main():
                 continue
             ratio = q[k] / w[k]
             ratios.setdefault(k, []).append(ratio)
-            fmt = ".3g" if "s" in k.split("_")[0] else "d"
-            wv, qv = (f"{v:{fmt}}" if fmt == "d" else f"{v:.3g}" for v in (w[k], q[k]))
+            wv, qv = (
+                f"{int(v)}" if k.startswith(("iterations", "packing_iterations")) else f"{float(v):.3g}"
+                for v in (w[k], q[k])
+            )
             lines.append(f"| {seed} | {k} | {wv} | {qv} | {ratio:.2f} |")
     lines += ["", "Geometric mean of the ratios over the seeds:", ""]
     for k, v in ratios.items():
