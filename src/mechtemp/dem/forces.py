@@ -289,6 +289,301 @@ def forces_scatter(
     then its own pairs (k, j), j > k, ascending: the gather's order.  Separations are
     evaluated once per pair (x_i - x_j is exactly -(x_j - x_i) in floating point), and so is
     the law (symmetric in the two radii to the last bit, :func:`mechtemp.dem.contact.pair_force`):
+    the gather, which evaluates every pair from both sides, gets the same bits.  The boundary
+    picks the loop once per call (a loop of its own each, so that neither pays for the other's
+    branches in its inner loop).
+
+    Parameters
+    ----------
+    ref, disp, rad, offsets, neighbours, half, law, Es, box : see compute_forces
+    force, energy, fsum, nc, ksum, wall_f, mode : see compute_forces
+    """
+    if box.kind == PERIODIC:
+        _scatter_periodic(
+            ref, disp, rad, offsets, neighbours, half, law, Es, box, force, energy, fsum, nc, ksum, wall_f, mode
+        )
+    else:
+        _scatter_walls(
+            ref,
+            disp,
+            rad,
+            offsets,
+            neighbours,
+            half,
+            law,
+            Es,
+            box.wall_ref,
+            box.wall_disp,
+            box.kind == WALLS,
+            force,
+            energy,
+            fsum,
+            nc,
+            ksum,
+            wall_f,
+            mode,
+        )
+
+
+@njit(cache=True)
+def forces_gather(
+    ref, disp, rad, offsets, neighbours, half, law, Es, box, force, energy, fsum, nc, ksum, wall_f, mode=3
+):
+    """:func:`compute_forces` gathered per grain over the full list (no write races); parallel.
+
+    Parameters
+    ----------
+    ref, disp, rad, offsets, neighbours, half, law, Es, box : see compute_forces
+        ``half`` is ignored.
+    force, energy, fsum, nc, ksum, wall_f, mode : see compute_forces
+    """
+    if box.kind == PERIODIC:
+        _gather_periodic(
+            ref, disp, rad, offsets, neighbours, half, law, Es, box, force, energy, fsum, nc, ksum, wall_f, mode
+        )
+    else:
+        _gather_walls(
+            ref,
+            disp,
+            rad,
+            offsets,
+            neighbours,
+            half,
+            law,
+            Es,
+            box.wall_ref,
+            box.wall_disp,
+            box.kind == WALLS,
+            force,
+            energy,
+            fsum,
+            nc,
+            ksum,
+            wall_f,
+            mode,
+        )
+
+
+@njit(cache=True)
+def _scatter_walls(
+    ref,
+    disp,
+    rad,
+    offsets,
+    neighbours,
+    half,
+    law,
+    Es,
+    wall_ref,
+    wall_disp,
+    use_walls,
+    force,
+    energy,
+    fsum,
+    nc,
+    ksum,
+    wall_f,
+    mode=3,
+):
+    """:func:`forces_scatter` with walls (or no boundary): the pair loop without periodic images.
+
+    Grain k receives the pairs (i, k), i < k, while rows i < k are processed (ascending i),
+    then its own pairs (k, j), j > k, ascending: the gather's order.  Separations are
+    evaluated once per pair (x_i - x_j is exactly -(x_j - x_i) in floating point), and so is
+    the law (symmetric in the two radii to the last bit, :func:`mechtemp.dem.contact.pair_force`):
+    the gather, which evaluates every pair from both sides, gets the same bits.
+
+    Parameters
+    ----------
+    ref, disp, rad, offsets, neighbours, half, law, Es, wall_ref, wall_disp, use_walls : see compute_forces
+    force, energy, fsum, nc, ksum, wall_f, mode : see compute_forces
+    """
+    with_energy = (mode & 1) != 0
+    with_stiffness = (mode & 2) != 0
+    n, dim = ref.shape
+    for i in range(n):
+        for k in range(dim):
+            force[i, k] = 0.0
+        energy[i] = 0.0
+        fsum[i] = 0.0
+        nc[i] = 0
+        ksum[i] = 0.0
+    for i in range(n):
+        Ri = rad[i]
+        end = offsets[i + 1]
+        # grain i's sums so far (pairs with rows < i), continued in registers: its own row
+        # writes only to j > i, never to i
+        fx = force[i, 0]
+        fy = force[i, 1]
+        fz = force[i, 2] if dim == 3 else 0.0
+        e = energy[i]
+        fs = fsum[i]
+        ks = ksum[i]
+        c = nc[i]
+        for m in range(half[i], end):
+            j = neighbours[m]
+            dx = (ref[j, 0] - ref[i, 0]) + (disp[j, 0] - disp[i, 0])
+            dy = (ref[j, 1] - ref[i, 1]) + (disp[j, 1] - disp[i, 1])
+            dz = 0.0
+            if dim == 3:
+                dz = (ref[j, 2] - ref[i, 2]) + (disp[j, 2] - disp[i, 2])
+            r2 = dx * dx + dy * dy + dz * dz
+            Rj = rad[j]
+            Rsum = Ri + Rj
+            if r2 >= Rsum * Rsum:
+                continue
+            r = np.sqrt(r2)
+            if with_energy:
+                f, w = pair_force_energy(law, r, Ri, Rj, Es)
+                e += 0.5 * w
+                energy[j] += 0.5 * w
+            else:
+                f = pair_force(law, r, Ri, Rj, Es)
+            s = f / r
+            fx -= s * dx  # repulsion pushes i away from j ...
+            fy -= s * dy
+            force[j, 0] += s * dx  # ... and j away from i
+            force[j, 1] += s * dy
+            if dim == 3:
+                fz -= s * dz
+                force[j, 2] += s * dz
+            fs += f
+            fsum[j] += f
+            if with_stiffness:
+                kp = pair_stiffness(law, r, Ri, Rj, Es)
+                ks += kp
+                ksum[j] += kp
+            c += 1
+            nc[j] += 1
+        force[i, 0] = fx
+        force[i, 1] = fy
+        if dim == 3:
+            force[i, 2] = fz
+        energy[i] = e
+        fsum[i] = fs
+        ksum[i] = ks
+        nc[i] = c
+    if use_walls:
+        for i in range(n):
+            for k in range(dim):
+                f_lo, f_hi, w, k_lo, k_hi = _wall_pair(
+                    ref, disp, wall_ref, wall_disp, i, k, rad[i], law, Es, with_stiffness
+                )
+                wall_f[i, 2 * k] = f_lo
+                wall_f[i, 2 * k + 1] = f_hi
+                if with_stiffness:
+                    ksum[i] += k_lo
+                    ksum[i] += k_hi
+                if with_energy:
+                    energy[i] += w
+                force[i, k] += f_lo - f_hi
+
+
+@njit(parallel=True, cache=True)
+def _gather_walls(
+    ref,
+    disp,
+    rad,
+    offsets,
+    neighbours,
+    half,
+    law,
+    Es,
+    wall_ref,
+    wall_disp,
+    use_walls,
+    force,
+    energy,
+    fsum,
+    nc,
+    ksum,
+    wall_f,
+    mode=3,
+):
+    """:func:`forces_gather` with walls (or no boundary); parallel.
+
+    Parameters
+    ----------
+    ref, disp, rad, offsets, neighbours, half, law, Es, wall_ref, wall_disp, use_walls : see compute_forces
+        ``half`` is ignored.
+    force, energy, fsum, nc, ksum, wall_f, mode : see compute_forces
+    """
+    with_energy = (mode & 1) != 0
+    with_stiffness = (mode & 2) != 0
+    n, dim = ref.shape
+    for i in prange(n):
+        fx = 0.0
+        fy = 0.0
+        fz = 0.0
+        e = 0.0
+        fs = 0.0
+        ks = 0.0
+        c = 0
+        Ri = rad[i]
+        for m in range(offsets[i], offsets[i + 1]):
+            j = neighbours[m]
+            dx = (ref[j, 0] - ref[i, 0]) + (disp[j, 0] - disp[i, 0])
+            dy = (ref[j, 1] - ref[i, 1]) + (disp[j, 1] - disp[i, 1])
+            dz = 0.0
+            if dim == 3:
+                dz = (ref[j, 2] - ref[i, 2]) + (disp[j, 2] - disp[i, 2])
+            r2 = dx * dx + dy * dy + dz * dz
+            Rsum = Ri + rad[j]
+            if r2 >= Rsum * Rsum:
+                continue
+            r = np.sqrt(r2)
+            if with_energy:
+                f, w = pair_force_energy(law, r, Ri, rad[j], Es)
+                e += 0.5 * w
+            else:
+                f = pair_force(law, r, Ri, rad[j], Es)
+            s = f / r
+            fx -= s * dx  # repulsion pushes i away from j
+            fy -= s * dy
+            fz -= s * dz
+            fs += f
+            if with_stiffness:
+                ks += pair_stiffness(law, r, Ri, rad[j], Es)
+            c += 1
+        if use_walls:
+            for k in range(dim):
+                f_lo, f_hi, w, k_lo, k_hi = _wall_pair(
+                    ref, disp, wall_ref, wall_disp, i, k, Ri, law, Es, with_stiffness
+                )
+                wall_f[i, 2 * k] = f_lo
+                wall_f[i, 2 * k + 1] = f_hi
+                if with_stiffness:
+                    ks += k_lo
+                    ks += k_hi
+                if with_energy:
+                    e += w
+                if k == 0:
+                    fx += f_lo - f_hi
+                elif k == 1:
+                    fy += f_lo - f_hi
+                else:
+                    fz += f_lo - f_hi
+        force[i, 0] = fx
+        force[i, 1] = fy
+        if dim == 3:
+            force[i, 2] = fz
+        energy[i] = e
+        fsum[i] = fs
+        nc[i] = c
+        ksum[i] = ks
+
+
+@njit(cache=True)
+def _scatter_periodic(
+    ref, disp, rad, offsets, neighbours, half, law, Es, box, force, energy, fsum, nc, ksum, wall_f, mode=3
+):
+    """:func:`forces_scatter` in a periodic cell: separations by the list's image shifts and the
+    cell's stretch (:func:`_separation`), each pair's virial shared by its two grains.
+
+    Grain k receives the pairs (i, k), i < k, while rows i < k are processed (ascending i),
+    then its own pairs (k, j), j > k, ascending: the gather's order.  Separations are
+    evaluated once per pair (x_i - x_j is exactly -(x_j - x_i) in floating point), and so is
+    the law (symmetric in the two radii to the last bit, :func:`mechtemp.dem.contact.pair_force`):
     the gather, which evaluates every pair from both sides, gets the same bits.
 
     Parameters
@@ -298,7 +593,7 @@ def forces_scatter(
     """
     with_energy = (mode & 1) != 0
     with_stiffness = (mode & 2) != 0
-    periodic = box.kind == PERIODIC
+    periodic = True
     n, dim = ref.shape
     for i in range(n):
         for k in range(dim):
@@ -383,27 +678,13 @@ def forces_scatter(
             wall_f[i, 3] = vy
             if dim == 3:
                 wall_f[i, 5] = vz
-    if box.kind == WALLS:
-        for i in range(n):
-            for k in range(dim):
-                f_lo, f_hi, w, k_lo, k_hi = _wall_pair(
-                    ref, disp, box.wall_ref, box.wall_disp, i, k, rad[i], law, Es, with_stiffness
-                )
-                wall_f[i, 2 * k] = f_lo
-                wall_f[i, 2 * k + 1] = f_hi
-                if with_stiffness:
-                    ksum[i] += k_lo
-                    ksum[i] += k_hi
-                if with_energy:
-                    energy[i] += w
-                force[i, k] += f_lo - f_hi
 
 
 @njit(parallel=True, cache=True)
-def forces_gather(
+def _gather_periodic(
     ref, disp, rad, offsets, neighbours, half, law, Es, box, force, energy, fsum, nc, ksum, wall_f, mode=3
 ):
-    """:func:`compute_forces` gathered per grain over the full list (no write races); parallel.
+    """:func:`forces_gather` in a periodic cell (:func:`_scatter_periodic`); parallel.
 
     Parameters
     ----------
@@ -413,7 +694,7 @@ def forces_gather(
     """
     with_energy = (mode & 1) != 0
     with_stiffness = (mode & 2) != 0
-    periodic = box.kind == PERIODIC
+    periodic = True
     n, dim = ref.shape
     for i in prange(n):
         fx = 0.0
@@ -459,24 +740,6 @@ def forces_gather(
             wall_f[i, 3] = vy
             if dim == 3:
                 wall_f[i, 5] = vz
-        elif box.kind == WALLS:
-            for k in range(dim):
-                f_lo, f_hi, w, k_lo, k_hi = _wall_pair(
-                    ref, disp, box.wall_ref, box.wall_disp, i, k, Ri, law, Es, with_stiffness
-                )
-                wall_f[i, 2 * k] = f_lo
-                wall_f[i, 2 * k + 1] = f_hi
-                if with_stiffness:
-                    ks += k_lo
-                    ks += k_hi
-                if with_energy:
-                    e += w
-                if k == 0:
-                    fx += f_lo - f_hi
-                elif k == 1:
-                    fy += f_lo - f_hi
-                else:
-                    fz += f_lo - f_hi
         force[i, 0] = fx
         force[i, 1] = fy
         if dim == 3:
