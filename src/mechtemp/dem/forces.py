@@ -595,6 +595,10 @@ def _scatter_periodic(
     with_stiffness = (mode & 2) != 0
     periodic = True
     n, dim = ref.shape
+    im = box.image
+    l0 = box.lam[0]
+    l1 = box.lam[1]
+    l2 = box.lam[2] if dim == 3 else 1.0
     for i in range(n):
         for k in range(dim):
             force[i, k] = 0.0
@@ -625,7 +629,11 @@ def _scatter_periodic(
             vz = wall_f[i, 5] if dim == 3 else 0.0
         for m in range(half[i], end):
             j = neighbours[m]
-            dx, dy, dz = _separation(ref, disp, i, j, m, box)
+            dx = l0 * (((ref[j, 0] - ref[i, 0]) - im[m, 0]) + (disp[j, 0] - disp[i, 0]))
+            dy = l1 * (((ref[j, 1] - ref[i, 1]) - im[m, 1]) + (disp[j, 1] - disp[i, 1]))
+            dz = 0.0
+            if dim == 3:
+                dz = l2 * (((ref[j, 2] - ref[i, 2]) - im[m, 2]) + (disp[j, 2] - disp[i, 2]))
             r2 = dx * dx + dy * dy + dz * dz
             Rj = rad[j]
             Rsum = Ri + Rj
@@ -696,6 +704,10 @@ def _gather_periodic(
     with_stiffness = (mode & 2) != 0
     periodic = True
     n, dim = ref.shape
+    im = box.image
+    l0 = box.lam[0]
+    l1 = box.lam[1]
+    l2 = box.lam[2] if dim == 3 else 1.0
     for i in prange(n):
         fx = 0.0
         fy = 0.0
@@ -710,7 +722,11 @@ def _gather_periodic(
         Ri = rad[i]
         for m in range(offsets[i], offsets[i + 1]):
             j = neighbours[m]
-            dx, dy, dz = _separation(ref, disp, i, j, m, box)
+            dx = l0 * (((ref[j, 0] - ref[i, 0]) - im[m, 0]) + (disp[j, 0] - disp[i, 0]))
+            dy = l1 * (((ref[j, 1] - ref[i, 1]) - im[m, 1]) + (disp[j, 1] - disp[i, 1]))
+            dz = 0.0
+            if dim == 3:
+                dz = l2 * (((ref[j, 2] - ref[i, 2]) - im[m, 2]) + (disp[j, 2] - disp[i, 2]))
             r2 = dx * dx + dy * dy + dz * dz
             Rsum = Ri + rad[j]
             if r2 >= Rsum * Rsum:

@@ -320,13 +320,74 @@ def cell_order(x, cell: float = 1.3):
     return np.lexsort(tuple(c[:, k] for k in range(x.shape[1] - 1, -1, -1)))
 
 
+@njit(parallel=True, cache=True)
+def _scan_periodic(s, x, rad, skin, L0, lam, ncell, cell, start, order, offsets, neighbours, image, fill):
+    """Count (fill=False) or write (fill=True) the minimum-image neighbours of every grain in a
+    periodic cell grid of ``ncell`` >= 3 cells per axis; ``x`` the wrapped real positions,
+    ``s`` the scaled unwrapped ones (the images are taken from those)."""
+    n, dim = x.shape
+    st = _stencil(dim)
+    for i in prange(n):
+        c = cell[i]
+        c0 = c % ncell[0]
+        c1 = (c // ncell[0]) % ncell[1]
+        c2 = c // (ncell[0] * ncell[1]) if dim == 3 else 0
+        count = 0
+        w = offsets[i] if fill else 0
+        for t in range(st.shape[0]):
+            cn = 0
+            stride = 1
+            for k in range(dim):
+                ck = ((c0 if k == 0 else (c1 if k == 1 else c2)) + st[t, k]) % ncell[k]
+                cn += ck * stride
+                stride *= ncell[k]
+            for m in range(start[cn], start[cn + 1]):
+                j = order[m]
+                if j == i:
+                    continue
+                cut = rad[i] + rad[j] + skin
+                r2 = 0.0
+                for k in range(dim):
+                    d = s[j, k] - s[i, k]
+                    d = lam[k] * (d - L0[k] * np.round(d / L0[k]))
+                    r2 += d * d
+                if r2 < cut * cut:
+                    if fill:
+                        neighbours[w] = j
+                        for k in range(dim):
+                            d = s[j, k] - s[i, k]
+                            image[w, k] = L0[k] * np.round(d / L0[k])
+                        w += 1
+                    count += 1
+        if fill:  # rows ascending in j (insertion sort, the images moved along)
+            a = offsets[i]
+            for p in range(a + 1, a + count):
+                key = neighbours[p]
+                i0 = image[p, 0]
+                i1 = image[p, 1]
+                i2 = image[p, 2] if dim == 3 else 0.0
+                q = p - 1
+                while q >= a and neighbours[q] > key:
+                    neighbours[q + 1] = neighbours[q]
+                    for k in range(dim):
+                        image[q + 1, k] = image[q, k]
+                    q -= 1
+                neighbours[q + 1] = key
+                image[q + 1, 0] = i0
+                image[q + 1, 1] = i1
+                if dim == 3:
+                    image[q + 1, 2] = i2
+        else:
+            offsets[i + 1] = count
+
+
 def build_verlet_periodic(pos: np.ndarray, rad: np.ndarray, skin: float, cell0, lam=None):
     """Full Verlet list of a periodic orthorhombic cell, with each entry's image shift.
 
     Grains sit at real positions x = lam (pos - lo) in a cell of side L = lam L0 (scaled
     coordinates, :mod:`mechtemp.dem.forces`); a pair (i, j) is listed when its minimum-image
-    real distance is below R_i + R_j + skin.  The search is scipy's periodic k-d tree
-    (``cKDTree(boxsize=L)``), an implementation independent of :func:`build_verlet`.
+    real distance is below R_i + R_j + skin.  The search is a periodic cell list (at least 3
+    cells across every axis), else scipy's periodic k-d tree (``cKDTree(boxsize=L)``).
 
     Parameters
     ----------
@@ -379,6 +440,22 @@ def build_verlet_periodic(pos: np.ndarray, rad: np.ndarray, skin: float, cell0, 
     s = pos - lo
     x = np.mod(s, L0) * lam
     x = np.where((x >= L) | (x < 0), 0.0, x)  # round-off at the cell's edge
+    ncell = np.maximum((L / reach).astype(np.int64), 1)
+    if np.all(ncell >= 3):  # a periodic cell list (the stencil's 3^D cells distinct)
+        cell = np.zeros(n, dtype=np.int64)
+        stride = 1
+        for k in range(dim):
+            cell += np.minimum((x[:, k] / (L[k] / ncell[k])).astype(np.int64), ncell[k] - 1) * stride
+            stride *= ncell[k]
+        start, order = _sort_into_cells(cell, int(np.prod(ncell)))
+        dummy_i, dummy_f = np.zeros(0, dtype=np.int64), np.zeros((0, dim))
+        _scan_periodic(s, x, rad, skin, L0, lam, ncell, cell, start, order, offsets, dummy_i, dummy_f, False)
+        np.cumsum(offsets, out=offsets)
+        neigh = np.empty(offsets[-1], dtype=np.int64)
+        image = np.empty((offsets[-1], dim))
+        _scan_periodic(s, x, rad, skin, L0, lam, ncell, cell, start, order, offsets, neigh, image, True)
+        return offsets, neigh, image
+    # fewer than 3 cells across an axis: scipy's periodic k-d tree
     pairs = cKDTree(x, boxsize=L).query_pairs(reach, output_type="ndarray")
     i, j = pairs[:, 0].astype(np.int64), pairs[:, 1].astype(np.int64)
     ds = s[j] - s[i]
@@ -390,6 +467,6 @@ def build_verlet_periodic(pos: np.ndarray, rad: np.ndarray, skin: float, cell0, 
     ii = np.concatenate([i, j])
     jj = np.concatenate([j, i])
     im = np.concatenate([image, -image])
-    order = np.lexsort((jj, ii))
+    order = np.argsort(ii * np.int64(n) + jj, kind="stable")  # rows ascending, each row's j ascending
     np.cumsum(np.bincount(ii, minlength=n), out=offsets[1:])
     return offsets, np.ascontiguousarray(jj[order]), np.ascontiguousarray(im[order])
