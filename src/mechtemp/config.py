@@ -847,7 +847,8 @@ def _late_errors(config: dict) -> list[str]:
 
     for name, sc in config["scenes"].items():
         for key, pk in sc["packings"].items():
-            seed(f"scenes.{name}.packings.{key}.seed", pk["seed"])
+            if "seed" in pk:  # (a packing from a file has none)
+                seed(f"scenes.{name}.packings.{key}.seed", pk["seed"])
     for name, sw in config["sweeps"].items():
         seed(f"sweeps.{name}.seeds (first + count - 1)", sw["seeds"]["first"] + sw["seeds"]["count"] - 1)
     sens = config.get("sensitivity") or {}

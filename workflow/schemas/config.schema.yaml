@@ -226,9 +226,6 @@ properties:
               frame: {type: integer, description: "which frame of a GSD / XYZ trajectory (default -1: the last)"}
               max_overlap: {type: number, exclusiveMinimum: 0, description: "largest grain-grain or grain-wall overlap accepted [d] (default 0.1)"}
               sha256: {type: string, description: "the file's SHA-256, filled in by the workflow (mechtemp.config.resolve_packing_files)"}
-            anyOf:
-              - {required: [n_grains, seed]}
-              - {required: [file, length_unit]}
       required: [dim, law, polydispersity, pressures, packings]
   stability:
     type: object
