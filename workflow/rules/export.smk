@@ -64,9 +64,9 @@ rule export_compaction_gsd:
         gsd="results/{scene}/export/{packing}/p{pressure}.gsd",
         gsd_provenance="results/{scene}/export/{packing}/p{pressure}.gsd.json",
     log:
-        "logs/export/{scene}_{packing}_p{pressure}_gsd.log",
+        "logs/export/{scene}-{packing}-p{pressure}-gsd.log",
     benchmark:
-        "benchmarks/export/{scene}_{packing}_p{pressure}_gsd.tsv"
+        "benchmarks/export/{scene}-{packing}-p{pressure}-gsd.tsv"
     threads: 1
     resources:
         mem_mb=dem_mem_mb,
@@ -86,9 +86,9 @@ rule export_packing_gsd:
         gsd="results/{scene}/export/{packing}/strain_free.gsd",
         gsd_provenance="results/{scene}/export/{packing}/strain_free.gsd.json",
     log:
-        "logs/export/{scene}_{packing}_strain_free_gsd.log",
+        "logs/export/{scene}-{packing}-strain_free-gsd.log",
     benchmark:
-        "benchmarks/export/{scene}_{packing}_strain_free_gsd.tsv"
+        "benchmarks/export/{scene}-{packing}-strain_free-gsd.tsv"
     threads: 1
     resources:
         mem_mb=dem_mem_mb,
