@@ -198,7 +198,8 @@ def profile_forces(d, law, t, reps=20):
         ("scatter_mode3_walls", forces_scatter, 3, True),
     ):
         best = np.inf
-        kernel(
+        # the arguments built once, outside the timed calls
+        args = (
             x,
             z,
             rad,
@@ -216,26 +217,10 @@ def profile_forces(d, law, t, reps=20):
             wf,
             mode,
         )
+        kernel(*args)
         for _ in range(reps):
             t0 = time.perf_counter()
-            kernel(
-                x,
-                z,
-                rad,
-                off,
-                nb,
-                hs,
-                C.LAWS[law],
-                ES,
-                walls_box(walls, zw, WALLS if uw else NONE),
-                f,
-                e,
-                fs,
-                nc,
-                ks,
-                wf,
-                mode,
-            )
+            kernel(*args)
             best = min(best, time.perf_counter() - t0)
         res[name] = best
     res["full_list_entries_per_grain"] = len(nb) / n

@@ -593,7 +593,6 @@ def _scatter_periodic(
     """
     with_energy = (mode & 1) != 0
     with_stiffness = (mode & 2) != 0
-    periodic = True
     n, dim = ref.shape
     im = box.image
     l0 = box.lam[0]
@@ -606,10 +605,9 @@ def _scatter_periodic(
         fsum[i] = 0.0
         nc[i] = 0
         ksum[i] = 0.0
-    if periodic:
-        for i in range(n):
-            for w in range(2 * dim):
-                wall_f[i, w] = 0.0
+    for i in range(n):
+        for w in range(2 * dim):
+            wall_f[i, w] = 0.0
     for i in range(n):
         Ri = rad[i]
         end = offsets[i + 1]
@@ -622,11 +620,9 @@ def _scatter_periodic(
         fs = fsum[i]
         ks = ksum[i]
         c = nc[i]
-        vx = vy = vz = 0.0
-        if periodic:
-            vx = wall_f[i, 1]
-            vy = wall_f[i, 3]
-            vz = wall_f[i, 5] if dim == 3 else 0.0
+        vx = wall_f[i, 1]
+        vy = wall_f[i, 3]
+        vz = wall_f[i, 5] if dim == 3 else 0.0
         for m in range(half[i], end):
             j = neighbours[m]
             dx = l0 * (((ref[j, 0] - ref[i, 0]) - im[m, 0]) + (disp[j, 0] - disp[i, 0]))
@@ -654,17 +650,16 @@ def _scatter_periodic(
             if dim == 3:
                 fz -= s * dz
                 force[j, 2] += s * dz
-            if periodic:  # half of the pair's virial to each grain
-                hx = 0.5 * s * dx * dx
-                hy = 0.5 * s * dy * dy
-                vx += hx
-                vy += hy
-                wall_f[j, 1] += hx
-                wall_f[j, 3] += hy
-                if dim == 3:
-                    hz = 0.5 * s * dz * dz
-                    vz += hz
-                    wall_f[j, 5] += hz
+            hx = 0.5 * s * dx * dx
+            hy = 0.5 * s * dy * dy
+            vx += hx
+            vy += hy
+            wall_f[j, 1] += hx
+            wall_f[j, 3] += hy
+            if dim == 3:
+                hz = 0.5 * s * dz * dz
+                vz += hz
+                wall_f[j, 5] += hz
             fs += f
             fsum[j] += f
             if with_stiffness:
@@ -681,11 +676,10 @@ def _scatter_periodic(
         fsum[i] = fs
         ksum[i] = ks
         nc[i] = c
-        if periodic:
-            wall_f[i, 1] = vx
-            wall_f[i, 3] = vy
-            if dim == 3:
-                wall_f[i, 5] = vz
+        wall_f[i, 1] = vx
+        wall_f[i, 3] = vy
+        if dim == 3:
+            wall_f[i, 5] = vz
 
 
 @njit(parallel=True, cache=True)
@@ -702,7 +696,6 @@ def _gather_periodic(
     """
     with_energy = (mode & 1) != 0
     with_stiffness = (mode & 2) != 0
-    periodic = True
     n, dim = ref.shape
     im = box.image
     l0 = box.lam[0]
@@ -741,21 +734,19 @@ def _gather_periodic(
             fx -= s * dx  # repulsion pushes i away from j
             fy -= s * dy
             fz -= s * dz
-            if periodic:
-                vx += 0.5 * s * dx * dx
-                vy += 0.5 * s * dy * dy
-                vz += 0.5 * s * dz * dz
+            vx += 0.5 * s * dx * dx
+            vy += 0.5 * s * dy * dy
+            vz += 0.5 * s * dz * dz
             fs += f
             if with_stiffness:
                 ks += pair_stiffness(law, r, Ri, rad[j], Es)
             c += 1
-        if periodic:
-            for k in range(dim):
-                wall_f[i, 2 * k] = 0.0
-            wall_f[i, 1] = vx
-            wall_f[i, 3] = vy
-            if dim == 3:
-                wall_f[i, 5] = vz
+        for k in range(dim):
+            wall_f[i, 2 * k] = 0.0
+        wall_f[i, 1] = vx
+        wall_f[i, 3] = vy
+        if dim == 3:
+            wall_f[i, 5] = vz
         force[i, 0] = fx
         force[i, 1] = fy
         if dim == 3:
