@@ -46,9 +46,10 @@ import numba  # noqa: E402
 from engine_numpy_reference import NumpyDEM  # noqa: E402
 
 from mechtemp.dem import contact as C  # noqa: E402
-from mechtemp.dem.forces import NONE, WALLS, forces_gather, forces_scatter, quantise, walls_box  # noqa: E402
+from mechtemp.dem.forces import NONE, WALLS, ContactSums, compute_forces, quantise, verlet_list, walls_box  # noqa: E402
+from mechtemp.dem.gather import forces_gather  # noqa: E402
 from mechtemp.dem.integrate import MDState, VelocityVerlet  # noqa: E402
-from mechtemp.dem.neighbours import build_verlet, cell_order, half_starts  # noqa: E402
+from mechtemp.dem.neighbours import build_verlet, cell_order  # noqa: E402
 
 ES = P.ES
 OUR_LAWS = {2: ["linear2d"], 3: ["hertz3d", "paper3d"]}
@@ -174,49 +175,31 @@ def force_check(path, d):
 
 # ----------------------------------------------------------------------------- profiling
 def profile_forces(d, law, t, reps=20):
-    """Per-call time of the two force kernels: the full-list gather (parallel; what more
-    than one thread runs) and the half-list scatter (what one thread runs, as _verlet_chunk
-    and the FIRE loop call it: mode 0), with and without walls, and the scatter with energy and
-    stiffness (mode 3); seconds per call, best of reps."""
+    """Per-call time of the force pass: the per-grain gather over the full list (the check
+    kernel, :mod:`mechtemp.dem.gather`) and the scatter the engine runs (each pair once, in
+    chunks on several threads; mode 0, forces only, as _verlet_chunk and the FIRE loop call
+    it), with and without walls, and the scatter with energy and stiffness (mode 3); seconds
+    per call, best of reps."""
     threads(t)
     x = np.array(d["positions"], float)
     rad = np.ascontiguousarray(d["radii"], float)
     n, dim = x.shape
     off, nb = build_verlet(x, rad, 0.3)
-    hs = half_starts(off, nb)
+    nl = verlet_list(off, nb, x, 0.3)
     walls = walls_of(d)
     z, zw = np.zeros_like(x), np.zeros_like(walls)
     f = np.zeros_like(x)
-    e, fs, ks = np.zeros(n), np.zeros(n), np.zeros(n)
-    nc = np.zeros(n, np.int64)
-    wf = np.zeros((n, 2 * dim))
+    sums = ContactSums(np.zeros(n), np.zeros(n), np.zeros(n, np.int64), np.zeros(n), np.zeros((n, 2 * dim)))
     res = {}
     for name, kernel, mode, uw in (
         ("gather_walls", forces_gather, 0, True),
-        ("scatter_walls", forces_scatter, 0, True),
-        ("scatter_nowalls", forces_scatter, 0, False),
-        ("scatter_mode3_walls", forces_scatter, 3, True),
+        ("scatter_walls", compute_forces, 0, True),
+        ("scatter_nowalls", compute_forces, 0, False),
+        ("scatter_mode3_walls", compute_forces, 3, True),
     ):
         best = np.inf
         # the arguments built once, outside the timed calls
-        args = (
-            x,
-            z,
-            rad,
-            off,
-            nb,
-            hs,
-            C.LAWS[law],
-            ES,
-            walls_box(walls, zw, WALLS if uw else NONE),
-            f,
-            e,
-            fs,
-            nc,
-            ks,
-            wf,
-            mode,
-        )
+        args = (x, z, rad, nl, C.LAWS[law], ES, walls_box(walls, zw, WALLS if uw else NONE), f, sums, mode)
         kernel(*args)
         for _ in range(reps):
             t0 = time.perf_counter()
@@ -488,9 +471,9 @@ def render(args, sizes, steps, checks, neigh, prof, info, t_total, loads):
     if prof:
         A("### Where our step time goes (compute_forces per call, 1 thread, best of 20)\n")
         A(
-            "One thread runs `forces_scatter` (half of each sorted row, Newton's third law, bit-identical to the "
-            "gather); more threads run `forces_gather` (full list, per-grain gather). `_verlet_chunk` and the FIRE "
-            "loop call mode 0 (forces only).\n"
+            "The engine runs `compute_forces` (half of each sorted row, Newton's third law, in chunks on several "
+            "threads; bit-identical to the per-grain gather over the full list, `mechtemp.dem.gather`). "
+            "`_verlet_chunk` and the FIRE loop call mode 0 (forces only).\n"
         )
         A(
             "| dim | N | law | full-list entries/grain | gather, walls | scatter, "

@@ -7,8 +7,17 @@ import pytest
 from conftest import jammed_gas
 
 from mechtemp.dem import contact as C
-from mechtemp.dem.forces import ForceField, forces_gather, forces_scatter, quantise, walls_box
-from mechtemp.dem.neighbours import brute_force_pairs, build_verlet, half_starts
+from mechtemp.dem.forces import (
+    ContactSums,
+    ForceField,
+    compute_forces,
+    quantise,
+    scatter_chunks,
+    verlet_list,
+    walls_box,
+)
+from mechtemp.dem.gather import forces_gather
+from mechtemp.dem.neighbours import brute_force_pairs, build_verlet, cell_order, half_starts
 
 ES = 0.55
 LAWS = [(C.PAPER2D, 2), (C.LINEAR2D, 2), (C.PAPER3D, 3), (C.HERTZ3D, 3)]
@@ -105,40 +114,80 @@ def test_same_result_with_one_and_two_threads(law, dim):
     assert np.array_equal(F1, F2) and E1 == E2 and np.array_equal(L1, L2)
 
 
+def chunkings(off, nb, at_build, image=None):
+    """The same list cut into chunks several ways (serial; 2, 5 and 13 chunks wanted)."""
+    base = verlet_list(off, nb, at_build, 0.3, image, threads=1)
+    out = [base]
+    for target in (2, 5, 13):
+        chunks, cross = scatter_chunks(base.offsets, base.neigh, base.half, target, 16)
+        out.append(base._replace(chunks=chunks, cross=cross))
+    return out
+
+
+def kernel_outputs(kernel, ref, disp, rad, nl, law, box, mode):
+    """Every output of a force kernel, from arrays filled with garbage first."""
+    n, dim = ref.shape
+    force = np.full((n, dim), np.nan)
+    sums = ContactSums(
+        np.full(n, np.nan),
+        np.full(n, np.nan),
+        np.full(n, -7, dtype=np.int64),
+        np.full(n, np.nan),
+        np.full((n, 2 * dim), np.nan),
+    )
+    kernel(ref, disp, rad, nl, law, ES, box, force, sums, mode)
+    return (force, *sums)
+
+
 @pytest.mark.parametrize("mode", [0, 1, 2, 3])
 @pytest.mark.parametrize("law,dim", LAWS)
-def test_scatter_and_gather_kernels_agree_bit_for_bit(law, dim, mode):
-    """The one-thread half-list scatter and the parallel full-list gather give the same bits
-    for every output, on a polydisperse packing with a nonzero displacement split and grains
-    pressed into the walls (the thread-count independence rests on this)."""
+def test_chunked_scatter_and_gather_agree_bit_for_bit(law, dim, mode):
+    """The scatter, serial or cut into 2-13 chunks (grains in cell order and in a random
+    order), and the per-grain gather over the full list give the same bits for every output,
+    on a polydisperse packing with a nonzero displacement split and grains pressed into the
+    walls: the thread-count independence of the forces rests on this."""
     rng = np.random.default_rng(40 + dim + mode)
     x, rad, walls = jammed_gas(rng, 400, dim)
-    ref = quantise(x + rng.uniform(-0.05, 0.05, x.shape))
-    disp = x - ref
-    wall_ref = quantise(walls)
-    wall_disp = rng.uniform(-0.02, 0.02, walls.shape)  # pushes some grains into the walls
-    off, nb = build_verlet(x, rad, 0.3)
-    half = half_starts(off, nb)
-    out = []
-    for kernel in (forces_scatter, forces_gather):
-        n = len(rad)
-        arrays = (
-            np.full((n, dim), np.nan),
-            np.full(n, np.nan),
-            np.full(n, np.nan),
-            np.full(n, -7, dtype=np.int64),
-            np.full(n, np.nan),
-            np.full((n, 2 * dim), np.nan),
-        )
-        kernel(ref, disp, rad, off, nb, half, law, ES, walls_box(wall_ref, wall_disp), *arrays, mode)
-        out.append(arrays)
     names = ("force", "energy", "fsum", "nc", "ksum", "wall_f")
-    for name, a, b in zip(names, *out):
-        assert np.array_equal(a, b), name
-    assert np.abs(out[0][0]).max() > 0 and out[0][3].sum() > len(rad)  # not a trivial state
-    assert (out[0][5] > 0).any()
-    assert (mode & 1) == 0 or out[0][1].sum() > 0
-    assert (mode & 2) == 0 or out[0][4].max() > 0
+    for order in (cell_order(x), rng.permutation(len(rad))):
+        xo, ro = x[order], rad[order]
+        ref = quantise(xo + rng.uniform(-0.05, 0.05, xo.shape))
+        disp = xo - ref
+        box = walls_box(quantise(walls), rng.uniform(-0.02, 0.02, walls.shape))  # some grains pressed into the walls
+        off, nb = build_verlet(xo, ro, 0.3)
+        nls = chunkings(off, nb, xo)
+        assert max(len(nl.chunks) - 1 for nl in nls) >= 2
+        reference = kernel_outputs(forces_gather, ref, disp, ro, nls[0], law, box, mode)
+        for nl in nls:
+            got = kernel_outputs(compute_forces, ref, disp, ro, nl, law, box, mode)
+            for name, a, b in zip(names, reference, got):
+                assert np.array_equal(a, b), (name, len(nl.chunks) - 1)
+        assert np.abs(reference[0]).max() > 0 and reference[3].sum() > len(rad)  # not a trivial state
+        assert (reference[5] > 0).any()
+        assert (mode & 1) == 0 or reference[1].sum() > 0
+        assert (mode & 2) == 0 or reference[4].max() > 0
+
+
+def test_scatter_chunks_reach_only_into_the_next_chunk():
+    """Every pair j > i of a row in chunk c ends in chunk c or c + 1, and ``cross`` splits each
+    row at the next chunk's first grain; cell order gives about the chunks asked for."""
+    rng = np.random.default_rng(5)
+    x, rad, _ = jammed_gas(rng, 3000, 2)
+    x, rad = x[cell_order(x)], rad[cell_order(x)]
+    off, nb = build_verlet(x, rad, 0.3)
+    nl = verlet_list(off, nb, x, 0.3, threads=1)
+    chunks, cross = scatter_chunks(nl.offsets, nl.neigh, nl.half, 8, 16)
+    assert chunks[0] == 0 and chunks[-1] == len(rad) and np.all(np.diff(chunks) > 0)
+    assert len(chunks) - 1 >= 6
+    for c in range(len(chunks) - 1):
+        nxt = chunks[c + 2] if c + 2 < len(chunks) else len(rad)
+        for i in range(chunks[c], chunks[c + 1]):
+            row = nb[nl.half[i] : off[i + 1]]
+            assert np.all(row < nxt)
+            inside = nb[nl.half[i] : cross[i]]
+            assert np.all(inside < chunks[c + 1]) and np.all(nb[cross[i] : off[i + 1]] >= chunks[c + 1])
+    one, _ = scatter_chunks(nl.offsets, nl.neigh, nl.half, 1, 16)
+    assert list(one) == [0, len(rad)]
 
 
 def test_displacement_split_resolves_tiny_overlaps_far_from_origin():

@@ -9,9 +9,10 @@ from conftest import jammed_gas
 from test_forces import numpy_forces
 
 from mechtemp.dem import contact as C
-from mechtemp.dem.fire_kernels import evaluate
-from mechtemp.dem.forces import kernel_mode
+from mechtemp.dem.fire_kernels import PARALLEL_ABOVE, evaluate
+from mechtemp.dem.forces import MIN_CHUNK
 from mechtemp.dem.minimize import Minimiser, relax
+from mechtemp.dem.neighbours import cell_order
 from mechtemp.dem.problem import DivergenceError, FireParams, Problem
 
 ES = 0.5494505494505495
@@ -81,19 +82,51 @@ def test_one_iteration_matches_numpy_reference(law, dim):
     np.testing.assert_allclose(s.v, v_ref, rtol=1e-12, atol=1e-18)
 
 
-def test_relaxation_independent_of_thread_count():
+@pytest.mark.parametrize(
+    "n,dim,law",
+    [(400, 2, C.PAPER2D), (5000, 2, C.PAPER2D), (5000, 3, C.HERTZ3D), (PARALLEL_ABOVE + 2000, 2, C.LINEAR2D)],
+)
+def test_relaxation_independent_of_thread_count(n, dim, law):
+    """The same trajectory to the last bit on 1 and 2 threads: serially (400 grains), with
+    the force pass in chunks (5,000) and with the FIRE step's sums in blocks too (above
+    PARALLEL_ABOVE); the 2-thread runs really are cut into chunks."""
+    if numba.config.NUMBA_NUM_THREADS < 2:
+        pytest.skip("needs a pool of 2 numba threads")
     rng = np.random.default_rng(8)
-    x, rad, walls = jammed_gas(rng, 400, 2)
-    out = []
+    x, rad, walls = jammed_gas(rng, n, dim)
+    x, rad = x[cell_order(x)], rad[cell_order(x)]
+    out, chunks = [], []
     before = numba.get_num_threads()
     try:
-        for t in (1, min(2, numba.config.NUMBA_NUM_THREADS)):
+        for t in (1, 2):
             numba.set_num_threads(t)
-            prob = Problem(ref=x, rad=rad, wall_ref=walls, law=C.PAPER2D, Es=ES, pressure=1e-3)
-            out.append(relax(prob, max_iter=3000, log_every=0, tol_force=0, tol_stress=0).state.q)
+            prob = Problem(ref=x, rad=rad, wall_ref=walls, law=law, Es=ES, pressure=1e-3)
+            r = relax(prob, max_iter=3000 if n < 1000 else 200, log_every=0, tol_force=0, tol_stress=0)
+            out.append(r.state.q)
+            m = Minimiser(prob)
+            m.evaluate(np.zeros(prob.n * dim + 2 * dim))
+            chunks.append(len(m.nl.chunks) - 1)
     finally:
         numba.set_num_threads(before)
     assert np.array_equal(out[0], out[1])
+    assert np.abs(out[0]).max() > 1e-3  # it moved
+    assert chunks[0] == 1 and (chunks[1] > 1) == (n >= 2 * MIN_CHUNK)
+
+
+def test_blocked_sums_agree_with_numpy():
+    """Above PARALLEL_ABOVE the evaluation sums in blocks: f-bar, the largest force and the
+    energy agree with NumPy's sums of the per-grain outputs to round-off."""
+    rng = np.random.default_rng(9)
+    x, rad, walls = jammed_gas(rng, PARALLEL_ABOVE + 500, 2)
+    prob = Problem(ref=x, rad=rad, wall_ref=walls, law=C.PAPER2D, Es=ES, pressure=1e-3)
+    m = Minimiser(prob)
+    ev = m.evaluate(np.zeros(prob.n * 2 + 4))
+    ff = m.ff
+    assert ff.nc.sum() > prob.n  # a state with contacts
+    assert ev.mean_force == pytest.approx(ff.fsum.sum() / ff.nc.sum(), rel=1e-12)
+    assert ev.energy == pytest.approx(ff.energy.sum(), rel=1e-12)
+    fmax = np.sqrt((m.work.force[: prob.n * 2].reshape(-1, 2) ** 2).sum(axis=1).max())
+    assert m.diag.max_force == fmax
 
 
 def test_fixed_walls_relax_overlaps_away():
@@ -193,10 +226,10 @@ def test_forces_only_evaluation_carries_the_energy_and_step_bound_over():
     m.evaluate(np.zeros(prob.n * 3 + 6))
     before = m.diag
     q = 1e-3 * rng.normal(size=prob.n * 3 + 6)
-    forces_only = evaluate(q, m.model, m.nl, m.work, before, kernel_mode(0))
+    forces_only = evaluate(q, m.model, m.nl, m.work, before, 0)
     f0 = m.work.force.copy()
     assert forces_only.energy == before.energy and forces_only.omega_max == before.omega_max
-    full = evaluate(q, m.model, m.nl, m.work, before, kernel_mode(3))
+    full = evaluate(q, m.model, m.nl, m.work, before, 3)
     assert full.energy != before.energy and full.omega_max != before.omega_max
     assert full.energy == pytest.approx(float(m.ff.energy.sum()), rel=1e-12)
     assert full.max_force == pytest.approx(forces_only.max_force, rel=1e-12)

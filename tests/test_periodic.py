@@ -4,13 +4,15 @@ translation invariance, grains across the cell's faces, the kernels' agreement, 
 import numpy as np
 import pytest
 from scipy.spatial import cKDTree
+from test_forces import chunkings, kernel_outputs
 
 from mechtemp.dem import contact as C
 from mechtemp.dem.compaction import CompactionParams, compact
 from mechtemp.dem.deposition import PackingParams, make_packing
-from mechtemp.dem.forces import PERIODIC, Box, forces_gather, forces_scatter, quantise
+from mechtemp.dem.forces import PERIODIC, Box, compute_forces, quantise
+from mechtemp.dem.gather import forces_gather
 from mechtemp.dem.minimize import Minimiser, Problem
-from mechtemp.dem.neighbours import build_verlet_periodic, half_starts
+from mechtemp.dem.neighbours import build_verlet_periodic, cell_order
 from mechtemp.dem.states import periodic_crystal
 
 ES = 0.5494505494505495
@@ -154,23 +156,18 @@ def test_periodic_scatter_and_gather_agree_bit_for_bit(dim, law, mode):
     disp = x - ref
     cell = quantise(np.ravel(np.stack([np.zeros(dim), L0], axis=1)))
     lam = np.full(dim, 0.97)
+    order = cell_order(x)
+    x, rad, ref, disp = x[order], rad[order], ref[order], disp[order]
     off, nb, image = build_verlet_periodic(ref + disp, rad, 0.3, cell, lam)
-    half = half_starts(off, nb)
     box = Box(PERIODIC, cell, np.zeros(2 * dim), lam, image)
-    out = []
-    for kernel in (forces_scatter, forces_gather):
-        arrays = (
-            np.full((n, dim), np.nan),
-            np.full(n, np.nan),
-            np.full(n, np.nan),
-            np.full(n, -7, dtype=np.int64),
-            np.full(n, np.nan),
-            np.full((n, 2 * dim), np.nan),
-        )
-        kernel(ref, disp, rad, off, nb, half, law, ES, box, *arrays, mode)
-        out.append(arrays)
-    for name, a, b in zip(("force", "energy", "fsum", "nc", "ksum", "wall_f"), *out):
-        assert np.array_equal(a, b), name
+    nls = chunkings(off, nb, ref + disp, image)
+    assert max(len(nl.chunks) - 1 for nl in nls) >= 2
+    reference = kernel_outputs(forces_gather, ref, disp, rad, nls[0], law, box, mode)
+    for nl in nls:
+        got = kernel_outputs(compute_forces, ref, disp, rad, nl, law, box, mode)
+        for name, a, b in zip(("force", "energy", "fsum", "nc", "ksum", "wall_f"), reference, got):
+            assert np.array_equal(a, b), (name, len(nl.chunks) - 1)
+    out = [reference]
     # Newton's third law: no net force; the virial is the Love-Weber sum
     assert np.abs(out[0][0].sum(axis=0)).max() < 1e-12 * out[0][2].sum()
     assert (out[0][5][:, 1::2] > 0).any() and np.all(out[0][5][:, 0::2] == 0)

@@ -45,11 +45,13 @@ from __future__ import annotations
 from typing import NamedTuple
 
 import numpy as np
-from numba import njit
+from numba import njit, prange
 
 from mechtemp.dem.forces import PERIODIC, WALLS, Box, ContactSums, _wall_pair, compute_forces, wall_loads
 
 STIFFNESS_EVERY = 16  # iterations between updates of the stable-step bound omega_max
+PARALLEL_ABOVE = 20_000  # grains: from this N the step's and the evaluation's sums run in blocks, in parallel
+BLOCK = 4_096  # grains per block of those sums
 
 
 class Model(NamedTuple):
@@ -357,43 +359,24 @@ def evaluate(q, model, nl, work, prev, mode):
     wd = q[nd:]
     vol = boundary_geometry(model, wd, work.area, work.lam)
     box = Box(model.kind, model.wall_ref, wd, work.lam, nl.image)
-    compute_forces(
-        ref,
-        disp,
-        rad,
-        nl.offsets,
-        nl.neigh,
-        nl.half,
-        model.law,
-        model.Es,
-        box,
-        fg,
-        s.energy,
-        s.fsum,
-        s.nc,
-        s.ksum,
-        s.wall_f,
-        mode,
-    )
+    compute_forces(ref, disp, rad, nl, model.law, model.Es, box, fg, s, mode)
     wall_loads(s.wall_f, wall_load)
-    e = 0.0
-    fs = 0.0
-    ncount = 0
-    fmax2 = 0.0
-    lam = 0.0
     with_energy = (mode & 1) != 0
     with_stiffness = (mode & 2) != 0
-    for i in range(n):
-        if with_energy:
-            e += s.energy[i]
-        fs += s.fsum[i]
-        ncount += s.nc[i]
-        f2 = 0.0
-        for k in range(dim):
-            f2 += fg[i, k] * fg[i, k]
-        fmax2 = max(fmax2, f2)
-        if with_stiffness:
-            lam = max(lam, 2.0 * s.ksum[i] / mass[i])
+    nblk = n_blocks(n)
+    if nblk == 1:
+        e, fs, ncount, fmax2, lam = _grain_sums(s, fg, mass, 0, n, with_energy, with_stiffness)
+    else:
+        part = np.empty((nblk, 5))
+        _grain_sums_blocks(s, fg, mass, with_energy, with_stiffness, part)
+        e = fs = fmax2 = lam = 0.0
+        ncount = 0
+        for b in range(nblk):  # block order: the same sums on any number of threads
+            e += part[b, 0]
+            fs += part[b, 1]
+            ncount += int(part[b, 2])
+            fmax2 = max(fmax2, part[b, 3])
+            lam = max(lam, part[b, 4])
     if model.kind == PERIODIC:
         # scaled coordinates: the generalised force lam_k F_ik, the stiffness lam_k^2 k
         lmax = 0.0
@@ -499,9 +482,15 @@ def fire_step(s, force, model, at_build, P):
     n, dim = model.ref.shape
     nd = n * dim
     dtmax = P.dt_safety / max(s.omega, P.omega_floor)
-    power = 0.0
-    for i in range(ndof):
-        power += force[i] * v[i]
+    nblk = n_blocks(n)
+    part = np.empty((nblk, 2)) if nblk > 1 else np.empty((0, 2))
+    if nblk == 1:
+        power = _power(force, v, 0, ndof)
+    else:
+        _power_blocks(force, v, dim, part)
+        power = 0.0
+        for b in range(nblk):
+            power += part[b, 0]
     if power > 0.0:
         n_pos += 1
         n_neg = 0
@@ -520,19 +509,78 @@ def fire_step(s, force, model, at_build, P):
     dt = min(dt, dtmax)
     # semi-implicit Euler with mixing in mass-weighted coordinates:
     # v~ <- (1 - alpha) v~ + alpha |v~| F~/|F~|,  v~ = sqrt(m) v, F~ = F / sqrt(m)
+    if nblk == 1:
+        vv, ff = _kick(v, force, inv_m, sqrt_inv_m, dt, 0, ndof)
+    else:
+        _kick_blocks(v, force, inv_m, sqrt_inv_m, dt, dim, part)
+        vv = ff = 0.0
+        for b in range(nblk):
+            vv += part[b, 0]
+            ff += part[b, 1]
+    mix = ff > 0.0 and alpha > 0.0
+    scale = alpha * np.sqrt(vv / ff) if mix else 0.0
+    # one pass: mixing, position update and the largest grain displacement since the list was built
+    if nblk == 1:
+        dmax2 = _move(q, v, force, inv_m, at_build, mix, alpha, scale, dt, dim, 0, n)
+    else:
+        _move_blocks(q, v, force, inv_m, at_build, mix, alpha, scale, dt, dim, n, part)
+        dmax2 = 0.0
+        for b in range(nblk):
+            dmax2 = max(dmax2, part[b, 0])
+    for i in range(nd, ndof):  # the walls
+        if mix:
+            v[i] = (1.0 - alpha) * v[i] + scale * force[i] * inv_m[i]
+        q[i] += dt * v[i]
+    return StepState(q, v, dt, alpha, s.omega, n_pos, n_neg, s.it + 1), dmax2
+
+
+@njit(cache=True)
+def n_blocks(n):
+    """Blocks of the FIRE step's and the evaluation's sums over N grains: 1 below
+    :data:`PARALLEL_ABOVE` (one serial pass in grain order), else ceil(N / :data:`BLOCK`),
+    summed in parallel and then in block order.  A function of N only: the sums, and with
+    them the trajectory, are the same bits on any number of threads."""
+    return 1 if n < PARALLEL_ABOVE else (n + BLOCK - 1) // BLOCK
+
+
+@njit(cache=True)
+def _block(b, nblk, n, dim, ndof):
+    """Block b's grains [g0, g1) and coordinates [i0, i1) (the last block also holds the boundary's)."""
+    size = (n + nblk - 1) // nblk
+    g0 = b * size
+    g1 = min(n, g0 + size)
+    return g0, g1, g0 * dim, ndof if b == nblk - 1 else g1 * dim
+
+
+@njit(cache=True)
+def _power(force, v, i0, i1):
+    """F.v over coordinates i0..i1 - 1."""
+    p = 0.0
+    for i in range(i0, i1):
+        p += force[i] * v[i]
+    return p
+
+
+@njit(cache=True)
+def _kick(v, force, inv_m, sqrt_inv_m, dt, i0, i1):
+    """v += dt F / m over coordinates i0..i1 - 1; returns |v~|^2 and |F~|^2 there (mass-weighted)."""
     vv = 0.0
     ff = 0.0
-    for i in range(ndof):
+    for i in range(i0, i1):
         v[i] += dt * force[i] * inv_m[i]
         vt = v[i] / sqrt_inv_m[i] if sqrt_inv_m[i] > 0.0 else 0.0
         ft = force[i] * sqrt_inv_m[i]
         vv += vt * vt
         ff += ft * ft
-    mix = ff > 0.0 and alpha > 0.0
-    scale = alpha * np.sqrt(vv / ff) if mix else 0.0
-    # one pass: mixing, position update and the largest grain displacement since the list was built
+    return vv, ff
+
+
+@njit(cache=True)
+def _move(q, v, force, inv_m, at_build, mix, alpha, scale, dt, dim, g0, g1):
+    """Mixing and position update of grains g0..g1 - 1; returns their largest squared
+    displacement since the Verlet list was built."""
     dmax2 = 0.0
-    for g in range(n):
+    for g in range(g0, g1):
         d2 = 0.0
         for k in range(dim):
             i = g * dim + k
@@ -542,11 +590,75 @@ def fire_step(s, force, model, at_build, P):
             d = q[i] - at_build[i]
             d2 += d * d
         dmax2 = max(dmax2, d2)
-    for i in range(nd, ndof):  # the walls
-        if mix:
-            v[i] = (1.0 - alpha) * v[i] + scale * force[i] * inv_m[i]
-        q[i] += dt * v[i]
-    return StepState(q, v, dt, alpha, s.omega, n_pos, n_neg, s.it + 1), dmax2
+    return dmax2
+
+
+@njit(cache=True)
+def _grain_sums(s, fg, mass, g0, g1, with_energy, with_stiffness):
+    """Over grains g0..g1 - 1: energy, sum of contact forces, contacts, max |F_i|^2 and the
+    largest 2 k_i / m_i (the energy and the stiffness only if asked for)."""
+    e = 0.0
+    fs = 0.0
+    ncount = 0
+    fmax2 = 0.0
+    lam = 0.0
+    for i in range(g0, g1):
+        if with_energy:
+            e += s.energy[i]
+        fs += s.fsum[i]
+        ncount += s.nc[i]
+        f2 = 0.0
+        for k in range(fg.shape[1]):
+            f2 += fg[i, k] * fg[i, k]
+        fmax2 = max(fmax2, f2)
+        if with_stiffness:
+            lam = max(lam, 2.0 * s.ksum[i] / mass[i])
+    return e, fs, ncount, fmax2, lam
+
+
+@njit(parallel=True, cache=True)
+def _power_blocks(force, v, dim, part):
+    """:func:`_power` per block (:func:`_block`) into ``part[:, 0]``, in parallel."""
+    nblk, ndof = part.shape[0], force.shape[0]
+    n = (ndof - 2 * dim) // dim
+    for b in prange(nblk):
+        _, _, i0, i1 = _block(b, nblk, n, dim, ndof)
+        part[b, 0] = _power(force, v, i0, i1)
+
+
+@njit(parallel=True, cache=True)
+def _kick_blocks(v, force, inv_m, sqrt_inv_m, dt, dim, part):
+    """:func:`_kick` per block into ``part[:, 0:2]``, in parallel."""
+    nblk, ndof = part.shape[0], force.shape[0]
+    n = (ndof - 2 * dim) // dim
+    for b in prange(nblk):
+        _, _, i0, i1 = _block(b, nblk, n, dim, ndof)
+        vv, ff = _kick(v, force, inv_m, sqrt_inv_m, dt, i0, i1)
+        part[b, 0] = vv
+        part[b, 1] = ff
+
+
+@njit(parallel=True, cache=True)
+def _move_blocks(q, v, force, inv_m, at_build, mix, alpha, scale, dt, dim, n, part):
+    """:func:`_move` per block into ``part[:, 0]``, in parallel (the boundary's coordinates are the caller's)."""
+    nblk = part.shape[0]
+    for b in prange(nblk):
+        g0, g1, _, _ = _block(b, nblk, n, dim, q.shape[0])
+        part[b, 0] = _move(q, v, force, inv_m, at_build, mix, alpha, scale, dt, dim, g0, g1)
+
+
+@njit(parallel=True, cache=True)
+def _grain_sums_blocks(s, fg, mass, with_energy, with_stiffness, part):
+    """:func:`_grain_sums` per block into ``part`` (columns as its returns), in parallel."""
+    nblk, n = part.shape[0], fg.shape[0]
+    for b in prange(nblk):
+        g0, g1, _, _ = _block(b, nblk, n, fg.shape[1], n * fg.shape[1])
+        e, fs, nc, fmax2, lam = _grain_sums(s, fg, mass, g0, g1, with_energy, with_stiffness)
+        part[b, 0] = e
+        part[b, 1] = fs
+        part[b, 2] = nc
+        part[b, 3] = fmax2
+        part[b, 4] = lam
 
 
 class Tolerances(NamedTuple):
@@ -590,7 +702,7 @@ def has_converged(d, tol):
 
 
 @njit(cache=True)
-def run_chunk(s, diag, P, tol, model, nl, work, n_iter, kbits):
+def run_chunk(s, diag, P, tol, model, nl, work, n_iter):
     """Up to ``n_iter`` FIRE iterations: the stopping rule, the step, the forces, in a loop.
 
     Inside the loop neither the energy (FIRE needs only F.v) nor, except every
@@ -607,8 +719,6 @@ def run_chunk(s, diag, P, tol, model, nl, work, n_iter, kbits):
     nl : mechtemp.dem.forces.VerletList
     work : Work
     n_iter : int
-    kbits : int
-        The force kernel's mode bits (:func:`mechtemp.dem.forces.kernel_mode`).
 
     Returns
     -------
@@ -632,7 +742,7 @@ def run_chunk(s, diag, P, tol, model, nl, work, n_iter, kbits):
             status = 2
             break
         stiff = s.it % STIFFNESS_EVERY == 0
-        diag = evaluate(s.q, model, nl, work, diag, (2 if stiff else 0) | kbits)
+        diag = evaluate(s.q, model, nl, work, diag, 2 if stiff else 0)
         if stiff:
             s = StepState(s.q, s.v, s.dt, s.alpha, diag.omega_max, s.n_pos, s.n_neg, s.it)
         if not (np.isfinite(diag.max_force) and np.isfinite(diag.stress_error)):

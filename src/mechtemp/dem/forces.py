@@ -20,13 +20,14 @@ The boundary (:class:`Box`) is the one seam between the kernels and the containe
   from which the minimiser takes the cell's generalised forces (:mod:`mechtemp.dem.fire_kernels`).
 * ``NONE``: grains only.
 
-Two kernels compute the same forces, bit for bit: with several threads a per-grain *gather*
-over the full Verlet list (no write races; each pair is evaluated from both sides), with one
-thread a *scatter* over the upper half of the same list (each pair's distance once, Newton's
-third law).  The scatter adds the contributions to each grain in ascending neighbour order,
-the gather's order, and evaluates each pair's law once (the laws are symmetric in the two
-radii to the last bit), so the two agree to the last bit (tests/test_forces.py): results do
-not depend on the thread count.
+Each pair is evaluated once, from its lower grain, and added to both (Newton's third law):
+a scatter over the upper half of the sorted Verlet list.  Each grain receives its pairs in
+one fixed order (its pairs with lower grains by ascending row, then its own row, then the
+boundary), whatever the number of threads: with several, the rows are cut into chunks that
+reach only into the next chunk (:func:`scatter_chunks`, grains in cell order), and two
+parallel passes over the chunks keep that order (:func:`_chunked`).  The forces are
+therefore the same bits on any thread count (tests/test_forces.py), and the same as the
+per-grain gather over the full list (:mod:`mechtemp.dem.gather`, the independent check).
 """
 
 from __future__ import annotations
@@ -41,7 +42,6 @@ from mechtemp.dem.contact import pair_force, pair_force_energy, pair_stiffness, 
 from mechtemp.dem.neighbours import half_starts
 
 QUANTUM = 2.0**-40
-SCATTER = 4  # mode bit of compute_forces: use the serial half-list scatter (see kernel_mode)
 WALL_NAMES = ("x lo", "x hi", "y lo", "y hi", "z lo", "z hi")  # wall 2k: lower, 2k+1: upper of axis k
 NONE, WALLS, PERIODIC = 0, 1, 2  # Box.kind
 BOUNDARIES = {"walls": WALLS, "periodic": PERIODIC}
@@ -112,6 +112,12 @@ class VerletList(NamedTuple):
         build is below it.
     image : ndarray of float64, shape (offsets[N], D) or (0, D)
         The periodic image shift of every entry (:class:`Box`); empty without periodic cell.
+    chunks : ndarray of int64, shape (K + 1,)
+        Row ranges of the parallel force pass (:func:`scatter_chunks`); [0, N]: serial.
+    cross : ndarray of int64, shape (N,)
+        Where each row's pairs into the next chunk begin (:func:`scatter_chunks`).
+
+    Built by :func:`verlet_list`.
     """
 
     offsets: np.ndarray
@@ -119,7 +125,9 @@ class VerletList(NamedTuple):
     half: np.ndarray
     at_build: np.ndarray
     skin: float
-    image: np.ndarray = NO_IMAGE
+    image: np.ndarray
+    chunks: np.ndarray
+    cross: np.ndarray
 
 
 class ContactSums(NamedTuple):
@@ -147,23 +155,98 @@ class ContactSums(NamedTuple):
     wall_f: np.ndarray
 
 
-def kernel_mode(mode: int = 3) -> int:
-    """The force-kernel mode for the current numba thread count.
+MIN_CHUNK = 2048  # fewest rows in a chunk of the parallel force pass (smaller lists run serially)
+CHUNKS_PER_THREAD = 2  # chunks of the force pass per numba thread
+
+
+def verlet_list(offsets, neigh, at_build, skin: float, image=None, threads: int | None = None) -> VerletList:
+    """A :class:`VerletList` of a full, row-sorted neighbour list, with its half starts and
+    the chunks of the parallel force pass.
 
     Parameters
     ----------
-    mode : int
-        Bits of :func:`compute_forces`: 1 energy, 2 stiffness.
+    offsets, neigh : ndarray of int64
+        The list, CSR, each row ascending (:func:`mechtemp.dem.neighbours.build_verlet`).
+    at_build : ndarray of float64
+        The coordinates it was built at (:class:`VerletList`) [d].
+    skin : float
+        Its skin [d].
+    image : ndarray of float64, shape (M, D), optional
+        Each entry's periodic image shift (periodic cells only).
+    threads : int, optional
+        Threads the force pass may use (default: numba's current count).  It sets how many
+        chunks the rows are cut into: up to :data:`CHUNKS_PER_THREAD` per thread, each of at
+        least :data:`MIN_CHUNK` rows (one chunk, the serial pass, below); the forces do not
+        depend on it (:func:`compute_forces`).
 
     Returns
     -------
-    int
-        ``mode`` plus the :data:`SCATTER` bit when numba runs on one thread (the half-list
-        scatter is then the faster kernel, each pair once); with more threads ``mode`` as it
-        is (the parallel gather).  Either gives the same bits.  Decided in Python (numba's
-        thread query is not cacheable).
+    VerletList
     """
-    return mode | (SCATTER if numba.get_num_threads() == 1 else 0)
+    offsets = np.ascontiguousarray(offsets, dtype=np.int64)
+    neigh = np.ascontiguousarray(neigh, dtype=np.int64)
+    threads = numba.get_num_threads() if threads is None else int(threads)
+    half = half_starts(offsets, neigh)
+    n = offsets.shape[0] - 1
+    per_thread = min(CHUNKS_PER_THREAD, n // (threads * MIN_CHUNK)) if threads > 1 else 0
+    target = threads * per_thread if per_thread > 0 else 1  # a multiple of the threads: balanced
+    chunks, cross = scatter_chunks(offsets, neigh, half, target, MIN_CHUNK)
+    if image is None:
+        image = NO_IMAGE[:, : at_build.shape[-1] if at_build.ndim == 2 else 0]
+    return VerletList(offsets, neigh, half, at_build, float(skin), image, chunks, cross)
+
+
+@njit(cache=True)
+def scatter_chunks(offsets, neigh, half, target, min_rows):
+    """Cut the rows into chunks for the parallel force pass (:func:`_chunked`).
+
+    Chunks are ranges of consecutive rows [b_c, b_(c+1)) such that every pair j > i of a row
+    of chunk c has j < b_(c+2): its lower grain's chunk or the next.  Grains in cell order
+    (:func:`mechtemp.dem.neighbours.cell_order`) have their neighbours close in index, and the
+    chunks come out near ``N / target`` rows each; in any other order they grow until the
+    condition holds (two chunks at worst; one when ``target`` is 1 or N < 2 ``min_rows``).
+
+    Parameters
+    ----------
+    offsets, neigh, half : ndarray of int64
+        The full list and its half starts (:func:`mechtemp.dem.neighbours.half_starts`).
+    target : int
+        Chunks wanted.
+    min_rows : int
+        Fewest rows per chunk.
+
+    Returns
+    -------
+    chunks : ndarray of int64, shape (K + 1,)
+        The chunk boundaries, 0 = b_0 < ... < b_K = N.
+    cross : ndarray of int64, shape (N,)
+        For every row of chunk c, where its *cross* entries (j >= b_(c+1)) begin; the row's
+        pairs inside its chunk are ``half[i]:cross[i]``.
+    """
+    n = half.shape[0]
+    size = max(min_rows, (n + target - 1) // max(target, 1))
+    bounds = [0]
+    if target > 1 and n >= 2 * min_rows:
+        bounds.append(min(n, size))
+        while bounds[-1] < n:
+            a, b = bounds[-2], bounds[-1]
+            reach = b - 1  # the farthest neighbour of rows a..b-1
+            for i in range(a, b):
+                if offsets[i + 1] > half[i]:
+                    reach = max(reach, neigh[offsets[i + 1] - 1])
+            bounds.append(min(n, max(b + size, reach + 1)))
+    else:
+        bounds.append(n)
+    chunks = np.array(bounds, dtype=np.int64)
+    cross = np.empty(n, dtype=np.int64)
+    for c in range(chunks.shape[0] - 1):
+        nxt = chunks[c + 1]
+        for i in range(chunks[c], nxt):
+            m = offsets[i + 1]
+            while m > half[i] and neigh[m - 1] >= nxt:
+                m -= 1
+            cross[i] = m
+    return chunks, cross
 
 
 def quantise(x):
@@ -226,14 +309,15 @@ def _wall_pair(ref, disp, wall_ref, wall_disp, i, k, Ri, law, Es, with_stiffness
 
 
 @njit(cache=True)
-def compute_forces(
-    ref, disp, rad, offsets, neighbours, half, law, Es, box, force, energy, fsum, nc, ksum, wall_f, mode=3
-):
+def compute_forces(ref, disp, rad, nl, law, Es, box, force, sums, mode=3):
     """All contact forces on every grain, grain-grain and with the boundary.
 
-    The serial half-list scatter (:func:`forces_scatter`) if ``mode`` has the :data:`SCATTER`
-    bit (:func:`kernel_mode` sets it on one thread), else the parallel full-list gather
-    (:func:`forces_gather`); both give identical results.
+    Each pair is evaluated from its lower grain and added to both grains (Newton's third
+    law), in the order of a serial scatter over the rows of the half list: grain k receives
+    its pairs (i, k), i < k, in ascending i, then its own pairs (k, j), j > k, in ascending
+    j, then its boundary terms.  With several chunks in the list (:func:`verlet_list`) the
+    rows run in parallel in two passes that keep that order for every grain
+    (:func:`_chunked`), so the forces are the same bits for any number of threads or chunks.
 
     Parameters
     ----------
@@ -242,11 +326,8 @@ def compute_forces(
         in the reference cell, :class:`Box`).
     rad : ndarray of float64, shape (N,)
         Radii [d].
-    offsets, neighbours : ndarray of int64
-        The full Verlet list, CSR, rows sorted (:func:`mechtemp.dem.neighbours.build_verlet`).
-    half : ndarray of int64, shape (N,)
-        Where each row's neighbours j > i begin (:func:`mechtemp.dem.neighbours.half_starts`;
-        the scatter reads only those, the gather ignores it).
+    nl : VerletList
+        The full, row-sorted Verlet list with its half starts and chunks.
     law : int
         Contact-law id (:mod:`mechtemp.dem.contact`).
     Es : float
@@ -255,364 +336,111 @@ def compute_forces(
         The boundary: walls, a periodic cell (with the list's image shifts) or none.
     force : ndarray of float64, shape (N, D)
         Output: total contact force on each grain [E d^(D-1)] (real, not scaled, coordinates).
-    energy, fsum, nc, ksum, wall_f : ndarray
-        Outputs, as :class:`ContactSums` describes them; ``energy.sum()`` is the total elastic
-        energy.  Periodic: ``wall_f[i, 2k+1]`` is grain i's half of its pairs' virial
-        f d_k^2 / r, ``wall_f[i, 2k]`` 0.
+    sums : ContactSums
+        Output: the per-grain sums; ``sums.energy.sum()`` is the total elastic energy.
+        Periodic: ``wall_f[i, 2k+1]`` is grain i's half of its pairs' virial f d_k^2 / r,
+        ``wall_f[i, 2k]`` 0.
     mode : int
         Bit 1: compute ``energy`` (else it is left at 0); bit 2: compute ``ksum`` (else left
-        at 0); :data:`SCATTER`: the serial scatter.  The minimiser needs neither energy nor
-        stiffness on most iterations.
+        at 0).  The minimiser needs neither energy nor stiffness on most iterations.
 
     Returns
     -------
     None
         Everything is written into the output arrays.
     """
-    if mode & SCATTER:
-        forces_scatter(
-            ref, disp, rad, offsets, neighbours, half, law, Es, box, force, energy, fsum, nc, ksum, wall_f, mode
-        )
+    n = ref.shape[0]
+    if nl.chunks.shape[0] <= 2:  # one chunk: the serial scatter, no parallel region
+        _zero(force, sums, 0, n)
+        _rows(ref, disp, rad, nl, nl.half, nl.offsets[1:], 0, n, law, Es, box, mode, True, True, force, sums)
+        _boundary(ref, disp, rad, 0, n, law, Es, box, mode, force, sums)
     else:
-        forces_gather(
-            ref, disp, rad, offsets, neighbours, half, law, Es, box, force, energy, fsum, nc, ksum, wall_f, mode
-        )
-
-
-@njit(cache=True)
-def forces_scatter(
-    ref, disp, rad, offsets, neighbours, half, law, Es, box, force, energy, fsum, nc, ksum, wall_f, mode=3
-):
-    """:func:`compute_forces` by a serial scatter over the pairs j > i of each sorted row.
-
-    Grain k receives the pairs (i, k), i < k, while rows i < k are processed (ascending i),
-    then its own pairs (k, j), j > k, ascending: the gather's order.  Separations are
-    evaluated once per pair (x_i - x_j is exactly -(x_j - x_i) in floating point), and so is
-    the law (symmetric in the two radii to the last bit, :func:`mechtemp.dem.contact.pair_force`):
-    the gather, which evaluates every pair from both sides, gets the same bits.  The boundary
-    picks the loop once per call (a loop of its own each, so that neither pays for the other's
-    branches in its inner loop).
-
-    Parameters
-    ----------
-    ref, disp, rad, offsets, neighbours, half, law, Es, box : see compute_forces
-    force, energy, fsum, nc, ksum, wall_f, mode : see compute_forces
-    """
-    if box.kind == PERIODIC:
-        _scatter_periodic(
-            ref, disp, rad, offsets, neighbours, half, law, Es, box, force, energy, fsum, nc, ksum, wall_f, mode
-        )
-    else:
-        _scatter_walls(
-            ref,
-            disp,
-            rad,
-            offsets,
-            neighbours,
-            half,
-            law,
-            Es,
-            box.wall_ref,
-            box.wall_disp,
-            box.kind == WALLS,
-            force,
-            energy,
-            fsum,
-            nc,
-            ksum,
-            wall_f,
-            mode,
-        )
-
-
-@njit(cache=True)
-def forces_gather(
-    ref, disp, rad, offsets, neighbours, half, law, Es, box, force, energy, fsum, nc, ksum, wall_f, mode=3
-):
-    """:func:`compute_forces` gathered per grain over the full list (no write races); parallel.
-
-    Parameters
-    ----------
-    ref, disp, rad, offsets, neighbours, half, law, Es, box : see compute_forces
-        ``half`` is ignored.
-    force, energy, fsum, nc, ksum, wall_f, mode : see compute_forces
-    """
-    if box.kind == PERIODIC:
-        _gather_periodic(
-            ref, disp, rad, offsets, neighbours, half, law, Es, box, force, energy, fsum, nc, ksum, wall_f, mode
-        )
-    else:
-        _gather_walls(
-            ref,
-            disp,
-            rad,
-            offsets,
-            neighbours,
-            half,
-            law,
-            Es,
-            box.wall_ref,
-            box.wall_disp,
-            box.kind == WALLS,
-            force,
-            energy,
-            fsum,
-            nc,
-            ksum,
-            wall_f,
-            mode,
-        )
-
-
-@njit(cache=True)
-def _scatter_walls(
-    ref,
-    disp,
-    rad,
-    offsets,
-    neighbours,
-    half,
-    law,
-    Es,
-    wall_ref,
-    wall_disp,
-    use_walls,
-    force,
-    energy,
-    fsum,
-    nc,
-    ksum,
-    wall_f,
-    mode=3,
-):
-    """:func:`forces_scatter` with walls (or no boundary): the pair loop without periodic images.
-
-    Grain k receives the pairs (i, k), i < k, while rows i < k are processed (ascending i),
-    then its own pairs (k, j), j > k, ascending: the gather's order.  Separations are
-    evaluated once per pair (x_i - x_j is exactly -(x_j - x_i) in floating point), and so is
-    the law (symmetric in the two radii to the last bit, :func:`mechtemp.dem.contact.pair_force`):
-    the gather, which evaluates every pair from both sides, gets the same bits.
-
-    Parameters
-    ----------
-    ref, disp, rad, offsets, neighbours, half, law, Es, wall_ref, wall_disp, use_walls : see compute_forces
-    force, energy, fsum, nc, ksum, wall_f, mode : see compute_forces
-    """
-    with_energy = (mode & 1) != 0
-    with_stiffness = (mode & 2) != 0
-    n, dim = ref.shape
-    for i in range(n):
-        for k in range(dim):
-            force[i, k] = 0.0
-        energy[i] = 0.0
-        fsum[i] = 0.0
-        nc[i] = 0
-        ksum[i] = 0.0
-    for i in range(n):
-        Ri = rad[i]
-        end = offsets[i + 1]
-        # grain i's sums so far (pairs with rows < i), continued in registers: its own row
-        # writes only to j > i, never to i
-        fx = force[i, 0]
-        fy = force[i, 1]
-        fz = force[i, 2] if dim == 3 else 0.0
-        e = energy[i]
-        fs = fsum[i]
-        ks = ksum[i]
-        c = nc[i]
-        for m in range(half[i], end):
-            j = neighbours[m]
-            dx = (ref[j, 0] - ref[i, 0]) + (disp[j, 0] - disp[i, 0])
-            dy = (ref[j, 1] - ref[i, 1]) + (disp[j, 1] - disp[i, 1])
-            dz = 0.0
-            if dim == 3:
-                dz = (ref[j, 2] - ref[i, 2]) + (disp[j, 2] - disp[i, 2])
-            r2 = dx * dx + dy * dy + dz * dz
-            Rj = rad[j]
-            Rsum = Ri + Rj
-            if r2 >= Rsum * Rsum:
-                continue
-            r = np.sqrt(r2)
-            if with_energy:
-                f, w = pair_force_energy(law, r, Ri, Rj, Es)
-                e += 0.5 * w
-                energy[j] += 0.5 * w
-            else:
-                f = pair_force(law, r, Ri, Rj, Es)
-            s = f / r
-            fx -= s * dx  # repulsion pushes i away from j ...
-            fy -= s * dy
-            force[j, 0] += s * dx  # ... and j away from i
-            force[j, 1] += s * dy
-            if dim == 3:
-                fz -= s * dz
-                force[j, 2] += s * dz
-            fs += f
-            fsum[j] += f
-            if with_stiffness:
-                kp = pair_stiffness(law, r, Ri, Rj, Es)
-                ks += kp
-                ksum[j] += kp
-            c += 1
-            nc[j] += 1
-        force[i, 0] = fx
-        force[i, 1] = fy
-        if dim == 3:
-            force[i, 2] = fz
-        energy[i] = e
-        fsum[i] = fs
-        ksum[i] = ks
-        nc[i] = c
-    if use_walls:
-        for i in range(n):
-            for k in range(dim):
-                f_lo, f_hi, w, k_lo, k_hi = _wall_pair(
-                    ref, disp, wall_ref, wall_disp, i, k, rad[i], law, Es, with_stiffness
-                )
-                wall_f[i, 2 * k] = f_lo
-                wall_f[i, 2 * k + 1] = f_hi
-                if with_stiffness:
-                    ksum[i] += k_lo
-                    ksum[i] += k_hi
-                if with_energy:
-                    energy[i] += w
-                force[i, k] += f_lo - f_hi
+        _chunked(ref, disp, rad, nl, law, Es, box, mode, force, sums)
 
 
 @njit(parallel=True, cache=True)
-def _gather_walls(
-    ref,
-    disp,
-    rad,
-    offsets,
-    neighbours,
-    half,
-    law,
-    Es,
-    wall_ref,
-    wall_disp,
-    use_walls,
-    force,
-    energy,
-    fsum,
-    nc,
-    ksum,
-    wall_f,
-    mode=3,
-):
-    """:func:`forces_gather` with walls (or no boundary); parallel.
+def _chunked(ref, disp, rad, nl, law, Es, box, mode, force, sums):
+    """:func:`compute_forces` over the list's chunks, in two parallel passes.
 
-    Parameters
-    ----------
-    ref, disp, rad, offsets, neighbours, half, law, Es, wall_ref, wall_disp, use_walls : see compute_forces
-        ``half`` is ignored.
-    force, energy, fsum, nc, ksum, wall_f, mode : see compute_forces
-    """
-    with_energy = (mode & 1) != 0
-    with_stiffness = (mode & 2) != 0
-    n, dim = ref.shape
-    for i in prange(n):
-        fx = 0.0
-        fy = 0.0
-        fz = 0.0
-        e = 0.0
-        fs = 0.0
-        ks = 0.0
-        c = 0
-        Ri = rad[i]
-        for m in range(offsets[i], offsets[i + 1]):
-            j = neighbours[m]
-            dx = (ref[j, 0] - ref[i, 0]) + (disp[j, 0] - disp[i, 0])
-            dy = (ref[j, 1] - ref[i, 1]) + (disp[j, 1] - disp[i, 1])
-            dz = 0.0
-            if dim == 3:
-                dz = (ref[j, 2] - ref[i, 2]) + (disp[j, 2] - disp[i, 2])
-            r2 = dx * dx + dy * dy + dz * dz
-            Rsum = Ri + rad[j]
-            if r2 >= Rsum * Rsum:
-                continue
-            r = np.sqrt(r2)
-            if with_energy:
-                f, w = pair_force_energy(law, r, Ri, rad[j], Es)
-                e += 0.5 * w
-            else:
-                f = pair_force(law, r, Ri, rad[j], Es)
-            s = f / r
-            fx -= s * dx  # repulsion pushes i away from j
-            fy -= s * dy
-            fz -= s * dz
-            fs += f
-            if with_stiffness:
-                ks += pair_stiffness(law, r, Ri, rad[j], Es)
-            c += 1
-        if use_walls:
-            for k in range(dim):
-                f_lo, f_hi, w, k_lo, k_hi = _wall_pair(
-                    ref, disp, wall_ref, wall_disp, i, k, Ri, law, Es, with_stiffness
-                )
-                wall_f[i, 2 * k] = f_lo
-                wall_f[i, 2 * k + 1] = f_hi
-                if with_stiffness:
-                    ks += k_lo
-                    ks += k_hi
-                if with_energy:
-                    e += w
-                if k == 0:
-                    fx += f_lo - f_hi
-                elif k == 1:
-                    fy += f_lo - f_hi
-                else:
-                    fz += f_lo - f_hi
-        force[i, 0] = fx
-        force[i, 1] = fy
-        if dim == 3:
-            force[i, 2] = fz
-        energy[i] = e
-        fsum[i] = fs
-        nc[i] = c
-        ksum[i] = ks
+    The chunks are ranges of rows such that a row's pairs j > i end in the next chunk
+    (:func:`scatter_chunks`).  Pass 1, chunk c: zero chunk c + 1, then add the j sides of
+    c's *cross* pairs (j in chunk c + 1) to it; no other chunk writes there in this pass.
+    Pass 2, chunk c: its rows' pairs inside the chunk (both sides), the i sides of its cross
+    pairs (each evaluated again, to the same bits), its grains' boundary terms; it writes
+    only its own grains.  A grain of chunk c thus receives chunk c - 1's pairs first (pass
+    1, rows ascending), then its own chunk's (pass 2): the serial order."""
+    chunks, half, cross, ends = nl.chunks, nl.half, nl.cross, nl.offsets[1:]
+    n_chunks = chunks.shape[0] - 1
+    for c in prange(n_chunks):
+        if c == 0:
+            _zero(force, sums, chunks[0], chunks[1])
+        if c + 1 < n_chunks:
+            _zero(force, sums, chunks[c + 1], chunks[c + 2])
+            _rows(
+                ref, disp, rad, nl, cross, ends, chunks[c], chunks[c + 1], law, Es, box, mode, False, True, force, sums
+            )
+    for c in prange(n_chunks):
+        r0, r1 = chunks[c], chunks[c + 1]
+        _rows(ref, disp, rad, nl, half, cross, r0, r1, law, Es, box, mode, True, True, force, sums)
+        _rows(ref, disp, rad, nl, cross, ends, r0, r1, law, Es, box, mode, True, False, force, sums)
+        _boundary(ref, disp, rad, r0, r1, law, Es, box, mode, force, sums)
 
 
 @njit(cache=True)
-def _scatter_periodic(
-    ref, disp, rad, offsets, neighbours, half, law, Es, box, force, energy, fsum, nc, ksum, wall_f, mode=3
-):
-    """:func:`forces_scatter` in a periodic cell: separations by the list's image shifts and the
-    cell's stretch (:func:`_separation`), each pair's virial shared by its two grains.
+def _zero(force, sums, r0, r1):
+    """Zero grains r0..r1 - 1 of the outputs."""
+    for i in range(r0, r1):
+        for k in range(force.shape[1]):
+            force[i, k] = 0.0
+        sums.energy[i] = 0.0
+        sums.fsum[i] = 0.0
+        sums.nc[i] = 0
+        sums.ksum[i] = 0.0
+        for w in range(sums.wall_f.shape[1]):
+            sums.wall_f[i, w] = 0.0
 
-    Grain k receives the pairs (i, k), i < k, while rows i < k are processed (ascending i),
-    then its own pairs (k, j), j > k, ascending: the gather's order.  Separations are
-    evaluated once per pair (x_i - x_j is exactly -(x_j - x_i) in floating point), and so is
-    the law (symmetric in the two radii to the last bit, :func:`mechtemp.dem.contact.pair_force`):
-    the gather, which evaluates every pair from both sides, gets the same bits.
 
-    Parameters
-    ----------
-    ref, disp, rad, offsets, neighbours, half, law, Es, box : see compute_forces
-    force, energy, fsum, nc, ksum, wall_f, mode : see compute_forces
-    """
+@njit(cache=True, inline="always")
+def _law_terms(dx, dy, dz, Ri, Rj, law, Es, with_energy, with_stiffness):
+    """One pair at separation (dx, dy, dz) [d]: (touching, f, s = f / r, w, k), f the force
+    magnitude, w the pair's energy (0 unless asked for), k its stiffness (0 unless asked
+    for); zeros when the grains do not touch.  The contact law is found here only."""
+    r2 = dx * dx + dy * dy + dz * dz
+    Rsum = Ri + Rj
+    if r2 >= Rsum * Rsum:
+        return False, 0.0, 0.0, 0.0, 0.0
+    r = np.sqrt(r2)
+    w = 0.0
+    if with_energy:
+        f, w = pair_force_energy(law, r, Ri, Rj, Es)
+    else:
+        f = pair_force(law, r, Ri, Rj, Es)
+    kp = pair_stiffness(law, r, Ri, Rj, Es) if with_stiffness else 0.0
+    return True, f, f / r, w, kp
+
+
+@njit(cache=True)
+def _rows(ref, disp, rad, nl, first, last, r0, r1, law, Es, box, mode, store_i, write_j, force, sums):
+    """The pairs of rows r0..r1 - 1, entries first[i]..last[i] - 1 (neighbours j > i).
+
+    Grain i's sums so far are continued in registers (its own row writes only to j > i) and
+    stored if ``store_i``; the j sides are added if ``write_j``.  The boundary kind picks one
+    of two copies of the loop, so that the walls' loop does not carry the periodic images."""
+    if box.kind == PERIODIC:
+        _rows_periodic(ref, disp, rad, nl, first, last, r0, r1, law, Es, box, mode, store_i, write_j, force, sums)
+    else:
+        _rows_walls(ref, disp, rad, nl.neigh, first, last, r0, r1, law, Es, mode, store_i, write_j, force, sums)
+
+
+@njit(cache=True)
+def _rows_walls(ref, disp, rad, neigh, first, last, r0, r1, law, Es, mode, store_i, write_j, force, sums):
+    """:func:`_rows` with walls or no boundary: x_j - x_i = (ref_j - ref_i) + (disp_j - disp_i)."""
     with_energy = (mode & 1) != 0
     with_stiffness = (mode & 2) != 0
-    n, dim = ref.shape
-    im = box.image
-    l0 = box.lam[0]
-    l1 = box.lam[1]
-    l2 = box.lam[2] if dim == 3 else 1.0
-    for i in range(n):
-        for k in range(dim):
-            force[i, k] = 0.0
-        energy[i] = 0.0
-        fsum[i] = 0.0
-        nc[i] = 0
-        ksum[i] = 0.0
-    for i in range(n):
-        for w in range(2 * dim):
-            wall_f[i, w] = 0.0
-    for i in range(n):
+    dim = ref.shape[1]
+    energy, fsum, nc, ksum = sums.energy, sums.fsum, sums.nc, sums.ksum
+    for i in range(r0, r1):
         Ri = rad[i]
-        end = offsets[i + 1]
-        # grain i's sums so far (pairs with rows < i), continued in registers: its own row
-        # writes only to j > i, never to i
         fx = force[i, 0]
         fy = force[i, 1]
         fz = force[i, 2] if dim == 3 else 0.0
@@ -620,141 +448,142 @@ def _scatter_periodic(
         fs = fsum[i]
         ks = ksum[i]
         c = nc[i]
-        vx = wall_f[i, 1]
-        vy = wall_f[i, 3]
-        vz = wall_f[i, 5] if dim == 3 else 0.0
-        for m in range(half[i], end):
-            j = neighbours[m]
+        for m in range(first[i], last[i]):
+            j = neigh[m]
+            dx = (ref[j, 0] - ref[i, 0]) + (disp[j, 0] - disp[i, 0])
+            dy = (ref[j, 1] - ref[i, 1]) + (disp[j, 1] - disp[i, 1])
+            dz = 0.0
+            if dim == 3:
+                dz = (ref[j, 2] - ref[i, 2]) + (disp[j, 2] - disp[i, 2])
+            hit, f, s, w, kp = _law_terms(dx, dy, dz, Ri, rad[j], law, Es, with_energy, with_stiffness)
+            if not hit:
+                continue
+            fx -= s * dx  # repulsion pushes i away from j ...
+            fy -= s * dy
+            fz -= s * dz
+            e += 0.5 * w
+            fs += f
+            ks += kp
+            c += 1
+            if write_j:
+                force[j, 0] += s * dx  # ... and j away from i
+                force[j, 1] += s * dy
+                if dim == 3:
+                    force[j, 2] += s * dz
+                if with_energy:
+                    energy[j] += 0.5 * w
+                fsum[j] += f
+                if with_stiffness:
+                    ksum[j] += kp
+                nc[j] += 1
+        if store_i:
+            force[i, 0] = fx
+            force[i, 1] = fy
+            if dim == 3:
+                force[i, 2] = fz
+            energy[i] = e
+            fsum[i] = fs
+            ksum[i] = ks
+            nc[i] = c
+
+
+@njit(cache=True)
+def _rows_periodic(ref, disp, rad, nl, first, last, r0, r1, law, Es, box, mode, store_i, write_j, force, sums):
+    """:func:`_rows` in a periodic cell: x_j - x_i = lam ((ref_j - ref_i - image) + (disp_j -
+    disp_i)) (:class:`Box`), each pair's virial f d_k^2 / r shared by its two grains."""
+    with_energy = (mode & 1) != 0
+    with_stiffness = (mode & 2) != 0
+    dim = ref.shape[1]
+    neigh, im = nl.neigh, box.image
+    l0 = box.lam[0]
+    l1 = box.lam[1]
+    l2 = box.lam[2] if dim == 3 else 1.0
+    energy, fsum, nc, ksum, vir = sums.energy, sums.fsum, sums.nc, sums.ksum, sums.wall_f
+    for i in range(r0, r1):
+        Ri = rad[i]
+        fx = force[i, 0]
+        fy = force[i, 1]
+        fz = force[i, 2] if dim == 3 else 0.0
+        e = energy[i]
+        fs = fsum[i]
+        ks = ksum[i]
+        c = nc[i]
+        vx = vir[i, 1]
+        vy = vir[i, 3]
+        vz = vir[i, 5] if dim == 3 else 0.0
+        for m in range(first[i], last[i]):
+            j = neigh[m]
             dx = l0 * (((ref[j, 0] - ref[i, 0]) - im[m, 0]) + (disp[j, 0] - disp[i, 0]))
             dy = l1 * (((ref[j, 1] - ref[i, 1]) - im[m, 1]) + (disp[j, 1] - disp[i, 1]))
             dz = 0.0
             if dim == 3:
                 dz = l2 * (((ref[j, 2] - ref[i, 2]) - im[m, 2]) + (disp[j, 2] - disp[i, 2]))
-            r2 = dx * dx + dy * dy + dz * dz
-            Rj = rad[j]
-            Rsum = Ri + Rj
-            if r2 >= Rsum * Rsum:
+            hit, f, s, w, kp = _law_terms(dx, dy, dz, Ri, rad[j], law, Es, with_energy, with_stiffness)
+            if not hit:
                 continue
-            r = np.sqrt(r2)
-            if with_energy:
-                f, w = pair_force_energy(law, r, Ri, Rj, Es)
-                e += 0.5 * w
-                energy[j] += 0.5 * w
-            else:
-                f = pair_force(law, r, Ri, Rj, Es)
-            s = f / r
             fx -= s * dx  # repulsion pushes i away from j ...
             fy -= s * dy
-            force[j, 0] += s * dx  # ... and j away from i
-            force[j, 1] += s * dy
-            if dim == 3:
-                fz -= s * dz
-                force[j, 2] += s * dz
+            fz -= s * dz
             hx = 0.5 * s * dx * dx
             hy = 0.5 * s * dy * dy
+            hz = 0.5 * s * dz * dz
             vx += hx
             vy += hy
-            wall_f[j, 1] += hx
-            wall_f[j, 3] += hy
-            if dim == 3:
-                hz = 0.5 * s * dz * dz
-                vz += hz
-                wall_f[j, 5] += hz
+            vz += hz
+            e += 0.5 * w
             fs += f
-            fsum[j] += f
-            if with_stiffness:
-                kp = pair_stiffness(law, r, Ri, Rj, Es)
-                ks += kp
-                ksum[j] += kp
+            ks += kp
             c += 1
-            nc[j] += 1
-        force[i, 0] = fx
-        force[i, 1] = fy
-        if dim == 3:
-            force[i, 2] = fz
-        energy[i] = e
-        fsum[i] = fs
-        ksum[i] = ks
-        nc[i] = c
-        wall_f[i, 1] = vx
-        wall_f[i, 3] = vy
-        if dim == 3:
-            wall_f[i, 5] = vz
+            if write_j:
+                force[j, 0] += s * dx  # ... and j away from i
+                force[j, 1] += s * dy
+                vir[j, 1] += hx
+                vir[j, 3] += hy
+                if dim == 3:
+                    force[j, 2] += s * dz
+                    vir[j, 5] += hz
+                if with_energy:
+                    energy[j] += 0.5 * w
+                fsum[j] += f
+                if with_stiffness:
+                    ksum[j] += kp
+                nc[j] += 1
+        if store_i:
+            force[i, 0] = fx
+            force[i, 1] = fy
+            vir[i, 1] = vx
+            vir[i, 3] = vy
+            if dim == 3:
+                force[i, 2] = fz
+                vir[i, 5] = vz
+            energy[i] = e
+            fsum[i] = fs
+            ksum[i] = ks
+            nc[i] = c
 
 
-@njit(parallel=True, cache=True)
-def _gather_periodic(
-    ref, disp, rad, offsets, neighbours, half, law, Es, box, force, energy, fsum, nc, ksum, wall_f, mode=3
-):
-    """:func:`forces_gather` in a periodic cell (:func:`_scatter_periodic`); parallel.
-
-    Parameters
-    ----------
-    ref, disp, rad, offsets, neighbours, half, law, Es, box : see compute_forces
-        ``half`` is ignored.
-    force, energy, fsum, nc, ksum, wall_f, mode : see compute_forces
-    """
+@njit(cache=True)
+def _boundary(ref, disp, rad, r0, r1, law, Es, box, mode, force, sums):
+    """Grains r0..r1 - 1 against the walls (:func:`_wall_pair`), after all their pairs;
+    nothing for a periodic cell or no boundary."""
+    if box.kind != WALLS:
+        return
     with_energy = (mode & 1) != 0
     with_stiffness = (mode & 2) != 0
-    n, dim = ref.shape
-    im = box.image
-    l0 = box.lam[0]
-    l1 = box.lam[1]
-    l2 = box.lam[2] if dim == 3 else 1.0
-    for i in prange(n):
-        fx = 0.0
-        fy = 0.0
-        fz = 0.0
-        e = 0.0
-        fs = 0.0
-        ks = 0.0
-        vx = 0.0
-        vy = 0.0
-        vz = 0.0
-        c = 0
-        Ri = rad[i]
-        for m in range(offsets[i], offsets[i + 1]):
-            j = neighbours[m]
-            dx = l0 * (((ref[j, 0] - ref[i, 0]) - im[m, 0]) + (disp[j, 0] - disp[i, 0]))
-            dy = l1 * (((ref[j, 1] - ref[i, 1]) - im[m, 1]) + (disp[j, 1] - disp[i, 1]))
-            dz = 0.0
-            if dim == 3:
-                dz = l2 * (((ref[j, 2] - ref[i, 2]) - im[m, 2]) + (disp[j, 2] - disp[i, 2]))
-            r2 = dx * dx + dy * dy + dz * dz
-            Rsum = Ri + rad[j]
-            if r2 >= Rsum * Rsum:
-                continue
-            r = np.sqrt(r2)
-            if with_energy:
-                f, w = pair_force_energy(law, r, Ri, rad[j], Es)
-                e += 0.5 * w
-            else:
-                f = pair_force(law, r, Ri, rad[j], Es)
-            s = f / r
-            fx -= s * dx  # repulsion pushes i away from j
-            fy -= s * dy
-            fz -= s * dz
-            vx += 0.5 * s * dx * dx
-            vy += 0.5 * s * dy * dy
-            vz += 0.5 * s * dz * dz
-            fs += f
-            if with_stiffness:
-                ks += pair_stiffness(law, r, Ri, rad[j], Es)
-            c += 1
+    dim = ref.shape[1]
+    for i in range(r0, r1):
         for k in range(dim):
-            wall_f[i, 2 * k] = 0.0
-        wall_f[i, 1] = vx
-        wall_f[i, 3] = vy
-        if dim == 3:
-            wall_f[i, 5] = vz
-        force[i, 0] = fx
-        force[i, 1] = fy
-        if dim == 3:
-            force[i, 2] = fz
-        energy[i] = e
-        fsum[i] = fs
-        nc[i] = c
-        ksum[i] = ks
+            f_lo, f_hi, w, k_lo, k_hi = _wall_pair(
+                ref, disp, box.wall_ref, box.wall_disp, i, k, rad[i], law, Es, with_stiffness
+            )
+            sums.wall_f[i, 2 * k] = f_lo
+            sums.wall_f[i, 2 * k + 1] = f_hi
+            if with_stiffness:
+                sums.ksum[i] += k_lo
+                sums.ksum[i] += k_hi
+            if with_energy:
+                sums.energy[i] += w
+            force[i, k] += f_lo - f_hi
 
 
 @njit(cache=True)
@@ -892,7 +721,7 @@ class ForceField:
         """The work arrays as one :class:`ContactSums` (the same arrays, not copies)."""
         return ContactSums(self.energy, self.fsum, self.nc, self.ksum, self.wall_f)
 
-    def compute(self, ref, disp, offsets, neighbours, wall_ref, wall_disp, force, half=None):
+    def compute(self, ref, disp, offsets, neighbours, wall_ref, wall_disp, force, nl=None):
         """Contact forces, energy and wall loads (:func:`compute_forces`, energy and stiffness on).
 
         Parameters
@@ -905,8 +734,8 @@ class ForceField:
             Wall reference positions and displacements [d].
         force : ndarray of float64, shape (N, D)
             Output: the contact force on each grain.
-        half : ndarray of int64, shape (N,), optional
-            The list's :func:`~mechtemp.dem.neighbours.half_starts` (computed here when not given).
+        nl : VerletList, optional
+            The same list as :func:`verlet_list` made it (made here when not given).
 
         Returns
         -------
@@ -915,31 +744,14 @@ class ForceField:
         wall_load : ndarray of float64, shape (2D,)
             A copy of the grains' total force on each wall.
         """
-        if half is None:
-            half = half_starts(offsets, neighbours)
+        if nl is None:
+            nl = verlet_list(offsets, neighbours, ref, 0.0)
         dim = ref.shape[1]
         if self.wall_f.shape[1] != 2 * dim:
             self.wall_f = np.zeros((len(self.rad), 2 * dim))
             self.wall_load = np.zeros(2 * dim)
         box = walls_box(wall_ref, wall_disp, WALLS if self.walls else NONE)
-        compute_forces(
-            ref,
-            disp,
-            self.rad,
-            offsets,
-            neighbours,
-            half,
-            self.law,
-            self.Es,
-            box,
-            force,
-            self.energy,
-            self.fsum,
-            self.nc,
-            self.ksum,
-            self.wall_f,
-            kernel_mode(3),
-        )
+        compute_forces(ref, disp, self.rad, nl, self.law, self.Es, box, force, self.sums, 3)
         wall_loads(self.wall_f, self.wall_load)
         return float(self.energy.sum()), self.wall_load.copy()
 

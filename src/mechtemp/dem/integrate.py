@@ -27,18 +27,16 @@ from numba import njit
 
 from mechtemp.dem.contact import max_stiffness
 from mechtemp.dem.forces import (
-    SCATTER,
     Box,
     ForceField,
-    VerletList,
     compute_forces,
     contact_damping,
     contact_damping_scatter,
-    kernel_mode,
     quantise,
+    verlet_list,
     walls_box,
 )
-from mechtemp.dem.neighbours import build_verlet, half_starts, needs_rebuild
+from mechtemp.dem.neighbours import build_verlet, needs_rebuild
 
 
 @dataclass
@@ -157,23 +155,17 @@ class VelocityVerlet:
         """
         if self._x_build is None or needs_rebuild(x, self._x_build, self.skin):
             self.offsets, self.neigh = build_verlet(x, self.rad, self.skin)
-            self.half = half_starts(self.offsets, self.neigh)
             self._x_build = x.copy()
-            self.nl = VerletList(self.offsets, self.neigh, self.half, self._x_build, self.skin)
+            self.nl = verlet_list(self.offsets, self.neigh, self._x_build, self.skin)
             self.n_rebuilds += 1
         zero = np.zeros_like(x)
         energy, self.wall_load = self.ff.compute(
-            x, zero, self.offsets, self.neigh, self.walls, self.zero_w, out, self.half
+            x, zero, self.offsets, self.neigh, self.walls, self.zero_w, out, self.nl
         )
         if self.g:
             out[:, -1] -= self.mass * self.g
         if self.gamma_n and v is not None:
-            if kernel_mode(0) & SCATTER:
-                contact_damping_scatter(
-                    x, v, self.rad, self.mass, self.offsets, self.neigh, self.half, self.gamma_n, out
-                )
-            else:
-                contact_damping(x, v, self.rad, self.mass, self.offsets, self.neigh, self.gamma_n, out)
+            _damping(x, v, self.rad, self.mass, self.nl, self.gamma_n, out)
         return energy
 
     def energy(self, s: MDState, elastic: float) -> dict:
@@ -228,7 +220,7 @@ class VelocityVerlet:
             self.mass, self.rad, ff.law, ff.Es, walls_box(self.walls, self.zero_w), self.g, self.gamma, self.gamma_n
         )
         while done < n_steps:
-            k = _verlet_chunk(s.x, s.v, f, dyn, self.nl, ff.sums, dt, n_steps - done, kernel_mode(0))
+            k = _verlet_chunk(s.x, s.v, f, dyn, self.nl, ff.sums, dt, n_steps - done)
             done += k
             s.steps += k
             s.t += k * dt
@@ -265,15 +257,25 @@ class VelocityVerlet:
 
 
 @njit(cache=True)
-def _verlet_chunk(x, v, f, dyn, nl, sums, dt, n_steps, kmode):
+def _damping(x, v, rad, mass, nl, gamma_n, force):
+    """The contact dashpots added to ``force``: the serial scatter (each pair once) for a list
+    of one chunk, else the parallel per-grain gather; the same bits either way."""
+    if nl.chunks.shape[0] <= 2:
+        contact_damping_scatter(x, v, rad, mass, nl.offsets, nl.neigh, nl.half, gamma_n, force)
+    else:
+        contact_damping(x, v, rad, mass, nl.offsets, nl.neigh, gamma_n, force)
+
+
+@njit(cache=True)
+def _verlet_chunk(x, v, f, dyn, nl, sums, dt, n_steps):
     """Up to ``n_steps`` velocity-Verlet steps of positions ``x`` and velocities ``v`` (N, D),
     with the forces ``f`` (N, D) at ``x`` (all three updated in place); ``dyn``: :class:`Dynamics`,
     ``nl``: the :class:`~mechtemp.dem.forces.VerletList` (``at_build``: positions (N, D)),
-    ``sums``: the force kernel's :class:`~mechtemp.dem.forces.ContactSums`, ``kmode``: its mode.
+    ``sums``: the force kernel's :class:`~mechtemp.dem.forces.ContactSums`.
     Returns the steps done: fewer than ``n_steps`` once the list could expire during the next step."""
     n, dim = x.shape
     mass, rad, g, gamma, gamma_n = dyn.mass, dyn.rad, dyn.gravity, dyn.gamma, dyn.gamma_n
-    offsets, neigh, half, x_build, skin = nl.offsets, nl.neigh, nl.half, nl.at_build, nl.skin
+    x_build, skin = nl.at_build, nl.skin
     damp = 1.0 / (1.0 + 0.5 * gamma * dt)
     zero = np.zeros_like(x)
     for step in range(n_steps):
@@ -281,34 +283,13 @@ def _verlet_chunk(x, v, f, dyn, nl, sums, dt, n_steps, kmode):
             for k in range(dim):
                 v[i, k] += 0.5 * dt * (f[i, k] / mass[i] - gamma * v[i, k])
                 x[i, k] += dt * v[i, k]
-        # forces only (kmode: mode 0 +- the scatter bit): the energy and stiffness are
-        # evaluated once per chunk by run()
-        compute_forces(
-            x,
-            zero,
-            rad,
-            offsets,
-            neigh,
-            half,
-            dyn.law,
-            dyn.Es,
-            dyn.box,
-            f,
-            sums.energy,
-            sums.fsum,
-            sums.nc,
-            sums.ksum,
-            sums.wall_f,
-            kmode,
-        )
+        # forces only: the energy and stiffness are evaluated once per chunk by run()
+        compute_forces(x, zero, rad, nl, dyn.law, dyn.Es, dyn.box, f, sums, 0)
         if g != 0.0:
             for i in range(n):
                 f[i, dim - 1] -= mass[i] * g
         if gamma_n != 0.0:
-            if kmode & SCATTER:  # one thread: each pair once; the same bits as the gather
-                contact_damping_scatter(x, v, rad, mass, offsets, neigh, half, gamma_n, f)
-            else:
-                contact_damping(x, v, rad, mass, offsets, neigh, gamma_n, f)
+            _damping(x, v, rad, mass, nl, gamma_n, f)
         dmax2 = 0.0
         vmax2 = 0.0
         for i in range(n):

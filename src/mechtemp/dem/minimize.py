@@ -38,8 +38,7 @@ from mechtemp.dem.fire_kernels import (
     list_expired,
     run_chunk,
 )
-from mechtemp.dem.forces import ForceField, VerletList, kernel_mode
-from mechtemp.dem.neighbours import half_starts
+from mechtemp.dem.forces import ForceField, verlet_list
 from mechtemp.dem.problem import (
     DivergenceError,
     Evaluation,
@@ -184,9 +183,8 @@ class Minimiser:
 
     def _rebuild(self, q):
         self.offsets, self.neigh, self.image = self.p.neighbour_list(q, self.p.skin)
-        self.half = half_starts(self.offsets, self.neigh)
         self.q_build = np.array(q, dtype=np.float64)
-        self.nl = VerletList(self.offsets, self.neigh, self.half, self.q_build, float(self.p.skin), self.image)
+        self.nl = verlet_list(self.offsets, self.neigh, self.q_build, float(self.p.skin), self.image)
         self.n_rebuilds += 1
 
     def _expired(self, q) -> bool:
@@ -246,7 +244,7 @@ class Minimiser:
         """
         if self._expired(q):
             self._rebuild(q)
-        self.diag = evaluate(q, self.model, self.nl, self.work, self.diag, kernel_mode(3))
+        self.diag = evaluate(q, self.model, self.nl, self.work, self.diag, 3)
         return self._evaluation()
 
     def init(self, q=None) -> tuple[FireState, Evaluation]:
@@ -294,15 +292,14 @@ class Minimiser:
         tol = Tolerances(float(tol_force), float(tol_stress), float(tol_energy))
         k = StepState(s.q, s.v, float(s.dt), float(s.alpha), float(s.omega), int(s.n_pos), int(s.n_neg), int(s.it))
         target = s.it + n
-        kbits = kernel_mode(0)  # the force kernel for this thread count (same bits)
         while True:
             k, self.diag, status = run_chunk(
-                k, self.diag, self.constants, tol, self.model, self.nl, self.work, target - k.it, kbits
+                k, self.diag, self.constants, tol, self.model, self.nl, self.work, target - k.it
             )
             if status == 2:  # Verlet list expired: rebuild, re-evaluate, carry on
                 self._rebuild(s.q)
                 stiff = k.it % STIFFNESS_EVERY == 0
-                self.diag = evaluate(s.q, self.model, self.nl, self.work, self.diag, kernel_mode(2 if stiff else 0))
+                self.diag = evaluate(s.q, self.model, self.nl, self.work, self.diag, 2 if stiff else 0)
                 if stiff:
                     k = k._replace(omega=self.diag.omega_max)
                 if k.it < target:
@@ -311,7 +308,7 @@ class Minimiser:
             break
         s.dt, s.alpha, s.omega, s.n_pos, s.n_neg, s.it = k.dt, k.alpha, k.omega, k.n_pos, k.n_neg, k.it
         # energy and enthalpy at the end of the chunk (diagnostics; same forces, no state change)
-        self.diag = evaluate(s.q, self.model, self.nl, self.work, self.diag, kernel_mode(1))
+        self.diag = evaluate(s.q, self.model, self.nl, self.work, self.diag, 1)
         return s, self._evaluation(), int(status)
 
     def step(self, s: FireState, ev: Evaluation | None = None) -> tuple[FireState, Evaluation]:

@@ -1,0 +1,230 @@
+#!/usr/bin/env python3
+"""Thread scaling of a compaction: seconds per FIRE iteration on 1 and 2 threads, 2D and 3D.
+
+    python perf/benchmark_threads.py                                  # -> perf/benchmark_threads.md
+    python perf/benchmark_threads.py --sizes 2:10000 --old /path/to/old/src   # beside an older engine
+
+For each (D, N): a strain-free, disordered start (grains of diameter U[0.9, 1.1] d on a
+jittered triangular (2D) or FCC (3D) lattice, radii shrunk until nothing overlaps, walls
+touching the outermost grains; cached under $BENCH_CACHE or /tmp/bench_cache), grains in cell
+order as ``compact`` puts them, compacted at p = 5e-3 E with the paper's law (2D ``paper2d``,
+3D ``paper3d``) between force-controlled walls.  Each run, in a fresh process with
+NUMBA_NUM_THREADS set: ``--warm`` untimed iterations (compilation and the first contacts),
+then ``--iters`` timed ones, the Verlet rebuilds among them included.  Reported:
+
+* seconds per FIRE iteration and grain-iterations per second;
+* the force pass alone (``compute_forces``, forces only, best of 5 calls on the final state);
+* the *minimal force pass*: a bare parallel loop over the same Verlet list, a linear spring
+  per pair and nothing else: the scaling a force loop can reach on this machine;
+* a SHA-256 of the final coordinates: equal on 1 and 2 threads when the trajectory is.
+
+Runs alternate the thread counts (``--rounds`` rounds; the best of each is kept), and every
+ratio is between runs of one invocation on one machine.  ``--old SRC`` adds 1-thread runs of
+another checkout's ``src`` (its Minimiser), for "no slower than before".
+"""
+
+from __future__ import annotations
+
+import argparse
+import hashlib
+import json
+import os
+import platform
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+HERE = Path(__file__).resolve().parent
+SRC = HERE.parent / "src"
+CACHE = Path(os.environ.get("BENCH_CACHE", "/tmp/bench_cache"))
+P_COMPACT = 5e-3  # E: 1 paper unit in 2D, 1 GPa in 3D
+ES = 0.5494505494505495  # E_* / E for nu = 0.3
+
+
+def start_state(dim: int, n: int, seed: int = 1) -> Path:
+    """The cached strain-free start (module doc): positions, radii, box."""
+    path = CACHE / f"threads_start_{dim}d_{n}.npz"
+    if path.exists():
+        return path
+    from scipy.spatial import cKDTree
+
+    rng = np.random.default_rng(seed)
+    if dim == 2:
+        m = int(np.ceil(np.sqrt(n / 0.866)))
+        ii, jj = np.meshgrid(np.arange(m), np.arange(m), indexing="ij")
+        x = np.stack([ii + 0.5 * (jj % 2), jj * np.sqrt(3) / 2], axis=-1).reshape(-1, 2)
+    else:
+        m = int(np.ceil((n / 4) ** (1 / 3)))
+        base = np.array([[0, 0, 0], [0.5, 0.5, 0], [0.5, 0, 0.5], [0, 0.5, 0.5]])
+        cells = np.stack(np.meshgrid(*[np.arange(m)] * 3, indexing="ij"), axis=-1).reshape(-1, 1, 3)
+        x = ((cells + base) * np.sqrt(2)).reshape(-1, 3)
+    x = x[:n] + rng.uniform(-0.1, 0.1, (n, dim))
+    rad = 0.5 * rng.uniform(0.9, 1.1, n)
+    i, j = cKDTree(x).query_pairs(1.5, output_type="ndarray").T
+    s = (1 - 1e-6) * np.min(np.linalg.norm(x[i] - x[j], axis=1) / (rad[i] + rad[j]))
+    rad *= s
+    lo, hi = (x - rad[:, None]).min(axis=0) - 1e-6, (x + rad[:, None]).max(axis=0) + 1e-6
+    CACHE.mkdir(parents=True, exist_ok=True)
+    np.savez(path, positions=x, radii=rad, box_lo=lo, box_hi=hi)
+    return path
+
+
+def minimal_pass_factory():
+    """A bare parallel force loop (linear spring per pair, per-grain gather) over a CSR list."""
+    from numba import njit, prange
+
+    @njit(parallel=True, cache=False)
+    def minimal(x, rad, offsets, neigh, force):
+        n, dim = x.shape
+        for i in prange(n):
+            f = np.zeros(dim)
+            for m in range(offsets[i], offsets[i + 1]):
+                j = neigh[m]
+                d = x[j] - x[i]
+                r = np.sqrt(np.sum(d * d))
+                ov = rad[i] + rad[j] - r
+                if ov > 0.0:
+                    f -= ov * d / r
+            force[i] = f
+
+    return minimal
+
+
+def worker(dim: int, n: int, warm: int, iters: int, with_passes: bool) -> dict:
+    """One timed run in this process (NUMBA_NUM_THREADS and PYTHONPATH set by the caller)."""
+    import numba
+
+    from mechtemp.dem import contact as C
+    from mechtemp.dem.minimize import Minimiser, Problem
+    from mechtemp.dem.neighbours import cell_order
+
+    with np.load(start_state(dim, n)) as z:
+        x, rad, lo, hi = z["positions"], z["radii"], z["box_lo"], z["box_hi"]
+    order = cell_order(x)
+    x, rad = x[order], rad[order]
+    walls = np.ravel(np.stack([lo, hi], axis=1))
+    law = C.PAPER2D if dim == 2 else C.PAPER3D
+    prob = Problem(ref=x, rad=rad, wall_ref=walls, law=law, Es=ES, pressure=P_COMPACT, skin=0.3)
+    m = Minimiser(prob)
+    s, _ = m.init()
+    s, _, _ = m.run(s, warm)
+    r0 = m.n_rebuilds
+    t0 = time.perf_counter()
+    s, ev, _ = m.run(s, iters)
+    wall = time.perf_counter() - t0
+    out = dict(
+        dim=dim,
+        N=n,
+        threads=numba.get_num_threads(),
+        layer=numba.threading_layer(),
+        s_per_iter=wall / iters,
+        grain_iters_per_s=n * iters / wall,
+        rebuilds=m.n_rebuilds - r0,
+        residual=float(ev.residual),
+        sha=hashlib.sha256(np.ascontiguousarray(s.q).tobytes()).hexdigest()[:16],
+    )
+    if with_passes:
+        from mechtemp.dem.forces import Box, compute_forces
+
+        nd = prob.n * dim
+        disp = s.q[:nd].reshape(prob.n, dim)
+        box = Box(m.model.kind, m.model.wall_ref, s.q[nd:], m.work.lam, m.nl.image)
+        fg = np.zeros((prob.n, dim))
+        best = np.inf
+        for _ in range(5):
+            t = time.perf_counter()
+            compute_forces(m.model.ref, disp, m.model.rad, m.nl, m.model.law, m.model.Es, box, fg, m.work.sums, 0)
+            best = min(best, time.perf_counter() - t)
+        out["force_pass_s"] = best
+        out["chunks"] = len(m.nl.chunks) - 1
+        minimal = minimal_pass_factory()
+        xs = m.model.ref + disp
+        minimal(xs, m.model.rad, m.nl.offsets, m.nl.neigh, fg)
+        best = np.inf
+        for _ in range(5):
+            t = time.perf_counter()
+            minimal(xs, m.model.rad, m.nl.offsets, m.nl.neigh, fg)
+            best = min(best, time.perf_counter() - t)
+        out["minimal_pass_s"] = best
+    return out
+
+
+def run(dim, n, threads, src, args, with_passes) -> dict:
+    env = dict(os.environ, NUMBA_NUM_THREADS=str(threads), PYTHONPATH=str(src))
+    cmd = [sys.executable, __file__, "--worker", str(dim), str(n), "--warm", str(args.warm), "--iters", str(args.iters)]
+    if with_passes:
+        cmd.append("--passes")
+    p = subprocess.run(cmd, env=env, capture_output=True, text=True)
+    if p.returncode != 0:
+        raise RuntimeError(p.stderr[-3000:])
+    return json.loads(p.stdout.strip().splitlines()[-1])
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--sizes", nargs="+", default=["2:10000", "3:10000", "2:100000", "3:100000"], help="D:N")
+    ap.add_argument("--warm", type=int, default=300)
+    ap.add_argument("--iters", type=int, default=300)
+    ap.add_argument("--rounds", type=int, default=2)
+    ap.add_argument("--old", default=None, help="src/ of another checkout: 1-thread runs beside ours")
+    ap.add_argument("--out", default=str(HERE / "benchmark_threads"))
+    ap.add_argument("--worker", nargs=2, type=int, help=argparse.SUPPRESS)
+    ap.add_argument("--passes", action="store_true", help=argparse.SUPPRESS)
+    args = ap.parse_args()
+    if args.worker:
+        print(json.dumps(worker(*args.worker, args.warm, args.iters, args.passes)))
+        return
+    t_start = time.perf_counter()
+    load0 = os.getloadavg()
+    rows = []
+    for spec in args.sizes:
+        dim, n = (int(v) for v in spec.split(":"))
+        start_state(dim, n)
+        best: dict[str, dict] = {}
+        for rnd in range(args.rounds):
+            variants = [("ours", 1, SRC), ("ours", 2, SRC)]
+            if args.old:
+                variants.insert(0, ("old", 1, Path(args.old)))
+            for name, threads, src in variants:
+                r = run(dim, n, threads, src, args, with_passes=name == "ours" and rnd == 0)
+                key = f"{name}-{threads}"
+                print(f"{dim}D N={n} {key}: {r['s_per_iter'] * 1e3:.2f} ms/iteration ({r['sha']})", flush=True)
+                if key not in best or r["s_per_iter"] < best[key]["s_per_iter"]:
+                    best[key] = {**best.get(key, {}), **r}
+        rows.append(best)
+    lines = [
+        "# Thread scaling of a compaction",
+        "",
+        f"Made by `python perf/benchmark_threads.py {' '.join(sys.argv[1:])}` in "
+        f"{(time.perf_counter() - t_start) / 60:.1f} min; load average at start {load0}, at end {os.getloadavg()}. "
+        f"{platform.processor() or platform.machine()}, {os.cpu_count()} cores; "
+        f"best of {args.rounds} alternated rounds; "
+        f"{args.warm} untimed then {args.iters} timed FIRE iterations per run (module doc).",
+        "",
+        "| D | N | ms / iteration, 1 thread | 2 threads | 2 / 1 | grain-iterations/s, 2 threads "
+        "| force pass 1 → 2 threads [ms] | minimal pass 1 → 2 threads [ms] | chunks (2 threads) "
+        "| same trajectory | old engine, 1 thread [ms] |",
+        "|---|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    for b in rows:
+        one, two = b["ours-1"], b["ours-2"]
+        old = b.get("old-1")
+        old_col = f"{old['s_per_iter'] * 1e3:.2f} ({old['s_per_iter'] / one['s_per_iter']:.2f}× ours)" if old else "—"
+        lines.append(
+            f"| {one['dim']} | {one['N']} | {one['s_per_iter'] * 1e3:.2f} | {two['s_per_iter'] * 1e3:.2f} "
+            f"| **{two['s_per_iter'] / one['s_per_iter']:.2f}** | {two['grain_iters_per_s']:.3g} "
+            f"| {one['force_pass_s'] * 1e3:.2f} → {two['force_pass_s'] * 1e3:.2f} "
+            f"| {one['minimal_pass_s'] * 1e3:.2f} → {two['minimal_pass_s'] * 1e3:.2f} "
+            f"| {two['chunks']} | {'yes' if one['sha'] == two['sha'] else 'no'} | {old_col} |"
+        )
+    lines += ["", f"Threading layer: {rows[0]['ours-2']['layer']}.", ""]
+    Path(args.out + ".md").write_text("\n".join(lines))
+    Path(args.out + ".json").write_text(json.dumps(rows, indent=1))
+    print("\n".join(lines))
+
+
+if __name__ == "__main__":
+    main()
