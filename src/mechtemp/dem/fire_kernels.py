@@ -52,6 +52,8 @@ from mechtemp.dem.forces import PERIODIC, WALLS, Box, ContactSums, _wall_pair, c
 STIFFNESS_EVERY = 16  # iterations between updates of the stable-step bound omega_max
 PARALLEL_ABOVE = 20_000  # grains: from this N the step's and the evaluation's sums run in blocks, in parallel
 BLOCK = 4_096  # grains per block of those sums
+# why run_chunk returned
+DONE, CONVERGED, LIST_EXPIRED, STALLED, NOT_FINITE = 0, 1, 2, 3, 4
 
 
 class Model(NamedTuple):
@@ -725,27 +727,28 @@ def run_chunk(s, diag, P, tol, model, nl, work, n_iter):
     state : StepState
     diagnostics : Diagnostics
     status : int
-        0 the ``n_iter`` iterations done, 1 converged, 2 the Verlet list expired (the step is
-        taken, its forces are not evaluated: rebuild, evaluate and call again), 3 stalled (more
-        than ``n_neg_max`` uphill steps in a row), 4 non-finite forces.
+        :data:`DONE` (the ``n_iter`` iterations done), :data:`CONVERGED`, :data:`LIST_EXPIRED`
+        (the step is taken, its forces are not evaluated: rebuild, evaluate and call again),
+        :data:`STALLED` (more than ``n_neg_max`` uphill steps in a row) or :data:`NOT_FINITE`
+        (non-finite forces).
     """
-    status = 0
+    status = DONE
     for _ in range(n_iter):
         if has_converged(diag, tol):
-            status = 1
+            status = CONVERGED
             break
         if s.n_neg > P.n_neg_max:
-            status = 3
+            status = STALLED
             break
         s, moved2 = fire_step(s, work.force, model, nl.at_build, P)
         if list_expired(moved2, s.q, model, nl):
-            status = 2
+            status = LIST_EXPIRED
             break
         stiff = s.it % STIFFNESS_EVERY == 0
         diag = evaluate(s.q, model, nl, work, diag, 2 if stiff else 0)
         if stiff:
             s = StepState(s.q, s.v, s.dt, s.alpha, diag.omega_max, s.n_pos, s.n_neg, s.it)
         if not (np.isfinite(diag.max_force) and np.isfinite(diag.stress_error)):
-            status = 4
+            status = NOT_FINITE
             break
     return s, diag, status

@@ -44,6 +44,20 @@ from mechtemp.dem.neighbours import half_starts
 QUANTUM = 2.0**-40
 WALL_NAMES = ("x lo", "x hi", "y lo", "y hi", "z lo", "z hi")  # wall 2k: lower, 2k+1: upper of axis k
 NONE, WALLS, PERIODIC = 0, 1, 2  # Box.kind
+# the slots of overlap_extremes' output, in order
+EXTREMES = (
+    "pair_overlap",  # largest grain-grain overlap [d]
+    "pair_i",  # ... its grains
+    "pair_j",
+    "wall_overlap",  # largest grain-wall overlap [d]
+    "wall_grain",  # ... its grain and wall
+    "wall",
+    "collapsed_i",  # first pair with a centre inside the other grain (-1: none)
+    "collapsed_j",
+    "beyond_grain",  # first grain with its centre on or beyond a wall plane (-1: none)
+    "beyond_wall",  # ... that wall
+    "collapsed_r",  # the collapsed pair's centre distance [d]
+)
 BOUNDARIES = {"walls": WALLS, "periodic": PERIODIC}
 NO_IMAGE = np.zeros((0, 3))  # the image array of a list without periodic shifts
 
@@ -907,10 +921,8 @@ def overlap_extremes(ref, disp, rad, offsets, neighbours, law, box, out):
     box : Box
         The boundary (the walls' positions; a periodic cell's stretch and the list's images).
     out : ndarray of float64, shape (11,)
-        Output: [largest grain-grain overlap, its i, its j, largest grain-wall overlap, its
-        grain, its wall, first collapsed pair's i (-1 if none), its j, first grain whose centre
-        is on or beyond a wall plane (-1 if none), that wall, the collapsed pair's centre
-        distance].  Overlaps and distances in d.
+        Output, the slots named in :data:`EXTREMES` (overlaps and distances in d; grain and
+        wall indices as floats, -1 where there is none).
 
     A contact is *collapsed* when the centre of one body lies inside the other: a pair at
     r <= max(R1, R2), a grain-wall contact at h <= 0 (centre on or beyond the wall plane).

@@ -26,6 +26,11 @@ import numpy as np
 
 from mechtemp.dem.contact import max_stiffness
 from mechtemp.dem.fire_kernels import (
+    CONVERGED,
+    DONE,
+    LIST_EXPIRED,
+    NOT_FINITE,
+    STALLED,
     STIFFNESS_EVERY,
     Diagnostics,
     FireConstants,
@@ -66,11 +71,11 @@ __all__ = [
 log = logging.getLogger(__name__)
 
 STATUS = {
-    0: "chunk done",
-    1: "converged",
-    2: "rebuild",
-    3: "stalled (too many uphill steps)",
-    4: "non-finite force or energy",
+    DONE: "chunk done",
+    CONVERGED: "converged",
+    LIST_EXPIRED: "rebuild",
+    STALLED: "stalled (too many uphill steps)",
+    NOT_FINITE: "non-finite force or energy",
 }
 
 
@@ -286,8 +291,8 @@ class Minimiser:
         evaluation : Evaluation
             At the end, energy and enthalpy included.
         status : int
-            A key of :data:`STATUS`: 0 the ``n`` iterations done, 1 converged, 3 stalled,
-            4 non-finite forces.
+            A key of :data:`STATUS`: ``DONE`` (the ``n`` iterations), ``CONVERGED``, ``STALLED``,
+            ``NOT_FINITE`` (the constants of :mod:`mechtemp.dem.fire_kernels`).
         """
         tol = Tolerances(float(tol_force), float(tol_stress), float(tol_energy))
         k = StepState(s.q, s.v, float(s.dt), float(s.alpha), float(s.omega), int(s.n_pos), int(s.n_neg), int(s.it))
@@ -296,7 +301,7 @@ class Minimiser:
             k, self.diag, status = run_chunk(
                 k, self.diag, self.constants, tol, self.model, self.nl, self.work, target - k.it
             )
-            if status == 2:  # Verlet list expired: rebuild, re-evaluate, carry on
+            if status == LIST_EXPIRED:  # rebuild, re-evaluate, carry on
                 self._rebuild(s.q)
                 stiff = k.it % STIFFNESS_EVERY == 0
                 self.diag = evaluate(s.q, self.model, self.nl, self.work, self.diag, 2 if stiff else 0)
@@ -304,7 +309,7 @@ class Minimiser:
                     k = k._replace(omega=self.diag.omega_max)
                 if k.it < target:
                     continue
-                status = 0
+                status = DONE
             break
         s.dt, s.alpha, s.omega, s.n_pos, s.n_neg, s.it = k.dt, k.alpha, k.omega, k.n_pos, k.n_neg, k.it
         # energy and enthalpy at the end of the chunk (diagnostics; same forces, no state change)
@@ -446,13 +451,13 @@ def relax(
         if n <= 0:
             break
         state, ev, status = m.run(state, n, tol_force, tol_stress, -1.0 if tol_energy is None else tol_energy)
-        if status == 4:
+        if status == NOT_FINITE:
             _check_divergence(m, state, ev, extent0, H0, scale_H)
             raise DivergenceError(f"non-finite energy at iteration {state.it}")
         _check_divergence(m, state, ev, extent0, H0, scale_H)
         if state.it % history_every == 0:
             record()
-        if status in (1, 3):
+        if status in (CONVERGED, STALLED):
             reason = STATUS[status]
             break
         if log_every and state.it % log_every == 0:

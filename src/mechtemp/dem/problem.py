@@ -27,7 +27,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from mechtemp.dem.forces import BOUNDARIES, NO_IMAGE, WALL_NAMES, Box, overlap_extremes, quantise
+from mechtemp.dem.forces import BOUNDARIES, EXTREMES, NO_IMAGE, WALL_NAMES, Box, overlap_extremes, quantise
 from mechtemp.dem.neighbours import build_verlet, build_verlet_periodic
 
 
@@ -351,28 +351,29 @@ class Problem:
             lam,
             NO_IMAGE[:, : self.dim] if image is None else image,
         )
-        o = np.empty(11)
-        overlap_extremes(self.ref, disp, self.rad, offsets, neigh, self.law, box, o)
-        pair, wall = o[0], o[3]
-        if pair >= wall and o[1] >= 0:
-            where = f"grains {int(o[1])}-{int(o[2])}"
-        elif o[4] >= 0:
-            where = f"grain {int(o[4])} - wall {WALL_NAMES[int(o[5])]}"
+        out = np.empty(len(EXTREMES))
+        overlap_extremes(self.ref, disp, self.rad, offsets, neigh, self.law, box, out)
+        o = dict(zip(EXTREMES, out))
+        pair, wall = o["pair_overlap"], o["wall_overlap"]
+        if pair >= wall and o["pair_i"] >= 0:
+            where = f"grains {int(o['pair_i'])}-{int(o['pair_j'])}"
+        elif o["wall_grain"] >= 0:
+            where = f"grain {int(o['wall_grain'])} - wall {WALL_NAMES[int(o['wall'])]}"
         else:
             where = ""
         biggest = max(pair, wall)
         collapsed = ""
         rad = self.rad
-        if o[6] >= 0:
-            i, j = int(o[6]), int(o[7])
-            r = float(o[10])
+        if o["collapsed_i"] >= 0:
+            i, j = int(o["collapsed_i"]), int(o["collapsed_j"])
+            r = float(o["collapsed_r"])
             collapsed = (
                 f"grains {i} and {j} (radii {rad[i]:.6g}, {rad[j]:.6g} d) are at centre "
                 f"distance {r:.6g} d, overlap {rad[i] + rad[j] - r:.6g} d: one centre lies inside "
                 f"the other grain, past the range of the contact law"
             )
-        elif o[8] >= 0:
-            i, w = int(o[8]), int(o[9])
+        elif o["beyond_grain"] >= 0:
+            i, w = int(o["beyond_grain"]), int(o["beyond_wall"])
             collapsed = (
                 f"grain {i} (radius {rad[i]:.6g} d) has its centre on or beyond wall "
                 f"{WALL_NAMES[w]} (the wall was pushed past the grain)"
