@@ -19,7 +19,7 @@ SCHEMA = ROOT / "workflow/schemas/config.schema.yaml"
 
 
 def job_resources(out: str):
-    """(rule, wildcards, priority, resources) of every job in a dry run's listing."""
+    """(rule, wildcards, threads, priority, resources) of every job in a dry run's listing."""
     jobs, cur = [], None
     for line in out.splitlines():
         if m := re.match(r"\s*(?:local)?rule (\w+):", line):
@@ -27,6 +27,8 @@ def job_resources(out: str):
             jobs.append(cur)
         elif cur is not None and (m := re.match(r"\s*wildcards: (.*)", line)):
             cur["wildcards"] = dict(re.findall(r"(\w+)=([^,\s]+)", m.group(1)))
+        elif cur is not None and (m := re.match(r"\s*threads: (\d+)", line)):
+            cur["threads"] = int(m.group(1))
         elif cur is not None and (m := re.match(r"\s*priority: (\S+)", line)):
             cur["priority"] = m.group(1)
         elif cur is not None and (m := re.match(r"\s*resources: (.*)", line)):
@@ -134,6 +136,32 @@ def test_requests_cover_the_benchmark_records_with_margin(workflow_copy):
         if j["rule"] == "compaction" and j["wildcards"]["scene"] == "paper2d"
     }
     assert req[("w148", "1")] < req[("w148", "0.0001")] < 60
+
+
+def test_useful_threads_follow_the_engine_threshold():
+    """One thread where the FIRE step is serial, more where it runs in blocks."""
+    from mechtemp.dem.fire_kernels import PARALLEL_ABOVE, n_blocks, useful_threads
+
+    assert useful_threads(11_112) == 1 and n_blocks(PARALLEL_ABOVE - 1) == 1
+    assert useful_threads(PARALLEL_ABOVE) > 1 and n_blocks(PARALLEL_ABOVE) > 1
+    assert useful_threads(10**6) >= useful_threads(10**5) > 1
+
+
+@pytest.mark.slow
+def test_large_scenes_ask_for_more_threads(workflow_copy):
+    """A scene of 40,000 disks asks the scheduler for several threads per compaction (capped
+    by --cores), the paper's sizes for one."""
+    from mechtemp.dem.fire_kernels import useful_threads
+
+    big = {"packings": {"a": {"n_grains": 40_000, "width": [230.0], "seed": 11}}}
+    override = {"scenes": {"smoke2d": big, "smoke2d_unload": big}}
+    r, _ = dry_run(workflow_copy, ["results/smoke2d/measurements.csv"], "--cores", "8", override=override)
+    assert r.returncode == 0, r.stderr[-3000:]
+    comps = [j for j in job_resources(r.stdout) if j["rule"] == "compaction"]
+    assert comps and all(j.get("threads", 1) == useful_threads(40_000) for j in comps), comps[:2]
+    r, _ = dry_run(workflow_copy, ["results/paper2d/measurements.csv"], "--cores", "8")
+    comps = [j for j in job_resources(r.stdout) if j["rule"] == "compaction"]
+    assert comps and all(j.get("threads", 1) == 1 for j in comps)
 
 
 @pytest.mark.slow

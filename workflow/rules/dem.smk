@@ -2,6 +2,15 @@
 # Wiring only; the work is in mechtemp.dem.deposition / .compaction / .measure / .histogram.
 
 
+def compaction_threads(wc):
+    """numba threads of a compaction job (mechtemp.dem.fire_kernels.useful_threads): 1 for the
+    paper's sizes, more for large scenes; Snakemake caps them at --cores, and --set-threads
+    overrides them.  The results do not depend on it."""
+    from mechtemp.dem.fire_kernels import useful_threads
+
+    return useful_threads(_n_grains(wc))
+
+
 rule packing:
     """Gravity deposition and strain-free relaxation of one packing (a pure function of its
     config and seed), or a packing read from a file (config `file:`, mechtemp.dem.importers)."""
@@ -38,7 +47,7 @@ rule compaction:
     benchmark:
         "benchmarks/compaction/{scene}-{packing}-p{pressure}.tsv"
     priority: compaction_runtime
-    threads: 1
+    threads: compaction_threads
     resources:
         mem_mb=dem_mem_mb,
         runtime=compaction_runtime,

@@ -536,6 +536,28 @@ def fire_step(s, force, model, at_build, P):
     return StepState(q, v, dt, alpha, s.omega, n_pos, n_neg, s.it + 1), dmax2
 
 
+def useful_threads(n_grains: int) -> int:
+    """numba threads worth requesting for a minimisation of N grains (a cluster job's
+    ``threads``).
+
+    1 below :data:`PARALLEL_ABOVE`: there the FIRE step is serial and two one-thread jobs use
+    two cores better than one two-thread job (docs/engine.md, "Threads"); 4 up to 200,000
+    grains, 8 above.  The results do not depend on it (:func:`mechtemp.dem.forces.compute_forces`,
+    :func:`n_blocks`).
+
+    Parameters
+    ----------
+    n_grains : int
+
+    Returns
+    -------
+    int
+    """
+    if n_grains < PARALLEL_ABOVE:
+        return 1
+    return 4 if n_grains <= 200_000 else 8
+
+
 @njit(cache=True)
 def n_blocks(n):
     """Blocks of the FIRE step's and the evaluation's sums over N grains: 1 below
