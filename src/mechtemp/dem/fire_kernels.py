@@ -84,6 +84,9 @@ class Model(NamedTuple):
     reach : float
         2 max(R) + skin [d]: the longest separation the Verlet list holds (its validity
         under a stretch of the periodic cell, :func:`list_expired`).
+    threads : int
+        numba threads at the build: with one, the blocks of :func:`n_blocks` are summed in a
+        plain loop (no parallel region; the same bits).
     """
 
     ref: np.ndarray
@@ -98,6 +101,7 @@ class Model(NamedTuple):
     sqrt_inv_m: np.ndarray
     kind: int = WALLS
     reach: float = 0.0
+    threads: int = 1
 
 
 class Work(NamedTuple):
@@ -370,7 +374,10 @@ def evaluate(q, model, nl, work, prev, mode):
         e, fs, ncount, fmax2, lam = _grain_sums(s, fg, mass, 0, n, with_energy, with_stiffness)
     else:
         part = np.empty((nblk, 5))
-        _grain_sums_blocks(s, fg, mass, with_energy, with_stiffness, part)
+        if model.threads > 1:
+            _grain_sums_blocks(s, fg, mass, with_energy, with_stiffness, part)
+        else:
+            _grain_sums_serial(s, fg, mass, with_energy, with_stiffness, part)
         e = fs = fmax2 = lam = 0.0
         ncount = 0
         for b in range(nblk):  # block order: the same sums on any number of threads
@@ -489,7 +496,10 @@ def fire_step(s, force, model, at_build, P):
     if nblk == 1:
         power = _power(force, v, 0, ndof)
     else:
-        _power_blocks(force, v, dim, part)
+        if model.threads > 1:
+            _power_blocks(force, v, dim, part)
+        else:
+            _power_serial(force, v, dim, part)
         power = 0.0
         for b in range(nblk):
             power += part[b, 0]
@@ -514,7 +524,10 @@ def fire_step(s, force, model, at_build, P):
     if nblk == 1:
         vv, ff = _kick(v, force, inv_m, sqrt_inv_m, dt, 0, ndof)
     else:
-        _kick_blocks(v, force, inv_m, sqrt_inv_m, dt, dim, part)
+        if model.threads > 1:
+            _kick_blocks(v, force, inv_m, sqrt_inv_m, dt, dim, part)
+        else:
+            _kick_serial(v, force, inv_m, sqrt_inv_m, dt, dim, part)
         vv = ff = 0.0
         for b in range(nblk):
             vv += part[b, 0]
@@ -525,7 +538,10 @@ def fire_step(s, force, model, at_build, P):
     if nblk == 1:
         dmax2 = _move(q, v, force, inv_m, at_build, mix, alpha, scale, dt, dim, 0, n)
     else:
-        _move_blocks(q, v, force, inv_m, at_build, mix, alpha, scale, dt, dim, n, part)
+        if model.threads > 1:
+            _move_blocks(q, v, force, inv_m, at_build, mix, alpha, scale, dt, dim, n, part)
+        else:
+            _move_serial(q, v, force, inv_m, at_build, mix, alpha, scale, dt, dim, n, part)
         dmax2 = 0.0
         for b in range(nblk):
             dmax2 = max(dmax2, part[b, 0])
@@ -638,6 +654,49 @@ def _grain_sums(s, fg, mass, g0, g1, with_energy, with_stiffness):
         if with_stiffness:
             lam = max(lam, 2.0 * s.ksum[i] / mass[i])
     return e, fs, ncount, fmax2, lam
+
+
+@njit(cache=True)
+def _power_serial(force, v, dim, part):
+    """:func:`_power_blocks` on one thread: the same blocks in a plain loop."""
+    nblk, ndof = part.shape[0], force.shape[0]
+    for b in range(nblk):
+        _, _, i0, i1 = _block(b, nblk, (ndof - 2 * dim) // dim, dim, ndof)
+        part[b, 0] = _power(force, v, i0, i1)
+
+
+@njit(cache=True)
+def _kick_serial(v, force, inv_m, sqrt_inv_m, dt, dim, part):
+    """:func:`_kick_blocks` on one thread."""
+    nblk, ndof = part.shape[0], force.shape[0]
+    for b in range(nblk):
+        _, _, i0, i1 = _block(b, nblk, (ndof - 2 * dim) // dim, dim, ndof)
+        vv, ff = _kick(v, force, inv_m, sqrt_inv_m, dt, i0, i1)
+        part[b, 0] = vv
+        part[b, 1] = ff
+
+
+@njit(cache=True)
+def _move_serial(q, v, force, inv_m, at_build, mix, alpha, scale, dt, dim, n, part):
+    """:func:`_move_blocks` on one thread."""
+    nblk = part.shape[0]
+    for b in range(nblk):
+        g0, g1, _, _ = _block(b, nblk, n, dim, q.shape[0])
+        part[b, 0] = _move(q, v, force, inv_m, at_build, mix, alpha, scale, dt, dim, g0, g1)
+
+
+@njit(cache=True)
+def _grain_sums_serial(s, fg, mass, with_energy, with_stiffness, part):
+    """:func:`_grain_sums_blocks` on one thread."""
+    nblk, n = part.shape[0], fg.shape[0]
+    for b in range(nblk):
+        g0, g1, _, _ = _block(b, nblk, n, fg.shape[1], n * fg.shape[1])
+        e, fs, nc, fmax2, lam = _grain_sums(s, fg, mass, g0, g1, with_energy, with_stiffness)
+        part[b, 0] = e
+        part[b, 1] = fs
+        part[b, 2] = nc
+        part[b, 3] = fmax2
+        part[b, 4] = lam
 
 
 @njit(parallel=True, cache=True)

@@ -22,6 +22,7 @@ import logging
 import sys
 import time
 
+import numba
 import numpy as np
 
 from mechtemp.dem.contact import max_stiffness
@@ -129,6 +130,7 @@ class Minimiser:
             sqrt_inv_m=self.sqrt_inv_m,
             kind=problem.kind,
             reach=2.0 * float(problem.rad.max()) + float(problem.skin),
+            threads=numba.get_num_threads(),
         )
         if problem.periodic:
             self.inv_m[self.nd :: 2] = 0.0  # the cell's lower faces are fixed: its sides are the variables
