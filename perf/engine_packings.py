@@ -115,7 +115,7 @@ def compressed(dim: int, n: int, seed: int = 1, log=print) -> Path:
     lo, hi = d["box_lo"], d["box_hi"]
     x = np.clip(x, lo + 1e-9, hi - 1e-9)  # centres inside the walls (the driver checks)
     # 3D: LAMMPS hooke k chosen as the Hertz stiffness 2 E_* sqrt(R_* delta) at the mean overlap
-    from mechtemp.dem.forces import contact_list
+    from mechtemp.dem.contact_lists import contact_list
 
     _, _, _, ov, _ = contact_list(x, d["radii"], law, ES)
     k = K_LINEAR if dim == 2 else float(2.0 * ES * np.sqrt(0.25 * ov.mean()))

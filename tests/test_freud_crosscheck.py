@@ -35,7 +35,7 @@ from conftest import jammed_gas  # noqa: E402
 
 from mechtemp import measure as M  # noqa: E402
 from mechtemp.dem.contact import PAPER2D  # noqa: E402
-from mechtemp.dem.forces import contact_list  # noqa: E402
+from mechtemp.dem.contact_lists import contact_list  # noqa: E402
 
 
 def _freud_system(x, src, dst):

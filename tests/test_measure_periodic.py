@@ -14,7 +14,7 @@ from scipy.special import eval_legendre
 from mechtemp import measure as M
 from mechtemp.dem import contact as C
 from mechtemp.dem.compaction import CompactionParams, compact, compaction_dataset
-from mechtemp.dem.forces import contact_list
+from mechtemp.dem.contact_lists import contact_list
 from mechtemp.dem.states import periodic_crystal
 
 ES = 0.5494505494505495

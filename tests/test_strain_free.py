@@ -8,8 +8,8 @@ import pytest
 from mechtemp.dem import contact as C
 from mechtemp.dem import deposition as DEP
 from mechtemp.dem.compaction import CompactionParams, compact
+from mechtemp.dem.contact_lists import contact_list, wall_contact_list
 from mechtemp.dem.deposition import PackingParams, dilate_strain_free, make_packing, undilate, unload_stages
-from mechtemp.dem.forces import contact_list, wall_contact_list
 
 pytestmark = pytest.mark.slow  # the strain-free routes on small packings
 

@@ -145,7 +145,7 @@ def state_arrays(ds, margin: float = CONTACT_MARGIN) -> dict:
         out.update({k: np.asarray(ds[k].values) for k in CONTACT_VARIABLES})
         return out
     from mechtemp.dem.contact import law_id, pair_force_energy, wall_force_energy
-    from mechtemp.dem.forces import close_pairs
+    from mechtemp.dem.contact_lists import close_pairs
 
     where = ds.encoding.get("source", "the packing")
     x, r = out["positions"].astype(float), out["radii"].astype(float)

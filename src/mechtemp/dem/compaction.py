@@ -35,7 +35,7 @@ import numpy as np
 from mechtemp.core.io import atomic_path
 from mechtemp.core.provenance import code_hash, software_versions
 from mechtemp.core.units import LENGTH_UNIT, force_unit, reduced_attrs
-from mechtemp.dem.forces import contact_list, wall_contact_list
+from mechtemp.dem.contact_lists import contact_list, wall_contact_list
 from mechtemp.dem.minimize import FireParams, FireState, Problem, relax
 from mechtemp.dem.neighbours import cell_order
 

@@ -513,7 +513,7 @@ def make_packing(prm: PackingParams, progress=None) -> Packing:
         prob, tol_force=0.0, tol_stress=1.0, max_iter=500_000, log_every=0, params=FireParams(), tol_energy=e_tol
     )
     x = prob.ref + res.state.q[: rad.size * dim].reshape(-1, dim)
-    from mechtemp.dem.forces import contact_list, wall_contact_list
+    from mechtemp.dem.contact_lists import contact_list, wall_contact_list
 
     top_y = float(np.max(x[:, -1] + rad))
     lo = np.zeros(dim)
@@ -709,7 +709,7 @@ def dilate_strain_free(x, rad, lo, hi, *, law: int, Es: float, margin: float = 1
 def _overlaps(x, rad, lo, hi, law, Es, boundary):
     """Grain-grain contacts (i, j, f, overlap, branch) and the wall overlaps and their grains
     of a state, for the walls or (no wall contacts) a periodic cell."""
-    from mechtemp.dem.forces import contact_list, wall_contact_list
+    from mechtemp.dem.contact_lists import contact_list, wall_contact_list
 
     periodic = boundary == "periodic"
     i, j, f, ov, br = contact_list(x, rad, law, Es, cell=(lo, hi) if periodic else None)

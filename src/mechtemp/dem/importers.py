@@ -328,7 +328,7 @@ def read_packing_file(
             f"{where}: grain {g} at {x[g].tolist()} d is outside the box {lo.tolist()} to {hi.tolist()} d "
             f"({outside.size} grains outside)"
         )
-    from mechtemp.dem.forces import close_pairs
+    from mechtemp.dem.contact_lists import close_pairs
 
     i, j, _, ov, _ = close_pairs(x, r, 0.0, cell=(lo, hi) if periodic_box else None)
     keep = ov > 0

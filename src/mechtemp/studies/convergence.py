@@ -48,8 +48,8 @@ from mechtemp import measure
 from mechtemp.analysis import fit as F
 from mechtemp.core.units import pressure_to_reduced, reduced_modulus
 from mechtemp.dem.contact import law_id
+from mechtemp.dem.contact_lists import contact_list, wall_contact_list
 from mechtemp.dem.deposition import PackingParams, make_packing
-from mechtemp.dem.forces import contact_list, wall_contact_list
 from mechtemp.dem.minimize import Problem, relax
 
 log = logging.getLogger(__name__)

@@ -248,7 +248,7 @@ def case_few_grains(
     dict
         The row; ``ok``: converged and the Love-Weber pressure within ``engine.tol_stress`` of p.
     """
-    from mechtemp.dem.forces import contact_list, wall_contact_list
+    from mechtemp.dem.contact_lists import contact_list, wall_contact_list
     from mechtemp.measure import love_weber_stress
 
     st = settings_or_default(settings)
