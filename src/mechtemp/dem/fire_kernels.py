@@ -656,92 +656,86 @@ def _grain_sums(s, fg, mass, g0, g1, with_energy, with_stiffness):
     return e, fs, ncount, fmax2, lam
 
 
+# Each sum of the step and the evaluation, block b into row b of ``part``; then two loops over
+# the blocks, serial (one thread: no parallel region) and parallel, which give the same bits.
+@njit(cache=True)
+def _power_into(force, v, dim, part, b):
+    _, _, i0, i1 = _block(b, part.shape[0], (force.shape[0] - 2 * dim) // dim, dim, force.shape[0])
+    part[b, 0] = _power(force, v, i0, i1)
+
+
+@njit(cache=True)
+def _kick_into(v, force, inv_m, sqrt_inv_m, dt, dim, part, b):
+    _, _, i0, i1 = _block(b, part.shape[0], (force.shape[0] - 2 * dim) // dim, dim, force.shape[0])
+    vv, ff = _kick(v, force, inv_m, sqrt_inv_m, dt, i0, i1)
+    part[b, 0] = vv
+    part[b, 1] = ff
+
+
+@njit(cache=True)
+def _move_into(q, v, force, inv_m, at_build, mix, alpha, scale, dt, dim, n, part, b):
+    g0, g1, _, _ = _block(b, part.shape[0], n, dim, q.shape[0])
+    part[b, 0] = _move(q, v, force, inv_m, at_build, mix, alpha, scale, dt, dim, g0, g1)
+
+
+@njit(cache=True)
+def _grain_sums_into(s, fg, mass, with_energy, with_stiffness, part, b):
+    n, dim = fg.shape
+    g0, g1, _, _ = _block(b, part.shape[0], n, dim, n * dim)
+    e, fs, nc, fmax2, lam = _grain_sums(s, fg, mass, g0, g1, with_energy, with_stiffness)
+    part[b, 0] = e
+    part[b, 1] = fs
+    part[b, 2] = nc
+    part[b, 3] = fmax2
+    part[b, 4] = lam
+
+
 @njit(cache=True)
 def _power_serial(force, v, dim, part):
-    """:func:`_power_blocks` on one thread: the same blocks in a plain loop."""
-    nblk, ndof = part.shape[0], force.shape[0]
-    for b in range(nblk):
-        _, _, i0, i1 = _block(b, nblk, (ndof - 2 * dim) // dim, dim, ndof)
-        part[b, 0] = _power(force, v, i0, i1)
-
-
-@njit(cache=True)
-def _kick_serial(v, force, inv_m, sqrt_inv_m, dt, dim, part):
-    """:func:`_kick_blocks` on one thread."""
-    nblk, ndof = part.shape[0], force.shape[0]
-    for b in range(nblk):
-        _, _, i0, i1 = _block(b, nblk, (ndof - 2 * dim) // dim, dim, ndof)
-        vv, ff = _kick(v, force, inv_m, sqrt_inv_m, dt, i0, i1)
-        part[b, 0] = vv
-        part[b, 1] = ff
-
-
-@njit(cache=True)
-def _move_serial(q, v, force, inv_m, at_build, mix, alpha, scale, dt, dim, n, part):
-    """:func:`_move_blocks` on one thread."""
-    nblk = part.shape[0]
-    for b in range(nblk):
-        g0, g1, _, _ = _block(b, nblk, n, dim, q.shape[0])
-        part[b, 0] = _move(q, v, force, inv_m, at_build, mix, alpha, scale, dt, dim, g0, g1)
-
-
-@njit(cache=True)
-def _grain_sums_serial(s, fg, mass, with_energy, with_stiffness, part):
-    """:func:`_grain_sums_blocks` on one thread."""
-    nblk, n = part.shape[0], fg.shape[0]
-    for b in range(nblk):
-        g0, g1, _, _ = _block(b, nblk, n, fg.shape[1], n * fg.shape[1])
-        e, fs, nc, fmax2, lam = _grain_sums(s, fg, mass, g0, g1, with_energy, with_stiffness)
-        part[b, 0] = e
-        part[b, 1] = fs
-        part[b, 2] = nc
-        part[b, 3] = fmax2
-        part[b, 4] = lam
+    for b in range(part.shape[0]):
+        _power_into(force, v, dim, part, b)
 
 
 @njit(parallel=True, cache=True)
 def _power_blocks(force, v, dim, part):
-    """:func:`_power` per block (:func:`_block`) into ``part[:, 0]``, in parallel."""
-    nblk, ndof = part.shape[0], force.shape[0]
-    n = (ndof - 2 * dim) // dim
-    for b in prange(nblk):
-        _, _, i0, i1 = _block(b, nblk, n, dim, ndof)
-        part[b, 0] = _power(force, v, i0, i1)
+    for b in prange(part.shape[0]):
+        _power_into(force, v, dim, part, b)
+
+
+@njit(cache=True)
+def _kick_serial(v, force, inv_m, sqrt_inv_m, dt, dim, part):
+    for b in range(part.shape[0]):
+        _kick_into(v, force, inv_m, sqrt_inv_m, dt, dim, part, b)
 
 
 @njit(parallel=True, cache=True)
 def _kick_blocks(v, force, inv_m, sqrt_inv_m, dt, dim, part):
-    """:func:`_kick` per block into ``part[:, 0:2]``, in parallel."""
-    nblk, ndof = part.shape[0], force.shape[0]
-    n = (ndof - 2 * dim) // dim
-    for b in prange(nblk):
-        _, _, i0, i1 = _block(b, nblk, n, dim, ndof)
-        vv, ff = _kick(v, force, inv_m, sqrt_inv_m, dt, i0, i1)
-        part[b, 0] = vv
-        part[b, 1] = ff
+    for b in prange(part.shape[0]):
+        _kick_into(v, force, inv_m, sqrt_inv_m, dt, dim, part, b)
+
+
+@njit(cache=True)
+def _move_serial(q, v, force, inv_m, at_build, mix, alpha, scale, dt, dim, n, part):
+    for b in range(part.shape[0]):
+        _move_into(q, v, force, inv_m, at_build, mix, alpha, scale, dt, dim, n, part, b)
 
 
 @njit(parallel=True, cache=True)
 def _move_blocks(q, v, force, inv_m, at_build, mix, alpha, scale, dt, dim, n, part):
-    """:func:`_move` per block into ``part[:, 0]``, in parallel (the boundary's coordinates are the caller's)."""
-    nblk = part.shape[0]
-    for b in prange(nblk):
-        g0, g1, _, _ = _block(b, nblk, n, dim, q.shape[0])
-        part[b, 0] = _move(q, v, force, inv_m, at_build, mix, alpha, scale, dt, dim, g0, g1)
+    for b in prange(part.shape[0]):
+        _move_into(q, v, force, inv_m, at_build, mix, alpha, scale, dt, dim, n, part, b)
+
+
+@njit(cache=True)
+def _grain_sums_serial(s, fg, mass, with_energy, with_stiffness, part):
+    for b in range(part.shape[0]):
+        _grain_sums_into(s, fg, mass, with_energy, with_stiffness, part, b)
 
 
 @njit(parallel=True, cache=True)
 def _grain_sums_blocks(s, fg, mass, with_energy, with_stiffness, part):
-    """:func:`_grain_sums` per block into ``part`` (columns as its returns), in parallel."""
-    nblk, n = part.shape[0], fg.shape[0]
-    for b in prange(nblk):
-        g0, g1, _, _ = _block(b, nblk, n, fg.shape[1], n * fg.shape[1])
-        e, fs, nc, fmax2, lam = _grain_sums(s, fg, mass, g0, g1, with_energy, with_stiffness)
-        part[b, 0] = e
-        part[b, 1] = fs
-        part[b, 2] = nc
-        part[b, 3] = fmax2
-        part[b, 4] = lam
+    for b in prange(part.shape[0]):
+        _grain_sums_into(s, fg, mass, with_energy, with_stiffness, part, b)
 
 
 class Tolerances(NamedTuple):
