@@ -278,7 +278,8 @@ scenes:
 #     snakemake --profile profiles/slurm results/sweeps/sweep2d/pooled.csv
 # sweep2d: 3 sizes x 20 seeds x 5 pressures = 300 compactions, 373 jobs; at most ~13 CPU-hours
 # by the runtime model of workflow/rules/common.smk (an upper envelope), most of it the 4,800-disk
-# compactions at 1e-3 units.
+# compactions at 1e-3 units.  A sweep may set `boundary: periodic` (as a scene: each size a periodic
+# cell sized by n_grains, no width).
 sweeps:
   sweep2d:
     dim: 2
@@ -384,9 +385,11 @@ reproduce: [paper2d, paper3d, bulk2d, bulk3d]
 # results/sensitivity/kappa_budget.{csv,png,pdf} (workflow/rules/sensitivity.smk,
 # src/mechtemp/studies/sensitivity.py; not part of `all`; docs/sensitivity.md).  One unstated protocol
 # choice varied at a time around a base protocol per dimension: the law, grain-size spread and
-# deposition overrides of `scene`, in a container of its own; every level on n_packings
-# packings (seeds first_seed ... first_seed + n_packings - 1, the same at every level), each
-# compacted fresh at every load.  A factor's base level (the base protocol's) is added if absent.
+# deposition overrides of `scene`, in a container of its own (a system's `boundary: periodic`: a
+# periodic cell sized by n_grains, its width only the boundary factor's walls container); every
+# level on n_packings packings (seeds first_seed ... first_seed + n_packings - 1, the same at every
+# level), each compacted fresh at every load.  A factor's base level (the base protocol's) is added
+# if absent.  The boundary factor's levels share no packing, so its delta has a Welch interval.
 sensitivity:
   n_packings: 10              # independent packings per level (>= 2: packing-to-packing t-interval); a system may set its own
   loads: [1.0e-3, 10.0]       # [units of pressure_unit_2d E (2D) / GPa (3D)]: low load and the highest
@@ -404,6 +407,7 @@ sensitivity:
     drag: {2d: [0.0, 1.0e-3, 1.0e-2], 3d: [0.0, 1.0e-3, 1.0e-2]}       # [1 / tau]
     gravity: {2d: [3.0e-5, 1.0e-4, 3.0e-4], 3d: [3.0e-5, 1.0e-4, 3.0e-4]}   # [E / (rho d)]
     strain_free: {2d: [quasistatic, dynamic], 3d: [dynamic, quasistatic]}
+    boundary: {2d: [walls, periodic], 3d: [walls, periodic]}           # periodic: a cell sized by N (unpaired: Welch)
     law: {2d: [paper2d, linear2d], 3d: [paper3d, hertz3d]}             # law of the compaction
     route: {2d: [fresh, unload], 3d: [fresh, unload]}                  # unload: low load from the highest
     rattlers: {2d: [in, out], 3d: [in, out]}                           # rattlers' contacts in P(f)

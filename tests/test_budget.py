@@ -119,3 +119,25 @@ def test_the_accounting_sets_each_kappa_against_its_load_and_cites_it_in_the_row
     rows = cite_in_rows(comparison_frame(), acc)
     assert rows.loc[0, "evidence"].startswith("e. Sensitivity budget at 0.001: 1 level(s) reach")
     assert rows.loc[1, "evidence"] == "e" and rows.loc[3, "evidence"] == "e"  # LSQ and Z rows untouched
+
+
+def test_the_boundary_is_quoted_apart_with_its_welch_interval():
+    """The paper's containers are walled: a periodic cell is not one of its choices, so it never
+    enters the combination, and the markdown quotes its unpaired shift apart."""
+    b = budget()
+    extra = b[b["factor"] == "drag"].head(2).copy()
+    extra["factor"], extra["level"] = "boundary", ["walls", "periodic"]
+    extra["is_base"] = [True, False]
+    extra["delta_kappa"], extra["delta_kappa_lo"], extra["delta_kappa_hi"] = [0.0, -0.30], [0.0, -0.41], [0.0, -0.19]
+    b = pd.concat([b, extra], ignore_index=True)
+    v = level_verdicts(b, dim=2, load=1e-3, needed=-0.07)
+    assert verdicts_by_level(v)["boundary=periodic"] == "reaches"
+    c = combined_shift(v, -0.07)
+    assert not any(lv.startswith("boundary") for lv in c["levels"])
+    assert c == combined_shift(v[v["factor"] != "boundary"], -0.07)
+    comparison = pd.DataFrame(
+        {"quantity": ["kappa_2D, invariant range (MLE)"], "dim": [2], "paper": [0.2], "ours": [0.27], "evidence": ["x"]}
+    )
+    text = budget_markdown(budget_accounting(b, comparison))
+    assert "Boundary (unpaired, Welch): kappa(periodic) - kappa(walls) = -0.300 [-0.410, -0.190]." in text
+    assert "boundary=periodic" not in text.split("Boundary (unpaired")[0].split("Reaches:")[1]

@@ -151,6 +151,28 @@ def test_the_interval_is_the_packing_to_packing_t_interval(base):
         (lambda s: s.update(loads=[1e-3, 100.0]), "sensitivity.loads.1"),
         (lambda s: s.update(n_packings=1), "sensitivity.n_packings"),
         (lambda s: s["systems"]["2d"].update(scene="paper3d"), "sensitivity.systems.2d.scene"),
+        (lambda s: s["factors"].update(boundary={"2d": ["walls", "open"]}), "sensitivity.factors.boundary.2d.1"),
+        (lambda s: s["systems"]["2d"].update(boundary="torus"), "sensitivity.systems.2d.boundary"),
+        (lambda s: s["systems"]["2d"].pop("width"), "sensitivity.systems.2d.width: missing"),
+        (  # a periodic cell of 20 disks is under 6 d across
+            lambda s: (
+                s["systems"]["2d"].update(n_grains=20),
+                s["factors"].update(boundary={"2d": ["walls", "periodic"]}),
+            ),
+            "sensitivity.factors.boundary.2d.1 (boundary = 'periodic').n_grains",
+        ),
+        (  # only a walled deposit feels the aspect, its fall and its walls
+            lambda s: (s["systems"]["2d"].update(boundary="periodic"), s["factors"].update(aspect={"2d": [0.5, 1.0]})),
+            "sensitivity.factors.aspect.2d: aspect changes nothing in a periodic cell",
+        ),
+        (  # a periodic system's walls level needs the container it is compared with
+            lambda s: (
+                s["systems"]["2d"].update(boundary="periodic"),
+                s["systems"]["2d"].pop("width"),
+                s["factors"].update(boundary={"2d": ["walls", "periodic"]}),
+            ),
+            "sensitivity.factors.boundary.2d.0: the walls level needs a container",
+        ),
     ],
 )
 def test_a_bad_factor_or_level_is_refused_naming_its_key(change, key):
@@ -210,8 +232,9 @@ def test_the_rule_family_runs_end_to_end(base, tmp_path):
         "delta_kappa",
     ):
         assert col in table, col
-    assert set(table["factor"]) >= {"rattlers", "weighting", "fit_range", "estimator", "boundaries"}
-    assert table.loc[table["factor"] == "boundaries", "kappa"].isna().all()  # not available: no numbers
+    assert set(table["factor"]) >= {"rattlers", "weighting", "fit_range", "estimator", "diameter_shape"}
+    assert table.loc[table["factor"] == "diameter_shape", "kappa"].isna().all()  # not available: no numbers
+    assert "boundaries" not in set(table["factor"])  # periodic boundaries are a factor now (boundary)
     side = yaml.safe_load((out / "kappa_budget.csv.json").read_text())
     assert {"config_json", "code_version", "software_versions", "inputs_sha256"} <= set(side)
     # the paper's kappa comes from config/paper/paper_values.yaml
@@ -248,3 +271,104 @@ def test_size_extrapolation_recovers_the_intercept_in_one_over_n():
     assert row["level"] == "inf" and row["kappa"] == pytest.approx(0.3, abs=1e-12)
     assert row["delta_kappa"] == pytest.approx(0.3 - kappa[2], abs=1e-12)
     assert row["kappa_lo"] < 0.3 < row["kappa_hi"]
+
+
+# ------------------------------------------------------------------ the boundary factor
+def test_the_welch_interval_is_scipys_two_sample_interval():
+    """Against scipy.stats.ttest_ind(equal_var=False) and against the formula written out."""
+    rng = np.random.default_rng(3)
+    for na, nb, sa, sb in [(10, 10, 0.05, 0.05), (6, 10, 0.2, 0.03), (2, 7, 1.0, 0.1), (10, 3, 0.01, 0.5)]:
+        a, b = rng.normal(0.3, sa, na), rng.normal(0.25, sb, nb)
+        d, lo, hi = S.welch_interval(a, b)
+        ci = stats.ttest_ind(a, b, equal_var=False).confidence_interval(0.95)
+        assert d == pytest.approx(a.mean() - b.mean(), rel=1e-12)
+        assert (lo, hi) == pytest.approx((ci.low, ci.high), rel=1e-10)
+        # it is not the paired interval, nor the pooled-variance one
+        pooled = stats.ttest_ind(a, b, equal_var=True).confidence_interval(0.95)
+        assert na == nb and sa == sb or (lo, hi) != pytest.approx((pooled.low, pooled.high), rel=1e-6)
+    # by hand: a = [1, 2, 3] (var 1, n 3), b = [2, 4, 6, 8] (var 20/3, n 4)
+    va, vb = 1.0 / 3, (20.0 / 3) / 4
+    df = (va + vb) ** 2 / (va**2 / 2 + vb**2 / 3)
+    h = stats.t.ppf(0.975, df) * np.sqrt(va + vb)
+    assert S.welch_interval([1, 2, 3], [2, 4, 6, 8]) == pytest.approx((-3.0, -3.0 - h, -3.0 + h), rel=1e-12)
+    assert all(np.isnan(S.welch_interval([1.0], [2.0, 3.0])[1:]))  # one value: no interval
+    assert all(np.isnan(S.welch_interval([], [2.0, 3.0])))
+    assert S.welch_interval([1.0, np.nan, 3.0], [2.0, 2.5]) == pytest.approx(S.welch_interval([1.0, 3.0], [2.0, 2.5]))
+
+
+def boundary_config() -> dict:
+    cfg = tiny_config()
+    cfg["sensitivity"]["factors"] = {"boundary": {"2d": ["walls", "periodic"]}, "region": {"2d": ["all", "bulk"]}}
+    return cfg
+
+
+@pytest.fixture(scope="module")
+def boundary_run(base):
+    """The boundary factor on the tiny system (its walls level: the base packings of ``base``)."""
+    cache = base[0]
+    rows, per = S.run_factor(S.study_config(boundary_config(), 2, "boundary"), cache)
+    return cache, rows, per
+
+
+def test_the_boundary_factor_makes_periodic_packings_and_an_unpaired_interval(boundary_run):
+    from mechtemp.core.io import read_netcdf
+
+    cache, rows, per = boundary_run
+    assert rows["new_packings"].iloc[0] == 2 and rows["new_compactions"].iloc[0] == 4  # the walls level is cached
+    assert set(rows["boundary"]) == {"walls", "periodic"}
+    assert per.groupby("level")["periodic"].all().to_dict() == {"walls": False, "periodic": True}
+    # the periodic packings are periodic cells: no wall, contacts across the cell's faces (by
+    # minimum image), every normal stress the load; their compactions keep the boundary
+    packings = [read_netcdf(f) for f in sorted((cache / "2d/packings").glob("*.nc"))]
+    cells = [pk for pk in packings if pk.attrs.get("boundary") == "periodic"]
+    assert len(cells) == 2 and all(pk.attrs.get("boundary", "walls") == "walls" for pk in packings if pk not in cells)
+    comps = [read_netcdf(f) for f in sorted((cache / "2d/compactions").glob("*.nc"))]
+    periodic = [c for c in comps if c.attrs.get("boundary") == "periodic"]
+    assert len(periodic) == 4
+    for c in periodic:
+        assert c["wall_grain"].size == 0 and c["wall_contact_force"].size == 0
+        x, L = c["positions"].values, (c["box_hi"] - c["box_lo"]).values
+        raw = x[c["contact_j"].values] - x[c["contact_i"].values]
+        assert (np.abs(raw) > L / 2).any(axis=1).sum() > 0  # a contact through the cell's faces
+        assert np.allclose(c["contact_branch"].values, raw - L * np.round(raw / L), atol=1e-9)
+    # the difference: a two-sample Welch interval, not paired by seed; said in the row
+    for r in rows.itertuples():
+        assert r.interval == "welch" and "Welch" in r.note and "not paired" in r.note
+        v = per[(per["level"] == r.level) & (per["load"] == r.load)]["kappa"]
+        ref = per[(per["level"] == "walls") & (per["load"] == r.load)]["kappa"]
+        if r.level == "walls":
+            assert (r.delta_kappa, r.delta_kappa_lo, r.delta_kappa_hi) == (0.0, 0.0, 0.0)
+            continue
+        ci = stats.ttest_ind(v, ref, equal_var=False).confidence_interval(0.95)
+        assert r.delta_kappa == pytest.approx(v.mean() - ref.mean(), abs=1e-14)
+        assert (r.delta_kappa_lo, r.delta_kappa_hi) == pytest.approx((ci.low, ci.high), rel=1e-10)
+        assert np.isfinite(r.kappa) and np.isfinite(r.Z) and 0.7 < r.phi < 0.95
+
+
+def test_a_periodic_system_measures_the_bulk(boundary_run):
+    """A system with boundary: periodic: its base packings are the boundary factor's periodic ones
+    (same cache keys), and every contact is bulk (a bulk region counts them all)."""
+    from mechtemp.core.io import read_netcdf
+
+    cache, rows, per = boundary_run
+    cfg = boundary_config()
+    cfg["sensitivity"]["systems"]["2d"]["boundary"] = "periodic"
+    cfg["sensitivity"]["factors"] = {"boundary": {"2d": ["walls", "periodic"]}, "rattlers": {"2d": ["in", "out"]}}
+    assert config_errors(cfg, SCHEMA) == []
+    study = S.study_config(cfg, 2, "rattlers")
+    assert study["system"]["boundary"] == "periodic"
+    r, _ = S.run_factor(study, cache)
+    assert r["new_packings"].iloc[0] == 0 and r["new_compactions"].iloc[0] == 0  # the factor's periodic ones
+    assert (r["interval"] == "paired").all() and (r["boundary"] == "periodic").all()
+    for load in (1e-3, 10.0):
+        mine = r[(r["level"] == "in") & (r["load"] == load)]["kappa"].iloc[0]
+        theirs = rows[(rows["level"] == "periodic") & (rows["load"] == load)]["kappa"].iloc[0]
+        assert mine == theirs
+    c = next(
+        read_netcdf(f)
+        for f in sorted((cache / "2d/compactions").glob("*.nc"))
+        if read_netcdf(f).attrs.get("boundary") == "periodic"
+    )
+    assert len(S.counted_forces(c, 2, S.Choice(region="bulk"))[0]) == c["contact_force"].size
+    # a walled system's study carries no boundary key (its jobs' params are as they were)
+    assert "boundary" not in S.study_config(tiny_config(), 2, "rattlers")["system"]

@@ -768,6 +768,11 @@ def _other_errors(config: dict) -> list[str]:
     return out
 
 
+#: sensitivity factors a periodic system cannot vary: only a walled deposit feels them (no fall,
+#: no wall, no aspect in a cell sized by n_grains and jammed from a gas by the quasi-static route)
+SENSITIVITY_WALLS_ONLY = ("aspect", "restitution", "drag", "gravity", "strain_free", "wall_contacts", "region")
+
+
 def _sensitivity_errors(config: dict) -> list[str]:
     """The sensitivity study (config ``sensitivity:``): each system's scene exists and has its
     dimension, every contact-law level fits the dimension, every load lies within each law's
@@ -789,9 +794,25 @@ def _sensitivity_errors(config: dict) -> list[str]:
             out.append(f"{where}.scene: scene {sysd['scene']!r} is {sc['dim']}D; name a {dim}D scene")
             continue
         own = {"top_cut": sysd["top_cut"]} if "top_cut" in sysd else {}  # as studies.sensitivity.base_deposition
-        block = {"dim": dim, "polydispersity": sc["polydispersity"], "deposition": {**sc.get("deposition", {}), **own}}
-        out += _packing_errors(config, where, block, sysd, f"scenes.{sysd['scene']}")
+        boundary = sysd.get("boundary", "walls")
+        block = {
+            "dim": dim,
+            "polydispersity": sc["polydispersity"],
+            "deposition": {**sc.get("deposition", {}), **own},
+            "boundary": boundary,
+        }
         factors = {f: lv[key] for f, lv in s["factors"].items() if key in lv}
+        if boundary == "walls" and "width" not in sysd:
+            out.append(f"{where}.width: missing: a walled container needs {dim - 1} width(s) [d]")
+        else:
+            out += _packing_errors(config, where, block, sysd, f"scenes.{sysd['scene']}")
+        if boundary == "periodic":
+            for f in factors:
+                if f in SENSITIVITY_WALLS_ONLY:
+                    out.append(
+                        f"sensitivity.factors.{f}.{key}: {f} changes nothing in a periodic cell ({where}.boundary: "
+                        f"periodic: no fall, no walls, a cell sized by n_grains); remove its {key} levels"
+                    )
         laws = [sc["law"]]
         for i, law in enumerate(factors.get("law", [])):
             if not _law_fits(law, dim):
@@ -813,11 +834,24 @@ def _sensitivity_errors(config: dict) -> list[str]:
             d, f = job.split("/")
             if d == key and f not in factors:
                 out.append(f"sensitivity.budget.{i}: {job!r} has no levels (no sensitivity.factors.{f}.{d})")
-        n0, w0 = sysd["n_grains"], list(sysd["width"])
+        n0, w0 = sysd["n_grains"], list(sysd.get("width", []))
         for f, levels in factors.items():
+            if boundary == "periodic" and f in SENSITIVITY_WALLS_ONLY:
+                continue  # refused above
             for i, v in enumerate(levels):
                 item, blk = dict(sysd), dict(block)
-                if f == "n_grains":
+                if f == "boundary":
+                    if v == boundary:
+                        continue  # the base, checked above
+                    if v == "walls" and not w0:
+                        out.append(
+                            f"sensitivity.factors.boundary.{key}.{i}: the walls level needs a container: give "
+                            f"{where}.width ({dim - 1} width(s) [d])"
+                        )
+                        continue
+                    blk["boundary"] = v
+                    item = {"n_grains": n0, **({"width": w0} if v == "walls" else {})}
+                elif f == "n_grains":
                     item = {"n_grains": v, "width": [w * (v / n0) ** (1.0 / dim) for w in w0]}
                 elif f == "aspect":
                     item = {"n_grains": n0, "width": [w * v for w in w0]}
@@ -1206,7 +1240,8 @@ def check_resources(config: dict, estimate, limits: dict):
 def sweep_scenes(config: dict) -> dict:
     """The scenes a sweep stands for (config ``sweeps:``): one per size, named
     ``<sweep>_<size>``, whose packings ``s<seed>`` are every seed of the sweep at that size,
-    each compacted at every pressure of the sweep.  Seeds x pressures x sizes jobs.
+    each compacted at every pressure of the sweep.  Seeds x pressures x sizes jobs.  A sweep's
+    ``boundary`` (walls when absent) is its scenes'; a periodic sweep's packings have no width.
 
     Parameters
     ----------
@@ -1222,16 +1257,18 @@ def sweep_scenes(config: dict) -> dict:
     for name, sw in (config.get("sweeps") or {}).items():
         seeds = range(sw["seeds"]["first"], sw["seeds"]["first"] + sw["seeds"]["count"])
         for size, sz in sw["sizes"].items():
+            periodic = sw.get("boundary", "walls") == "periodic"  # a cell sized by n_grains: no width
+            shape = {} if periodic or "width" not in sz else {"width": list(sz["width"])}  # (missing: refused)
             sc = {
                 "outputs": ["summary"],
                 "dim": sw["dim"],
                 "law": sw["law"],
                 "polydispersity": sw["polydispersity"],
                 "pressures": list(sw["pressures"]),
-                "packings": {
-                    f"s{s}": {"n_grains": sz["n_grains"], "width": list(sz["width"]), "seed": s} for s in seeds
-                },
+                "packings": {f"s{s}": {"n_grains": sz["n_grains"], **shape, "seed": s} for s in seeds},
             }
+            if periodic:  # (absent for walls: a walled sweep's scenes stay as they were)
+                sc["boundary"] = "periodic"
             if sw.get("deposition"):
                 sc["deposition"] = dict(sw["deposition"])
             out[f"{name}_{size}"] = sc

@@ -372,6 +372,10 @@ properties:
         dim: {type: integer, enum: [2, 3]}
         law: {type: string, enum: [paper2d, linear2d, paper3d, hertz3d]}
         polydispersity: {type: number, minimum: 0, exclusiveMaximum: 1}
+        boundary:
+          type: string
+          enum: [walls, periodic]
+          description: "as a scene's (no default filled in: a walled sweep's params stay as they were): walls (each size a container, width required) or periodic (a periodic cell sized by n_grains, width refused)"
         pressures:
           type: array
           minItems: 1
@@ -395,8 +399,8 @@ properties:
             additionalProperties: false
             properties:
               n_grains: {type: integer, minimum: 1}
-              width: {type: array, minItems: 1, maxItems: 2, items: {type: number, exclusiveMinimum: 0}}
-            required: [n_grains, width]
+              width: {type: array, minItems: 1, maxItems: 2, items: {type: number, exclusiveMinimum: 0}, description: "[d]; walls only (checked by mechtemp.config)"}
+            required: [n_grains]
         deposition:
           type: object
           description: "overrides of the top-level deposition block (same keys as a scene's)"
@@ -438,24 +442,26 @@ properties:
             properties:
               scene: {type: string, pattern: "^[A-Za-z][A-Za-z0-9_]*$", description: "law, spread and deposition overrides from this scene"}
               n_grains: {type: integer, minimum: 10, maximum: 100000}
-              width: {type: array, minItems: 1, maxItems: 1, items: {type: number, exclusiveMinimum: 0}, description: "[d]"}
+              width: {type: array, minItems: 1, maxItems: 1, items: {type: number, exclusiveMinimum: 0}, description: "the walled container [d] (a periodic system: that of the boundary factor's walls level only)"}
+              boundary: {type: string, enum: [walls, periodic], description: "the base packings (default walls): walls (the paper's container) or a periodic cell sized by n_grains (the budget measures the bulk)"}
               first_seed: {type: integer, minimum: 0}
               n_packings: {type: integer, minimum: 2, maximum: 1000, description: "this system's packings per level (default sensitivity.n_packings)"}
               top_cut: {type: number, minimum: 0, maximum: 1000, description: "the base protocol's deposition.top_cut [d] (default the scene's)"}
               strain_free: {type: string, enum: [quasistatic, dynamic], description: "the base protocol's deposition.strain_free (default the scene's)"}
-            required: [scene, n_grains, width, first_seed]
+            required: [scene, n_grains, first_seed]
           3d:
             type: object
             additionalProperties: false
             properties:
               scene: {type: string, pattern: "^[A-Za-z][A-Za-z0-9_]*$", description: "law, spread and deposition overrides from this scene"}
               n_grains: {type: integer, minimum: 10, maximum: 100000}
-              width: {type: array, minItems: 2, maxItems: 2, items: {type: number, exclusiveMinimum: 0}, description: "[d]"}
+              width: {type: array, minItems: 2, maxItems: 2, items: {type: number, exclusiveMinimum: 0}, description: "the walled container [d] (a periodic system: that of the boundary factor's walls level only)"}
+              boundary: {type: string, enum: [walls, periodic], description: "the base packings (default walls): walls (the paper's container) or a periodic cell sized by n_grains (the budget measures the bulk)"}
               first_seed: {type: integer, minimum: 0}
               n_packings: {type: integer, minimum: 2, maximum: 1000, description: "this system's packings per level (default sensitivity.n_packings)"}
               top_cut: {type: number, minimum: 0, maximum: 1000, description: "the base protocol's deposition.top_cut [d] (default the scene's)"}
               strain_free: {type: string, enum: [quasistatic, dynamic], description: "the base protocol's deposition.strain_free (default the scene's)"}
-            required: [scene, n_grains, width, first_seed]
+            required: [scene, n_grains, first_seed]
       factors:
         type: object
         additionalProperties: false
@@ -503,6 +509,12 @@ properties:
             properties:
               2d: {type: array, minItems: 1, uniqueItems: true, items: {type: string, enum: [quasistatic, dynamic]}}
               3d: {type: array, minItems: 1, uniqueItems: true, items: {type: string, enum: [quasistatic, dynamic]}}
+          boundary:
+            type: object
+            additionalProperties: false
+            properties:
+              2d: {type: array, minItems: 1, uniqueItems: true, items: {type: string, enum: [walls, periodic]}}
+              3d: {type: array, minItems: 1, uniqueItems: true, items: {type: string, enum: [walls, periodic]}}
           law:
             type: object
             additionalProperties: false

@@ -22,7 +22,8 @@ attrs = provenance.provenance_attrs(
 io.write_csv(table, sm.output.csv, sidecar=attrs, float_format="%.10g")
 text = (
     f"Delta kappa against each factor's base level (dot: mean over {'/'.join(map(str, n))} packings, bar: paired "
-    "packing-to-packing 95 % t-interval; the histogram factors against the base LSQ fit, the others against the "
+    "packing-to-packing 95 % t-interval, boundary: two-sample Welch t-interval, unpaired; "
+    "the histogram factors against the base LSQ fit, the others against the "
     "MLE); blue: deposition, green: compaction, orange: counting and fit; dashed: the paper's kappa minus the "
     "base protocol's MLE (config/paper/paper_values.yaml)."
 )

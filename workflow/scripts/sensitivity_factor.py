@@ -4,6 +4,7 @@
 import time
 
 from mechtemp.core import io, provenance, runtime
+from mechtemp.studies import sensitivity as S
 from mechtemp.studies.sensitivity import run_factor
 
 sm = snakemake  # noqa: F821  (injected by Snakemake's script directive)
@@ -29,7 +30,8 @@ attrs = provenance.provenance_attrs(
         "job_wall_s": round(wall, 2),
         "cache": sm.params.cache,
         "code_hash": sm.params.code,
-        "interval": "Student-t over packings (95 %); delta: paired by seed",
+        "interval": "Student-t over packings (95 %); delta: "
+        + ("paired by seed" if S.FACTORS[sm.wildcards.factor].paired else S.WELCH_NOTE.removeprefix("delta: ")),
     },
 )
 io.write_csv(rows, sm.output.csv, sidecar=attrs, float_format="%.10g")

@@ -16,7 +16,10 @@ furthest in the needed direction, with the half-widths added in quadrature.  Thi
 factors add (one at a time is what was measured) and picks each factor's most favourable level,
 so it overstates what any single protocol would give; it says whether the paper's value is
 within reach at all, not which protocol the paper used.  The ``n_grains`` factor is left out of
-the combination: the reproduction's scenes already have the paper's number of grains.
+the combination: the reproduction's scenes already have the paper's number of grains; so is the
+``boundary`` factor: the paper's packings sit in walled containers, so a periodic cell is not a
+choice the paper could have made (its shift, with its two-sample Welch interval, is quoted apart:
+how much of kappa the wall layer sets).
 """
 
 from __future__ import annotations
@@ -26,7 +29,7 @@ import pandas as pd
 
 __all__ = ["level_verdicts", "combined_shift", "budget_accounting", "budget_markdown", "cite_in_rows"]
 
-NOT_A_PROTOCOL_CHOICE = ("n_grains",)  # the scenes already have the paper's N
+NOT_A_PROTOCOL_CHOICE = ("n_grains", "boundary")  # the scenes have the paper's N and its walls
 
 
 def level_verdicts(budget: pd.DataFrame, *, dim: int, load: float, needed: float) -> pd.DataFrame:
@@ -179,7 +182,9 @@ def budget_markdown(accounting: list[dict], *, source: str = "results/sensitivit
         "moves kappa at least that far, *could* when only its interval does. The combination adds each "
         "factor's most favourable level (additivity assumed, not measured; MLE and LSQ shifts mixed): an "
         "upper bound of what the budget's choices can do together. The number of grains is not a choice "
-        "(the scenes have the paper's N): its extrapolation to N -> infinity is quoted apart.",
+        "(the scenes have the paper's N): its extrapolation to N -> infinity is quoted apart; nor is the "
+        "boundary (the paper's containers are walled): a periodic cell's shift, with the two-sample Welch "
+        "interval of unpaired packings, is quoted apart too.",
         "",
     ]
     for a in accounting:
@@ -189,6 +194,13 @@ def budget_markdown(accounting: list[dict], *, source: str = "results/sensitivit
             f" Size: kappa(N -> inf) - kappa({a['n_grains']}) = {size['delta_kappa'].iloc[0]:+.3f} "
             f"[{size['delta_kappa_lo'].iloc[0]:+.3f}, {size['delta_kappa_hi'].iloc[0]:+.3f}]."
             if len(size)
+            else ""
+        )
+        cell = v[(v["factor"] == "boundary") & (v["level"].astype(str) == "periodic")]
+        size_text += (
+            f" Boundary (unpaired, Welch): kappa(periodic) - kappa(walls) = {cell['delta_kappa'].iloc[0]:+.3f} "
+            f"[{cell['delta_kappa_lo'].iloc[0]:+.3f}, {cell['delta_kappa_hi'].iloc[0]:+.3f}]."
+            if len(cell)
             else ""
         )
         v = v[~v["factor"].isin(NOT_A_PROTOCOL_CHOICE)]

@@ -6,8 +6,11 @@ container of its own size), each *factor* maps a *level* to a change of one choi
 
 - ``packing`` factors change the deposition (:class:`mechtemp.dem.deposition.PackingParams`):
   grain-size spread, system size N (container widths scaled as N^(1/D), same aspect),
-  container aspect (widths times the level, same N), restitution, drag, gravity, and the
-  strain-free route (``quasistatic`` / ``dynamic``).  New packings for every level but the base.
+  container aspect (widths times the level, same N), restitution, drag, gravity, the
+  strain-free route (``quasistatic`` / ``dynamic``) and the boundary (``walls``: the paper's
+  container, a deposition under gravity; ``periodic``: a periodic cell, a random gas jammed by the
+  quasi-static route, :func:`mechtemp.dem.deposition.make_periodic_packing`).  New packings for
+  every level but the base.
 - ``compaction`` factors compact the base packings differently: the contact law of the
   compaction (``paper2d`` / ``linear2d``, ``paper3d`` / ``hertz3d``; the packing is the base one)
   and the route to the load (``fresh``: from the strain-free packing, the paper's protocol;
@@ -22,7 +25,10 @@ container of its own size), each *factor* maps a *level* to a change of one choi
 Each (factor, level, load) is measured on ``n_packings`` independent packings (seeds
 ``first_seed + k``, the same seeds at every level, so differences are paired): Z (rattlers out),
 f-bar / p, phi and kappa per packing, then the mean and a packing-to-packing t-interval
-(:func:`t_interval`), and the paired difference to the factor's base level.  kappa is the MLE
+(:func:`t_interval`), and the paired difference to the factor's base level.  The ``boundary``
+factor is not paired: a walled deposit and a jammed periodic gas of the same seed share nothing
+but the seed, so its difference of means has the two-sample Welch t-interval
+(:func:`welch_interval`; ``Factor.paired``, the row's ``interval`` column says which).  kappa is the MLE
 (``fit.primary`` for the estimator factor) except for the histogram factors (bins, weighting, fit
 range, f-bar), which are about the LSQ fit; both are reported on every row.
 
@@ -31,9 +37,14 @@ depends on (its parameters and the engine's code version, :func:`mechtemp.core.p
 so any factor rerun alone reuses the base packings; two jobs that need the same file wait for
 each other (a lock file beside it).
 
+A system may be periodic (``sensitivity.systems.<dim>.boundary: periodic``): its base packings
+are periodic cells sized by N and the budget measures the bulk; the factors that only a walled
+deposit feels (aspect, restitution, drag, gravity, strain-free route, wall contacts, bulk region)
+are refused for it at the door (:data:`WALLS_ONLY`).
+
 What the engine cannot do yet is listed in :data:`UNAVAILABLE` and appears in the budget as a
-row without numbers: periodic boundaries (the engine has walls only) and diameter distributions
-other than uniform (``mechtemp.dem.deposition.draw_radii``).
+row without numbers: diameter distributions other than uniform
+(``mechtemp.dem.deposition.draw_radii``).
 """
 
 from __future__ import annotations
@@ -47,6 +58,7 @@ import pandas as pd
 
 from mechtemp.analysis import fit as F
 from mechtemp.analysis.histogram import bin_edges, force_histogram
+from mechtemp.config import SENSITIVITY_WALLS_ONLY
 from mechtemp.measure import box_volume, bulk_mask, coordination_summary, grain_volumes, mean_force, normalised_forces
 from mechtemp.studies.sensitivity_cache import Cache, load_over_E, packing_params
 
@@ -122,6 +134,10 @@ class Factor:
         ``base(study) -> level`` of the base protocol.
     choice : callable
         ``choice(level, study) -> Choice``.
+    paired : bool
+        Whether a level's packings are paired by seed with the base level's (the difference's
+        interval is then the t-interval of the per-seed differences); False: the two-sample
+        Welch t-interval of the difference of means (:func:`welch_interval`).
     """
 
     name: str
@@ -129,6 +145,15 @@ class Factor:
     what: str  # one line for the table and the docs
     base: object  # callable(study) -> the base protocol's level
     choice: object  # callable(level, study) -> Choice
+    paired: bool = True  # False: unpaired levels, Welch interval of the difference
+
+
+def _boundary_packing(level, study) -> dict:
+    """PackingParams overrides of a boundary level: a periodic cell (no width: sized by N) or the
+    system's walled container."""
+    if str(level) == "periodic":
+        return {"boundary": "periodic", "width": ()}
+    return {"boundary": "walls", "width": tuple(float(w) for w in study["system"]["width"])}
 
 
 def _dep(key):
@@ -191,6 +216,15 @@ FACTORS = {
             "strain-free route: quasistatic (press, unload, dilate) or dynamic release",
             _dep("strain_free"),
             lambda v, s: Choice(packing={"strain_free": str(v)}),
+        ),
+        Factor(
+            "boundary",
+            "packing",
+            "walls (the paper's container, deposited under gravity) or a periodic cell (a random gas jammed "
+            "quasi-statically, no wall layer); unpaired",
+            lambda s: s["system"].get("boundary", "walls"),
+            lambda v, s: Choice(packing=_boundary_packing(v, s)),
+            paired=False,
         ),
         Factor(
             "law",
@@ -274,13 +308,23 @@ FACTORS = {
 
 #: choices the budget asks for that the engine cannot make yet: (factor, level, why)
 UNAVAILABLE = [
-    ("boundaries", "periodic", "not available: the engine has walls only (no periodic boundaries)"),
     (
         "diameter_shape",
         "gaussian / bimodal",
         "not available: mechtemp.dem.deposition.draw_radii draws uniform diameters only",
     ),
 ]
+
+
+#: factors a periodic system cannot vary: only a walled deposit feels them (the door refuses them,
+#: :mod:`mechtemp.config`)
+WALLS_ONLY = SENSITIVITY_WALLS_ONLY
+
+#: the note of an unpaired factor's rows
+WELCH_NOTE = (
+    "delta: two-sample Welch t-interval of the difference of means (not paired: the two boundaries "
+    "cannot share seeds' packings)"
+)
 
 
 # ------------------------------------------------------------------ the study of one (dim, factor)
@@ -348,8 +392,10 @@ def study_config(config: dict, dim: int, factor: str) -> dict:
         "law": scene["law"],
         "polydispersity": scene["polydispersity"],
         "n_grains": sysd["n_grains"],
-        "width": list(sysd["width"]),
+        "width": list(sysd.get("width", [])),  # periodic: the walls level's container (if any)
         "first_seed": sysd["first_seed"],
+        # periodic only (absent for walls: the walled jobs' params stay as they were)
+        **({"boundary": sysd["boundary"]} if sysd.get("boundary", "walls") != "walls" else {}),
     }
     return {
         "dim": dim,
@@ -368,6 +414,37 @@ def study_config(config: dict, dim: int, factor: str) -> dict:
 
 
 # ------------------------------------------------------------------ measurements
+def is_periodic(ds) -> bool:
+    """Whether a packing or compaction dataset is a periodic cell (attribute ``boundary``).
+
+    Parameters
+    ----------
+    ds : xarray.Dataset
+        A packing or compaction.
+
+    Returns
+    -------
+    bool
+        True for ``boundary = "periodic"``; False for walls (or no attribute).
+    """
+    return str(ds.attrs.get("boundary", "walls")) == "periodic"
+
+
+def _coordination(ds) -> dict:
+    """:func:`coordination_summary` of a compaction, walls or periodic."""
+    periodic = is_periodic(ds)
+    return coordination_summary(
+        ds["positions"].values,
+        ds["radii"].values,
+        ds["box_lo"].values,
+        ds["box_hi"].values,
+        ds["contact_i"].values,
+        ds["contact_j"].values,
+        wall_grain=None if periodic else ds["wall_grain"].values,
+        periodic=periodic,
+    )
+
+
 def counted_forces(ds, dim: int, ch: Choice, coordination: dict | None = None):
     """(forces counted in P(f/fbar), fbar that normalises them) of one compaction under ``ch``
     (``coordination``: its :func:`coordination_summary`, if already computed).
@@ -390,13 +467,14 @@ def counted_forces(ds, dim: int, ch: Choice, coordination: dict | None = None):
     fbar : float
         The mean force that normalises them, same units.
     """
-    x, rad = ds["positions"].values, ds["radii"].values
+    x = ds["positions"].values
     lo, hi = ds["box_lo"].values, ds["box_hi"].values
     ci, cj = ds["contact_i"].values, ds["contact_j"].values
     f = ds["contact_force"].values
     wg, wf = ds["wall_grain"].values, ds["wall_contact_force"].values
+    periodic = is_periodic(ds)
     if coordination is None:
-        coordination = coordination_summary(x, rad, lo, hi, ci, cj, wall_grain=wg)
+        coordination = _coordination(ds)
     rattler = coordination["rattlers"]
     keep = np.ones(len(f), bool)
     wkeep = np.full(len(wf), ch.walls == "in")
@@ -404,7 +482,7 @@ def counted_forces(ds, dim: int, ch: Choice, coordination: dict | None = None):
         keep &= ~(rattler[ci] | rattler[cj])
         wkeep &= ~rattler[wg]
     if ch.region == "bulk":
-        bulk = bulk_mask(x, lo, hi)
+        bulk = bulk_mask(x, lo, hi, periodic=periodic)  # periodic: every grain
         keep &= bulk[ci] & bulk[cj]
         wkeep &= False  # a wall contact is never in the bulk
     forces = np.concatenate([f[keep], wf[wkeep]])
@@ -478,11 +556,9 @@ def measure_one(ds, dim: int, ch: Choice, study: dict) -> dict:
         Z, fbar_over_p [d^(D-1)], phi, n_contacts, iterations, compaction_s [s], and the
         kappas of :func:`fit_choice`.
     """
-    x, rad = ds["positions"].values, ds["radii"].values
+    rad = ds["radii"].values
     lo, hi = ds["box_lo"].values, ds["box_hi"].values
-    c = coordination_summary(
-        x, rad, lo, hi, ds["contact_i"].values, ds["contact_j"].values, wall_grain=ds["wall_grain"].values
-    )
+    c = _coordination(ds)
     forces, fbar = counted_forces(ds, dim, ch, coordination=c)
     xn = normalised_forces(forces, fbar=fbar)
     out = {
@@ -543,6 +619,44 @@ def t_interval(values, level: float = CI_LEVEL):
     return m, m - h, m + h
 
 
+def welch_interval(values, reference, level: float = CI_LEVEL):
+    """(difference, lower, upper): the two-sample Welch t-interval of mean(values) - mean(reference).
+
+    For two independent samples (not paired): standard error sqrt(s_a^2 / n_a + s_b^2 / n_b),
+    degrees of freedom by Welch-Satterthwaite, (s_a^2/n_a + s_b^2/n_b)^2 /
+    ((s_a^2/n_a)^2 / (n_a - 1) + (s_b^2/n_b)^2 / (n_b - 1)).  NaN ends with fewer than 2 values
+    in either sample, or when both samples have no spread.
+
+    Parameters
+    ----------
+    values, reference : array_like
+        One value per packing of each sample (non-finite ones are left out).
+    level : float
+        Confidence level.
+
+    Returns
+    -------
+    difference, lower, upper : float
+        mean(values) - mean(reference) and the interval's ends (all NaN if a sample is empty).
+    """
+    from scipy import stats
+
+    a, b = (np.asarray(v, float) for v in (values, reference))
+    a, b = a[np.isfinite(a)], b[np.isfinite(b)]
+    if len(a) == 0 or len(b) == 0:
+        return math.nan, math.nan, math.nan
+    d = float(a.mean() - b.mean())
+    if len(a) < 2 or len(b) < 2:
+        return d, math.nan, math.nan
+    va, vb = a.var(ddof=1) / len(a), b.var(ddof=1) / len(b)
+    se2 = va + vb
+    if se2 == 0.0:
+        return d, math.nan, math.nan
+    df = se2**2 / (va**2 / (len(a) - 1) + vb**2 / (len(b) - 1))
+    h = float(stats.t.ppf(0.5 + level / 2, df) * math.sqrt(se2))
+    return d, d - h, d + h
+
+
 # ------------------------------------------------------------------ one factor
 def run_factor(study: dict, cache_dir) -> tuple[pd.DataFrame, pd.DataFrame]:
     """Rows (one per level x load, with means and packing-to-packing intervals) and the
@@ -558,8 +672,8 @@ def run_factor(study: dict, cache_dir) -> tuple[pd.DataFrame, pd.DataFrame]:
     Returns
     -------
     rows : pandas.DataFrame
-        One row per level x load: means, t-intervals, paired difference to the base level,
-        and what was computed.
+        One row per level x load: means, t-intervals, difference to the base level (paired by
+        seed, or Welch for an unpaired factor: column ``interval``), and what was computed.
     per : pandas.DataFrame
         One row per level x seed x load.
     """
@@ -609,6 +723,7 @@ def run_factor(study: dict, cache_dir) -> tuple[pd.DataFrame, pd.DataFrame]:
                         "load": load,
                         "packing_s": float(pk.attrs.get("wall_time", math.nan)),
                         "n_grains": int(pk["radii"].size),
+                        "periodic": is_periodic(pk),
                     }
                 )
                 per.append(m)
@@ -641,8 +756,13 @@ def _row(per, fac, level, load, base):
         row.update({q: m, f"{q}_lo": lo, f"{q}_hi": hi})
     row["kappa_sd"] = float(sel["kappa"].std(ddof=1)) if len(sel) > 1 else math.nan
     row["kappa_mle"], row["kappa_lsq"] = float(sel["kappa_mle"].mean()), float(sel["kappa_lsq"].mean())
-    pair = sel.merge(ref, on="seed", suffixes=("", "_ref"))
-    d, dlo, dhi = t_interval(pair["kappa"] - pair["kappa_ref"])
+    if fac.paired:
+        pair = sel.merge(ref, on="seed", suffixes=("", "_ref"))
+        d, dlo, dhi = t_interval(pair["kappa"] - pair["kappa_ref"])
+    elif same_level(level, base):
+        d, dlo, dhi = 0.0, 0.0, 0.0  # the base level against itself
+    else:
+        d, dlo, dhi = welch_interval(sel["kappa"], ref["kappa"])
     row.update(
         {
             "delta_kappa": d,
@@ -653,7 +773,9 @@ def _row(per, fac, level, load, base):
             "packing_s": float(sel["packing_s"].mean()),
             "compaction_s": float(sel["compaction_s"].mean()),
             "what": fac.what,
-            "note": "",
+            "interval": "paired" if fac.paired else "welch",
+            "boundary": "periodic" if sel["periodic"].all() else "walls" if not sel["periodic"].any() else "mixed",
+            "note": "" if fac.paired else WELCH_NOTE,
         }
     )
     return row

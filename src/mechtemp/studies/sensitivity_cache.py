@@ -112,7 +112,8 @@ class Cache:
         Parameters
         ----------
         start : xarray.Dataset
-            The starting packing or compaction.
+            The starting packing or compaction; its ``boundary`` attribute (walls if absent) is
+            the compaction's.
         start_key : str
             Its cache key.
         law : str
@@ -147,6 +148,7 @@ class Cache:
         from mechtemp.dem.contact import law_id
 
         dim = int(start["positions"].shape[1])
+        boundary = str(start.attrs.get("boundary", "walls"))  # the packing's, kept by its compactions
         what = {
             "start": start_key,
             "law": law,
@@ -155,6 +157,8 @@ class Cache:
             "engine": {k: engine[k] for k in ("tol_force", "tol_stress", "skin")},
             "code": code_hash("mechtemp.dem.compaction"),
         }
+        if boundary != "walls":  # (the walled compactions' keys stay as they were)
+            what["boundary"] = boundary
         key = _hash(what)
         path = self.root / f"{dim}d" / "compactions" / f"{key}.nc"
         with _locked(path):
@@ -171,6 +175,7 @@ class Cache:
                     law=law_id(law, dim),
                     Es=Es,
                     params=prm,
+                    boundary=boundary,
                 )
                 bad = ([] if r.record["converged"] else [f"not converged ({r.record['reason']})"]) + result_errors(
                     r, prm
@@ -209,7 +214,7 @@ def packing_params(study: dict, seed: int, overrides: dict):
     seed : int
         The packing's seed.
     overrides : dict
-        PackingParams fields to change.
+        PackingParams fields to change (the ``boundary`` factor's: ``boundary`` and ``width``).
 
     Returns
     -------
@@ -222,10 +227,12 @@ def packing_params(study: dict, seed: int, overrides: dict):
     dim, sysd = study["dim"], study["system"]
     names = {f.name for f in dataclasses.fields(PackingParams)}
     dep = {k: v for k, v in study["deposition"].items() if k in names}
+    periodic = sysd.get("boundary", "walls") == "periodic"
     base = dict(
         dim=dim,
         n_grains=sysd["n_grains"],
-        width=tuple(sysd["width"]),
+        width=() if periodic else tuple(sysd["width"]),  # a periodic cell is sized by n_grains
+        boundary=sysd.get("boundary", "walls"),
         polydispersity=sysd["polydispersity"],
         law=sysd["law"],
         Es=reduced_modulus(1.0, study["material"]["nu"]),
