@@ -17,9 +17,8 @@ from pathlib import Path
 import yaml
 
 from mechtemp.analysis.figure_registry import FIGURES
-from mechtemp.dem import settling
+from mechtemp.dem import laws, settling
 
-LAW_DIM = {"paper2d": 2, "linear2d": 2, "paper3d": 3, "hertz3d": 3}
 # a container side must hold the measurements' bulk region (grains farther than 2 d from every
 # wall, mechtemp.measure.bulk_mask) and one largest grain in it
 BULK_MARGIN_D = 2.0
@@ -243,15 +242,40 @@ def _tolerance_errors(config: dict) -> list[str]:
 
 
 def _law_fits(law: str, dim: int) -> bool:
-    """Whether ``law`` is a ``dim``-D contact law (:func:`mechtemp.dem.contact.check_law`, the
-    check the engine and the packing files use too)."""
-    from mechtemp.dem.contact import check_law
-
+    """Whether ``law`` is a ``dim``-D contact law of the registry (:func:`mechtemp.dem.laws.check_law`,
+    the check the engine and the packing files use too)."""
     try:
-        check_law(law, dim)
-    except ValueError:
+        laws.check_law(law, dim)
+    except (ValueError, TypeError):
         return False
     return True
+
+
+def _law_error(where: str, law, dim: int) -> str:
+    """Why ``law`` is no ``dim``-D contact law (``where`` names the key): unknown, or of the other
+    dimension.  The laws are the rows of :data:`mechtemp.dem.laws.REGISTRY` (the schema leaves
+    them to this check, so that a new law is one registry row)."""
+    if not isinstance(law, str) or law not in laws.LAWS:
+        return f"{where}: {law!r} is not a contact law; choose one of {sorted(laws.LAWS)}"
+    given = laws.LAW_DIM[laws.LAWS[law]]
+    return f"{where}: {law!r} is a {given}D contact law; give a {dim}D one ({laws.names_of_dim(dim)})"
+
+
+def _law_name_errors(config: dict) -> list[str]:
+    """Every ``law`` of the config that names no law of the registry (the schema leaves the names
+    to this check, :data:`mechtemp.dem.laws.REGISTRY`): the scenes', the sweeps', the DEM
+    convergence systems' and the sensitivity study's levels."""
+    found = [(f"scenes.{k}.law", b.get("law")) for k, b in (config.get("scenes") or {}).items()]
+    found += [(f"sweeps.{k}.law", b.get("law")) for k, b in (config.get("sweeps") or {}).items()]
+    systems = (config.get("convergence_dem") or {}).get("systems") or {}
+    found += [(f"convergence_dem.systems.{k}.law", b.get("law")) for k, b in systems.items()]
+    levels = ((config.get("sensitivity") or {}).get("factors") or {}).get("law") or {}
+    found += [(f"sensitivity.factors.law.{k}.{i}", law) for k, lv in levels.items() for i, law in enumerate(lv)]
+    return [
+        f"{where}: {law!r} is not a contact law; choose one of {sorted(laws.LAWS)}"
+        for where, law in found
+        if law is not None and law not in laws.LAWS
+    ]
 
 
 def _law_and_width_errors(where: str, block: dict, items_key: str) -> list[str]:
@@ -260,7 +284,7 @@ def _law_and_width_errors(where: str, block: dict, items_key: str) -> list[str]:
     out = []
     dim, law = block["dim"], block["law"]
     if not _law_fits(law, dim):
-        out.append(f"{where}.law: {law!r} is a {LAW_DIM[law]}D contact law but {where}.dim is {dim}")
+        out.append(_law_error(f"{where}.law", law, dim) + f" ({where}.dim is {dim})")
     periodic = block.get("boundary", "walls") == "periodic"
     for key, item in block[items_key].items():
         if "file" in item:  # a packing from a file: its box is the file's (_packing_file_errors)
@@ -376,7 +400,7 @@ def input_file_difference(ds, config: dict, scene: str, packing: str, *, pressur
 
     import numpy as np
 
-    from mechtemp.dem.contact import LAW_NAMES, check_law
+    from mechtemp.dem.laws import LAW_NAMES, check_law
 
     spec = scene_packing(config, scene, packing)
     where = f"scenes.{scene}"
@@ -492,11 +516,10 @@ def max_valid_pressure(config: dict, dim: int, law: str) -> float:
         The pressure, in the paper's unit.
     """
     from mechtemp.core.units import reduced_modulus
-    from mechtemp.dem.contact import LAWS, wall_force_energy
 
     R = 0.5
     Es = reduced_modulus(1.0, config["material"]["nu"])
-    f = float(wall_force_energy.py_func(LAWS[law], R - MAX_MEAN_OVERLAP_D, R, Es)[0])
+    f = laws.law_row(law).wall_force(R - MAX_MEAN_OVERLAP_D, R, Es)
     return f / pressure_over_E(config, dim, 1.0)
 
 
@@ -519,11 +542,10 @@ def min_valid_pressure(config: dict, dim: int, law: str) -> float:
         The pressure, in the paper's unit.
     """
     from mechtemp.core.units import reduced_modulus
-    from mechtemp.dem.contact import LAWS, wall_force_energy
 
     R = 0.5
     Es = reduced_modulus(1.0, config["material"]["nu"])
-    f = float(wall_force_energy.py_func(LAWS[law], R - MIN_MEAN_OVERLAP_D, R, Es)[0])
+    f = laws.law_row(law).wall_force(R - MIN_MEAN_OVERLAP_D, R, Es)
     return f / pressure_over_E(config, dim, 1.0)
 
 
@@ -755,7 +777,9 @@ def _other_errors(config: dict) -> list[str]:
     if not lo < hi:
         out.append(f"fit.kappa_bounds: {[lo, hi]!r} is not an interval [low, high] with low < high")
     for dim, sys in config.get("convergence_dem", {}).get("systems", {}).items():
-        if _law_fits(sys["law"], int(dim[0])):
+        if not _law_fits(sys["law"], int(dim[0])):
+            out.append(_law_error(f"convergence_dem.systems.{dim}.law", sys["law"], int(dim[0])))
+        else:
             p_max = max_valid_pressure(config, int(dim[0]), sys["law"])
             if sys["pressure"] > p_max:
                 out.append(
@@ -795,9 +819,7 @@ def _sensitivity_errors(config: dict) -> list[str]:
         laws = [sc["law"]]
         for i, law in enumerate(factors.get("law", [])):
             if not _law_fits(law, dim):
-                out.append(
-                    f"sensitivity.factors.law.{key}.{i}: {law!r} is a {LAW_DIM[law]}D contact law; give a {dim}D one"
-                )
+                out.append(_law_error(f"sensitivity.factors.law.{key}.{i}", law, dim))
             else:
                 laws.append(law)
         for law in dict.fromkeys(laws):
@@ -957,7 +979,8 @@ def config_errors(config: dict, schema_file: str | Path) -> list[str]:
     """
     schema = yaml.safe_load(Path(schema_file).read_text())
     errors = _schema_errors(config, schema) + _nonfinite_errors(config)
-    if errors:  # the checks below need every block of the right type
+    errors = errors or _law_name_errors(config)
+    if errors:  # the checks below need every block of the right type and known laws
         return errors
     cfg = _with_defaults(config, schema)
     cfg.setdefault("scenes", {})

@@ -108,7 +108,7 @@ properties:
             type: object
             additionalProperties: false
             properties:
-              law: {type: string, enum: [paper2d, linear2d]}
+              law: {type: string, description: "a contact law, a name of mechtemp.dem.laws.REGISTRY of this dimension (mechtemp.config checks it)"}
               polydispersity: {type: number, minimum: 0, exclusiveMaximum: 1}
               pressure: {type: number, exclusiveMinimum: 0, description: "[units of pressure_unit_2d E]"}
               n_grains: {type: array, minItems: 1, uniqueItems: true, items: {type: integer, minimum: 10, maximum: 100000}}
@@ -131,7 +131,7 @@ properties:
             type: object
             additionalProperties: false
             properties:
-              law: {type: string, enum: [paper3d, hertz3d]}
+              law: {type: string, description: "a contact law, a name of mechtemp.dem.laws.REGISTRY of this dimension (mechtemp.config checks it)"}
               polydispersity: {type: number, minimum: 0, exclusiveMaximum: 1}
               pressure: {type: number, exclusiveMinimum: 0, description: "[GPa]"}
               n_grains: {type: array, minItems: 1, uniqueItems: true, items: {type: integer, minimum: 10, maximum: 100000}}
@@ -166,7 +166,7 @@ properties:
           default: [summary]
           description: "the tables (summary) and figures this scene builds: the figures are the rows of mechtemp.analysis.figure_registry.FIGURES, each for the dimensions its row names"
         dim: {type: integer, enum: [2, 3]}
-        law: {type: string, enum: [paper2d, linear2d, paper3d, hertz3d]}
+        law: {type: string, description: "a contact law, a name of mechtemp.dem.laws.REGISTRY of this dimension (mechtemp.config checks it)"}
         polydispersity: {type: number, minimum: 0, exclusiveMaximum: 1}
         boundary:
           type: string
@@ -370,7 +370,7 @@ properties:
       additionalProperties: false
       properties:
         dim: {type: integer, enum: [2, 3]}
-        law: {type: string, enum: [paper2d, linear2d, paper3d, hertz3d]}
+        law: {type: string, description: "a contact law, a name of mechtemp.dem.laws.REGISTRY of this dimension (mechtemp.config checks it)"}
         polydispersity: {type: number, minimum: 0, exclusiveMaximum: 1}
         pressures:
           type: array
@@ -507,8 +507,8 @@ properties:
             type: object
             additionalProperties: false
             properties:
-              2d: {type: array, minItems: 1, uniqueItems: true, items: {type: string, enum: [paper2d, linear2d, paper3d, hertz3d]}}
-              3d: {type: array, minItems: 1, uniqueItems: true, items: {type: string, enum: [paper2d, linear2d, paper3d, hertz3d]}}
+              2d: {type: array, minItems: 1, uniqueItems: true, items: {type: string, description: "a contact law, a name of mechtemp.dem.laws.REGISTRY of this dimension (mechtemp.config checks it)"}}
+              3d: {type: array, minItems: 1, uniqueItems: true, items: {type: string, description: "a contact law, a name of mechtemp.dem.laws.REGISTRY of this dimension (mechtemp.config checks it)"}}
           route:
             type: object
             additionalProperties: false

@@ -213,7 +213,8 @@ def kappa_fit_table(
 
 def overlap_from_force(f, law: str, R: float, Estar: float):
     """Total overlap delta of two equal grains of radius R carrying contact force f, inverting
-    the engine's contact law (reduced units; f in E d^(D-1), R in d).
+    the engine's contact law (its module's ``pair_overlap``, :mod:`mechtemp.dem.laws`; reduced
+    units: f in E d^(D-1), R in d).
 
     paper2d (Eq. 6): a^2 = 4 R* f / (pi E_*); paper3d (Eq. 9): a^3 = 3 R* f / (4 E_*); both with
     the geometric a of two equal grains, delta = 2R - 2 sqrt(R^2 - a^2), R* = R/2.
@@ -223,8 +224,8 @@ def overlap_from_force(f, law: str, R: float, Estar: float):
     ----------
     f : array_like
         Contact forces [E d^(D-1)].
-    law : {"paper2d", "paper3d", "linear2d", "hertz3d"}
-        The engine's contact law.
+    law : str
+        The engine's contact law, a name of :data:`mechtemp.dem.laws.LAWS`.
     R : float
         Grain radius [d].
     Estar : float
@@ -240,16 +241,11 @@ def overlap_from_force(f, law: str, R: float, Estar: float):
     ValueError
         If ``law`` is unknown.
     """
-    f = np.asarray(f, dtype=float)
-    Rs = 0.5 * R
-    if law in ("paper2d", "paper3d"):
-        a2 = 4 * Rs * f / (math.pi * Estar) if law == "paper2d" else (3 * Rs * f / (4 * Estar)) ** (2.0 / 3.0)
-        return 2 * R - 2 * np.sqrt(np.maximum(R * R - a2, 0.0))
-    if law == "linear2d":
-        return 2 * f / (math.pi * Estar)
-    if law == "hertz3d":
-        return (3 * f / (4 * Estar * math.sqrt(Rs))) ** (2.0 / 3.0)
-    raise ValueError(f"unknown contact law {law!r}")
+    from mechtemp.dem.laws import LAWS, law_row
+
+    if law not in LAWS:
+        raise ValueError(f"unknown contact law {law!r}")
+    return np.asarray(law_row(law).pair_overlap(np.asarray(f, dtype=float), R, Estar), dtype=float)
 
 
 def theta_columns(

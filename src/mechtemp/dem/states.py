@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from mechtemp.dem import contact as C
+from mechtemp.dem.laws import law_row
 
 
 def box_walls(hi, lo=None) -> np.ndarray:
@@ -88,7 +88,8 @@ def lattice_state(dim: int, n: int, law: int, f: float, Es: float, R: float = 0.
 def contact_spacing(law: int, f: float, Es: float, R: float = 0.5):
     """Centre distance of two equal grains, and a grain's centre-wall distance, at contact force f.
 
-    The contact laws inverted in closed form (:mod:`mechtemp.dem.contact`).
+    The contact law inverted in closed form (its module's ``pair_overlap`` and ``wall_overlap``,
+    :mod:`mechtemp.dem.laws`).
 
     Parameters
     ----------
@@ -108,18 +109,8 @@ def contact_spacing(law: int, f: float, Es: float, R: float = 0.5):
     h : float
         Centre-wall distance of a grain on a wall [d].
     """
-    if law == C.LINEAR2D:
-        dp = f / (0.5 * np.pi * Es)
-        return 2 * R - dp, R - dp
-    if law == C.PAPER2D:  # f = pi E_* a^2 / (4 R_*), R_* = R/2 (pair), R (wall)
-        return 2 * np.sqrt(R * R - 2 * R * f / (np.pi * Es)), np.sqrt(R * R - 4 * R * f / (np.pi * Es))
-    if law == C.PAPER3D:  # f = 4 E_* a^3 / (3 R_*)
-        return (
-            2 * np.sqrt(R * R - (3 * (R / 2) * f / (4 * Es)) ** (2 / 3)),
-            np.sqrt(R * R - (3 * R * f / (4 * Es)) ** (2 / 3)),
-        )
-    # Hertz: f = 4/3 E_* sqrt(R_*) delta^(3/2)
-    return 2 * R - (3 * f / (4 * Es * np.sqrt(R / 2))) ** (2 / 3), R - (3 * f / (4 * Es * np.sqrt(R))) ** (2 / 3)
+    row = law_row(law)
+    return 2 * R - row.pair_overlap(f, R, Es), R - row.wall_overlap(f, R, Es)
 
 
 def periodic_crystal(dim: int, n: int, law: int, p: float, Es: float, R: float = 0.5):
