@@ -7,10 +7,12 @@ stress").  A long run checkpoints its minimiser state atomically every
 ``checkpoint_every`` iterations and when it stops at ``max_iter``; a rerun resumes from the
 checkpoint and produces a result bit-identical to an uninterrupted run (the Verlet rows are
 sorted, so force sums do not depend on when the list was rebuilt).  A checkpoint is used only
-by the same trajectory (:func:`trajectory_key`): the same start, law, pressure, E*, tolerances,
-skin, FIRE parameters, engine code and numerical libraries.  The run-control settings
-(:data:`RUN_CONTROL`: ``max_iter``, the log, history and checkpoint intervals, the overlap
-warning) are not part of it, so a run stopped at ``max_iter`` resumes with a larger one.
+by the same trajectory (:func:`trajectory_key`): the same start, law, pressure, E*, engine
+settings (every field of :class:`CompactionParams` but the run control), FIRE parameters (every
+field of the :class:`~mechtemp.dem.minimize.FireParams` the run uses), engine code and
+numerical libraries.  The run-control settings (:data:`RUN_CONTROL`: ``max_iter``, the log,
+history and checkpoint intervals, the overlap warning) are not part of it, so a run stopped at
+``max_iter`` resumes with a larger one.
 
 Packings of N >= ``sort_above`` grains (default 4,000: the paper's sizes; the smoke scenes and
 the tests' packings keep their input order) are minimised with their grains renumbered in cell
@@ -27,7 +29,7 @@ import hashlib
 import json
 import logging
 import time
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, fields
 from pathlib import Path
 
 import numpy as np
@@ -155,6 +157,22 @@ def _save_checkpoint(path: Path, state: FireState, history: dict, key: str, n_re
             )
 
 
+def trajectory_settings(params: CompactionParams) -> dict:
+    """The fields of ``params`` that shape a trajectory: all but :data:`RUN_CONTROL`.
+
+    Parameters
+    ----------
+    params : CompactionParams
+        Engine settings.
+
+    Returns
+    -------
+    dict
+        Field name -> value, in the dataclass's order.
+    """
+    return {f.name: getattr(params, f.name) for f in fields(params) if f.name not in RUN_CONTROL}
+
+
 def trajectory_key(
     positions,
     radii,
@@ -167,12 +185,14 @@ def trajectory_key(
     params: CompactionParams,
     extra: str = "",
     boundary: str = "walls",
+    fire: FireParams | None = None,
 ) -> str:
     """SHA-256 of exactly what determines a compaction's trajectory: the start (positions,
-    radii, walls), law, pressure (units of E), E*, tolerances, skin, grain order, the FIRE
-    parameters, the engine's code (:func:`mechtemp.core.provenance.code_hash` of this module and what
-    it imports) and the versions of :data:`ENGINE_LIBRARIES`; ``extra`` is the caller's.  Not in
-    it: :data:`RUN_CONTROL`.
+    radii, walls), law, pressure (units of E), E*, every field of ``params`` but those of
+    :data:`RUN_CONTROL` (read from the dataclass, so a new engine setting counts without a
+    word here), the grain order, every field of the FIRE parameters the run uses, the engine's
+    code (:func:`mechtemp.core.provenance.code_hash` of this module and what it imports) and the
+    versions of :data:`ENGINE_LIBRARIES`; ``extra`` is the caller's.
 
     Parameters
     ----------
@@ -194,6 +214,8 @@ def trajectory_key(
         The caller's addition.
     boundary : {"walls", "periodic"}
         The container.
+    fire : FireParams, optional
+        The minimiser's parameters the run uses (default ``FireParams()``).
 
     Returns
     -------
@@ -208,11 +230,9 @@ def trajectory_key(
         "pressure": float(pressure),
         "law": int(law),
         "Es": float(Es),
-        "tol_force": params.tol_force,
-        "tol_stress": params.tol_stress,
-        "skin": params.skin,
+        **trajectory_settings(params),
         "cell_sorted": len(radii) >= params.sort_above,
-        "fire": asdict(FireParams()),
+        "fire": asdict(fire if fire is not None else FireParams()),
         "engine_code": code_hash(__name__),
         "libraries": {k: versions[k] for k in ENGINE_LIBRARIES},
         "extra": extra,
@@ -274,6 +294,7 @@ def compact(
     checkpoint: str | Path | None = None,
     checkpoint_key: str = "",
     boundary: str = "walls",
+    fire: FireParams | None = None,
 ) -> CompactionResult:
     """Press the packing with hydrostatic stress ``pressure`` (units of E) to equilibrium.
 
@@ -308,6 +329,8 @@ def compact(
     boundary : {"walls", "periodic"}
         Force-controlled walls at ``box_lo``, ``box_hi`` (the paper's), or a periodic cell
         with those faces whose sides are the degrees of freedom (every normal stress = p).
+    fire : FireParams, optional
+        The minimiser's parameters (default ``FireParams()``); part of the checkpoint's key.
 
     Returns
     -------
@@ -351,6 +374,7 @@ def compact(
             params=prm,
             extra=checkpoint_key,
             boundary=boundary,
+            fire=fire,
         )
         if ckpt is not None
         else ""
@@ -385,6 +409,7 @@ def compact(
         callback=on_checkpoint if ckpt else None,
         callback_every=prm.checkpoint_every,
         overlap_warn=prm.overlap_warn,
+        params=fire,
     )
     if ckpt is not None and res.reason == "max_iter":
         # so that a rerun with a larger max_iter goes on from here; relax appends one record
