@@ -306,7 +306,9 @@ def _law_and_width_errors(where: str, block: dict, items_key: str) -> list[str]:
 
 
 def scene_config(config: dict, scene: str) -> dict:
-    """The block ``scenes.<scene>`` of the config, or an error naming the defined scenes.
+    """The block ``scenes.<scene>`` of the config, or the scene a sweep stands for
+    (:func:`sweep_scenes`), or an error naming the defined scenes.  The config itself is not
+    changed: a sweep's scenes are derived from it on each call.
 
     Parameters
     ----------
@@ -325,11 +327,15 @@ def scene_config(config: dict, scene: str) -> dict:
     ValueError
         If the scene is not defined under ``scenes:``.
     """
-    if scene not in config["scenes"]:
+    if scene in config["scenes"]:
+        return config["scenes"][scene]
+    sweeps = sweep_scenes(config)
+    if scene not in sweeps:
         raise ValueError(
-            f"scene {scene!r} is not defined under 'scenes:' in the config (defined: {sorted(config['scenes'])})"
+            f"scene {scene!r} is not defined under 'scenes:' in the config (defined: {sorted(config['scenes'])}"
+            + (f"; the sweeps' scenes: {sorted(sweeps)})" if sweeps else ")")
         )
-    return config["scenes"][scene]
+    return sweeps[scene]
 
 
 def scene_packing(config: dict, scene: str, packing: str) -> dict:
@@ -930,7 +936,7 @@ def _fit_errors(config: dict) -> list[str]:
     cdem = config.get("convergence_dem") or {}
     if cdem.get("n_boot") == 1:
         out.append("convergence_dem.n_boot: 1 replicate has no spread; give 0 (none) or at least 2")
-    scenes = {**config["scenes"], **sweep_scenes(config)}
+    scenes = all_scenes(config)
     for name, sc in scenes.items():
         key = f"fit.pooled_max_pressure_{sc['dim']}d"
         if min(sc["pressures"]) > f[f"pooled_max_pressure_{sc['dim']}d"] * (1 + 1e-12):
@@ -1128,7 +1134,7 @@ def resource_errors(config: dict, estimate, limits: dict) -> list[str]:
     Parameters
     ----------
     config : dict
-        The config with schema defaults and the sweeps' scenes.
+        The config with schema defaults (the sweeps' scenes are derived, :func:`all_scenes`).
     estimate : callable
         The resource model, as above.
     limits : dict
@@ -1158,7 +1164,7 @@ def resource_errors(config: dict, estimate, limits: dict) -> list[str]:
                 )
         return None
 
-    for name, sc in config["scenes"].items():
+    for name, sc in all_scenes(config).items():
         n_where, p_where = origin.get(name, (None, f"scenes.{name}"))
         for key, pk in sc["packings"].items():
             n_key = f"{n_where or f'scenes.{name}.packings.{key}'}.n_grains"
@@ -1210,7 +1216,7 @@ def check_resources(config: dict, estimate, limits: dict):
     Parameters
     ----------
     config : dict
-        The config with schema defaults and the sweeps' scenes.
+        The config with schema defaults (the sweeps' scenes are derived, :func:`all_scenes`).
     estimate : callable
         The resource model (:func:`resource_errors`).
     limits : dict
@@ -1224,6 +1230,23 @@ def check_resources(config: dict, estimate, limits: dict):
     errors = resource_errors(config, estimate, limits)
     if errors:
         raise ConfigError("these sizes do not fit (config/config.yaml with any overrides):\n  " + "\n  ".join(errors))
+
+
+def all_scenes(config: dict) -> dict:
+    """Every scene the workflow builds: those under ``scenes:`` and those the sweeps stand for
+    (:func:`sweep_scenes`), in a new mapping (the config is not changed).
+
+    Parameters
+    ----------
+    config : dict
+        The validated config.
+
+    Returns
+    -------
+    dict
+        Scene name -> scene block.
+    """
+    return {**config["scenes"], **sweep_scenes(config)}
 
 
 def sweep_scenes(config: dict) -> dict:

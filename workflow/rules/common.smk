@@ -10,6 +10,10 @@
 # Settings that change how a job runs but not its result (engine.max_iter and the log,
 # history and checkpoint intervals, mechtemp.dem.compaction.RUN_CONTROL) are no params: the
 # compaction script reads them from the config (snakemake.config), which triggers nothing.
+#
+# The checked config is read, never changed here: the sweeps' scenes are derived from it
+# (mechtemp.config.scene_config / all_scenes), and the engine and the studies are imported
+# only inside the functions that need them, so that parsing the workflow compiles nothing.
 import json
 import os
 from pathlib import Path
@@ -19,7 +23,6 @@ from mechtemp.analysis.figure_registry import figure_spec, figure_wildcard
 from mechtemp.config import pressure_over_E as config_pressure_over_E
 from mechtemp.config import scene_config, scene_packing
 from mechtemp.core import provenance, units
-from mechtemp.dem.compaction import RUN_CONTROL
 
 PAPER_VALUES = "config/paper/paper_values.yaml"
 SCRIPTS = Path(workflow.basedir) / "workflow" / "scripts"
@@ -97,6 +100,8 @@ def compaction_params(wc):
     """Everything a compaction's result depends on besides its input files: the law, the
     pressure (in units of E: E_GPa and pressure_unit_2d count only through it), nu (E*) and the
     engine keys other than RUN_CONTROL (tol_force, tol_stress, skin)."""
+    from mechtemp.dem.compaction import RUN_CONTROL
+
     sc = scene(wc.scene)
     p = scene_pressure(wc.scene, wc.pressure)
     out = {
@@ -404,10 +409,8 @@ def scene_mem_mb(wc):
 
 # ------------------------------------------------------------------ sweeps
 # config `sweeps:` (checked by mechtemp.config) stands for one ordinary scene per size,
-# <sweep>_<size>; rule sweep_pool (workflow/rules/sweep.smk) puts their summaries together.
-from mechtemp.config import sweep_scenes
-
-config["scenes"].update(sweep_scenes(config))
+# <sweep>_<size> (scene() finds it: mechtemp.config.scene_config); rule sweep_pool
+# (workflow/rules/sweep.smk) puts their summaries together.
 
 
 def sweep_size_scenes(name):
@@ -430,10 +433,18 @@ def job_estimate(job, scene, packing=None, pressure=None):
     return {"mem_mb": dem_mem_mb(wc), "runtime": compaction_runtime(wc)}
 
 
+# ------------------------------------------------------------------ stability cases
+def stability_settings(wc):
+    """Every config value the stability cases read (mechtemp.studies.stability_settings.Settings,
+    imported here, not when the workflow is parsed): a change reruns the study; a scene
+    stability.packings names that is not there is named here."""
+    from mechtemp.studies.stability_settings import Settings
+
+    return canonical(Settings.from_config(config).as_dict())
+
+
 # ------------------------------------------------------------------ sensitivity budget
 # config `sensitivity:` (checked by mechtemp.config); rules in workflow/rules/sensitivity.smk.
-from mechtemp.studies import sensitivity as SENS
-
 SENSITIVITY_CACHE = "results/sensitivity/cache"
 
 
@@ -456,4 +467,6 @@ def sensitivity_study(wc):
             f"results/sensitivity/{wc.dim}/{wc.factor}.csv: no sensitivity.factors.{wc.factor}.{wc.dim} "
             f"levels in the config (configured: {sorted(set(f for _, f in sensitivity_jobs()))})"
         )
-    return canonical(SENS.study_config(config, int(wc.dim[0]), wc.factor))
+    from mechtemp.studies import sensitivity
+
+    return canonical(sensitivity.study_config(config, int(wc.dim[0]), wc.factor))

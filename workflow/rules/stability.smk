@@ -1,7 +1,6 @@
 # Numerical stability on stiff and extreme cases (loads, few grains, bad starts, time step,
 # stiffness ratio, precision floor, degenerate theory inputs).  Wiring only; the cases are
 # in mechtemp.studies.stability.  Not part of `all`: run `snakemake -j1 stability`.
-from mechtemp.studies.stability_settings import Settings as StabilitySettings
 
 
 rule stability:
@@ -22,7 +21,7 @@ rule stability:
         scale="table",
         # every config value the cases read (mechtemp.studies.stability_settings.Settings): a
         # change reruns the study; a scene stability.packings names that is not there is named here
-        settings=lambda wc: canonical(StabilitySettings.from_config(config).as_dict()),
+        settings=stability_settings,
         code=code_version("stability_cases.py"),
     script:
         "../scripts/stability_cases.py"
