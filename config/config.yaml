@@ -91,7 +91,7 @@ deposition:
 # ---------------------------------------------------------------- DEM error against run time
 # results/convergence/dem_error_vs_runtime.csv (rule convergence_dem, src/mechtemp/studies/convergence.py):
 # kappa (MLE), Z (no rattlers), fbar against the FIRE tolerance and the system size, with run
-# time.  Packings of its own (square / cubic containers), never a scene's; ~4 min on 1 thread.
+# time.  Packings of its own (square / cubic containers), never a scene's; small enough for one thread.
 convergence_dem:
   # FIRE tolerances swept on every packing, loose to tight [-]; the engine's default pair
   # (engine.tol_force / tol_stress) is added if absent.  Errors are relative to the tightest.

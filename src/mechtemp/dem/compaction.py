@@ -19,8 +19,8 @@ the tests' packings keep their input order) are minimised with their grains renu
 order (:func:`mechtemp.dem.neighbours.cell_order`, computed from the input positions, so a
 resumed run renumbers identically); every output is in the input's order.  The renumbering
 changes the order of the force sums, hence the round-off, so such a run is not bit-identical to
-an unsorted one.  Per iteration the cell order is 1.05-1.14x faster at N = 11,112 (2D,
-perf/benchmark_sort.md), 1.4-2x at 1e4-1e5 and no faster at 1e3 (docs/engine.md).
+an unsorted one.  The cell order pays from a few thousand grains on, where the grains' data
+outgrow the cache (measured in perf/benchmark_sort.md and docs/engine.md).
 """
 
 from __future__ import annotations
@@ -531,7 +531,7 @@ def compaction_dataset(r: CompactionResult, *, pressure_paper: float, pressure_u
     """
     import xarray as xr
 
-    from mechtemp.dem.deposition import _face_name
+    from mechtemp.dem.deposition import face_name
 
     dim = r.positions.shape[1]
     boundary = r.record.get("boundary", "walls")
@@ -578,8 +578,8 @@ def compaction_dataset(r: CompactionResult, *, pressure_paper: float, pressure_u
                 r.wall_contacts["overlap"],
                 {**L, "long_name": "grain-wall overlap R - h"},
             ),
-            "box_lo": (("axis",), r.box_lo, {**L, "long_name": _face_name(boundary, "lower")}),
-            "box_hi": (("axis",), r.box_hi, {**L, "long_name": _face_name(boundary, "upper")}),
+            "box_lo": (("axis",), r.box_lo, {**L, "long_name": face_name(boundary, "lower")}),
+            "box_hi": (("axis",), r.box_hi, {**L, "long_name": face_name(boundary, "upper")}),
             "wall_load": (("wall",), r.wall_load, {**F, "long_name": "total force on each wall"}),
             "wall_area": (
                 ("wall",),

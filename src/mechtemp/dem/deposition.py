@@ -29,7 +29,8 @@ Protocol (:func:`make_packing`), all in reduced units (length d, stress E, densi
    compaction from it at any pressure is the elastic loading of that network plus whatever
    rearrangement the load itself causes (docs/engine.md, docs/readings.md).  The press must stay in
    the rigid-grain range (default 5e-5 E, 0.01 units in 2D): a packing pressed harder and
-   unloaded remembers the load, with a broader P(f) at low loads (CHANGELOG.md, 2026-12-17).
+   unloaded remembers the largest load it carried, with a broader P(f) at low loads
+   (docs/engine.md gives the measured kappa).
 
 The packing is a pure function of (parameters, seed): numpy's PCG64 generator seeded with
 ``seed`` drives every random draw, and all kernels are deterministic.
@@ -862,8 +863,8 @@ def packing_dataset(pk: Packing, *, law: str, Es: float):
         {
             "positions": (("grain", "axis"), pk.positions, {**L, "long_name": "grain centre"}),
             "radii": (("grain",), pk.radii, {**L, "long_name": "grain radius"}),
-            "box_lo": (("axis",), pk.box_lo, {**L, "long_name": _face_name(pk.boundary, "lower")}),
-            "box_hi": (("axis",), pk.box_hi, {**L, "long_name": _face_name(pk.boundary, "upper")}),
+            "box_lo": (("axis",), pk.box_lo, {**L, "long_name": face_name(pk.boundary, "lower")}),
+            "box_hi": (("axis",), pk.box_hi, {**L, "long_name": face_name(pk.boundary, "upper")}),
         },
         coords={"axis": ("axis", axes, {"long_name": "Cartesian axis"})},
     )
@@ -882,8 +883,22 @@ def packing_dataset(pk: Packing, *, law: str, Es: float):
     return ds
 
 
-def _face_name(boundary: str, side: str) -> str:
-    """long_name of a box bound: the walls' planes or the periodic cell's faces."""
+def face_name(boundary: str, side: str) -> str:
+    """The ``long_name`` of a box bound in a packing or compaction file: the walls' planes or
+    the periodic cell's faces.
+
+    Parameters
+    ----------
+    boundary : {"walls", "periodic"}
+        The container.
+    side : {"lower", "upper"}
+        Which bound (``box_lo`` or ``box_hi``).
+
+    Returns
+    -------
+    str
+        E.g. ``"lower wall positions"``.
+    """
     return f"{side} wall positions" if boundary == "walls" else f"{side} faces of the periodic cell"
 
 
