@@ -3,6 +3,7 @@ covers what the benchmark records measured, numba's pool follows the rule's thre
 seeds x pressures x sizes sweep builds its DAG with the expected job count.  The run on a
 real SLURM is tests/test_slurm.py."""
 
+import copy
 import re
 import subprocess
 import sys
@@ -12,7 +13,7 @@ import pytest
 import yaml
 from conftest import base_config, copy_workflow, dry_run, job_stats, merged_config
 
-from mechtemp.config import config_errors, sweep_scenes
+from mechtemp.config import all_scenes, config_errors, scene_config, sweep_scenes
 
 ROOT = Path(__file__).resolve().parents[1]
 SCHEMA = ROOT / "workflow/schemas/config.schema.yaml"
@@ -291,3 +292,27 @@ def test_packings_first_then_compactions_longest_first(workflow_copy):
     # the shortest: priority at the floor)
     assert (top["wildcards"]["scene"], top["wildcards"]["pressure"]) == ("paper2d", "0.0001")
     assert {pri[id(j)] for j in comps if j["wildcards"]["scene"] == "paper3d"} == {5}
+
+
+def test_a_sweeps_scenes_are_found_without_changing_the_config():
+    """The workflow reads the checked config and never adds to it: scene_config finds a sweep's
+    scene by deriving it (mechtemp.config.all_scenes), and the config is left as it was."""
+    cfg = base_config()
+    before = copy.deepcopy(cfg)
+    size = next(iter(cfg["sweeps"]["sweep2d"]["sizes"]))
+    assert scene_config(cfg, f"sweep2d_{size}") == sweep_scenes(cfg)[f"sweep2d_{size}"]
+    assert set(all_scenes(cfg)) == set(cfg["scenes"]) | set(sweep_scenes(cfg))
+    assert cfg == before
+    with pytest.raises(ValueError, match="the sweeps' scenes"):
+        scene_config(cfg, "sweep2d_nosuchsize")
+
+
+def test_parsing_the_workflow_imports_no_engine_or_study():
+    """The rule files' top-level imports stay above the engine and the studies (those are
+    imported inside the functions that need them), so a dry run compiles no kernel."""
+    heavy = ("mechtemp.dem", "mechtemp.studies")
+    for f in [ROOT / "Snakefile", *sorted((ROOT / "workflow" / "rules").glob("*.smk"))]:
+        for n, line in enumerate(f.read_text().splitlines(), 1):
+            if line.startswith(("from mechtemp", "import mechtemp")):
+                module = line.split()[1]
+                assert not module.startswith(heavy), f"{f.name}:{n}: {line}"
