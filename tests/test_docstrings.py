@@ -43,6 +43,7 @@ MODULES = [
     "mechtemp.analysis.fit",
     "mechtemp.analysis.histogram",
     "mechtemp.analysis.summary",
+    "mechtemp.analysis.quoted",
     "mechtemp.dem.contact",
     "mechtemp.dem.laws",
     "mechtemp.dem.laws.dispatch",
