@@ -64,3 +64,10 @@ def test_a_tag_in_inline_code_is_an_example_not_a_quote(repo):
     assert [q.text for q in quoted.parse(doc.read_text())] == ["0.1"]
     assert quoted.rewrite(doc, repo) == 1
     assert doc.read_text().startswith("write `0.1<!--") and "for 0.68<!--" in doc.read_text()
+
+
+def test_a_row_value_may_hold_a_comma_in_quotes(repo):
+    (repo / "results" / "c.csv").write_text('dim,quantity,ours\n2,"kappa_2D, invariant range (MLE)",0.2801\n2,Z,3.9\n')
+    q = quoted.parse('0.280<!-- q: results/c.csv | ours | dim=2, quantity="kappa_2D, invariant range (MLE)" | .3f -->')
+    assert q[0].where == (("dim", "2"), ("quantity", "kappa_2D, invariant range (MLE)"))
+    assert quoted.source_value(q[0], repo) == "0.280"

@@ -4,14 +4,15 @@ A quoted number carries its source in an HTML comment right after it, invisible 
 
     κ_MLE 0.296<!-- q: results/boundary.csv | periodic_kappa_mle | dim=2, pressure=0.0001 | .3f -->
 
-The four fields: the results file (a CSV under the repository), the column, the row (``key=value``
-pairs, all of which must hold for exactly one row: numbers compared to 1e-9 relative, text
-exactly) and the format (a Python format spec, optionally ``*<factor>`` to scale first, e.g.
-``.0f*100`` for a percentage).  :func:`check` lists every quoted number that differs from its
-source; :func:`rewrite` puts the source's value in its place.  A source that is not built yet is
-reported as missing, not as a mismatch, so the test suite checks the numbers whose source its
-small scenes build and ``python -m mechtemp.analysis.quoted --require-all README.md docs/*.md``
-checks the rest after a full build (``--fix`` rewrites them).
+The four fields: the results file (a CSV under the repository), the column, the row
+(``key=value`` pairs, all of which must hold for exactly one row: numbers compared to 1e-9
+relative, text exactly; a value with a comma in double quotes) and the format (a Python format
+spec, optionally ``*<factor>`` to scale first, e.g. ``.0f*100`` for a percentage).
+:func:`check` lists every quoted number that differs from its source; :func:`rewrite` puts the
+source's value in its place.  A source that is not built yet is reported as missing, not as a
+mismatch: ``python -m mechtemp.analysis.quoted --require-all README.md docs/*.md`` checks every
+number after a full build (``--fix`` rewrites them).  A tag inside inline code is an example,
+not a quote.
 """
 
 from __future__ import annotations
@@ -26,6 +27,9 @@ from pathlib import Path
 
 #: a number followed by its tag
 TAG_RE = re.compile(r"(?P<number>[-+−]?(?:\d[\d,]*\.?\d*|\.\d+)(?:[eE][-+]?\d+)?)(?P<tag><!--\s*q:(?P<body>[^>]*?)-->)")
+
+#: the row's ``key=value`` pairs; a value with a comma in double quotes
+WHERE_RE = re.compile(r'\s*(\w+)\s*=\s*("[^"]*"|[^,]*)')
 
 
 @dataclass(frozen=True)
@@ -96,8 +100,9 @@ def parse(text: str, doc: str = "") -> list[Quote]:
         fields = [f.strip() for f in m["body"].split("|")]
         if len(fields) != 4 or not all(fields[:2]) or not fields[3]:
             raise ValueError(f"{doc}:{line}: a quote tag needs 'q: file | column | key=value, ... | format'")
-        where = tuple(tuple(s.strip() for s in kv.split("=", 1)) for kv in fields[2].split(",") if kv.strip())
-        if any(len(kv) != 2 for kv in where):
+        pairs = WHERE_RE.findall(fields[2])
+        where = tuple((k, v[1:-1] if v.startswith('"') else v.strip()) for k, v in pairs)
+        if WHERE_RE.sub("", fields[2]).replace(",", "").strip():
             raise ValueError(f"{doc}:{line}: the row of a quote tag is key=value pairs, got {fields[2]!r}")
         fmt, _, scale = fields[3].partition("*")
         out.append(Quote(doc, line, m["number"], fields[0], fields[1], where, fmt, float(scale) if scale else 1.0))
