@@ -175,6 +175,6 @@ def test_config_block_is_checked_at_the_door():
     cfg["convergence_dem"]["tol_force"] = [1e-2, 0.0]
     cfg["convergence_dem"]["surprise"] = 1
     errors = "\n".join(config_errors(cfg, schema))
-    assert "convergence_dem.systems.3d.law: 'paper2d' is not one of" in errors
+    assert "convergence_dem.systems.3d.law: 'paper2d' is a 2D contact law; give a 3D one" in errors
     assert "convergence_dem.tol_force.1: 0.0 is less than or equal to the minimum of 0" in errors
     assert "('surprise' was unexpected)" in errors

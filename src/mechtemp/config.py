@@ -264,18 +264,34 @@ def _law_error(where: str, law, dim: int) -> str:
 def _law_name_errors(config: dict) -> list[str]:
     """Every ``law`` of the config that names no law of the registry (the schema leaves the names
     to this check, :data:`mechtemp.dem.laws.REGISTRY`): the scenes', the sweeps', the DEM
-    convergence systems' and the sensitivity study's levels."""
-    found = [(f"scenes.{k}.law", b.get("law")) for k, b in (config.get("scenes") or {}).items()]
-    found += [(f"sweeps.{k}.law", b.get("law")) for k, b in (config.get("sweeps") or {}).items()]
-    systems = (config.get("convergence_dem") or {}).get("systems") or {}
-    found += [(f"convergence_dem.systems.{k}.law", b.get("law")) for k, b in systems.items()]
-    levels = ((config.get("sensitivity") or {}).get("factors") or {}).get("law") or {}
-    found += [(f"sensitivity.factors.law.{k}.{i}", law) for k, lv in levels.items() for i, law in enumerate(lv)]
-    return [
-        f"{where}: {law!r} is not a contact law; choose one of {sorted(laws.LAWS)}"
-        for where, law in found
-        if law is not None and law not in laws.LAWS
-    ]
+    convergence systems' and the sensitivity study's levels; for the last two, whose keys name
+    their dimension (``2d``, ``3d``), also a law of the other dimension.  Read defensively: it
+    runs beside the schema check, on a config that may fail it."""
+
+    def blocks(value):
+        return value.items() if isinstance(value, dict) else ()
+
+    def sub(value, key):
+        return value.get(key) if isinstance(value, dict) else None
+
+    found = [(f"scenes.{k}.law", sub(b, "law"), None) for k, b in blocks(config.get("scenes"))]
+    found += [(f"sweeps.{k}.law", sub(b, "law"), None) for k, b in blocks(config.get("sweeps"))]
+    systems = sub(config.get("convergence_dem"), "systems")
+    found += [(f"convergence_dem.systems.{k}.law", sub(b, "law"), k) for k, b in blocks(systems)]
+    levels = sub(sub(config.get("sensitivity"), "factors"), "law")
+    for k, lv in blocks(levels):
+        found += [
+            (f"sensitivity.factors.law.{k}.{i}", law, k) for i, law in enumerate(lv if isinstance(lv, list) else [])
+        ]
+    out = []
+    for where, law, key in found:
+        if not isinstance(law, str):
+            continue  # absent, or named by the schema
+        if law not in laws.LAWS:
+            out.append(f"{where}: {law!r} is not a contact law; choose one of {sorted(laws.LAWS)}")
+        elif key in ("2d", "3d") and not _law_fits(law, int(key[0])):
+            out.append(_law_error(where, law, int(key[0])))
+    return out
 
 
 def _law_and_width_errors(where: str, block: dict, items_key: str) -> list[str]:
@@ -783,9 +799,7 @@ def _other_errors(config: dict) -> list[str]:
     if not lo < hi:
         out.append(f"fit.kappa_bounds: {[lo, hi]!r} is not an interval [low, high] with low < high")
     for dim, sys in config.get("convergence_dem", {}).get("systems", {}).items():
-        if not _law_fits(sys["law"], int(dim[0])):
-            out.append(_law_error(f"convergence_dem.systems.{dim}.law", sys["law"], int(dim[0])))
-        else:
+        if _law_fits(sys["law"], int(dim[0])):  # (else named by _law_name_errors)
             p_max = max_valid_pressure(config, int(dim[0]), sys["law"])
             if sys["pressure"] > p_max:
                 out.append(
@@ -984,8 +998,7 @@ def config_errors(config: dict, schema_file: str | Path) -> list[str]:
         One message per problem.
     """
     schema = yaml.safe_load(Path(schema_file).read_text())
-    errors = _schema_errors(config, schema) + _nonfinite_errors(config)
-    errors = errors or _law_name_errors(config)
+    errors = _schema_errors(config, schema) + _nonfinite_errors(config) + _law_name_errors(config)
     if errors:  # the checks below need every block of the right type and known laws
         return errors
     cfg = _with_defaults(config, schema)
