@@ -17,9 +17,8 @@ from pathlib import Path
 import yaml
 
 from mechtemp.analysis.figure_registry import FIGURES
-from mechtemp.dem import settling
+from mechtemp.dem import laws, settling
 
-LAW_DIM = {"paper2d": 2, "linear2d": 2, "paper3d": 3, "hertz3d": 3}
 # a container side must hold the measurements' bulk region (grains farther than 2 d from every
 # wall, mechtemp.measure.bulk_mask) and one largest grain in it
 BULK_MARGIN_D = 2.0
@@ -243,15 +242,56 @@ def _tolerance_errors(config: dict) -> list[str]:
 
 
 def _law_fits(law: str, dim: int) -> bool:
-    """Whether ``law`` is a ``dim``-D contact law (:func:`mechtemp.dem.contact.check_law`, the
-    check the engine and the packing files use too)."""
-    from mechtemp.dem.contact import check_law
-
+    """Whether ``law`` is a ``dim``-D contact law of the registry (:func:`mechtemp.dem.laws.check_law`,
+    the check the engine and the packing files use too)."""
     try:
-        check_law(law, dim)
-    except ValueError:
+        laws.check_law(law, dim)
+    except (ValueError, TypeError):
         return False
     return True
+
+
+def _law_error(where: str, law, dim: int) -> str:
+    """Why ``law`` is no ``dim``-D contact law (``where`` names the key): unknown, or of the other
+    dimension.  The laws are the rows of :data:`mechtemp.dem.laws.REGISTRY` (the schema leaves
+    them to this check, so that a new law is one registry row)."""
+    if not isinstance(law, str) or law not in laws.LAWS:
+        return f"{where}: {law!r} is not a contact law; choose one of {sorted(laws.LAWS)}"
+    given = laws.LAW_DIM[laws.LAWS[law]]
+    return f"{where}: {law!r} is a {given}D contact law; give a {dim}D one ({laws.names_of_dim(dim)})"
+
+
+def _law_name_errors(config: dict) -> list[str]:
+    """Every ``law`` of the config that names no law of the registry (the schema leaves the names
+    to this check, :data:`mechtemp.dem.laws.REGISTRY`): the scenes', the sweeps', the DEM
+    convergence systems' and the sensitivity study's levels; for the last two, whose keys name
+    their dimension (``2d``, ``3d``), also a law of the other dimension.  Read defensively: it
+    runs beside the schema check, on a config that may fail it."""
+
+    def blocks(value):
+        return value.items() if isinstance(value, dict) else ()
+
+    def sub(value, key):
+        return value.get(key) if isinstance(value, dict) else None
+
+    found = [(f"scenes.{k}.law", sub(b, "law"), None) for k, b in blocks(config.get("scenes"))]
+    found += [(f"sweeps.{k}.law", sub(b, "law"), None) for k, b in blocks(config.get("sweeps"))]
+    systems = sub(config.get("convergence_dem"), "systems")
+    found += [(f"convergence_dem.systems.{k}.law", sub(b, "law"), k) for k, b in blocks(systems)]
+    levels = sub(sub(config.get("sensitivity"), "factors"), "law")
+    for k, lv in blocks(levels):
+        found += [
+            (f"sensitivity.factors.law.{k}.{i}", law, k) for i, law in enumerate(lv if isinstance(lv, list) else [])
+        ]
+    out = []
+    for where, law, key in found:
+        if not isinstance(law, str):
+            continue  # absent, or named by the schema
+        if law not in laws.LAWS:
+            out.append(f"{where}: {law!r} is not a contact law; choose one of {sorted(laws.LAWS)}")
+        elif key in ("2d", "3d") and not _law_fits(law, int(key[0])):
+            out.append(_law_error(where, law, int(key[0])))
+    return out
 
 
 def _law_and_width_errors(where: str, block: dict, items_key: str) -> list[str]:
@@ -260,7 +300,7 @@ def _law_and_width_errors(where: str, block: dict, items_key: str) -> list[str]:
     out = []
     dim, law = block["dim"], block["law"]
     if not _law_fits(law, dim):
-        out.append(f"{where}.law: {law!r} is a {LAW_DIM[law]}D contact law but {where}.dim is {dim}")
+        out.append(_law_error(f"{where}.law", law, dim) + f" ({where}.dim is {dim})")
     periodic = block.get("boundary", "walls") == "periodic"
     for key, item in block[items_key].items():
         if "file" in item:  # a packing from a file: its box is the file's (_packing_file_errors)
@@ -282,7 +322,9 @@ def _law_and_width_errors(where: str, block: dict, items_key: str) -> list[str]:
 
 
 def scene_config(config: dict, scene: str) -> dict:
-    """The block ``scenes.<scene>`` of the config, or an error naming the defined scenes.
+    """The block ``scenes.<scene>`` of the config, or the scene a sweep stands for
+    (:func:`sweep_scenes`), or an error naming the defined scenes.  The config itself is not
+    changed: a sweep's scenes are derived from it on each call.
 
     Parameters
     ----------
@@ -301,11 +343,15 @@ def scene_config(config: dict, scene: str) -> dict:
     ValueError
         If the scene is not defined under ``scenes:``.
     """
-    if scene not in config["scenes"]:
+    if scene in config["scenes"]:
+        return config["scenes"][scene]
+    sweeps = sweep_scenes(config)
+    if scene not in sweeps:
         raise ValueError(
-            f"scene {scene!r} is not defined under 'scenes:' in the config (defined: {sorted(config['scenes'])})"
+            f"scene {scene!r} is not defined under 'scenes:' in the config (defined: {sorted(config['scenes'])}"
+            + (f"; the sweeps' scenes: {sorted(sweeps)})" if sweeps else ")")
         )
-    return config["scenes"][scene]
+    return sweeps[scene]
 
 
 def scene_packing(config: dict, scene: str, packing: str) -> dict:
@@ -376,7 +422,7 @@ def input_file_difference(ds, config: dict, scene: str, packing: str, *, pressur
 
     import numpy as np
 
-    from mechtemp.dem.contact import LAW_NAMES, check_law
+    from mechtemp.dem.laws import LAW_NAMES, check_law
 
     spec = scene_packing(config, scene, packing)
     where = f"scenes.{scene}"
@@ -492,11 +538,10 @@ def max_valid_pressure(config: dict, dim: int, law: str) -> float:
         The pressure, in the paper's unit.
     """
     from mechtemp.core.units import reduced_modulus
-    from mechtemp.dem.contact import LAWS, wall_force_energy
 
     R = 0.5
     Es = reduced_modulus(1.0, config["material"]["nu"])
-    f = float(wall_force_energy.py_func(LAWS[law], R - MAX_MEAN_OVERLAP_D, R, Es)[0])
+    f = laws.law_row(law).wall_force(R - MAX_MEAN_OVERLAP_D, R, Es)
     return f / pressure_over_E(config, dim, 1.0)
 
 
@@ -519,11 +564,10 @@ def min_valid_pressure(config: dict, dim: int, law: str) -> float:
         The pressure, in the paper's unit.
     """
     from mechtemp.core.units import reduced_modulus
-    from mechtemp.dem.contact import LAWS, wall_force_energy
 
     R = 0.5
     Es = reduced_modulus(1.0, config["material"]["nu"])
-    f = float(wall_force_energy.py_func(LAWS[law], R - MIN_MEAN_OVERLAP_D, R, Es)[0])
+    f = laws.law_row(law).wall_force(R - MIN_MEAN_OVERLAP_D, R, Es)
     return f / pressure_over_E(config, dim, 1.0)
 
 
@@ -755,7 +799,7 @@ def _other_errors(config: dict) -> list[str]:
     if not lo < hi:
         out.append(f"fit.kappa_bounds: {[lo, hi]!r} is not an interval [low, high] with low < high")
     for dim, sys in config.get("convergence_dem", {}).get("systems", {}).items():
-        if _law_fits(sys["law"], int(dim[0])):
+        if _law_fits(sys["law"], int(dim[0])):  # (else named by _law_name_errors)
             p_max = max_valid_pressure(config, int(dim[0]), sys["law"])
             if sys["pressure"] > p_max:
                 out.append(
@@ -816,9 +860,7 @@ def _sensitivity_errors(config: dict) -> list[str]:
         laws = [sc["law"]]
         for i, law in enumerate(factors.get("law", [])):
             if not _law_fits(law, dim):
-                out.append(
-                    f"sensitivity.factors.law.{key}.{i}: {law!r} is a {LAW_DIM[law]}D contact law; give a {dim}D one"
-                )
+                out.append(_law_error(f"sensitivity.factors.law.{key}.{i}", law, dim))
             else:
                 laws.append(law)
         for law in dict.fromkeys(laws):
@@ -942,7 +984,7 @@ def _fit_errors(config: dict) -> list[str]:
     cdem = config.get("convergence_dem") or {}
     if cdem.get("n_boot") == 1:
         out.append("convergence_dem.n_boot: 1 replicate has no spread; give 0 (none) or at least 2")
-    scenes = {**config["scenes"], **sweep_scenes(config)}
+    scenes = all_scenes(config)
     for name, sc in scenes.items():
         key = f"fit.pooled_max_pressure_{sc['dim']}d"
         if min(sc["pressures"]) > f[f"pooled_max_pressure_{sc['dim']}d"] * (1 + 1e-12):
@@ -990,8 +1032,8 @@ def config_errors(config: dict, schema_file: str | Path) -> list[str]:
         One message per problem.
     """
     schema = yaml.safe_load(Path(schema_file).read_text())
-    errors = _schema_errors(config, schema) + _nonfinite_errors(config)
-    if errors:  # the checks below need every block of the right type
+    errors = _schema_errors(config, schema) + _nonfinite_errors(config) + _law_name_errors(config)
+    if errors:  # the checks below need every block of the right type and known laws
         return errors
     cfg = _with_defaults(config, schema)
     cfg.setdefault("scenes", {})
@@ -1139,7 +1181,7 @@ def resource_errors(config: dict, estimate, limits: dict) -> list[str]:
     Parameters
     ----------
     config : dict
-        The config with schema defaults and the sweeps' scenes.
+        The config with schema defaults (the sweeps' scenes are derived, :func:`all_scenes`).
     estimate : callable
         The resource model, as above.
     limits : dict
@@ -1169,7 +1211,7 @@ def resource_errors(config: dict, estimate, limits: dict) -> list[str]:
                 )
         return None
 
-    for name, sc in config["scenes"].items():
+    for name, sc in all_scenes(config).items():
         n_where, p_where = origin.get(name, (None, f"scenes.{name}"))
         for key, pk in sc["packings"].items():
             n_key = f"{n_where or f'scenes.{name}.packings.{key}'}.n_grains"
@@ -1221,7 +1263,7 @@ def check_resources(config: dict, estimate, limits: dict):
     Parameters
     ----------
     config : dict
-        The config with schema defaults and the sweeps' scenes.
+        The config with schema defaults (the sweeps' scenes are derived, :func:`all_scenes`).
     estimate : callable
         The resource model (:func:`resource_errors`).
     limits : dict
@@ -1235,6 +1277,23 @@ def check_resources(config: dict, estimate, limits: dict):
     errors = resource_errors(config, estimate, limits)
     if errors:
         raise ConfigError("these sizes do not fit (config/config.yaml with any overrides):\n  " + "\n  ".join(errors))
+
+
+def all_scenes(config: dict) -> dict:
+    """Every scene the workflow builds: those under ``scenes:`` and those the sweeps stand for
+    (:func:`sweep_scenes`), in a new mapping (the config is not changed).
+
+    Parameters
+    ----------
+    config : dict
+        The validated config.
+
+    Returns
+    -------
+    dict
+        Scene name -> scene block.
+    """
+    return {**config["scenes"], **sweep_scenes(config)}
 
 
 def sweep_scenes(config: dict) -> dict:
