@@ -73,22 +73,34 @@ def start_state(dim: int, n: int, seed: int = 1) -> Path:
 
 
 def minimal_pass_factory():
-    """A bare parallel force loop (linear spring per pair, per-grain gather) over a CSR list."""
+    """A bare parallel force loop over a CSR list: a linear spring per touching pair, gathered
+    per grain, scalars only (no allocation), no energy, walls or sums."""
     from numba import njit, prange
 
     @njit(parallel=True, cache=False)
     def minimal(x, rad, offsets, neigh, force):
         n, dim = x.shape
         for i in prange(n):
-            f = np.zeros(dim)
+            fx = 0.0
+            fy = 0.0
+            fz = 0.0
             for m in range(offsets[i], offsets[i + 1]):
                 j = neigh[m]
-                d = x[j] - x[i]
-                r = np.sqrt(np.sum(d * d))
-                ov = rad[i] + rad[j] - r
-                if ov > 0.0:
-                    f -= ov * d / r
-            force[i] = f
+                dx = x[j, 0] - x[i, 0]
+                dy = x[j, 1] - x[i, 1]
+                dz = x[j, 2] - x[i, 2] if dim == 3 else 0.0
+                r2 = dx * dx + dy * dy + dz * dz
+                rs = rad[i] + rad[j]
+                if r2 < rs * rs:
+                    r = np.sqrt(r2)
+                    s = (rs - r) / r
+                    fx -= s * dx
+                    fy -= s * dy
+                    fz -= s * dz
+            force[i, 0] = fx
+            force[i, 1] = fy
+            if dim == 3:
+                force[i, 2] = fz
 
     return minimal
 

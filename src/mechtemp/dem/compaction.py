@@ -20,7 +20,7 @@ order (:func:`mechtemp.dem.neighbours.cell_order`, computed from the input posit
 resumed run renumbers identically); every output is in the input's order.  The renumbering
 changes the order of the force sums, hence the round-off, so such a run is not bit-identical to
 an unsorted one.  The cell order pays from a few thousand grains on, where the grains' data
-outgrow the cache (measured in perf/benchmark_sort.md and docs/engine.md).
+outgrow the cache (measured in docs/engine.md).
 """
 
 from __future__ import annotations
