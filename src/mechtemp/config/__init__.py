@@ -6,6 +6,13 @@ number finite); only a config of the right shape goes on to the physical checks 
 depend on other keys, combinations that cannot be built).  :func:`resource_errors` (called
 by the Snakefile once the rules' resource model is loaded) refuses sizes whose memory or
 run-time estimate does not fit this machine or the per-job limits.
+
+The package: this module (the schema and the physical checks of scenes, sweeps and the
+studies' systems), :mod:`mechtemp.config.reading` (the config files, strict YAML),
+:mod:`mechtemp.config.fit` (the fit block), :mod:`mechtemp.config.inputs` (packing and
+compaction files: read at the door, checked against the config that asks for them),
+:mod:`mechtemp.config.sensitivity` (the sensitivity budget's systems and factors) and
+:mod:`mechtemp.config.resources` (pass 3).
 """
 
 from __future__ import annotations
@@ -47,117 +54,6 @@ class ConfigError(ValueError):
     """An invalid configuration or sizes that do not fit; the message lists every problem."""
 
     pass
-
-
-#: the shipped config of a source checkout (src/mechtemp/config.py -> config/config.yaml)
-DEFAULT_CONFIG = Path(__file__).resolve().parents[2] / "config" / "config.yaml"
-
-
-class _StrictLoader(yaml.SafeLoader):
-    """YAML's safe loader that refuses a key given twice in one mapping (PyYAML keeps the last
-    silently: a second ``fit:`` block would drop the first without a word)."""
-
-
-def _strict_mapping(loader, node, deep=False):
-    seen = {}
-    for key_node, _ in node.value:
-        key = loader.construct_object(key_node, deep=deep)
-        if key in seen:
-            raise yaml.constructor.ConstructorError(
-                None,
-                None,
-                f"key {key!r} is given twice in one mapping (lines {seen[key] + 1} and "
-                f"{key_node.start_mark.line + 1}); "
-                f"the second would replace the first: merge them",
-                key_node.start_mark,
-            )
-        seen[key] = key_node.start_mark.line
-    return yaml.SafeLoader.construct_mapping(loader, node, deep=deep)
-
-
-_StrictLoader.add_constructor(yaml.resolver.BaseResolver.DEFAULT_MAPPING_TAG, _strict_mapping)
-
-
-def read_config_file(path: str | Path) -> dict:
-    """A config file's mapping, or a :class:`ConfigError` naming the file: missing, not YAML, a
-    key given twice in one mapping, empty, or not a mapping (a list or a single value).
-
-    Parameters
-    ----------
-    path : str or Path
-        The config file (YAML; JSON is YAML too).
-
-    Returns
-    -------
-    dict
-        The parsed mapping.
-
-    Raises
-    ------
-    ConfigError
-        If the file cannot be read as a YAML mapping, naming it and why.
-    """
-    f = Path(path)
-    if not f.is_file():
-        raise ConfigError(f"config file {f}: no such file")
-    try:
-        data = yaml.load(f.read_text(), Loader=_StrictLoader)  # noqa: S506 (a SafeLoader)
-    except yaml.YAMLError as exc:
-        raise ConfigError(f"config file {f} is not valid YAML: {exc}") from None
-    except UnicodeDecodeError as exc:
-        raise ConfigError(f"config file {f} is not a text file: {exc}") from None
-    if data is None:
-        raise ConfigError(f"config file {f} is empty: give a mapping of config keys (config/config.yaml shows them)")
-    if not isinstance(data, dict):
-        kind = "a list" if isinstance(data, list) else "a single value"
-        raise ConfigError(
-            f"config file {f} holds {kind} ({str(data)[:60]!r}), not a mapping of config keys "
-            f"(key: value lines, as config/config.yaml)"
-        )
-    return data
-
-
-def check_config_files(paths) -> None:
-    """:func:`read_config_file` of each file that exists (the Snakefile calls it on its own
-    config file and on every ``--configfile``).
-
-    Parameters
-    ----------
-    paths : iterable of str or Path
-        Config files.
-    """
-    for p in paths:
-        if Path(p).is_file():
-            read_config_file(p)
-
-
-def load_config(path: str | Path | None = None) -> dict:
-    """A config file as loaded (YAML, no schema defaults): ``path``, default :data:`DEFAULT_CONFIG`.
-
-    Parameters
-    ----------
-    path : str or Path, optional
-        The config file (default :data:`DEFAULT_CONFIG`).
-
-    Returns
-    -------
-    dict
-        The parsed YAML.
-
-    Raises
-    ------
-    FileNotFoundError
-        If there is no file at ``path``.
-    ConfigError
-        If the file is not a YAML mapping (:func:`read_config_file`).
-    """
-    f = Path(DEFAULT_CONFIG if path is None else path)
-    if not f.is_file():
-        raise FileNotFoundError(
-            f"no config at {f}: pass the path of a config.yaml (the shipped one is "
-            f"config/config.yaml of the repository)"
-        )
-    return read_config_file(f)
 
 
 def _path(parts) -> str:
@@ -391,110 +287,6 @@ def scene_packing(config: dict, scene: str, packing: str) -> dict:
         out["boundary"] = sc["boundary"]
         out.setdefault("width", [])
     return out
-
-
-def input_file_difference(ds, config: dict, scene: str, packing: str, *, pressure: float | None = None) -> str | None:
-    """The first way a packing or compaction file differs from what the config asks of it, or None.
-
-    Compared: the dimension of its grains, its contact law (:func:`mechtemp.dem.contact.check_law`,
-    against that dimension and the scene's), its number of grains, the deposition seed and
-    size spread it records, its mean grain diameter (the length unit, 1 d) and the spread of its
-    diameters (within the scene's polydispersity), and for a compaction (``pressure`` given,
-    in the paper's unit) its pressure.
-
-    Parameters
-    ----------
-    ds : xarray.Dataset
-        The file's contents (``positions``, ``radii`` and its attributes).
-    config : dict
-        The validated config.
-    scene, packing : str
-        The scene and packing the file stands for.
-    pressure : float, optional
-        The pressure of a compaction file; None for a packing file.
-
-    Returns
-    -------
-    str or None
-        "its <what> is <recorded>, but <key> is <value>", or None if it matches.
-    """
-    import json
-
-    import numpy as np
-
-    from mechtemp.dem.laws import LAW_NAMES, check_law
-
-    spec = scene_packing(config, scene, packing)
-    where = f"scenes.{scene}"
-    key = f"{where}.packings.{packing}"
-    x, radii = ds["positions"].values, np.asarray(ds["radii"].values, dtype=float)
-    dim = x.shape[1] if x.ndim == 2 else None
-    if dim != spec["dim"]:
-        return f"its grains are {dim}D, but {where}.dim is {spec['dim']}"
-    law = ds.attrs.get("law")
-    law = int(law) if isinstance(law, (int, np.integer)) and not isinstance(law, bool) else law
-    try:
-        lid = check_law(law, dim)
-    except (ValueError, TypeError) as exc:
-        return f"its contact law {law!r} does not fit its {dim}D grains ({exc})"
-    if lid != check_law(spec["law"], dim):
-        return f"its contact law is {LAW_NAMES[lid]!r}, but {where}.law is {spec['law']!r}"
-    if radii.size != spec["n_grains"]:
-        return f"it holds {radii.size} grains, but {key}.n_grains is {spec['n_grains']}"
-    try:
-        rec = json.loads(ds.attrs.get("config_json", "{}"))
-    except (TypeError, ValueError):
-        rec = {}
-    seed = rec.get("seed", ds.attrs.get("packing_seed"))
-    if seed is None:
-        seed = ds.attrs.get("seed")
-    if seed is not None and int(seed) != spec["seed"]:
-        return f"it was deposited with seed {int(seed)}, but {key}.seed is {spec['seed']}"
-    poly = rec.get("polydispersity", ds.attrs.get("polydispersity"))
-    if poly is not None and float(poly) != float(spec["polydispersity"]):
-        return f"its polydispersity is {float(poly)!r}, but {where}.polydispersity is {spec['polydispersity']!r}"
-    mean_d = 2.0 * float(radii.mean())
-    if not abs(mean_d - 1.0) <= 1e-6:
-        return f"its mean grain diameter is {mean_d:.6g} d, but the length unit d is the mean diameter (1 d)"
-    w = spec["polydispersity"]
-    spread = float(radii.max() / radii.min())
-    if spread > (1 + w) / (1 - w) * (1 + 1e-9):
-        return (
-            f"its diameters spread by a factor {spread:.4g}, more than {where}.polydispersity = {w!r} "
-            f"allows ({(1 + w) / (1 - w):.4g})"
-        )
-    if pressure is not None and "pressure" in ds.attrs and f"{float(ds.attrs['pressure']):g}" != f"{pressure:g}":
-        return f"it was compacted at pressure {float(ds.attrs['pressure']):g}, but the file stands for {pressure:g}"
-    return None
-
-
-def check_input_file(path, ds, config: dict, scene: str, packing: str, *, pressure: float | None = None):
-    """Refuse a packing or compaction file that another config made (:func:`input_file_difference`).
-
-    Parameters
-    ----------
-    path : str or Path
-        The file, for the message.
-    ds : xarray.Dataset
-        Its contents.
-    config : dict
-        The validated config.
-    scene, packing : str
-        The scene and packing it stands for.
-    pressure : float, optional
-        The pressure of a compaction file (the paper's unit).
-
-    Raises
-    ------
-    ValueError
-        Naming the file and the first difference.
-    """
-    diff = input_file_difference(ds, config, scene, packing, pressure=pressure)
-    if diff:
-        raise ValueError(
-            f"{path} is not the {'compaction' if pressure is not None else 'packing'} {scene}/{packing} of this "
-            f"config: {diff}; delete the file (Snakemake makes it again) or use the config that made it"
-        )
 
 
 def pressure_over_E(config: dict, dim: int, p: float) -> float:
@@ -812,103 +604,6 @@ def _other_errors(config: dict) -> list[str]:
     return out
 
 
-#: sensitivity factors a periodic system cannot vary: only a walled deposit feels them (no fall,
-#: no wall, no aspect in a cell sized by n_grains and jammed from a gas by the quasi-static route)
-SENSITIVITY_WALLS_ONLY = ("aspect", "restitution", "drag", "gravity", "strain_free", "wall_contacts", "region")
-
-
-def _sensitivity_errors(config: dict) -> list[str]:
-    """The sensitivity study (config ``sensitivity:``): each system's scene exists and has its
-    dimension, every contact-law level fits the dimension, every load lies within each law's
-    validity, and every container a packing factor asks for can settle (as a scene's packing)."""
-    s = config.get("sensitivity")
-    if not s:
-        return []
-    out = []
-    for i, job in enumerate(s.get("budget") or []):
-        if job.split("/")[0] not in s["systems"]:
-            out.append(f"sensitivity.budget.{i}: {job!r}: sensitivity.systems has no {job.split('/')[0]} system")
-    for key, sysd in s["systems"].items():
-        dim, where = int(key[0]), f"sensitivity.systems.{key}"
-        sc = config["scenes"].get(sysd["scene"])
-        if sc is None:
-            out.append(f"{where}.scene: scene {sysd['scene']!r} is not defined under scenes")
-            continue
-        if sc["dim"] != dim:
-            out.append(f"{where}.scene: scene {sysd['scene']!r} is {sc['dim']}D; name a {dim}D scene")
-            continue
-        own = {"top_cut": sysd["top_cut"]} if "top_cut" in sysd else {}  # as studies.sensitivity.base_deposition
-        boundary = sysd.get("boundary", "walls")
-        block = {
-            "dim": dim,
-            "polydispersity": sc["polydispersity"],
-            "deposition": {**sc.get("deposition", {}), **own},
-            "boundary": boundary,
-        }
-        factors = {f: lv[key] for f, lv in s["factors"].items() if key in lv}
-        if boundary == "walls" and "width" not in sysd:
-            out.append(f"{where}.width: missing: a walled container needs {dim - 1} width(s) [d]")
-        else:
-            out += _packing_errors(config, where, block, sysd, f"scenes.{sysd['scene']}")
-        if boundary == "periodic":
-            for f in factors:
-                if f in SENSITIVITY_WALLS_ONLY:
-                    out.append(
-                        f"sensitivity.factors.{f}.{key}: {f} changes nothing in a periodic cell ({where}.boundary: "
-                        f"periodic: no fall, no walls, a cell sized by n_grains); remove its {key} levels"
-                    )
-        laws = [sc["law"]]
-        for i, law in enumerate(factors.get("law", [])):
-            if not _law_fits(law, dim):
-                out.append(_law_error(f"sensitivity.factors.law.{key}.{i}", law, dim))
-            else:
-                laws.append(law)
-        for law in dict.fromkeys(laws):
-            p_max = max_valid_pressure(config, dim, law)
-            for i, p in enumerate(s["loads"]):
-                if p > p_max:
-                    out.append(
-                        f"sensitivity.loads.{i}: {p!r} is beyond the validity of the contact law {law!r} "
-                        f"({dim}D); give at most {p_max:.3g}"
-                    )
-                out += _pressure_floor_error(config, f"sensitivity.loads.{i}", p, dim, law)
-        for i, job in enumerate(s.get("budget") or []):
-            d, f = job.split("/")
-            if d == key and f not in factors:
-                out.append(f"sensitivity.budget.{i}: {job!r} has no levels (no sensitivity.factors.{f}.{d})")
-        n0, w0 = sysd["n_grains"], list(sysd.get("width", []))
-        for f, levels in factors.items():
-            if boundary == "periodic" and f in SENSITIVITY_WALLS_ONLY:
-                continue  # refused above
-            for i, v in enumerate(levels):
-                item, blk = dict(sysd), dict(block)
-                if f == "boundary":
-                    if v == boundary:
-                        continue  # the base, checked above
-                    if v == "walls" and not w0:
-                        out.append(
-                            f"sensitivity.factors.boundary.{key}.{i}: the walls level needs a container: give "
-                            f"{where}.width ({dim - 1} width(s) [d])"
-                        )
-                        continue
-                    blk["boundary"] = v
-                    item = {"n_grains": n0, **({"width": w0} if v == "walls" else {})}
-                elif f == "n_grains":
-                    item = {"n_grains": v, "width": [w * (v / n0) ** (1.0 / dim) for w in w0]}
-                elif f == "aspect":
-                    item = {"n_grains": n0, "width": [w * v for w in w0]}
-                elif f == "polydispersity":
-                    blk["polydispersity"] = v
-                elif f in ("gravity", "drag"):
-                    blk["deposition"] = {**blk["deposition"], f: v}
-                else:
-                    continue
-                out += _packing_errors(
-                    config, f"sensitivity.factors.{f}.{key}.{i} ({f} = {v!r})", blk, item, f"scenes.{sysd['scene']}"
-                )
-    return out
-
-
 def _late_errors(config: dict) -> list[str]:
     """Values that pass the schema but would fail only late, deep inside a job: seeds a result
     file cannot record, picture regions and slabs that hold no grain."""
@@ -951,71 +646,6 @@ def _late_errors(config: dict) -> list[str]:
     return out
 
 
-def _fit_errors(config: dict) -> list[str]:
-    """Fits that cannot inform kappa: too few histogram bins, a fitted range that cannot see the
-    decay kappa sets, bounds too narrow to hold an estimate off their ends, too few bootstrap
-    replicates for the interval's level, a pooled range that holds no pressure."""
-    from mechtemp.analysis import fit as F
-
-    out = []
-    h, f = config["histogram"], config["fit"]
-    if h["n_bins"] < F.MIN_LSQ_BINS:
-        out.append(
-            f"histogram.n_bins: {h['n_bins']!r} bin(s) cannot inform kappa (the least-squares fit has one "
-            f"parameter and the normalisation ties one bin); give at least {F.MIN_LSQ_BINS}"
-        )
-    if h["x_max"] < F.MIN_FIT_RANGE:
-        out.append(
-            f"histogram.x_max: {h['x_max']!r} holds the peak of P(f / fbar) only; the fit needs the bins up to "
-            f"at least x = {F.MIN_FIT_RANGE:g} (twice the mean force) to see the decay kappa sets"
-        )
-    lo, hi = f["kappa_bounds"]
-    if lo < hi < 10.0 * lo:
-        out.append(
-            f"fit.kappa_bounds: {[lo, hi]!r} spans less than a decade: the estimates would sit on its ends "
-            f"(pinned, meaning nothing); give bounds at least a factor 10 apart (default [0.001, 1000])"
-        )
-    need = F.min_boot(f["ci_level"])
-    if 0 < f["n_boot"] < need:
-        out.append(
-            f"fit.n_boot: {f['n_boot']!r} replicates cannot give a {f['ci_level']:g} percentile interval "
-            f"(fit.ci_level): each end needs one replicate beyond it; give n_boot >= {need}, or 0 for no interval"
-        )
-    cdem = config.get("convergence_dem") or {}
-    if cdem.get("n_boot") == 1:
-        out.append("convergence_dem.n_boot: 1 replicate has no spread; give 0 (none) or at least 2")
-    scenes = all_scenes(config)
-    for name, sc in scenes.items():
-        key = f"fit.pooled_max_pressure_{sc['dim']}d"
-        if min(sc["pressures"]) > f[f"pooled_max_pressure_{sc['dim']}d"] * (1 + 1e-12):
-            out.append(
-                f"{key}: {f[key.split('.')[1]]!r} is below every pressure of scene {name} "
-                f"({sorted(sc['pressures'])}): its pooled kappa would pool nothing; raise it to at least "
-                f"{min(sc['pressures'])!r} or add a lower pressure"
-            )
-    s = config.get("sensitivity") or {}
-    width0 = h["x_max"] / h["n_bins"]
-    for factor, levels in (s.get("factors") or {}).items():
-        if factor not in ("bin_width", "bin_range", "fit_range"):
-            continue
-        for d, vals in levels.items():
-            for i, v in enumerate(vals):
-                where = f"sensitivity.factors.{factor}.{d}.{i}"
-                x_max, width = (h["x_max"], v) if factor == "bin_width" else (v, width0)
-                n_bins = max(1, int(round(x_max / width))) if factor != "fit_range" else int(v / width0 + 1e-9)
-                if factor != "bin_width" and v < F.MIN_FIT_RANGE:
-                    out.append(
-                        f"{where}: {v!r}: a fitted range up to x = {v:g} holds the peak of P(f / fbar) only; "
-                        f"give at least {F.MIN_FIT_RANGE:g} (twice the mean force)"
-                    )
-                elif n_bins < F.MIN_LSQ_BINS:
-                    out.append(
-                        f"{where}: {v!r} leaves {n_bins} bin(s) of width {width:g} on [0, {x_max:g}]; a "
-                        f"least-squares kappa needs at least {F.MIN_LSQ_BINS}"
-                    )
-    return out
-
-
 def config_errors(config: dict, schema_file: str | Path) -> list[str]:
     """Every problem of the config, one line each naming its key path; [] if none.
 
@@ -1050,73 +680,6 @@ def config_errors(config: dict, schema_file: str | Path) -> list[str]:
     )
 
 
-DEPOSITION_KEYS = ("n_grains", "width", "seed")
-FILE_KEYS = ("file", "format", "length_unit", "frame", "max_overlap")
-
-
-def resolve_packing_files(config: dict) -> list[str]:
-    """Read every scene packing given as a file, check it at the door and fill in what the
-    workflow needs of a packing: ``n_grains``, ``width`` (the box's extent along the first D - 1
-    axes), ``seed`` (0) and the file's ``sha256`` (a changed file reruns its packing and
-    compactions).  ``config`` is modified in place; a packing without ``file`` is left as it is.
-
-    Parameters
-    ----------
-    config : dict
-        The config, with the schema's defaults.
-
-    Returns
-    -------
-    list of str
-        One message per problem, naming the key path, the file and the problem.
-    """
-    from mechtemp.dem.importers import boundary_of, read_packing_file
-
-    out = []
-    for name, sc in config.get("scenes", {}).items():
-        for key, item in sc.get("packings", {}).items():
-            where = f"scenes.{name}.packings.{key}"
-            has_file = "file" in item
-            if not has_file:
-                needed = DEPOSITION_KEYS if sc.get("boundary", "walls") == "walls" else ("n_grains", "seed")
-                missing = [k for k in needed if k not in item]
-                if missing:
-                    out.append(f"{where}: needs {missing} (a deposition) or 'file' and 'length_unit' (a file)")
-                continue
-            mixed = [k for k in ("n_grains", "width") if k in item and "sha256" not in item]
-            if mixed:
-                out.append(f"{where}: {mixed} belong to a deposition; a packing from 'file' takes them from the file")
-                continue
-            if "length_unit" not in item:
-                out.append(
-                    f"{where}.length_unit: missing; say what the file's lengths are in "
-                    "(mean_diameter, or the file unit's length in d)"
-                )
-                continue
-            boundary = sc.get("boundary", "walls")
-            try:
-                imp = read_packing_file(
-                    item["file"],
-                    dim=sc["dim"],
-                    length_unit=item["length_unit"],
-                    fmt=item.get("format"),
-                    frame=item.get("frame", -1),
-                    boundary=boundary,
-                    **({"max_overlap": item["max_overlap"]} if "max_overlap" in item else {}),
-                )
-                boundary_of(item["file"], imp.periodic, boundary)
-            except ValueError as exc:
-                out.append(f"{where}.file: {exc}")
-                continue
-            item.update(
-                n_grains=len(imp.radii),
-                width=[float(w) for w in (imp.box_hi - imp.box_lo)[: sc["dim"] - 1]],
-                seed=0,
-                sha256=imp.info["sha256"],
-            )
-    return out
-
-
 def check_config(
     config: dict, schema_file: str | Path, source: str = "config/config.yaml with any --configfile / --config overrides"
 ):
@@ -1139,144 +702,6 @@ def check_config(
     errors = config_errors(config, schema_file)
     if errors:
         raise ConfigError(f"invalid configuration ({source}):\n  " + "\n  ".join(errors))
-
-
-# ------------------------------------------------------------------ pass 3: resources
-def machine_limits(global_resources: dict | None = None) -> dict:
-    """Per-job limits: {resource: (limit, what sets it)}.  ``--resources mem_mb=... runtime=...``
-    (command line or a profile's ``resources:``) wins; else this machine's memory and
-    :data:`MAX_JOB_MINUTES`.
-
-    Parameters
-    ----------
-    global_resources : dict, optional
-        Snakemake's global resources (values or objects with a ``value``).
-
-    Returns
-    -------
-    dict
-        ``mem_mb`` (MB) and ``runtime`` (minutes), each (limit, what sets it).
-    """
-    import os
-
-    given = {k: getattr(v, "value", v) for k, v in (global_resources or {}).items()}
-    mem = os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES") / 2**20
-    limits = {
-        "mem_mb": (int(mem), "this machine's memory"),
-        "runtime": (MAX_JOB_MINUTES, "the 7-day cap on one job (--resources runtime=<minutes> sets another)"),
-    }
-    for k, how in (("mem_mb", "--resources mem_mb"), ("runtime", "--resources runtime")):
-        if isinstance(given.get(k), (int, float)):
-            limits[k] = (given[k], how)
-    return limits
-
-
-def resource_errors(config: dict, estimate, limits: dict) -> list[str]:
-    """Jobs whose estimate exceeds a limit, each naming the key to change.
-
-    ``estimate(job, scene, packing=None, pressure=None)`` -> {"mem_mb": ..., "runtime": ...}
-    for job "packing", "compaction" or "scene" (the analysis of a whole scene), from the
-    resource model of workflow/rules/common.smk; ``limits`` as :func:`machine_limits`.
-
-    Parameters
-    ----------
-    config : dict
-        The config with schema defaults (the sweeps' scenes are derived, :func:`all_scenes`).
-    estimate : callable
-        The resource model, as above.
-    limits : dict
-        From :func:`machine_limits`.
-
-    Returns
-    -------
-    list of str
-        One message per job (or group of alike jobs) over a limit.
-    """
-    origin = {
-        f"{n}_{s}": (f"sweeps.{n}.sizes.{s}", f"sweeps.{n}") for n, sw in config["sweeps"].items() for s in sw["sizes"]
-    }
-    out = []
-
-    def first_over(res, jobs):
-        """The message of the first job in ``jobs`` over the ``res`` limit, or None."""
-        limit, how = limits[res]
-        unit = "MB" if res == "mem_mb" else "min"
-        for key, what, change, job, kw in jobs:
-            value = estimate(job, **kw)[res]
-            if value > limit:
-                return (
-                    f"{key}: {what}: the {job} job needs ~{value:,} {unit} by the resource model "
-                    f"(workflow/rules/common.smk), over {how}, {limit:,} {unit}, by {value / limit:.3g}x; "
-                    f"{change}"
-                )
-        return None
-
-    for name, sc in all_scenes(config).items():
-        n_where, p_where = origin.get(name, (None, f"scenes.{name}"))
-        for key, pk in sc["packings"].items():
-            n_key = f"{n_where or f'scenes.{name}.packings.{key}'}.n_grains"
-            what = f"{pk['n_grains']} grains"
-            dep = {**config["deposition"], **sc.get("deposition", {})}
-            periodic = sc.get("boundary", "walls") == "periodic"  # no fall, no top cut
-            extra = (
-                0 if periodic else top_cut_count(sc["dim"], pk["width"], sc["polydispersity"], dep.get("top_cut", 0.0))
-            )
-            deposited = f"{what} (+ {extra} deposited above them for deposition.top_cut)" if extra else what
-            jobs = (
-                []
-                if "packings_from" in sc
-                else [(n_key, deposited, "lower n_grains (or top_cut)", "packing", {"scene": name, "packing": key})]
-            )
-            jobs += [
-                (
-                    f"{n_key} / {p_where}.pressures.{i}",
-                    f"{what} at pressure {p!r}",
-                    "lower n_grains or raise the pressure",
-                    "compaction",
-                    {"scene": name, "packing": key, "pressure": p},
-                )
-                for i, p in enumerate(sc["pressures"])
-            ]
-            out += [m for m in (first_over("mem_mb", jobs), first_over("runtime", jobs)) if m]
-            if n_where:
-                break  # a sweep's packings of one size are alike: one message per size
-        n_total = sum(p["n_grains"] for p in sc["packings"].values())
-        msg = first_over(
-            "mem_mb",
-            [
-                (
-                    n_where or f"scenes.{name}",
-                    f"{n_total} grains x {len(sc['pressures'])} pressures",
-                    "fewer or smaller packings or pressures",
-                    "scene",
-                    {"scene": name},
-                )
-            ],
-        )
-        out += [msg] if msg else []
-    return out
-
-
-def check_resources(config: dict, estimate, limits: dict):
-    """Raise :class:`ConfigError` for jobs that cannot fit (see :func:`resource_errors`).
-
-    Parameters
-    ----------
-    config : dict
-        The config with schema defaults (the sweeps' scenes are derived, :func:`all_scenes`).
-    estimate : callable
-        The resource model (:func:`resource_errors`).
-    limits : dict
-        From :func:`machine_limits`.
-
-    Raises
-    ------
-    ConfigError
-        If a job's estimate exceeds a limit.
-    """
-    errors = resource_errors(config, estimate, limits)
-    if errors:
-        raise ConfigError("these sizes do not fit (config/config.yaml with any overrides):\n  " + "\n  ".join(errors))
 
 
 def all_scenes(config: dict) -> dict:
@@ -1332,3 +757,22 @@ def sweep_scenes(config: dict) -> dict:
                 sc["deposition"] = dict(sw["deposition"])
             out[f"{name}_{size}"] = sc
     return out
+
+
+# the parts in their own modules (they use the helpers above), exported here as before
+from mechtemp.config.fit import _fit_errors  # noqa: E402, F401
+from mechtemp.config.inputs import (  # noqa: E402, F401
+    DEPOSITION_KEYS,
+    FILE_KEYS,
+    check_input_file,
+    input_file_difference,
+    resolve_packing_files,
+)
+from mechtemp.config.reading import (  # noqa: E402, F401
+    DEFAULT_CONFIG,
+    check_config_files,
+    load_config,
+    read_config_file,
+)
+from mechtemp.config.resources import check_resources, machine_limits, resource_errors  # noqa: E402, F401
+from mechtemp.config.sensitivity import SENSITIVITY_WALLS_ONLY, _sensitivity_errors  # noqa: E402, F401
