@@ -355,6 +355,15 @@ def pressure_over_E(scene_name, p):
 PACKING_PRIORITY = 100_000
 
 
+def compaction_threads(wc):
+    """numba threads of a compaction job (mechtemp.dem.fire_kernels.useful_threads): 1 for the
+    paper's sizes, more for large scenes; Snakemake caps them at --cores, and --set-threads
+    overrides them.  The results do not depend on it."""
+    from mechtemp.dem.fire_kernels import useful_threads
+
+    return useful_threads(_n_grains(wc))
+
+
 def compaction_runtime(wc):
     sc = scene(wc.scene)
     route = {**config["deposition"], **sc.get("deposition", {})}["strain_free"]

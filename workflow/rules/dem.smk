@@ -2,15 +2,6 @@
 # Wiring only; the work is in mechtemp.dem.deposition / .compaction / .measure / .histogram.
 
 
-def compaction_threads(wc):
-    """numba threads of a compaction job (mechtemp.dem.fire_kernels.useful_threads): 1 for the
-    paper's sizes, more for large scenes; Snakemake caps them at --cores, and --set-threads
-    overrides them.  The results do not depend on it."""
-    from mechtemp.dem.fire_kernels import useful_threads
-
-    return useful_threads(_n_grains(wc))
-
-
 rule packing:
     """Gravity deposition and strain-free relaxation of one packing (a pure function of its
     config and seed), or a packing read from a file (config `file:`, mechtemp.dem.importers)."""
