@@ -227,6 +227,7 @@ def test_shipped_config_passes_the_door(workflow_copy):
     assert "Job stats" in out
 
 
+@pytest.mark.slow
 def test_a_top_cut_counts_in_the_resource_model(workflow_copy):
     """deposition.top_cut: 1000 deposits ~16,000 grains above smoke2d's 300: the packing job's
     run time counts them (132 min, over a 100-min limit that every job of the shipped config fits)."""

@@ -103,6 +103,7 @@ def periodic_run(tmp_path_factory):
     return wd
 
 
+@pytest.mark.slow
 def test_a_periodic_scene_runs_end_to_end(periodic_run):
     wd = periodic_run
     pk = xr.load_dataset(wd / "results/smoke2d_periodic/packings/a.nc")

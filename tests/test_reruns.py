@@ -246,6 +246,7 @@ def test_undo_dilation_starts_from_the_packing_compressed_back(built, tmp_path):
         assert ds.attrs["converged"] in (1, True)
 
 
+@pytest.mark.slow
 def test_the_same_config_with_its_keys_in_another_order_reruns_nothing(built, tmp_path):
     """config.yaml as yaml.safe_dump writes it (every mapping's keys sorted, comments dropped,
     numbers reformatted: 1.0e-4 -> 0.0001) and the override's keys reversed: the same values, so

@@ -251,6 +251,7 @@ def test_a_packing_file_of_this_config_passes(cfg):
     assert "compacted at pressure 1" in input_file_difference(ds, cfg, "smoke2d", "a", pressure=10.0)
 
 
+@pytest.mark.slow
 def test_a_foreign_packing_file_fails_the_compaction_job_naming_it(tmp_path, cfg):
     """A packing deposited with seed 12 put where smoke2d's packing `a` (seed 11) belongs: the
     compaction job fails naming the file and the seed, and writes no compaction."""
@@ -269,6 +270,7 @@ def test_a_foreign_packing_file_fails_the_compaction_job_naming_it(tmp_path, cfg
 
 
 # ------------------------------------------------------------------ every job its own log and benchmark
+@pytest.mark.slow
 def test_two_jobs_never_share_a_log_or_benchmark(tmp_path):
     """Scene x_y with packing z and scene x with packing y_z: each packing and compaction job
     has its own log and benchmark file (a separator no name can hold)."""
