@@ -120,6 +120,8 @@ class Work(NamedTuple):
         The per-grain outputs of :func:`mechtemp.dem.forces.compute_forces`.
     lam : ndarray of float64, shape (D,)
         Periodic: the cell's stretch L_k / L0_k (ones with walls).
+    blocks : ndarray of float64, shape (n_blocks(N), 5)
+        Scratch of the blocked sums (:func:`n_blocks`; unused for one block).
     """
 
     force: np.ndarray
@@ -127,6 +129,7 @@ class Work(NamedTuple):
     area: np.ndarray
     sums: ContactSums
     lam: np.ndarray
+    blocks: np.ndarray
 
 
 class FireConstants(NamedTuple):
@@ -373,7 +376,7 @@ def evaluate(q, model, nl, work, prev, mode):
     if nblk == 1:
         e, fs, ncount, fmax2, lam = _grain_sums(s, fg, mass, 0, n, with_energy, with_stiffness)
     else:
-        part = np.empty((nblk, 5))
+        part = work.blocks
         if model.threads > 1:
             _grain_sums_blocks(s, fg, mass, with_energy, with_stiffness, part)
         else:
@@ -462,7 +465,7 @@ def list_expired(moved2, q, model, nl):
 
 
 @njit(cache=True)
-def fire_step(s, force, model, at_build, P):
+def fire_step(s, force, model, at_build, P, part):
     """One FIRE 2.0 iteration from state ``s`` with the forces ``force`` at ``s.q``.
 
     Parameters
@@ -476,6 +479,8 @@ def fire_step(s, force, model, at_build, P):
     at_build : ndarray of float64, shape (N*D + 2D,)
         Coordinates when the Verlet list was built (the grains' are read).
     P : FireConstants
+    part : ndarray of float64, shape (n_blocks(N), >= 2)
+        Scratch of the blocked sums (:attr:`Work.blocks`).
 
     Returns
     -------
@@ -492,7 +497,6 @@ def fire_step(s, force, model, at_build, P):
     nd = n * dim
     dtmax = P.dt_safety / max(s.omega, P.omega_floor)
     nblk = n_blocks(n)
-    part = np.empty((nblk, 2)) if nblk > 1 else np.empty((0, 2))
     if nblk == 1:
         power = _power(force, v, 0, ndof)
     else:
@@ -815,7 +819,7 @@ def run_chunk(s, diag, P, tol, model, nl, work, n_iter):
         if s.n_neg > P.n_neg_max:
             status = STALLED
             break
-        s, moved2 = fire_step(s, work.force, model, nl.at_build, P)
+        s, moved2 = fire_step(s, work.force, model, nl.at_build, P, work.blocks)
         if list_expired(moved2, s.q, model, nl):
             status = LIST_EXPIRED
             break

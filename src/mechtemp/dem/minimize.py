@@ -42,6 +42,7 @@ from mechtemp.dem.fire_kernels import (
     evaluate,
     has_converged,
     list_expired,
+    n_blocks,
     run_chunk,
 )
 from mechtemp.dem.forces import ForceField, verlet_list
@@ -136,7 +137,12 @@ class Minimiser:
             self.inv_m[self.nd :: 2] = 0.0  # the cell's lower faces are fixed: its sides are the variables
             self.sqrt_inv_m[:] = np.sqrt(self.inv_m)
         self.work = Work(
-            force=self.force, wall_load=self.ff.wall_load, area=self.wall_area, sums=self.ff.sums, lam=self.lam
+            force=self.force,
+            wall_load=self.ff.wall_load,
+            area=self.wall_area,
+            sums=self.ff.sums,
+            lam=self.lam,
+            blocks=np.zeros((n_blocks(problem.n), 5)),
         )
         self.diag = Diagnostics(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
         self.n_rebuilds = 0
