@@ -372,3 +372,25 @@ def test_a_periodic_system_measures_the_bulk(boundary_run):
     assert len(S.counted_forces(c, 2, S.Choice(region="bulk"))[0]) == c["contact_force"].size
     # a walled system's study carries no boundary key (its jobs' params are as they were)
     assert "boundary" not in S.study_config(tiny_config(), 2, "rattlers")["system"]
+
+
+def test_level_packing_is_the_one_map_of_the_budget_and_the_door():
+    """A packing factor's level changes the base packing as config.sensitivity.level_packing
+    says (N at the same aspect: widths as N^(1/D); aspect: widths times the level; a periodic
+    cell has no width), and the budget's factors build their packings from that same map."""
+    from mechtemp.config.sensitivity import level_packing
+    from mechtemp.studies.sensitivity import FACTORS
+
+    s2, s3 = {"n_grains": 1000, "width": [30.0]}, {"n_grains": 1000, "width": [9.0, 9.0]}
+    assert level_packing("n_grains", 4000, s2, 2) == {"n_grains": 4000, "width": (60.0,)}
+    n3 = level_packing("n_grains", 8000, s3, 3)
+    assert n3["n_grains"] == 8000 and np.allclose(n3["width"], (18.0, 18.0), rtol=1e-15)
+    assert level_packing("aspect", 2.0, s2, 2) == {"width": (60.0,)}
+    assert level_packing("boundary", "periodic", s3, 3) == {"boundary": "periodic", "width": ()}
+    assert level_packing("boundary", "walls", s3, 3) == {"boundary": "walls", "width": (9.0, 9.0)}
+    assert level_packing("law", "hertz3d", s3, 3) is None
+    study = {"system": s2, "dim": 2}
+    for name, f in FACTORS.items():
+        if f.kind == "packing":
+            level = {"n_grains": 2000, "aspect": 1.5, "boundary": "periodic", "strain_free": "dynamic"}.get(name, 0.3)
+            assert f.choice(level, study).packing == level_packing(name, level, s2, 2), name

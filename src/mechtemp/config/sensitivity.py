@@ -11,6 +11,43 @@ from mechtemp.config import _law_error, _law_fits, _packing_errors, _pressure_fl
 SENSITIVITY_WALLS_ONLY = ("aspect", "restitution", "drag", "gravity", "strain_free", "wall_contacts", "region")
 
 
+def level_packing(factor: str, level, system: dict, dim: int) -> dict | None:
+    """What a packing factor's level changes in the base packing: the PackingParams fields it
+    sets (the one place that says so: the budget builds its packings from it, the config check
+    checks the containers it gives), or None for a factor that changes no packing.
+
+    Parameters
+    ----------
+    factor : str
+        The factor's name (config ``sensitivity.factors``).
+    level
+        Its level.
+    system : dict
+        The sensitivity system (config ``sensitivity.systems.<dim>d``: ``n_grains``, ``width``).
+    dim : int
+        Dimension D.
+
+    Returns
+    -------
+    dict or None
+    """
+    width = [float(w) for w in system.get("width", [])]
+    if factor == "n_grains":
+        scale = (int(level) / system["n_grains"]) ** (1.0 / dim)  # widths as N^(1/D): the same aspect
+        return {"n_grains": int(level), "width": tuple(w * scale for w in width)}
+    if factor == "aspect":
+        return {"width": tuple(w * float(level) for w in width)}
+    if factor == "boundary":
+        if str(level) == "periodic":
+            return {"boundary": "periodic", "width": ()}  # a cell sized by N
+        return {"boundary": "walls", "width": tuple(width)}
+    if factor in ("polydispersity", "restitution", "drag", "gravity"):
+        return {factor: float(level)}
+    if factor == "strain_free":
+        return {factor: str(level)}
+    return None
+
+
 def _sensitivity_errors(config: dict) -> list[str]:
     """The sensitivity study (config ``sensitivity:``): each system's scene exists and has its
     dimension, every contact-law level fits the dimension, every load lies within each law's
@@ -75,28 +112,26 @@ def _sensitivity_errors(config: dict) -> list[str]:
             if boundary == "periodic" and f in SENSITIVITY_WALLS_ONLY:
                 continue  # refused above
             for i, v in enumerate(levels):
-                item, blk = dict(sysd), dict(block)
-                if f == "boundary":
-                    if v == boundary:
-                        continue  # the base, checked above
-                    if v == "walls" and not w0:
-                        out.append(
-                            f"sensitivity.factors.boundary.{key}.{i}: the walls level needs a container: give "
-                            f"{where}.width ({dim - 1} width(s) [d])"
-                        )
-                        continue
-                    blk["boundary"] = v
-                    item = {"n_grains": n0, **({"width": w0} if v == "walls" else {})}
-                elif f == "n_grains":
-                    item = {"n_grains": v, "width": [w * (v / n0) ** (1.0 / dim) for w in w0]}
-                elif f == "aspect":
-                    item = {"n_grains": n0, "width": [w * v for w in w0]}
-                elif f == "polydispersity":
-                    blk["polydispersity"] = v
-                elif f in ("gravity", "drag"):
-                    blk["deposition"] = {**blk["deposition"], f: v}
-                else:
+                change = level_packing(f, v, sysd, dim)
+                if change is None or f in ("restitution", "strain_free"):
+                    continue  # no container or size to check
+                if f == "boundary" and v == boundary:
+                    continue  # the base, checked above
+                if f == "boundary" and v == "walls" and not w0:
+                    out.append(
+                        f"sensitivity.factors.boundary.{key}.{i}: the walls level needs a container: give "
+                        f"{where}.width ({dim - 1} width(s) [d])"
+                    )
                     continue
+                item = {"n_grains": change.get("n_grains", n0), "width": list(change.get("width", w0))}
+                if change.get("boundary", boundary) == "periodic":
+                    del item["width"]
+                blk = dict(block, boundary=change.get("boundary", boundary))
+                if "polydispersity" in change:
+                    blk["polydispersity"] = change["polydispersity"]
+                for k in ("gravity", "drag"):
+                    if k in change:
+                        blk["deposition"] = {**blk["deposition"], k: change[k]}
                 out += _packing_errors(
                     config, f"sensitivity.factors.{f}.{key}.{i} ({f} = {v!r})", blk, item, f"scenes.{sysd['scene']}"
                 )

@@ -58,7 +58,7 @@ import pandas as pd
 
 from mechtemp.analysis import fit as F
 from mechtemp.analysis.histogram import bin_edges, force_histogram
-from mechtemp.config import SENSITIVITY_WALLS_ONLY
+from mechtemp.config.sensitivity import SENSITIVITY_WALLS_ONLY, level_packing
 from mechtemp.measure import box_volume, bulk_mask, coordination_summary, grain_volumes, mean_force, normalised_forces
 from mechtemp.studies.sensitivity_cache import Cache, load_over_E, packing_params
 
@@ -114,10 +114,6 @@ class Choice:
     fit_max: float | None = None  # LSQ on the bins below this x (None: every bin)
 
 
-def _scaled_width(sysd, factor):
-    return [float(w) * factor for w in sysd["width"]]
-
-
 @dataclass(frozen=True)
 class Factor:
     """One protocol choice of the budget and how its levels change the base protocol.
@@ -148,12 +144,10 @@ class Factor:
     paired: bool = True  # False: unpaired levels, Welch interval of the difference
 
 
-def _boundary_packing(level, study) -> dict:
-    """PackingParams overrides of a boundary level: a periodic cell (no width: sized by N) or the
-    system's walled container."""
-    if str(level) == "periodic":
-        return {"boundary": "periodic", "width": ()}
-    return {"boundary": "walls", "width": tuple(float(w) for w in study["system"]["width"])}
+def _packing_level(factor):
+    """A packing factor's level as a Choice: the change :func:`mechtemp.config.sensitivity.level_packing`
+    gives (the map the config check reads too)."""
+    return lambda v, s: Choice(packing=level_packing(factor, v, s["system"], s["dim"]))
 
 
 def _dep(key):
@@ -168,54 +162,49 @@ FACTORS = {
             "packing",
             "half-width w of the uniform diameter distribution [1-w, 1+w]",
             lambda s: s["system"]["polydispersity"],
-            lambda v, s: Choice(packing={"polydispersity": float(v)}),
+            _packing_level("polydispersity"),
         ),
         Factor(
             "n_grains",
             "packing",
             "system size N (container widths scaled as N^(1/D): same aspect)",
             lambda s: s["system"]["n_grains"],
-            lambda v, s: Choice(
-                packing={
-                    "n_grains": int(v),
-                    "width": tuple(_scaled_width(s["system"], (int(v) / s["system"]["n_grains"]) ** (1.0 / s["dim"]))),
-                }
-            ),
+            _packing_level("n_grains"),
         ),
         Factor(
             "aspect",
             "packing",
             "container widths times the level at the same N (height / level^(D-1))",
             lambda s: 1.0,
-            lambda v, s: Choice(packing={"width": tuple(_scaled_width(s["system"], float(v)))}),
+            _packing_level("aspect"),
         ),
         Factor(
             "restitution",
             "packing",
             "normal restitution coefficient of the deposition dashpot",
             _dep("restitution"),
-            lambda v, s: Choice(packing={"restitution": float(v)}),
+            _packing_level("restitution"),
         ),
         Factor(
             "drag",
             "packing",
             "viscous drag rate of the deposition [1/tau]",
             _dep("drag"),
-            lambda v, s: Choice(packing={"drag": float(v)}),
+            _packing_level("drag"),
         ),
         Factor(
             "gravity",
             "packing",
             "gravity of the deposition [E / (rho d)]",
             _dep("gravity"),
-            lambda v, s: Choice(packing={"gravity": float(v)}),
+            _packing_level("gravity"),
         ),
         Factor(
             "strain_free",
             "packing",
             "strain-free route: quasistatic (press, unload, dilate) or dynamic release",
             _dep("strain_free"),
-            lambda v, s: Choice(packing={"strain_free": str(v)}),
+            _packing_level("strain_free"),
         ),
         Factor(
             "boundary",
@@ -223,7 +212,7 @@ FACTORS = {
             "walls (the paper's container, deposited under gravity) or a periodic cell (a random gas jammed "
             "quasi-statically, no wall layer); unpaired",
             lambda s: s["system"].get("boundary", "walls"),
-            lambda v, s: Choice(packing=_boundary_packing(v, s)),
+            _packing_level("boundary"),
             paired=False,
         ),
         Factor(
