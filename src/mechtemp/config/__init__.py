@@ -311,9 +311,19 @@ def pressure_over_E(config: dict, dim: int, p: float) -> float:
     return pressure_to_reduced(p, dim, E_GPa=config["material"]["E_GPa"], pressure_unit_2d=config["pressure_unit_2d"])
 
 
+def _pressure_at_overlap(config: dict, dim: int, law: str, overlap: float) -> float:
+    """The pressure (paper units) at which a grain of the mean diameter at a wall, loaded by the
+    mean force p d^(D-1), overlaps by ``overlap`` [d] under the contact law ``law``."""
+    from mechtemp.core.units import reduced_modulus
+
+    R = 0.5
+    Es = reduced_modulus(1.0, config["material"]["nu"])
+    return laws.law_row(law).wall_force(R - overlap, R, Es) / pressure_over_E(config, dim, 1.0)
+
+
 def max_valid_pressure(config: dict, dim: int, law: str) -> float:
-    """Largest pressure (paper units) within the contact law's validity: a grain of the mean
-    diameter at a wall, loaded by the mean force p d^(D-1), overlaps by MAX_MEAN_OVERLAP_D.
+    """Largest pressure (paper units) within the contact law's validity: the mean grain at a wall
+    overlaps by MAX_MEAN_OVERLAP_D (:func:`_pressure_at_overlap`).
 
     Parameters
     ----------
@@ -329,17 +339,12 @@ def max_valid_pressure(config: dict, dim: int, law: str) -> float:
     float
         The pressure, in the paper's unit.
     """
-    from mechtemp.core.units import reduced_modulus
-
-    R = 0.5
-    Es = reduced_modulus(1.0, config["material"]["nu"])
-    f = laws.law_row(law).wall_force(R - MAX_MEAN_OVERLAP_D, R, Es)
-    return f / pressure_over_E(config, dim, 1.0)
+    return _pressure_at_overlap(config, dim, law, MAX_MEAN_OVERLAP_D)
 
 
 def min_valid_pressure(config: dict, dim: int, law: str) -> float:
-    """Smallest pressure (paper units) the engine resolves: a grain of the mean diameter at a
-    wall, loaded by the mean force p d^(D-1), overlaps by MIN_MEAN_OVERLAP_D.
+    """Smallest pressure (paper units) the engine resolves: the mean grain at a wall overlaps by
+    MIN_MEAN_OVERLAP_D (:func:`_pressure_at_overlap`).
 
     Parameters
     ----------
@@ -355,12 +360,7 @@ def min_valid_pressure(config: dict, dim: int, law: str) -> float:
     float
         The pressure, in the paper's unit.
     """
-    from mechtemp.core.units import reduced_modulus
-
-    R = 0.5
-    Es = reduced_modulus(1.0, config["material"]["nu"])
-    f = laws.law_row(law).wall_force(R - MIN_MEAN_OVERLAP_D, R, Es)
-    return f / pressure_over_E(config, dim, 1.0)
+    return _pressure_at_overlap(config, dim, law, MIN_MEAN_OVERLAP_D)
 
 
 def _pressure_floor_error(config: dict, key: str, p: float, dim: int, law: str) -> list[str]:
