@@ -82,6 +82,11 @@ deposition:
                            # so that a slow rearrangement left at a looser tolerance (1e-4) is not
                            # resumed, and paid again, by every compaction below the press
   unload_max_iter: 2000000 # FIRE iteration cap of one stage
+  crush_pressure: 0.0      # [E] a loose first press of the route, above jam_pressure (0: none): it
+                           # collapses a dilute periodic gas in a few thousand FIRE iterations (a fast
+                           # quench), where the press alone creeps for 1e5-1e6 (bulk2d sets it:
+                           # docs/engine.md); the walled deposits are dense already
+  crush_tol: 1.0e-2        # FIRE tolerance (max force / fbar and stress) of that first press [-]
   # Reading of "a strain-free packing ... 148 d x 70 d" (Sec. III A) as a rectangle: top_cut d of
   # grains more than n_grains fall, and after the release the n_grains grains with the lowest tops
   # are kept (mechtemp.dem.deposition.cut_top), so the lid presses a flat top.  0: no cut, the

@@ -86,7 +86,7 @@ def test_newton_third_law_and_zero_net_force(law, dim):
 def test_a_pair_pushes_both_grains_equally_to_the_last_bit(law, dim):
     """Two unequal grains in an otherwise empty box: the force on one is exactly the negative
     of the force on the other, its energy and stiffness split exactly in halves (the law is
-    evaluated once per pair)."""
+    evaluated once per pair); the pair's f is counted twice at its row, grain 0 (f-bar's sums)."""
     rng = np.random.default_rng(17 + dim)
     far = np.ravel([[-1e3, 1e3]] * dim)
     for _ in range(50):
@@ -96,7 +96,13 @@ def test_a_pair_pushes_both_grains_equally_to_the_last_bit(law, dim):
         x = np.array([np.zeros(dim), (rad.sum() * (1.0 - 10.0 ** rng.uniform(-8, -2))) * n]) + rng.uniform(-5, 5, dim)
         F, E, _, ff = kernel_forces(x, rad, far, law)
         assert np.array_equal(F[0], -F[1]) and np.any(F[0] != 0.0)
-        assert ff.energy[0] == ff.energy[1] and ff.fsum[0] == ff.fsum[1] and ff.ksum[0] == ff.ksum[1]
+        assert ff.energy[0] == ff.energy[1] and ff.ksum[0] == ff.ksum[1]
+        assert (
+            ff.fsum[1] == 0.0
+            and ff.nc[1] == 0
+            and ff.nc[0] == 2
+            and ff.fsum[0] == pytest.approx(2.0 * np.linalg.norm(F[0]), rel=1e-14)
+        )
 
 
 @pytest.mark.parametrize("law,dim", LAWS)

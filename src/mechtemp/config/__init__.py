@@ -501,6 +501,32 @@ def top_cut_count(dim: int, width, polydispersity: float, top_cut: float) -> int
     return top_cut_grains(prm)
 
 
+def _route_errors(config: dict, where: str, block: dict) -> list[str]:
+    """The quasi-static route's stresses (mechtemp.dem.deposition.route_stages), named at the
+    key that sets them: the scene's deposition override or the top-level block."""
+    over = block.get("deposition", {})
+    dep = {**config["deposition"], **over}
+
+    def key(k):
+        return f"{where}.deposition.{k}" if k in over else f"deposition.{k}"
+
+    jam, unload, crush = dep.get("jam_pressure"), dep.get("unload_pressure"), dep.get("crush_pressure", 0.0)
+    if None in (jam, unload):
+        return []
+    out = []
+    if unload > jam:
+        out.append(
+            f"{key('unload_pressure')}: {unload!r} E is above {key('jam_pressure')} = {jam!r} E for {where}: "
+            f"the route unloads from the press down to it; lower it"
+        )
+    if crush and crush <= jam:
+        out.append(
+            f"{key('crush_pressure')}: {crush!r} E must be above {key('jam_pressure')} = {jam!r} E for "
+            f"{where} (the loose first press collapses the gas before the press), or 0 for none"
+        )
+    return out
+
+
 def _scene_errors(config: dict) -> list[str]:
     out = []
     scenes = config["scenes"]
@@ -508,6 +534,7 @@ def _scene_errors(config: dict) -> list[str]:
         where = f"scenes.{name}"
         out += _law_and_width_errors(where, sc, "packings")
         out += _pressure_errors(config, where, sc)
+        out += _route_errors(config, where, sc)
         for i, o in enumerate(sc["outputs"]):
             if o in FIGURES and sc["dim"] not in FIGURES[o].dims:
                 out.append(
@@ -547,6 +574,7 @@ def _sweep_errors(config: dict) -> list[str]:
         where = f"sweeps.{name}"
         out += _law_and_width_errors(where, sw, "sizes")
         out += _pressure_errors(config, where, sw)
+        out += _route_errors(config, where, sw)
         for size, item in sw["sizes"].items():
             out += _packing_errors(config, f"{where}.sizes.{size}", sw, item, where)
             if f"{name}_{size}" in config["scenes"]:

@@ -16,7 +16,7 @@ The boundary (:class:`Box`) is the one seam between the kernels and the containe
   the real separation of a pair is ``lam_k ((ref_j - ref_i - image) + (disp_j - disp_i))_k``
   with lam_k = L_k / L0_k and ``image`` the pair's periodic shift (a multiple of L0_k, exact,
   stored in the Verlet list at its build).  There are no wall contacts; ``wall_f[i, 2k+1]``
-  holds grain i's share of the pair virial sum_pairs f d_k^2 / r (half of each of its pairs),
+  holds the virial f d_k^2 / r of grain i's own pairs (j > i: each pair counted once),
   from which the minimiser takes the cell's generalised forces (:mod:`mechtemp.dem.fire_kernels`).
 * ``NONE``: grains only.
 
@@ -153,9 +153,13 @@ class ContactSums(NamedTuple):
     energy : ndarray of float64, shape (N,)
         Grain i's wall-contact energy plus half its grain-contact energy [E d^D].
     fsum : ndarray of float64, shape (N,)
-        Sum of its grain-contact force magnitudes [E d^(D-1)].
+        Twice the sum of the force magnitudes of grain i's own contacts, the pairs (i, j) with
+        j > i [E d^(D-1)]: each pair counted at its row, for both its grains, so that the
+        sum over the grains is the sum of every grain's grain-contact forces (f-bar's
+        numerator).  Kept at the row so that the parallel pass stores two numbers per pair
+        fewer (only f-bar uses these sums).
     nc : ndarray of int64, shape (N,)
-        Its number of grain-grain contacts.
+        Twice grain i's number of own contacts (j > i); summed, every grain's contacts.
     ksum : ndarray of float64, shape (N,)
         Sum of the stiffnesses of all its contacts, walls included [E d^(D-2)].
     wall_f : ndarray of float64, shape (N, 2D)
@@ -352,8 +356,8 @@ def compute_forces(ref, disp, rad, nl, law, Es, box, force, sums, mode=3):
         Output: total contact force on each grain [E d^(D-1)] (real, not scaled, coordinates).
     sums : ContactSums
         Output: the per-grain sums; ``sums.energy.sum()`` is the total elastic energy.
-        Periodic: ``wall_f[i, 2k+1]`` is grain i's half of its pairs' virial f d_k^2 / r,
-        ``wall_f[i, 2k]`` 0.
+        Periodic: ``wall_f[i, 2k+1]`` is the virial f d_k^2 / r of grain i's own pairs
+        (j > i), ``wall_f[i, 2k]`` 0.
     mode : int
         Bit 1: compute ``energy`` (else it is left at 0); bit 2: compute ``ksum`` (else left
         at 0).  The minimiser needs neither energy nor stiffness on most iterations.
@@ -476,9 +480,9 @@ def _rows_walls(ref, disp, rad, neigh, first, last, r0, r1, law, Es, mode, store
             fy -= s * dy
             fz -= s * dz
             e += 0.5 * w
-            fs += f
+            fs += 2.0 * f  # the pair's f on both grains, counted at its row (ContactSums)
             ks += kp
-            c += 1
+            c += 2
             if write_j:
                 force[j, 0] += s * dx  # ... and j away from i
                 force[j, 1] += s * dy
@@ -486,10 +490,8 @@ def _rows_walls(ref, disp, rad, neigh, first, last, r0, r1, law, Es, mode, store
                     force[j, 2] += s * dz
                 if with_energy:
                     energy[j] += 0.5 * w
-                fsum[j] += f
                 if with_stiffness:
                     ksum[j] += kp
-                nc[j] += 1
         if store_i:
             force[i, 0] = fx
             force[i, 1] = fy
@@ -504,7 +506,7 @@ def _rows_walls(ref, disp, rad, neigh, first, last, r0, r1, law, Es, mode, store
 @njit(cache=True)
 def _rows_periodic(ref, disp, rad, nl, first, last, r0, r1, law, Es, box, mode, store_i, write_j, force, sums):
     """:func:`_rows` in a periodic cell: x_j - x_i = lam ((ref_j - ref_i - image) + (disp_j -
-    disp_i)) (:class:`Box`), each pair's virial f d_k^2 / r shared by its two grains."""
+    disp_i)) (:class:`Box`), each pair's virial f d_k^2 / r added at its row i."""
     with_energy = (mode & 1) != 0
     with_stiffness = (mode & 2) != 0
     dim = ref.shape[1]
@@ -538,30 +540,22 @@ def _rows_periodic(ref, disp, rad, nl, first, last, r0, r1, law, Es, box, mode, 
             fx -= s * dx  # repulsion pushes i away from j ...
             fy -= s * dy
             fz -= s * dz
-            hx = 0.5 * s * dx * dx
-            hy = 0.5 * s * dy * dy
-            hz = 0.5 * s * dz * dz
-            vx += hx
-            vy += hy
-            vz += hz
+            vx += s * dx * dx  # the pair's virial, counted at its row (ContactSums)
+            vy += s * dy * dy
+            vz += s * dz * dz
             e += 0.5 * w
-            fs += f
+            fs += 2.0 * f
             ks += kp
-            c += 1
+            c += 2
             if write_j:
                 force[j, 0] += s * dx  # ... and j away from i
                 force[j, 1] += s * dy
-                vir[j, 1] += hx
-                vir[j, 3] += hy
                 if dim == 3:
                     force[j, 2] += s * dz
-                    vir[j, 5] += hz
                 if with_energy:
                     energy[j] += 0.5 * w
-                fsum[j] += f
                 if with_stiffness:
                     ksum[j] += kp
-                nc[j] += 1
         if store_i:
             force[i, 0] = fx
             force[i, 1] = fy

@@ -114,10 +114,11 @@ def _gather_walls(
             fx -= s * dx  # repulsion pushes i away from j
             fy -= s * dy
             fz -= s * dz
-            fs += f
+            if j > i:  # fsum, nc (and the virial): each pair at its row, for both grains
+                fs += 2.0 * f
+                c += 2
             if with_stiffness:
                 ks += pair_stiffness(law, r, Ri, rad[j], Es)
-            c += 1
         if use_walls:
             for k in range(dim):
                 f_lo, f_hi, w, k_lo, k_hi = _wall_pair(
@@ -195,13 +196,15 @@ def _gather_periodic(ref, disp, rad, offsets, neighbours, law, Es, box, force, e
             fx -= s * dx  # repulsion pushes i away from j
             fy -= s * dy
             fz -= s * dz
-            vx += 0.5 * s * dx * dx
-            vy += 0.5 * s * dy * dy
-            vz += 0.5 * s * dz * dz
-            fs += f
+            if j > i:
+                vx += s * dx * dx
+                vy += s * dy * dy
+                vz += s * dz * dz
+            if j > i:  # fsum, nc (and the virial): each pair at its row, for both grains
+                fs += 2.0 * f
+                c += 2
             if with_stiffness:
                 ks += pair_stiffness(law, r, Ri, rad[j], Es)
-            c += 1
         for k in range(dim):
             wall_f[i, 2 * k] = 0.0
         wall_f[i, 1] = vx
