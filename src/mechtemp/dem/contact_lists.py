@@ -42,14 +42,15 @@ def close_pairs(x, rad, gap: float = 0.0, skin: float = 0.0, cell=None):
     x = np.asarray(x, dtype=np.float64)
     if cell is None:
         offsets, neigh = build_verlet(x, rad, max(gap, skin))
-        image = np.zeros((len(neigh), x.shape[1]))
+        shift = np.zeros((len(neigh), x.shape[1]))
     else:
         lo, hi = np.asarray(cell[0], float), np.asarray(cell[1], float)
         offsets, neigh, image = build_verlet_periodic(x, rad, max(gap, skin), np.ravel(np.stack([lo, hi], axis=1)))
+        shift = image * (hi - lo)
     ii = np.repeat(np.arange(len(rad)), np.diff(offsets))
     keep = ii < neigh
     i, j = ii[keep], neigh[keep]
-    branch = (x[j] - x[i]) - image[keep]
+    branch = (x[j] - x[i]) - shift[keep]
     r = np.linalg.norm(branch, axis=1)
     overlap = rad[i] + rad[j] - r
     close = overlap > -gap

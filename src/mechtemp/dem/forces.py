@@ -13,8 +13,8 @@ The boundary (:class:`Box`) is the one seam between the kernels and the containe
   ``wall_ref + wall_disp``; ``wall_f[i, w]`` is grain i's force on wall w.
 * ``PERIODIC``: a periodic orthorhombic cell of side L_k = (hi - lo)_k, in scaled coordinates:
   ``ref + disp`` are positions in the reference cell L0_k = (wall_ref[2k+1] - wall_ref[2k]),
-  the real separation of a pair is ``lam_k ((ref_j - ref_i - image) + (disp_j - disp_i))_k``
-  with lam_k = L_k / L0_k and ``image`` the pair's periodic shift (a multiple of L0_k, exact,
+  the real separation of a pair is ``lam_k ((ref_j - ref_i - image L0) + (disp_j - disp_i))_k``
+  with lam_k = L_k / L0_k and ``image`` the pair's periodic shift in cells (int8; exact,
   stored in the Verlet list at its build).  There are no wall contacts; ``wall_f[i, 2k+1]``
   holds the virial f d_k^2 / r of grain i's own pairs (j > i: each pair counted once),
   from which the minimiser takes the cell's generalised forces (:mod:`mechtemp.dem.fire_kernels`).
@@ -59,7 +59,7 @@ EXTREMES = (
     "collapsed_r",  # the collapsed pair's centre distance [d]
 )
 BOUNDARIES = {"walls": WALLS, "periodic": PERIODIC}
-NO_IMAGE = np.zeros((0, 3))  # the image array of a list without periodic shifts
+NO_IMAGE = np.zeros((0, 3), dtype=np.int8)  # the image array of a list without periodic shifts
 
 
 class Box(NamedTuple):
@@ -74,9 +74,11 @@ class Box(NamedTuple):
         the periodic cell's faces (the cell side is hi - lo).
     lam : ndarray of float64, shape (D,)
         Periodic: the cell's stretch L_k / L0_k (ones otherwise; not read).
-    image : ndarray of float64, shape (M, D)
-        Periodic: each Verlet entry's image shift in reference-cell units (a multiple of
-        L0_k): the separation of entry m of row i is x_j - x_i - image[m]; (0, D) otherwise.
+    image : ndarray of int8, shape (M, D)
+        Periodic: each Verlet entry's image shift in reference cells: the separation of entry
+        m of row i is x_j - x_i - image[m] L0 (L0_k = wall_ref[2k+1] - wall_ref[2k]; the
+        product of an integer and L0 is exact, and one byte per axis keeps the pair loop's
+        memory traffic near the walls' list); (0, D) otherwise.
     """
 
     kind: int
@@ -124,8 +126,8 @@ class VerletList(NamedTuple):
     skin : float
         The list's skin [d]: it stays valid while twice the largest displacement since the
         build is below it.
-    image : ndarray of float64, shape (offsets[N], D) or (0, D)
-        The periodic image shift of every entry (:class:`Box`); empty without periodic cell.
+    image : ndarray of int8, shape (offsets[N], D) or (0, D)
+        The periodic image shift of every entry in cells (:class:`Box`); empty without periodic cell.
     chunks : ndarray of int64, shape (K + 1,)
         Row ranges of the parallel force pass (:func:`scatter_chunks`); [0, N]: serial.
     cross : ndarray of int64, shape (N,)
@@ -189,8 +191,8 @@ def verlet_list(offsets, neigh, at_build, skin: float, image=None, threads: int 
         The coordinates it was built at (:class:`VerletList`) [d].
     skin : float
         Its skin [d].
-    image : ndarray of float64, shape (M, D), optional
-        Each entry's periodic image shift (periodic cells only).
+    image : ndarray of int8, shape (M, D), optional
+        Each entry's periodic image shift in cells (periodic cells only).
     threads : int, optional
         Threads the force pass may use (default: numba's current count).  It sets how many
         chunks the rows are cut into: up to :data:`CHUNKS_PER_THREAD` per thread, each of at
@@ -293,11 +295,11 @@ def _separation(ref, disp, i, j, m, box):
     dim = ref.shape[1]
     dz = 0.0
     if box.kind == PERIODIC:
-        im, lam = box.image, box.lam
-        dx = lam[0] * (((ref[j, 0] - ref[i, 0]) - im[m, 0]) + (disp[j, 0] - disp[i, 0]))
-        dy = lam[1] * (((ref[j, 1] - ref[i, 1]) - im[m, 1]) + (disp[j, 1] - disp[i, 1]))
+        im, lam, w = box.image, box.lam, box.wall_ref
+        dx = lam[0] * (((ref[j, 0] - ref[i, 0]) - im[m, 0] * (w[1] - w[0])) + (disp[j, 0] - disp[i, 0]))
+        dy = lam[1] * (((ref[j, 1] - ref[i, 1]) - im[m, 1] * (w[3] - w[2])) + (disp[j, 1] - disp[i, 1]))
         if dim == 3:
-            dz = lam[2] * (((ref[j, 2] - ref[i, 2]) - im[m, 2]) + (disp[j, 2] - disp[i, 2]))
+            dz = lam[2] * (((ref[j, 2] - ref[i, 2]) - im[m, 2] * (w[5] - w[4])) + (disp[j, 2] - disp[i, 2]))
     else:
         dx = (ref[j, 0] - ref[i, 0]) + (disp[j, 0] - disp[i, 0])
         dy = (ref[j, 1] - ref[i, 1]) + (disp[j, 1] - disp[i, 1])
@@ -506,7 +508,7 @@ def _rows_walls(ref, disp, rad, neigh, first, last, r0, r1, law, Es, mode, store
 @njit(cache=True)
 def _rows_periodic(ref, disp, rad, nl, first, last, r0, r1, law, Es, box, mode, store_i, write_j, force, sums):
     """:func:`_rows` in a periodic cell: x_j - x_i = lam ((ref_j - ref_i - image) + (disp_j -
-    disp_i)) (:class:`Box`), each pair's virial f d_k^2 / r added at its row i."""
+    disp_i)) (:class:`Box`; image in cells of L0), each pair's virial f d_k^2 / r added at its row i."""
     with_energy = (mode & 1) != 0
     with_stiffness = (mode & 2) != 0
     dim = ref.shape[1]
@@ -514,6 +516,9 @@ def _rows_periodic(ref, disp, rad, nl, first, last, r0, r1, law, Es, box, mode, 
     l0 = box.lam[0]
     l1 = box.lam[1]
     l2 = box.lam[2] if dim == 3 else 1.0
+    c0 = box.wall_ref[1] - box.wall_ref[0]  # the reference cell L0
+    c1 = box.wall_ref[3] - box.wall_ref[2]
+    c2 = box.wall_ref[5] - box.wall_ref[4] if dim == 3 else 0.0
     energy, fsum, nc, ksum, vir = sums.energy, sums.fsum, sums.nc, sums.ksum, sums.wall_f
     for i in range(r0, r1):
         Ri = rad[i]
@@ -529,11 +534,11 @@ def _rows_periodic(ref, disp, rad, nl, first, last, r0, r1, law, Es, box, mode, 
         vz = vir[i, 5] if dim == 3 else 0.0
         for m in range(first[i], last[i]):
             j = neigh[m]
-            dx = l0 * (((ref[j, 0] - ref[i, 0]) - im[m, 0]) + (disp[j, 0] - disp[i, 0]))
-            dy = l1 * (((ref[j, 1] - ref[i, 1]) - im[m, 1]) + (disp[j, 1] - disp[i, 1]))
+            dx = l0 * (((ref[j, 0] - ref[i, 0]) - im[m, 0] * c0) + (disp[j, 0] - disp[i, 0]))
+            dy = l1 * (((ref[j, 1] - ref[i, 1]) - im[m, 1] * c1) + (disp[j, 1] - disp[i, 1]))
             dz = 0.0
             if dim == 3:
-                dz = l2 * (((ref[j, 2] - ref[i, 2]) - im[m, 2]) + (disp[j, 2] - disp[i, 2]))
+                dz = l2 * (((ref[j, 2] - ref[i, 2]) - im[m, 2] * c2) + (disp[j, 2] - disp[i, 2]))
             hit, f, s, w, kp = _law_terms(dx, dy, dz, Ri, rad[j], law, Es, with_energy, with_stiffness)
             if not hit:
                 continue

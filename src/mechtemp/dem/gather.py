@@ -163,6 +163,9 @@ def _gather_periodic(ref, disp, rad, offsets, neighbours, law, Es, box, force, e
     l0 = box.lam[0]
     l1 = box.lam[1]
     l2 = box.lam[2] if dim == 3 else 1.0
+    c0 = box.wall_ref[1] - box.wall_ref[0]
+    c1 = box.wall_ref[3] - box.wall_ref[2]
+    c2 = box.wall_ref[5] - box.wall_ref[4] if dim == 3 else 0.0
     for i in prange(n):
         fx = 0.0
         fy = 0.0
@@ -177,11 +180,11 @@ def _gather_periodic(ref, disp, rad, offsets, neighbours, law, Es, box, force, e
         Ri = rad[i]
         for m in range(offsets[i], offsets[i + 1]):
             j = neighbours[m]
-            dx = l0 * (((ref[j, 0] - ref[i, 0]) - im[m, 0]) + (disp[j, 0] - disp[i, 0]))
-            dy = l1 * (((ref[j, 1] - ref[i, 1]) - im[m, 1]) + (disp[j, 1] - disp[i, 1]))
+            dx = l0 * (((ref[j, 0] - ref[i, 0]) - im[m, 0] * c0) + (disp[j, 0] - disp[i, 0]))
+            dy = l1 * (((ref[j, 1] - ref[i, 1]) - im[m, 1] * c1) + (disp[j, 1] - disp[i, 1]))
             dz = 0.0
             if dim == 3:
-                dz = l2 * (((ref[j, 2] - ref[i, 2]) - im[m, 2]) + (disp[j, 2] - disp[i, 2]))
+                dz = l2 * (((ref[j, 2] - ref[i, 2]) - im[m, 2] * c2) + (disp[j, 2] - disp[i, 2]))
             r2 = dx * dx + dy * dy + dz * dz
             Rsum = Ri + rad[j]
             if r2 >= Rsum * Rsum:

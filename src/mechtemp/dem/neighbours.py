@@ -356,7 +356,7 @@ def _scan_periodic(s, x, rad, skin, L0, lam, ncell, cell, start, order, offsets,
                         neighbours[w] = j
                         for k in range(dim):
                             d = s[j, k] - s[i, k]
-                            image[w, k] = L0[k] * np.round(d / L0[k])
+                            image[w, k] = np.round(d / L0[k])  # in cells (int8)
                         w += 1
                     count += 1
         if fill:  # rows ascending in j (insertion sort, the images moved along)
@@ -365,7 +365,7 @@ def _scan_periodic(s, x, rad, skin, L0, lam, ncell, cell, start, order, offsets,
                 key = neighbours[p]
                 i0 = image[p, 0]
                 i1 = image[p, 1]
-                i2 = image[p, 2] if dim == 3 else 0.0
+                i2 = image[p, 2] if dim == 3 else image[p, 0]
                 q = p - 1
                 while q >= a and neighbours[q] > key:
                     neighbours[q + 1] = neighbours[q]
@@ -408,9 +408,9 @@ def build_verlet_periodic(pos: np.ndarray, rad: np.ndarray, skin: float, cell0, 
         Row starts of the CSR list.
     neighbours : ndarray of int64, shape (offsets[-1],)
         Neighbour indices, each row ascending.
-    image : ndarray of float64, shape (offsets[-1], D)
-        The shift to take off ``pos[j] - pos[i]`` for the minimum image: a multiple of L0_k
-        per axis, exact in floating point when L0 is quantised.
+    image : ndarray of int8, shape (offsets[-1], D)
+        The minimum image in cells: ``pos[j] - pos[i] - image * L0`` is the pair's scaled
+        separation (the product exact).  ``pos`` may spread over at most 100 cells.
 
     Raises
     ------
@@ -436,8 +436,14 @@ def build_verlet_periodic(pos: np.ndarray, rad: np.ndarray, skin: float, cell0, 
         )
     offsets = np.zeros(n + 1, dtype=np.int64)
     if n < 2:
-        return offsets, np.zeros(0, dtype=np.int64), np.zeros((0, dim))
+        return offsets, np.zeros(0, dtype=np.int64), np.zeros((0, dim), dtype=np.int8)
     s = pos - lo
+    span = (s.max(axis=0) - s.min(axis=0)) / L0
+    if np.any(span > 100):  # the int8 image codes
+        raise ValueError(
+            f"periodic positions spread over {span.max():.4g} cells of the reference cell (at most 100): "
+            f"wrap them into the cell first"
+        )
     x = np.mod(s, L0) * lam
     x = np.where((x >= L) | (x < 0), 0.0, x)  # round-off at the cell's edge
     ncell = np.maximum((L / reach).astype(np.int64), 1)
@@ -448,22 +454,22 @@ def build_verlet_periodic(pos: np.ndarray, rad: np.ndarray, skin: float, cell0, 
             cell += np.minimum((x[:, k] / (L[k] / ncell[k])).astype(np.int64), ncell[k] - 1) * stride
             stride *= ncell[k]
         start, order = _sort_into_cells(cell, int(np.prod(ncell)))
-        dummy_i, dummy_f = np.zeros(0, dtype=np.int64), np.zeros((0, dim))
+        dummy_i, dummy_f = np.zeros(0, dtype=np.int64), np.zeros((0, dim), dtype=np.int8)
         _scan_periodic(s, x, rad, skin, L0, lam, ncell, cell, start, order, offsets, dummy_i, dummy_f, False)
         np.cumsum(offsets, out=offsets)
         neigh = np.empty(offsets[-1], dtype=np.int64)
-        image = np.empty((offsets[-1], dim))
+        image = np.empty((offsets[-1], dim), dtype=np.int8)
         _scan_periodic(s, x, rad, skin, L0, lam, ncell, cell, start, order, offsets, neigh, image, True)
         return offsets, neigh, image
     # fewer than 3 cells across an axis: scipy's periodic k-d tree
     pairs = cKDTree(x, boxsize=L).query_pairs(reach, output_type="ndarray")
     i, j = pairs[:, 0].astype(np.int64), pairs[:, 1].astype(np.int64)
     ds = s[j] - s[i]
-    image = L0 * np.round(ds / L0)
-    d = lam * (ds - image)
+    image = np.round(ds / L0)
+    d = lam * (ds - image * L0)
     cut = rad[i] + rad[j] + skin
     keep = np.einsum("ij,ij->i", d, d) < cut * cut
-    i, j, image = i[keep], j[keep], image[keep]
+    i, j, image = i[keep], j[keep], image[keep].astype(np.int8)
     ii = np.concatenate([i, j])
     jj = np.concatenate([j, i])
     im = np.concatenate([image, -image])

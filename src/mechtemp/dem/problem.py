@@ -287,7 +287,7 @@ class Problem:
         Returns
         -------
         offsets, neigh : ndarray of int64
-        image : ndarray of float64, shape (offsets[-1], D) or (0, D)
+        image : ndarray of int8, shape (offsets[-1], D) or (0, D)
         """
         s = self.ref + q[: self.n * self.dim].reshape(self.n, self.dim)
         if self.periodic:
@@ -328,8 +328,8 @@ class Problem:
             Grain then wall displacements [d].
         offsets, neigh : ndarray of int64, optional
             A Verlet list valid at ``q`` (default: one is built, with no skin).
-        image : ndarray of float64, optional
-            Its periodic image shifts (periodic cell only).
+        image : ndarray of int8, optional
+            Its periodic image shifts in cells (periodic cell only).
 
         Returns
         -------
