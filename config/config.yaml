@@ -201,8 +201,12 @@ scenes:
     law: paper2d
     polydispersity: 0.1
     pressures: [1.0e-4, 1.0e-3, 0.01, 0.1, 1.0, 10.0]
-    # 4,000 disks (a square cell ~65 d wide), not the paper's 11,112: jamming 11,112 periodic disks
-    # from a gas at 0.01 units took more than 450 k FIRE iterations (docs/engine.md)
+    # the gas collapsed first by a loose press at 1 unit (deposition.crush_pressure): the press
+    # at 0.01 units alone creeps for 3e5-4e5 FIRE iterations from the gas (docs/engine.md)
+    deposition: {crush_pressure: 5.0e-3}
+    # 4,000 disks (a square cell ~65 d wide), not the paper's 11,112: two 11,112-disk cells jam
+    # with the loose press in 0.75-0.81 M FIRE iterations (18-21 min each on one core), which
+    # would double the full run's time (docs/engine.md)
     packings:
       a: {n_grains: 4000, seed: 4001}
       b: {n_grains: 4000, seed: 4002}
