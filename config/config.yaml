@@ -82,11 +82,6 @@ deposition:
                            # so that a slow rearrangement left at a looser tolerance (1e-4) is not
                            # resumed, and paid again, by every compaction below the press
   unload_max_iter: 2000000 # FIRE iteration cap of one stage
-  crush_pressure: 0.0      # [E] a loose first press of the route, above jam_pressure (0: none): it
-                           # collapses a dilute periodic gas in a few thousand FIRE iterations (a fast
-                           # quench), where the press alone creeps for 1e5-1e6 (bulk2d sets it:
-                           # docs/engine.md); the walled deposits are dense already
-  crush_tol: 1.0e-2        # FIRE tolerance (max force / fbar and stress) of that first press [-]
   # Reading of "a strain-free packing ... 148 d x 70 d" (Sec. III A) as a rectangle: top_cut d of
   # grains more than n_grains fall, and after the release the n_grains grains with the lowest tops
   # are kept (mechtemp.dem.deposition.cut_top), so the lid presses a flat top.  0: no cut, the
@@ -201,12 +196,8 @@ scenes:
     law: paper2d
     polydispersity: 0.1
     pressures: [1.0e-4, 1.0e-3, 0.01, 0.1, 1.0, 10.0]
-    # the gas collapsed first by a loose press at 1 unit (deposition.crush_pressure): the press
-    # at 0.01 units alone creeps for 3e5-4e5 FIRE iterations from the gas (docs/engine.md)
-    deposition: {crush_pressure: 5.0e-3}
-    # 4,000 disks (a square cell ~65 d wide), not the paper's 11,112: two 11,112-disk cells jam
-    # with the loose press in 0.75-0.81 M FIRE iterations (18-21 min each on one core), which
-    # would double the full run's time (docs/engine.md)
+    # 4,000 disks (a square cell ~65 d wide), not the paper's 11,112: jamming 11,112 periodic disks
+    # from a gas at 0.01 units took more than 450 k FIRE iterations (docs/engine.md)
     packings:
       a: {n_grains: 4000, seed: 4001}
       b: {n_grains: 4000, seed: 4002}

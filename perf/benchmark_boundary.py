@@ -2,7 +2,7 @@
 """Walls against a periodic cell: the cost of a packing, its compactions and one FIRE iteration.
 
     python perf/benchmark_boundary.py                 # -> perf/benchmark_boundary.{csv,md}
-    python perf/benchmark_boundary.py --n 1000 --seeds 1 2 3
+    python perf/benchmark_boundary.py --seeds 1 2 3 4 --jobs 2 --state results/bulk2d/compactions/a/p1.nc
 
 For each seed, the same N disks (the paper2d law and +-10 % spread, one thread):
 
@@ -14,9 +14,12 @@ For each seed, the same N disks (the paper2d law and +-10 % spread, one thread):
    ``undo_dilation``), at 1e-4 and 1 unit (5e-7 and 5e-3 E): FIRE iterations and seconds;
 3. the cost of one FIRE iteration at 1 unit: ``Minimiser.run`` for ``--iters`` iterations
    from each converged state perturbed by 1e-3 d, the two boundaries alternated ``--rounds``
-   times, the best time each.
+   times, the best time each;
+4. with ``--state``: the same per-iteration cost on one given compressed periodic state (a
+   compaction file, e.g. bulk2d's at 1 unit) and on the same grains between walls at its faces.
 
-Every ratio is between two numbers of the same run; the machine's load cancels in them.
+Seeds run in ``--jobs`` processes side by side (one thread each; NUMBA_NUM_THREADS=1).  Every
+ratio is between two numbers of one process; the machine's load cancels in them.
 """
 
 from __future__ import annotations
@@ -53,13 +56,15 @@ def start(pk):
 
 
 def per_iteration(results, iters, rounds):
-    """Best seconds per FIRE iteration from each boundary's converged 1-unit state, alternated."""
+    """Best seconds per FIRE iteration from each boundary's converged 1-unit state
+    (``results``: boundary -> (positions, radii, lo, hi)), perturbed by 1e-3 d, alternated."""
     probs = {}
-    for b, r in results.items():
+    for b, (pos, rad, lo, hi) in results.items():
         rng = np.random.default_rng(0)
-        x = r.positions + rng.uniform(-1e-3, 1e-3, r.positions.shape)
-        walls = np.ravel(np.stack([r.box_lo, r.box_hi], axis=1))
-        probs[b] = Problem(ref=x, rad=r.radii, wall_ref=walls, law=C.PAPER2D, Es=ES, pressure=5e-3, boundary=b)
+        x = np.clip(pos + rng.uniform(-1e-3, 1e-3, pos.shape), lo + 1e-3, hi - 1e-3)
+        walls = np.ravel(np.stack([lo, hi], axis=1))
+        law = C.PAPER2D if pos.shape[1] == 2 else C.PAPER3D
+        probs[b] = Problem(ref=x, rad=rad, wall_ref=walls, law=law, Es=ES, pressure=5e-3, boundary=b)
     best = {b: np.inf for b in probs}
     for _ in range(rounds):
         for b, prob in probs.items():
@@ -72,6 +77,40 @@ def per_iteration(results, iters, rounds):
     return best
 
 
+def one_seed(seed, a):
+    """Both boundaries' packing, compactions and per-iteration cost for one seed: two rows."""
+    rows, done = [], {}
+    for b in ("walls", "periodic"):
+        pk, secs = packing(b, a.n, a.width, seed)
+        row = {"seed": seed, "boundary": b, "packing_iterations": pk.diagnostics["unload_iterations_total"]}
+        row["packing_s"] = secs
+        row["phi"] = pk.packing_fraction
+        x0, lo0, hi0 = start(pk)
+        for label, p in PRESSURES.items():
+            r = compact(x0, pk.radii, lo0, hi0, pressure=p, law=C.PAPER2D, Es=ES, boundary=b)
+            assert r.record["converged"], (seed, b, label)
+            row[f"iterations_{label}"] = r.record["iterations"]
+            row[f"seconds_{label}"] = r.record["wall_time"]
+        done[b] = (r.positions, r.radii, r.box_lo, r.box_hi)  # the 1-unit state
+        rows.append(row)
+        print(row, flush=True)
+    cost = per_iteration(done, a.iters, a.rounds)
+    for row in rows:
+        row["s_per_iteration"] = cost[row["boundary"]]
+    return rows
+
+
+def same_state(path, a):
+    """Seconds per FIRE iteration of one compressed periodic state, as a periodic cell and
+    between walls at the cell's faces (the same grains)."""
+    import xarray as xr
+
+    with xr.open_dataset(path) as ds:
+        st = tuple(ds[k].values for k in ("positions", "radii", "box_lo", "box_hi"))
+    cost = per_iteration({"walls": st, "periodic": st}, a.iters, a.rounds)
+    return {"state": path, "N": len(st[1]), "dim": st[0].shape[1], **cost}
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--n", type=int, default=1000)
@@ -79,6 +118,8 @@ def main():
     ap.add_argument("--seeds", type=int, nargs="+", default=[1, 2, 3])
     ap.add_argument("--iters", type=int, default=2000)
     ap.add_argument("--rounds", type=int, default=3)
+    ap.add_argument("--jobs", type=int, default=1, help="seeds run side by side in this many processes")
+    ap.add_argument("--state", nargs="*", default=[], help="compaction files of periodic states (item 4)")
     ap.add_argument("--out", default=str(Path(__file__).with_name("benchmark_boundary")))
     ap.add_argument("--table-only", action="store_true", help="rewrite the .md from an existing .csv")
     a = ap.parse_args()
@@ -87,42 +128,29 @@ def main():
             rows = [{k: (v if k == "boundary" else float(v)) for k, v in r.items()} for r in csv.DictReader(fh)]
         for r in rows:
             r["seed"] = int(r["seed"])
-        write_table(rows, a)
+        write_table(rows, a, [])
         return
-    rows = []
-    for seed in a.seeds:
-        done = {}
-        for b in ("walls", "periodic"):
-            pk, secs = packing(b, a.n, a.width, seed)
-            row = {"seed": seed, "boundary": b, "packing_iterations": pk.diagnostics["unload_iterations_total"]}
-            row["packing_s"] = secs
-            row["phi"] = pk.packing_fraction
-            x0, lo0, hi0 = start(pk)
-            for label, p in PRESSURES.items():
-                r = compact(x0, pk.radii, lo0, hi0, pressure=p, law=C.PAPER2D, Es=ES, boundary=b)
-                assert r.record["converged"], (seed, b, label)
-                row[f"iterations_{label}"] = r.record["iterations"]
-                row[f"seconds_{label}"] = r.record["wall_time"]
-            done[b] = r  # the 1-unit state
-            rows.append(row)
-            print(row, flush=True)
-        cost = per_iteration(done, a.iters, a.rounds)
-        for row in rows[-2:]:
-            row["s_per_iteration"] = cost[row["boundary"]]
+    from concurrent.futures import ProcessPoolExecutor
+
+    with ProcessPoolExecutor(max_workers=a.jobs) as pool:
+        rows = [r for part in pool.map(one_seed, a.seeds, [a] * len(a.seeds)) for r in part]
+    states = [same_state(p, a) for p in a.state]
     with open(a.out + ".csv", "w", newline="") as fh:
         w = csv.DictWriter(fh, list(rows[0]))
         w.writeheader()
         w.writerows(rows)
-    write_table(rows, a)
+    write_table(rows, a, states)
 
 
-def write_table(rows, a):
+def write_table(rows, a, states):
     keys = list(rows[0])
     commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True).stdout.strip()
+    opts = f"--n {a.n} --seeds {' '.join(map(str, a.seeds))} --jobs {a.jobs}"
+    opts += "".join(f" --state {st['state']}" for st in states)
     lines = [
         f"# Walls against a periodic cell, {a.n} disks (paper2d law, +-10 %), one thread",
         "",
-        f"`python perf/benchmark_boundary.py --n {a.n} --seeds {' '.join(map(str, a.seeds))}` at commit {commit} "
+        f"`python perf/benchmark_boundary.py {opts}` at commit {commit} "
         f"on {platform.node()}; ratios periodic / walls per seed (the same run).",
         "",
         "| seed | quantity | walls | periodic | periodic / walls |",
@@ -145,6 +173,18 @@ def write_table(rows, a):
     lines += ["", "Geometric mean of the ratios over the seeds:", ""]
     for k, v in ratios.items():
         lines.append(f"- {k}: {float(np.exp(np.mean(np.log(v)))):.2f}")
+    if states:
+        lines += [
+            "",
+            "One FIRE iteration of the same compressed periodic state, as a periodic cell and between walls "
+            "at its faces (best of the alternated rounds):",
+            "",
+            "| state | D | N | ms / iteration, walls | periodic | periodic / walls |",
+            "|---|---|---|---|---|---|",
+        ]
+        for st in states:
+            w, q = st["walls"] * 1e3, st["periodic"] * 1e3
+            lines.append(f"| `{st['state']}` | {st['dim']} | {st['N']} | {w:.3f} | {q:.3f} | {q / w:.2f} |")
     Path(a.out + ".md").write_text("\n".join(lines) + "\n")
     print("\n".join(lines))
 

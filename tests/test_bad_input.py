@@ -111,11 +111,6 @@ MATRIX = [
     ("combination", {"scenes": {"smoke2d": {"law": "hertz3d"}}}, "scenes.smoke2d.law: 'hertz3d' is a 3D contact law"),
     (
         "combination",
-        {"scenes": {"smoke2d": {"deposition": {"crush_pressure": 1.0e-5}}}},
-        "scenes.smoke2d.deposition.crush_pressure: 1e-05 E must be above deposition.jam_pressure = 5e-05 E",
-    ),
-    (
-        "combination",
         {"deposition": {"unload_pressure": 1.0e-4}},
         "deposition.unload_pressure: 0.0001 E is above deposition.jam_pressure = 5e-05 E for scenes.smoke2d",
     ),

@@ -130,6 +130,18 @@ def chunkings(off, nb, at_build, image=None):
     return out
 
 
+def assert_same_outputs(reference, got, mode, where):
+    """The gather's and the scatter's outputs agree bit for bit where ``mode`` computes them;
+    the scatter leaves the energy and stiffness sums it was not asked for unwritten."""
+    names = ("force", "energy", "fsum", "nc", "ksum", "wall_f")
+    skipped = {"energy": (mode & 1) == 0, "ksum": (mode & 2) == 0}
+    for name, a, b in zip(names, reference, got):
+        if skipped.get(name):
+            assert np.all(np.isnan(b)), (name, where)
+        else:
+            assert np.array_equal(a, b), (name, where)
+
+
 def kernel_outputs(kernel, ref, disp, rad, nl, law, box, mode):
     """Every output of a force kernel, from arrays filled with garbage first."""
     n, dim = ref.shape
@@ -154,7 +166,6 @@ def test_chunked_scatter_and_gather_agree_bit_for_bit(law, dim, mode):
     walls: the thread-count independence of the forces rests on this."""
     rng = np.random.default_rng(40 + dim + mode)
     x, rad, walls = jammed_gas(rng, 400, dim)
-    names = ("force", "energy", "fsum", "nc", "ksum", "wall_f")
     for order in (cell_order(x), rng.permutation(len(rad))):
         xo, ro = x[order], rad[order]
         ref = quantise(xo + rng.uniform(-0.05, 0.05, xo.shape))
@@ -166,8 +177,7 @@ def test_chunked_scatter_and_gather_agree_bit_for_bit(law, dim, mode):
         reference = kernel_outputs(forces_gather, ref, disp, ro, nls[0], law, box, mode)
         for nl in nls:
             got = kernel_outputs(compute_forces, ref, disp, ro, nl, law, box, mode)
-            for name, a, b in zip(names, reference, got):
-                assert np.array_equal(a, b), (name, len(nl.chunks) - 1)
+            assert_same_outputs(reference, got, mode, len(nl.chunks) - 1)
         assert np.abs(reference[0]).max() > 0 and reference[3].sum() > len(rad)  # not a trivial state
         assert (reference[5] > 0).any()
         assert (mode & 1) == 0 or reference[1].sum() > 0

@@ -114,8 +114,8 @@ def test_relaxation_independent_of_thread_count(n, dim, law):
 
 
 def test_blocked_sums_agree_with_numpy():
-    """Above PARALLEL_ABOVE the evaluation sums in blocks: f-bar, the largest force and the
-    energy agree with NumPy's sums of the per-grain outputs to round-off."""
+    """Above PARALLEL_ABOVE the evaluation sums in blocks: f-bar, the largest force, the
+    energy and the wall loads agree with NumPy's sums of the per-grain outputs to round-off."""
     rng = np.random.default_rng(9)
     x, rad, walls = jammed_gas(rng, PARALLEL_ABOVE + 500, 2)
     prob = Problem(ref=x, rad=rad, wall_ref=walls, law=C.PAPER2D, Es=ES, pressure=1e-3)
@@ -127,6 +127,9 @@ def test_blocked_sums_agree_with_numpy():
     assert ev.energy == pytest.approx(ff.energy.sum(), rel=1e-12)
     fmax = np.sqrt((m.work.force[: prob.n * 2].reshape(-1, 2) ** 2).sum(axis=1).max())
     assert m.diag.max_force == fmax
+    loads = ff.wall_f.sum(axis=0)
+    assert np.all(loads > 0)  # the gas presses on every wall
+    np.testing.assert_allclose(m.work.wall_load, loads, rtol=1e-12)
 
 
 def test_fixed_walls_relax_overlaps_away():

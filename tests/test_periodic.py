@@ -4,11 +4,11 @@ translation invariance, grains across the cell's faces, the kernels' agreement, 
 import numpy as np
 import pytest
 from scipy.spatial import cKDTree
-from test_forces import chunkings, kernel_outputs
+from test_forces import assert_same_outputs, chunkings, kernel_outputs
 
 from mechtemp.dem import contact as C
 from mechtemp.dem.compaction import CompactionParams, compact
-from mechtemp.dem.deposition import PackingParams, make_packing, route_stages
+from mechtemp.dem.deposition import PackingParams, make_packing
 from mechtemp.dem.forces import PERIODIC, Box, compute_forces, quantise
 from mechtemp.dem.gather import forces_gather
 from mechtemp.dem.minimize import Minimiser, Problem
@@ -165,42 +165,11 @@ def test_periodic_scatter_and_gather_agree_bit_for_bit(dim, law, mode):
     reference = kernel_outputs(forces_gather, ref, disp, rad, nls[0], law, box, mode)
     for nl in nls:
         got = kernel_outputs(compute_forces, ref, disp, rad, nl, law, box, mode)
-        for name, a, b in zip(("force", "energy", "fsum", "nc", "ksum", "wall_f"), reference, got):
-            assert np.array_equal(a, b), (name, len(nl.chunks) - 1)
+        assert_same_outputs(reference, got, mode, len(nl.chunks) - 1)
     out = [reference]
     # Newton's third law: no net force; the virial is the Love-Weber sum
     assert np.abs(out[0][0].sum(axis=0)).max() < 1e-12 * out[0][2].sum()
     assert (out[0][5][:, 1::2] > 0).any() and np.all(out[0][5][:, 0::2] == 0)
-
-
-def test_a_loose_first_press_jams_the_gas_to_the_same_packing_fraction():
-    """The route with a loose first press at crush_pressure (a fast quench of the gas): every
-    stage converges, the packing is strain-free at random close packing, and its packing
-    fraction is the plain route's to 0.015 (300 disks, the same seed and gas)."""
-    kw = dict(dim=2, n_grains=300, law="paper2d", seed=5, Es=ES, boundary="periodic", polydispersity=0.1)
-    plain = make_packing(PackingParams(**kw))
-    crushed = make_packing(PackingParams(crush_pressure=5e-3, **kw))
-    d = crushed.diagnostics
-    assert plain.diagnostics["crush_iterations"] == 0 and d["crush_iterations"] > 0
-    assert len(d["unload_iterations"]) == len(plain.diagnostics["unload_iterations"]) == 3  # press, 2 decades
-    assert d["max_overlap"] == 0.0 and d["dilation"] > 0
-    assert 0.80 < crushed.packing_fraction < 0.87
-    assert crushed.packing_fraction == pytest.approx(plain.packing_fraction, abs=0.015)
-    assert not np.array_equal(crushed.positions, plain.positions)  # the first press did act
-
-
-def test_route_stages_put_the_loose_press_first_and_refuse_a_low_one():
-    base = dict(jam_pressure=5e-5, unload_pressure=5e-7, unload_tol=1e-6)
-    np.testing.assert_allclose(
-        route_stages(PackingParams(**base)), [(5e-5, 1e-6), (5e-6, 1e-6), (5e-7, 1e-6)], rtol=1e-12
-    )
-    stages = route_stages(PackingParams(crush_pressure=5e-3, crush_tol=1e-2, **base))
-    assert stages[0] == (5e-3, 1e-2) and stages[1:] == route_stages(PackingParams(**base))
-    for bad in (5e-5, 1e-5):
-        with pytest.raises(ValueError, match="crush_pressure"):
-            route_stages(PackingParams(crush_pressure=bad, **base))
-    with pytest.raises(ValueError, match="crush_tol"):
-        route_stages(PackingParams(crush_pressure=5e-3, crush_tol=1.0, **base))
 
 
 def test_periodic_cell_too_small_is_refused():

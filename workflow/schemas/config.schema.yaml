@@ -74,8 +74,6 @@ properties:
       unload_pressure: {type: number, exclusiveMinimum: 0, maximum: 0.05, default: 5.0e-7}
       unload_tol: {type: number, exclusiveMinimum: 0, exclusiveMaximum: 1, default: 1.0e-6}
       unload_max_iter: {type: integer, minimum: 1, default: 2000000}
-      crush_pressure: {type: number, minimum: 0, maximum: 0.05, default: 0.0, description: "stress of a loose first press of the quasi-static route [E], above jam_pressure; 0: none"}
-      crush_tol: {type: number, exclusiveMinimum: 0, exclusiveMaximum: 1, default: 1.0e-2}
       top_cut: {type: number, minimum: 0, maximum: 1000, default: 0.0, description: "depth of extra grains deposited and cut off the top after the release [d]; 0: no cut"}
     default: {}
   histogram:
@@ -197,8 +195,6 @@ properties:
             unload_pressure: {type: number, exclusiveMinimum: 0, maximum: 0.05}
             unload_tol: {type: number, exclusiveMinimum: 0, exclusiveMaximum: 1}
             unload_max_iter: {type: integer, minimum: 1}
-            crush_pressure: {type: number, minimum: 0, maximum: 0.05}
-            crush_tol: {type: number, exclusiveMinimum: 0, exclusiveMaximum: 1}
             top_cut: {type: number, minimum: 0, maximum: 1000}
         packings_from:
           type: string
@@ -420,8 +416,6 @@ properties:
             unload_pressure: {type: number, exclusiveMinimum: 0, maximum: 0.05}
             unload_tol: {type: number, exclusiveMinimum: 0, exclusiveMaximum: 1}
             unload_max_iter: {type: integer, minimum: 1}
-            crush_pressure: {type: number, minimum: 0, maximum: 0.05}
-            crush_tol: {type: number, exclusiveMinimum: 0, exclusiveMaximum: 1}
             top_cut: {type: number, minimum: 0, maximum: 1000}
       required: [dim, law, polydispersity, pressures, seeds, sizes]
     default: {}

@@ -510,21 +510,13 @@ def _route_errors(config: dict, where: str, block: dict) -> list[str]:
     def key(k):
         return f"{where}.deposition.{k}" if k in over else f"deposition.{k}"
 
-    jam, unload, crush = dep.get("jam_pressure"), dep.get("unload_pressure"), dep.get("crush_pressure", 0.0)
-    if None in (jam, unload):
+    jam, unload = dep.get("jam_pressure"), dep.get("unload_pressure")
+    if None in (jam, unload) or unload <= jam:
         return []
-    out = []
-    if unload > jam:
-        out.append(
-            f"{key('unload_pressure')}: {unload!r} E is above {key('jam_pressure')} = {jam!r} E for {where}: "
-            f"the route unloads from the press down to it; lower it"
-        )
-    if crush and crush <= jam:
-        out.append(
-            f"{key('crush_pressure')}: {crush!r} E must be above {key('jam_pressure')} = {jam!r} E for "
-            f"{where} (the loose first press collapses the gas before the press), or 0 for none"
-        )
-    return out
+    return [
+        f"{key('unload_pressure')}: {unload!r} E is above {key('jam_pressure')} = {jam!r} E for {where}: "
+        f"the route unloads from the press down to it; lower it"
+    ]
 
 
 def _scene_errors(config: dict) -> list[str]:

@@ -99,12 +99,6 @@ class PackingParams:
         Quasistatic: lowest stress of the unloading [E].
     unload_tol : float
         Quasistatic: FIRE tolerance (force and stress) of every stage.
-    crush_pressure : float
-        Quasistatic: stress of a loose first press before the press at ``jam_pressure`` [E],
-        above it (0: none).  It collapses a dilute periodic gas in a few thousand iterations
-        (a fast quench) instead of the press's slow creep from the gas.
-    crush_tol : float
-        Quasistatic: FIRE tolerance of that first press.
     unload_max_iter : int
         Quasistatic: FIRE iteration cap of one stage.
     top_cut : float
@@ -136,8 +130,6 @@ class PackingParams:
     unload_pressure: float = 5e-7  # quasistatic: lowest stress of the unloading [E]
     unload_tol: float = 1e-6  # quasistatic: FIRE tolerance (force and stress) of every stage [-]
     unload_max_iter: int = 2_000_000  # quasistatic: FIRE iteration cap of one stage
-    crush_pressure: float = 0.0  # quasistatic: stress of a loose first press above jam_pressure [E] (0: none)
-    crush_tol: float = 1e-2  # quasistatic: FIRE tolerance of that first press [-]
     top_cut: float = 0.0  # depth of extra grains deposited and cut off the top after the release [d]
     boundary: str = "walls"  # "walls" (the paper's deposition) or "periodic" (make_periodic_packing)
 
@@ -445,7 +437,7 @@ def make_packing(prm: PackingParams, progress=None) -> Packing:
     if prm.strain_free not in ("quasistatic", "dynamic"):
         raise ValueError(f"deposition.strain_free must be 'quasistatic' or 'dynamic', got {prm.strain_free!r}")
     if prm.strain_free == "quasistatic":
-        route_stages(prm)  # refuses bad stresses before any compute
+        unload_stages(prm.jam_pressure, prm.unload_pressure)  # refuses a bad pair before any compute
     rng = np.random.default_rng(prm.seed)
     dim = prm.dim
     if len(prm.width) != dim - 1:
@@ -610,9 +602,7 @@ def make_periodic_packing(prm: PackingParams) -> Packing:
     Gravity cannot act in a fully periodic cell, so the paper's deposition has no analogue;
     this is the field's jamming protocol instead (O'Hern et al., Phys. Rev. E 68, 011306
     (2003)) on the walled route's own steps: radii as :func:`draw_radii`, a random gas at
-    ``phi_start`` in a square (cube) cell (:func:`periodic_gas`), collapsed by a loose press
-    at ``crush_pressure`` if it is set (a fast quench: the gas would creep for hundreds of
-    thousands of iterations at the press's low stress), pressed hydrostatically at
+    ``phi_start`` in a square (cube) cell (:func:`periodic_gas`), pressed hydrostatically at
     ``jam_pressure`` (the cell's sides are the degrees of freedom, every normal stress = p),
     unloaded in decades to ``unload_pressure`` and dilated strain-free
     (:func:`quasistatic_strain_free`).  Deterministic from ``seed``.
@@ -630,7 +620,7 @@ def make_periodic_packing(prm: PackingParams) -> Packing:
     from mechtemp.dem.contact import law_id
 
     t0 = time.perf_counter()
-    route_stages(prm)  # refuses bad stresses before any compute
+    unload_stages(prm.jam_pressure, prm.unload_pressure)  # refuses a bad pair before any compute
     rng = np.random.default_rng(prm.seed)
     dim = prm.dim
     law = law_id(prm.law, dim)
@@ -640,39 +630,6 @@ def make_periodic_packing(prm: PackingParams) -> Packing:
     x, lo, hi, qdiag = quasistatic_strain_free(pos, rad, lo, hi, law=law, Es=prm.Es, prm=prm, boundary="periodic")
     diag = {"gas_side": L, "phi_start": prm.phi_start, **qdiag, "wall_time": time.perf_counter() - t0}
     return Packing(x, rad, lo, hi, diag, boundary="periodic")
-
-
-def route_stages(prm: PackingParams) -> list:
-    """The quasi-static route's FIRE stages: the loose first press at ``crush_pressure`` if
-    there is one, then :func:`unload_stages` (the press and the unloading), at ``unload_tol``.
-
-    Parameters
-    ----------
-    prm : PackingParams
-        Supplies crush_pressure, crush_tol, jam_pressure, unload_pressure and unload_tol.
-
-    Returns
-    -------
-    list of (float, float)
-        (stress [E], FIRE tolerance) of each stage, in order.
-
-    Raises
-    ------
-    ValueError
-        If the stresses are not 0 < unload_pressure <= jam_pressure < crush_pressure (or
-        crush_pressure 0), or a tolerance is outside (0, 1).
-    """
-    stages = [(p, prm.unload_tol) for p in unload_stages(prm.jam_pressure, prm.unload_pressure)]
-    if prm.crush_pressure == 0:
-        return stages
-    if not prm.crush_pressure > prm.jam_pressure:
-        raise ValueError(
-            f"deposition.crush_pressure = {prm.crush_pressure!r} must be 0 (no first press) or above "
-            f"deposition.jam_pressure = {prm.jam_pressure!r}"
-        )
-    if not 0 < prm.crush_tol < 1:
-        raise ValueError(f"deposition.crush_tol = {prm.crush_tol!r} must lie in (0, 1)")
-    return [(float(prm.crush_pressure), float(prm.crush_tol))] + stages
 
 
 def unload_stages(jam_pressure: float, unload_pressure: float) -> list:
@@ -814,7 +771,7 @@ def quasistatic_strain_free(x, rad, lo, hi, *, law: int, Es: float, prm: Packing
     Es : float
         Reduced modulus E_* [E].
     prm : PackingParams
-        Supplies the stages (:func:`route_stages`), unload_max_iter and overlap_tol.
+        Supplies jam_pressure, unload_pressure, unload_tol, unload_max_iter and overlap_tol.
     boundary : {"walls", "periodic"}
         The container (periodic: ``lo``, ``hi`` are the cell's faces).
 
@@ -825,9 +782,8 @@ def quasistatic_strain_free(x, rad, lo, hi, *, law: int, Es: float, prm: Packing
     lo, hi : ndarray, shape (D,)
         Wall planes [d].
     diagnostics : dict
-        FIRE iterations of the loose first press (``crush_iterations``, 0 without one), of the
-        press and each unloading stage and their total, the dilation, the largest overlap left
-        [d] and the number of overlaps.
+        FIRE iterations per stage and in all, the dilation, the largest overlap left [d] and
+        the number of overlaps.
 
     Raises
     ------
@@ -836,16 +792,16 @@ def quasistatic_strain_free(x, rad, lo, hi, *, law: int, Es: float, prm: Packing
     """
     from mechtemp.dem.compaction import CompactionParams, compact
 
+    cp = CompactionParams(
+        tol_force=prm.unload_tol,
+        tol_stress=prm.unload_tol,
+        max_iter=prm.unload_max_iter,
+        log_every=50_000,
+        history_every=10_000,
+        checkpoint_every=10**12,
+    )
     its = []
-    for p, tol in route_stages(prm):
-        cp = CompactionParams(
-            tol_force=tol,
-            tol_stress=tol,
-            max_iter=prm.unload_max_iter,
-            log_every=50_000,
-            history_every=10_000,
-            checkpoint_every=10**12,
-        )
+    for p in unload_stages(prm.jam_pressure, prm.unload_pressure):
         r = compact(x, rad, lo, hi, pressure=p, law=law, Es=Es, params=cp, boundary=boundary)
         if not r.record["converged"]:
             raise RuntimeError(
@@ -857,7 +813,6 @@ def quasistatic_strain_free(x, rad, lo, hi, *, law: int, Es: float, prm: Packing
         x, lo, hi = r.positions, r.box_lo, r.box_hi
         its.append(int(r.record["iterations"]))
         log.info("quasi-static route: %.3g E converged in %d FIRE iterations", p, its[-1])
-    crush_its = its.pop(0) if prm.crush_pressure > 0 else 0
     x, lo, hi, eps = dilate_strain_free(x, rad, lo, hi, law=law, Es=Es, boundary=boundary)
     _, _, _, ov, _, wov, _ = _overlaps(x, rad, lo, hi, law, Es, boundary)
     max_ov = float(max(ov.max(initial=0.0), wov.max(initial=0.0)))
@@ -872,7 +827,6 @@ def quasistatic_strain_free(x, rad, lo, hi, *, law: int, Es: float, prm: Packing
         hi,
         {
             "strain_free": "quasistatic",
-            "crush_iterations": crush_its,
             "unload_iterations": its,
             "unload_iterations_total": int(sum(its)),
             "dilation": eps,

@@ -120,8 +120,9 @@ class Work(NamedTuple):
         The per-grain outputs of :func:`mechtemp.dem.forces.compute_forces`.
     lam : ndarray of float64, shape (D,)
         Periodic: the cell's stretch L_k / L0_k (ones with walls).
-    blocks : ndarray of float64, shape (n_blocks(N), 5)
-        Scratch of the blocked sums (:func:`n_blocks`; unused for one block).
+    blocks : ndarray of float64, shape (n_blocks(N), 5 + 2D)
+        Scratch of the blocked sums (:func:`n_blocks`; unused for one block): the step's, and
+        the evaluation's five sums and 2D wall loads per block.
     """
 
     force: np.ndarray
@@ -369,11 +370,11 @@ def evaluate(q, model, nl, work, prev, mode):
     vol = boundary_geometry(model, wd, work.area, work.lam)
     box = Box(model.kind, model.wall_ref, wd, work.lam, nl.image)
     compute_forces(ref, disp, rad, nl, model.law, model.Es, box, fg, s, mode)
-    wall_loads(s.wall_f, wall_load)
     with_energy = (mode & 1) != 0
     with_stiffness = (mode & 2) != 0
     nblk = n_blocks(n)
     if nblk == 1:
+        wall_loads(s.wall_f, wall_load)  # in grain order
         e, fs, ncount, fmax2, lam = _grain_sums(s, fg, mass, 0, n, with_energy, with_stiffness)
     else:
         part = work.blocks
@@ -389,6 +390,11 @@ def evaluate(q, model, nl, work, prev, mode):
             ncount += int(part[b, 2])
             fmax2 = max(fmax2, part[b, 3])
             lam = max(lam, part[b, 4])
+        for w in range(wall_load.shape[0]):
+            t = 0.0
+            for b in range(nblk):
+                t += part[b, 5 + w]
+            wall_load[w] = t
     if model.kind == PERIODIC:
         # scaled coordinates: the generalised force lam_k F_ik, the stiffness lam_k^2 k
         lmax = 0.0
@@ -692,6 +698,11 @@ def _grain_sums_into(s, fg, mass, with_energy, with_stiffness, part, b):
     part[b, 2] = nc
     part[b, 3] = fmax2
     part[b, 4] = lam
+    for w in range(s.wall_f.shape[1]):  # the block's share of each wall load (periodic: virial)
+        t = 0.0
+        for i in range(g0, g1):
+            t += s.wall_f[i, w]
+        part[b, 5 + w] = t
 
 
 @njit(cache=True)

@@ -153,7 +153,8 @@ class ContactSums(NamedTuple):
     Attributes
     ----------
     energy : ndarray of float64, shape (N,)
-        Grain i's wall-contact energy plus half its grain-contact energy [E d^D].
+        Grain i's wall-contact energy plus half its grain-contact energy [E d^D] (computed
+        with the mode's energy bit, else not written).
     fsum : ndarray of float64, shape (N,)
         Twice the sum of the force magnitudes of grain i's own contacts, the pairs (i, j) with
         j > i [E d^(D-1)]: each pair counted at its row, for both its grains, so that the
@@ -163,9 +164,11 @@ class ContactSums(NamedTuple):
     nc : ndarray of int64, shape (N,)
         Twice grain i's number of own contacts (j > i); summed, every grain's contacts.
     ksum : ndarray of float64, shape (N,)
-        Sum of the stiffnesses of all its contacts, walls included [E d^(D-2)].
+        Sum of the stiffnesses of all its contacts, walls included [E d^(D-2)] (with the
+        mode's stiffness bit, else not written).
     wall_f : ndarray of float64, shape (N, 2D)
-        The force it exerts on each wall [E d^(D-1)].
+        Walls: the force it exerts on each wall [E d^(D-1)]; periodic: the virial of its own
+        pairs (:class:`Box`); no boundary: not written.
     """
 
     energy: np.ndarray
@@ -361,8 +364,8 @@ def compute_forces(ref, disp, rad, nl, law, Es, box, force, sums, mode=3):
         Periodic: ``wall_f[i, 2k+1]`` is the virial f d_k^2 / r of grain i's own pairs
         (j > i), ``wall_f[i, 2k]`` 0.
     mode : int
-        Bit 1: compute ``energy`` (else it is left at 0); bit 2: compute ``ksum`` (else left
-        at 0).  The minimiser needs neither energy nor stiffness on most iterations.
+        Bit 1: compute ``energy`` (else it is not written); bit 2: compute ``ksum`` (else not
+        written).  The minimiser needs neither energy nor stiffness on most iterations.
 
     Returns
     -------
@@ -371,7 +374,7 @@ def compute_forces(ref, disp, rad, nl, law, Es, box, force, sums, mode=3):
     """
     n = ref.shape[0]
     if nl.chunks.shape[0] <= 2:  # one chunk: the serial scatter, no parallel region
-        _zero(force, sums, 0, n)
+        _zero(force, sums, 0, n, mode, box.kind)
         _rows(ref, disp, rad, nl, nl.half, nl.offsets[1:], 0, n, law, Es, box, mode, True, True, force, sums)
         _boundary(ref, disp, rad, 0, n, law, Es, box, mode, force, sums)
     else:
@@ -383,8 +386,9 @@ def _chunked(ref, disp, rad, nl, law, Es, box, mode, force, sums):
     """:func:`compute_forces` over the list's chunks, in two parallel passes.
 
     The chunks are ranges of rows such that a row's pairs j > i end in the next chunk
-    (:func:`scatter_chunks`).  Pass 1, chunk c: zero chunk c + 1, then add the j sides of
-    c's *cross* pairs (j in chunk c + 1) to it; no other chunk writes there in this pass.
+    (:func:`scatter_chunks`).  Pass 1, chunk c: zero chunk c + 1 (the last chunk zeroes chunk
+    0), then add the j sides of c's *cross* pairs (j in chunk c + 1) to it; no other chunk
+    writes there in this pass.
     Pass 2, chunk c: its rows' pairs inside the chunk (both sides), the i sides of its cross
     pairs (each evaluated again, to the same bits), its grains' boundary terms; it writes
     only its own grains.  A grain of chunk c thus receives chunk c - 1's pairs first (pass
@@ -392,10 +396,11 @@ def _chunked(ref, disp, rad, nl, law, Es, box, mode, force, sums):
     chunks, half, cross, ends = nl.chunks, nl.half, nl.cross, nl.offsets[1:]
     n_chunks = chunks.shape[0] - 1
     for c in prange(n_chunks):
-        if c == 0:
-            _zero(force, sums, chunks[0], chunks[1])
+        # each chunk zeroes one: the next (before it adds to it), the last chunk chunk 0
+        # (which no chunk adds to in this pass): balanced over the threads
+        nxt = (c + 1) % n_chunks
+        _zero(force, sums, chunks[nxt], chunks[nxt + 1], mode, box.kind)
         if c + 1 < n_chunks:
-            _zero(force, sums, chunks[c + 1], chunks[c + 2])
             _rows(
                 ref, disp, rad, nl, cross, ends, chunks[c], chunks[c + 1], law, Es, box, mode, False, True, force, sums
             )
@@ -407,17 +412,24 @@ def _chunked(ref, disp, rad, nl, law, Es, box, mode, force, sums):
 
 
 @njit(cache=True)
-def _zero(force, sums, r0, r1):
-    """Zero grains r0..r1 - 1 of the outputs."""
+def _zero(force, sums, r0, r1, mode, kind):
+    """Zero grains r0..r1 - 1 of the outputs this pass accumulates into (the energy and the
+    stiffness only if ``mode`` asks for them; ``wall_f`` only for the periodic virial: the
+    walls' loads are written whole by :func:`_boundary`)."""
+    with_energy = (mode & 1) != 0
+    with_stiffness = (mode & 2) != 0
     for i in range(r0, r1):
         for k in range(force.shape[1]):
             force[i, k] = 0.0
-        sums.energy[i] = 0.0
         sums.fsum[i] = 0.0
         sums.nc[i] = 0
-        sums.ksum[i] = 0.0
-        for w in range(sums.wall_f.shape[1]):
-            sums.wall_f[i, w] = 0.0
+        if with_energy:
+            sums.energy[i] = 0.0
+        if with_stiffness:
+            sums.ksum[i] = 0.0
+        if kind == PERIODIC:
+            for w in range(sums.wall_f.shape[1]):
+                sums.wall_f[i, w] = 0.0
 
 
 @njit(cache=True, inline="always")
@@ -460,13 +472,15 @@ def _rows_walls(ref, disp, rad, neigh, first, last, r0, r1, law, Es, mode, store
     dim = ref.shape[1]
     energy, fsum, nc, ksum = sums.energy, sums.fsum, sums.nc, sums.ksum
     for i in range(r0, r1):
+        if first[i] >= last[i]:
+            continue  # no pairs: nothing to add, nothing to store
         Ri = rad[i]
         fx = force[i, 0]
         fy = force[i, 1]
         fz = force[i, 2] if dim == 3 else 0.0
-        e = energy[i]
+        e = energy[i] if with_energy else 0.0
         fs = fsum[i]
-        ks = ksum[i]
+        ks = ksum[i] if with_stiffness else 0.0
         c = nc[i]
         for m in range(first[i], last[i]):
             j = neigh[m]
@@ -499,9 +513,11 @@ def _rows_walls(ref, disp, rad, neigh, first, last, r0, r1, law, Es, mode, store
             force[i, 1] = fy
             if dim == 3:
                 force[i, 2] = fz
-            energy[i] = e
+            if with_energy:
+                energy[i] = e
             fsum[i] = fs
-            ksum[i] = ks
+            if with_stiffness:
+                ksum[i] = ks
             nc[i] = c
 
 
@@ -521,13 +537,15 @@ def _rows_periodic(ref, disp, rad, nl, first, last, r0, r1, law, Es, box, mode, 
     c2 = box.wall_ref[5] - box.wall_ref[4] if dim == 3 else 0.0
     energy, fsum, nc, ksum, vir = sums.energy, sums.fsum, sums.nc, sums.ksum, sums.wall_f
     for i in range(r0, r1):
+        if first[i] >= last[i]:
+            continue  # no pairs: nothing to add, nothing to store
         Ri = rad[i]
         fx = force[i, 0]
         fy = force[i, 1]
         fz = force[i, 2] if dim == 3 else 0.0
-        e = energy[i]
+        e = energy[i] if with_energy else 0.0
         fs = fsum[i]
-        ks = ksum[i]
+        ks = ksum[i] if with_stiffness else 0.0
         c = nc[i]
         vx = vir[i, 1]
         vy = vir[i, 3]
@@ -569,9 +587,11 @@ def _rows_periodic(ref, disp, rad, nl, first, last, r0, r1, law, Es, box, mode, 
             if dim == 3:
                 force[i, 2] = fz
                 vir[i, 5] = vz
-            energy[i] = e
+            if with_energy:
+                energy[i] = e
             fsum[i] = fs
-            ksum[i] = ks
+            if with_stiffness:
+                ksum[i] = ks
             nc[i] = c
 
 

@@ -142,7 +142,7 @@ class Minimiser:
             area=self.wall_area,
             sums=self.ff.sums,
             lam=self.lam,
-            blocks=np.zeros((n_blocks(problem.n), 5)),
+            blocks=np.zeros((n_blocks(problem.n), 5 + 2 * problem.dim)),
         )
         self.diag = Diagnostics(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
         self.n_rebuilds = 0

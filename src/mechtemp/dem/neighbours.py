@@ -176,11 +176,11 @@ def build_verlet(pos: np.ndarray, rad: np.ndarray, skin: float):
     return offsets, neighbours
 
 
-@njit(cache=True)
+@njit(parallel=True, cache=True)
 def half_starts(offsets, neighbours):
     """For every row i of a full, row-sorted list, the index of its first neighbour j > i:
     row i's upper half is ``neighbours[half[i]:offsets[i + 1]]``.  Computed once per rebuild
-    for the one-thread force kernel, which visits each pair from its lower grain only.
+    for the force kernel, which visits each pair from its lower grain only; parallel.
 
     Parameters
     ----------
@@ -196,7 +196,7 @@ def half_starts(offsets, neighbours):
     """
     n = offsets.shape[0] - 1
     half = np.empty(n, dtype=np.int64)
-    for i in range(n):
+    for i in prange(n):
         m = offsets[i]
         end = offsets[i + 1]
         while m < end and neighbours[m] < i:
