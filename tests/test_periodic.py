@@ -172,6 +172,17 @@ def test_periodic_scatter_and_gather_agree_bit_for_bit(dim, law, mode):
     assert (out[0][5][:, 1::2] > 0).any() and np.all(out[0][5][:, 0::2] == 0)
 
 
+def test_positions_spread_over_too_many_cells_are_refused():
+    """The image shifts are int8 cell counts: a list over positions spread across more than
+    100 reference cells is refused, naming the remedy, not built with wrapped-around counts."""
+    rng = np.random.default_rng(2)
+    x = rng.uniform(0, 10, (50, 2))
+    cell = np.array([0.0, 10.0, 0.0, 10.0])
+    build_verlet_periodic(x + [900.0, 0.0], np.full(50, 0.5), 0.3, cell)  # 90 cells away, not spread: fine
+    with pytest.raises(ValueError, match="spread over .* cells .* wrap them into the cell"):
+        build_verlet_periodic(np.vstack([x, [[1500.0, 5.0]]]), np.full(51, 0.5), 0.3, cell)
+
+
 def test_periodic_cell_too_small_is_refused():
     x = np.array([[0.5, 0.5], [1.5, 0.5]])
     with pytest.raises(ValueError, match="periodic cell too small"):

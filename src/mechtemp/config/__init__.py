@@ -502,7 +502,7 @@ def top_cut_count(dim: int, width, polydispersity: float, top_cut: float) -> int
 
 
 def _route_errors(config: dict, where: str, block: dict) -> list[str]:
-    """The quasi-static route's stresses (mechtemp.dem.deposition.route_stages), named at the
+    """The quasi-static route's stresses (mechtemp.dem.deposition.unload_stages), named at the
     key that sets them: the scene's deposition override or the top-level block."""
     over = block.get("deposition", {})
     dep = {**config["deposition"], **over}
