@@ -698,11 +698,12 @@ def _grain_sums_into(s, fg, mass, with_energy, with_stiffness, part, b):
     part[b, 2] = nc
     part[b, 3] = fmax2
     part[b, 4] = lam
-    for w in range(s.wall_f.shape[1]):  # the block's share of each wall load (periodic: virial)
-        t = 0.0
-        for i in range(g0, g1):
-            t += s.wall_f[i, w]
-        part[b, 5 + w] = t
+    nw = s.wall_f.shape[1]  # the block's share of each wall load (periodic: virial), one pass
+    for w in range(nw):
+        part[b, 5 + w] = 0.0
+    for i in range(g0, g1):
+        for w in range(nw):
+            part[b, 5 + w] += s.wall_f[i, w]
 
 
 @njit(cache=True)
