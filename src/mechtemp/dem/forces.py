@@ -375,7 +375,8 @@ def compute_forces(ref, disp, rad, nl, law, Es, box, force, sums, mode=3):
     n = ref.shape[0]
     if nl.chunks.shape[0] <= 2:  # one chunk: the serial scatter, no parallel region
         _zero(force, sums, 0, n, mode, box.kind)
-        _rows(ref, disp, rad, nl, nl.half, nl.offsets[1:], 0, n, law, Es, box, mode, True, True, force, sums)
+        ends = nl.offsets[1:]
+        _rows(ref, disp, rad, nl, nl.half, ends, ends, 0, n, law, Es, box, mode, True, force, sums)
         _boundary(ref, disp, rad, 0, n, law, Es, box, mode, force, sums)
     else:
         _chunked(ref, disp, rad, nl, law, Es, box, mode, force, sums)
@@ -402,12 +403,11 @@ def _chunked(ref, disp, rad, nl, law, Es, box, mode, force, sums):
         _zero(force, sums, chunks[nxt], chunks[nxt + 1], mode, box.kind)
         if c + 1 < n_chunks:
             _rows(
-                ref, disp, rad, nl, cross, ends, chunks[c], chunks[c + 1], law, Es, box, mode, False, True, force, sums
+                ref, disp, rad, nl, cross, ends, ends, chunks[c], chunks[c + 1], law, Es, box, mode, False, force, sums
             )
     for c in prange(n_chunks):
         r0, r1 = chunks[c], chunks[c + 1]
-        _rows(ref, disp, rad, nl, half, cross, r0, r1, law, Es, box, mode, True, True, force, sums)
-        _rows(ref, disp, rad, nl, cross, ends, r0, r1, law, Es, box, mode, True, False, force, sums)
+        _rows(ref, disp, rad, nl, half, cross, ends, r0, r1, law, Es, box, mode, True, force, sums)
         _boundary(ref, disp, rad, r0, r1, law, Es, box, mode, force, sums)
 
 
@@ -416,20 +416,15 @@ def _zero(force, sums, r0, r1, mode, kind):
     """Zero grains r0..r1 - 1 of the outputs this pass accumulates into (the energy and the
     stiffness only if ``mode`` asks for them; ``wall_f`` only for the periodic virial: the
     walls' loads are written whole by :func:`_boundary`)."""
-    with_energy = (mode & 1) != 0
-    with_stiffness = (mode & 2) != 0
-    for i in range(r0, r1):
-        for k in range(force.shape[1]):
-            force[i, k] = 0.0
-        sums.fsum[i] = 0.0
-        sums.nc[i] = 0
-        if with_energy:
-            sums.energy[i] = 0.0
-        if with_stiffness:
-            sums.ksum[i] = 0.0
-        if kind == PERIODIC:
-            for w in range(sums.wall_f.shape[1]):
-                sums.wall_f[i, w] = 0.0
+    force[r0:r1] = 0.0  # one array at a time: contiguous stores
+    sums.fsum[r0:r1] = 0.0
+    sums.nc[r0:r1] = 0
+    if (mode & 1) != 0:
+        sums.energy[r0:r1] = 0.0
+    if (mode & 2) != 0:
+        sums.ksum[r0:r1] = 0.0
+    if kind == PERIODIC:
+        sums.wall_f[r0:r1] = 0.0
 
 
 @njit(cache=True, inline="always")
@@ -452,27 +447,41 @@ def _law_terms(dx, dy, dz, Ri, Rj, law, Es, with_energy, with_stiffness):
 
 
 @njit(cache=True)
-def _rows(ref, disp, rad, nl, first, last, r0, r1, law, Es, box, mode, store_i, write_j, force, sums):
-    """The pairs of rows r0..r1 - 1, entries first[i]..last[i] - 1 (neighbours j > i).
+def _rows(ref, disp, rad, nl, first, split, last, r0, r1, law, Es, box, mode, store_i, force, sums):
+    """The pairs of rows r0..r1 - 1, entries first[i]..last[i] - 1 (neighbours j > i), the j
+    sides added for the entries before split[i].
 
-    Grain i's sums so far are continued in registers (its own row writes only to j > i) and
-    stored if ``store_i``; the j sides are added if ``write_j``.  The boundary kind picks one
-    of two copies of the loop, so that the walls' loop does not carry the periodic images."""
-    if box.kind == PERIODIC:
-        _rows_periodic(ref, disp, rad, nl, first, last, r0, r1, law, Es, box, mode, store_i, write_j, force, sums)
+    Grain i's sums so far are continued in registers through its row (which writes only to
+    j > i) and stored if ``store_i``.  The boundary kind picks one of two copies of the loop,
+    so that the walls' loop does not carry the periodic images; each copy is compiled once
+    with the flags of the minimiser's usual pass constant (mode 0: no energy, no stiffness),
+    which lets the compiler drop their branches (docs/engine.md, "Threads")."""
+    periodic = box.kind == PERIODIC
+    if mode == 0 and store_i:
+        if periodic:
+            _rows_periodic(
+                ref, disp, rad, nl, first, split, last, r0, r1, law, Es, box, False, False, True, force, sums
+            )
+        else:
+            _rows_walls(ref, disp, rad, nl.neigh, first, split, last, r0, r1, law, Es, False, False, True, force, sums)
     else:
-        _rows_walls(ref, disp, rad, nl.neigh, first, last, r0, r1, law, Es, mode, store_i, write_j, force, sums)
+        we, ws = (mode & 1) != 0, (mode & 2) != 0
+        if periodic:
+            _rows_periodic(ref, disp, rad, nl, first, split, last, r0, r1, law, Es, box, we, ws, store_i, force, sums)
+        else:
+            _rows_walls(ref, disp, rad, nl.neigh, first, split, last, r0, r1, law, Es, we, ws, store_i, force, sums)
 
 
-@njit(cache=True)
-def _rows_walls(ref, disp, rad, neigh, first, last, r0, r1, law, Es, mode, store_i, write_j, force, sums):
+@njit(cache=True, inline="always")
+def _rows_walls(
+    ref, disp, rad, neigh, first, split, last, r0, r1, law, Es, with_energy, with_stiffness, store_i, force, sums
+):
     """:func:`_rows` with walls or no boundary: x_j - x_i = (ref_j - ref_i) + (disp_j - disp_i)."""
-    with_energy = (mode & 1) != 0
-    with_stiffness = (mode & 2) != 0
     dim = ref.shape[1]
     energy, fsum, nc, ksum = sums.energy, sums.fsum, sums.nc, sums.ksum
     for i in range(r0, r1):
-        if first[i] >= last[i]:
+        a, sp, b = first[i], split[i], last[i]
+        if a >= b:
             continue  # no pairs: nothing to add, nothing to store
         Ri = rad[i]
         fx = force[i, 0]
@@ -482,7 +491,7 @@ def _rows_walls(ref, disp, rad, neigh, first, last, r0, r1, law, Es, mode, store
         fs = fsum[i]
         ks = ksum[i] if with_stiffness else 0.0
         c = nc[i]
-        for m in range(first[i], last[i]):
+        for m in range(a, b):
             j = neigh[m]
             dx = (ref[j, 0] - ref[i, 0]) + (disp[j, 0] - disp[i, 0])
             dy = (ref[j, 1] - ref[i, 1]) + (disp[j, 1] - disp[i, 1])
@@ -499,7 +508,7 @@ def _rows_walls(ref, disp, rad, neigh, first, last, r0, r1, law, Es, mode, store
             fs += 2.0 * f  # the pair's f on both grains, counted at its row (ContactSums)
             ks += kp
             c += 2
-            if write_j:
+            if m < sp:
                 force[j, 0] += s * dx  # ... and j away from i
                 force[j, 1] += s * dy
                 if dim == 3:
@@ -521,12 +530,12 @@ def _rows_walls(ref, disp, rad, neigh, first, last, r0, r1, law, Es, mode, store
             nc[i] = c
 
 
-@njit(cache=True)
-def _rows_periodic(ref, disp, rad, nl, first, last, r0, r1, law, Es, box, mode, store_i, write_j, force, sums):
+@njit(cache=True, inline="always")
+def _rows_periodic(
+    ref, disp, rad, nl, first, split, last, r0, r1, law, Es, box, with_energy, with_stiffness, store_i, force, sums
+):
     """:func:`_rows` in a periodic cell: x_j - x_i = lam ((ref_j - ref_i - image) + (disp_j -
     disp_i)) (:class:`Box`; image in cells of L0), each pair's virial f d_k^2 / r added at its row i."""
-    with_energy = (mode & 1) != 0
-    with_stiffness = (mode & 2) != 0
     dim = ref.shape[1]
     neigh, im = nl.neigh, box.image
     l0 = box.lam[0]
@@ -537,7 +546,8 @@ def _rows_periodic(ref, disp, rad, nl, first, last, r0, r1, law, Es, box, mode, 
     c2 = box.wall_ref[5] - box.wall_ref[4] if dim == 3 else 0.0
     energy, fsum, nc, ksum, vir = sums.energy, sums.fsum, sums.nc, sums.ksum, sums.wall_f
     for i in range(r0, r1):
-        if first[i] >= last[i]:
+        a, sp, b = first[i], split[i], last[i]
+        if a >= b:
             continue  # no pairs: nothing to add, nothing to store
         Ri = rad[i]
         fx = force[i, 0]
@@ -550,7 +560,7 @@ def _rows_periodic(ref, disp, rad, nl, first, last, r0, r1, law, Es, box, mode, 
         vx = vir[i, 1]
         vy = vir[i, 3]
         vz = vir[i, 5] if dim == 3 else 0.0
-        for m in range(first[i], last[i]):
+        for m in range(a, b):
             j = neigh[m]
             dx = l0 * (((ref[j, 0] - ref[i, 0]) - im[m, 0] * c0) + (disp[j, 0] - disp[i, 0]))
             dy = l1 * (((ref[j, 1] - ref[i, 1]) - im[m, 1] * c1) + (disp[j, 1] - disp[i, 1]))
@@ -570,7 +580,7 @@ def _rows_periodic(ref, disp, rad, nl, first, last, r0, r1, law, Es, box, mode, 
             fs += 2.0 * f
             ks += kp
             c += 2
-            if write_j:
+            if m < sp:
                 force[j, 0] += s * dx  # ... and j away from i
                 force[j, 1] += s * dy
                 if dim == 3:
@@ -601,8 +611,15 @@ def _boundary(ref, disp, rad, r0, r1, law, Es, box, mode, force, sums):
     nothing for a periodic cell or no boundary."""
     if box.kind != WALLS:
         return
-    with_energy = (mode & 1) != 0
-    with_stiffness = (mode & 2) != 0
+    if mode == 0:  # the usual pass: its flags compiled in
+        _boundary_loop(ref, disp, rad, r0, r1, law, Es, box, False, False, force, sums)
+    else:
+        _boundary_loop(ref, disp, rad, r0, r1, law, Es, box, (mode & 1) != 0, (mode & 2) != 0, force, sums)
+
+
+@njit(cache=True, inline="always")
+def _boundary_loop(ref, disp, rad, r0, r1, law, Es, box, with_energy, with_stiffness, force, sums):
+    """The loop of :func:`_boundary`, inlined once per set of flags."""
     dim = ref.shape[1]
     for i in range(r0, r1):
         for k in range(dim):
