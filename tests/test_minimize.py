@@ -10,7 +10,7 @@ from test_forces import numpy_forces
 
 from mechtemp.dem import contact as C
 from mechtemp.dem.fire_kernels import PARALLEL_ABOVE, evaluate
-from mechtemp.dem.forces import MIN_CHUNK
+from mechtemp.dem.forces import MIN_CHUNK, ContactSums, compute_forces, walls_box
 from mechtemp.dem.minimize import Minimiser, relax
 from mechtemp.dem.neighbours import cell_order
 from mechtemp.dem.problem import DivergenceError, FireParams, Problem
@@ -237,3 +237,36 @@ def test_forces_only_evaluation_carries_the_energy_and_step_bound_over():
     assert full.energy == pytest.approx(float(m.ff.energy.sum()), rel=1e-12)
     assert full.max_force == pytest.approx(forces_only.max_force, rel=1e-12)
     np.testing.assert_allclose(m.work.force, f0, rtol=0, atol=1e-12 * np.abs(f0).max())
+
+
+@pytest.mark.parametrize("dim", [2, 3])
+def test_wall_band_misses_no_wall_contact(dim):
+    """The minimiser evaluates wall terms only for its list's wall band (grains within R + skin
+    of a wall at the build): walls that close in on grains standing still (a lattice of
+    separated grains, no grain moves before a wall reaches it) must expire the list, so the
+    wall forces equal those of the same list with every grain in the band, bit for bit, at every
+    stage; a band left stale by the walls' travel would miss the first contacts."""
+    side = 6 if dim == 2 else 4
+    axes = np.meshgrid(*[np.arange(side) * 1.5] * dim, indexing="ij")
+    x = np.stack([a.ravel() for a in axes], axis=1)
+    rad = np.full(len(x), 0.5)
+    gap = 2.0  # each wall starts 2 d from the outermost grains
+    walls = np.ravel([[-0.5 - gap, x[:, k].max() + 0.5 + gap] for k in range(dim)])
+    prob = Problem(ref=x, rad=rad, wall_ref=walls, law=C.PAPER2D if dim == 2 else C.PAPER3D, Es=ES, pressure=1e-4)
+    m = Minimiser(prob)
+    s, _ = m.init()
+    n, nd = prob.n, prob.n * dim
+    touched = 0
+    for _ in range(60):
+        s, _, _ = m.run(s, 10, tol_force=-1.0, tol_stress=-1.0)
+        full = m.nl._replace(band=np.arange(n))
+        box = walls_box(prob.wall_ref, s.q[nd:])
+        force = np.zeros((n, dim))
+        sums = ContactSums(np.zeros(n), np.zeros(n), np.zeros(n, dtype=np.int64), np.zeros(n), np.zeros((n, 2 * dim)))
+        compute_forces(prob.ref, s.q[:nd].reshape(n, dim), rad, full, prob.law, ES, box, force, sums, 1)
+        assert np.array_equal(sums.wall_f, m.ff.wall_f)
+        assert np.array_equal(force.ravel(), m.work.force[:nd])
+        touched += int((sums.wall_f > 0).any())
+    assert len(m.nl.band) < n  # the band leaves out the lattice's interior ...
+    assert touched > 10  # ... and the walls reached the grains during the run
+    assert np.all(np.abs(s.q[nd:]) > prob.skin)  # every wall travelled farther than the skin

@@ -379,9 +379,9 @@ def evaluate(q, model, nl, work, prev, mode):
     else:
         part = work.blocks
         if model.threads > 1:
-            _grain_sums_blocks(s, fg, mass, with_energy, with_stiffness, part)
+            _grain_sums_blocks(s, fg, mass, with_energy, with_stiffness, part, nl.band)
         else:
-            _grain_sums_serial(s, fg, mass, with_energy, with_stiffness, part)
+            _grain_sums_serial(s, fg, mass, with_energy, with_stiffness, part, nl.band)
         e = fs = fmax2 = lam = 0.0
         ncount = 0
         for b in range(nblk):  # block order: the same sums on any number of threads
@@ -435,7 +435,9 @@ def evaluate(q, model, nl, work, prev, mode):
 def list_expired(moved2, q, model, nl):
     """Whether the Verlet list may have missed a contact: two grains may have closed its skin.
 
-    Walls: twice the largest grain displacement since the build exceeds the skin.  Periodic:
+    Walls: twice the largest grain displacement since the build exceeds the skin, or that
+    displacement plus the farthest a wall has moved inward reaches it (the list's wall band,
+    :func:`mechtemp.dem.forces.wall_band`, might then miss a wall contact).  Periodic:
     a pair's real separation lam (s_j - s_i) changes by at most lam_max x twice the largest
     scaled displacement plus the cell's relative stretch since the build times the longest
     listed separation (``model.reach``).
@@ -455,7 +457,18 @@ def list_expired(moved2, q, model, nl):
     bool
     """
     if model.kind != PERIODIC:
-        return 4.0 * moved2 > nl.skin * nl.skin
+        if 4.0 * moved2 > nl.skin * nl.skin:
+            return True
+        if model.kind != WALLS:
+            return False
+        # the list's wall band (mechtemp.dem.forces.wall_band) holds while a grain's
+        # displacement plus the farthest a wall has moved inward stays below the skin
+        nd = q.shape[0] - model.wall_ref.shape[0]
+        inward = 0.0
+        for w in range(model.wall_ref.shape[0]):
+            dw = q[nd + w] - nl.at_build[nd + w]
+            inward = max(inward, dw if w % 2 == 0 else -dw)
+        return np.sqrt(moved2) + inward >= nl.skin
     wall_ref = model.wall_ref
     dim = wall_ref.shape[0] // 2
     nd = q.shape[0] - 2 * dim
@@ -689,7 +702,7 @@ def _move_into(q, v, force, inv_m, at_build, mix, alpha, scale, dt, dim, n, part
 
 
 @njit(cache=True)
-def _grain_sums_into(s, fg, mass, with_energy, with_stiffness, part, b):
+def _grain_sums_into(s, fg, mass, with_energy, with_stiffness, part, band, b):
     n, dim = fg.shape
     g0, g1, _, _ = _block(b, part.shape[0], n, dim, n * dim)
     e, fs, nc, fmax2, lam = _grain_sums(s, fg, mass, g0, g1, with_energy, with_stiffness)
@@ -698,10 +711,13 @@ def _grain_sums_into(s, fg, mass, with_energy, with_stiffness, part, b):
     part[b, 2] = nc
     part[b, 3] = fmax2
     part[b, 4] = lam
-    nw = s.wall_f.shape[1]  # the block's share of each wall load (periodic: virial), one pass
+    # the block's share of each wall load (periodic: virial), one pass over the list's band (the
+    # other grains' rows are zero: skipping them leaves the sums' bits as they are)
+    nw = s.wall_f.shape[1]
     for w in range(nw):
         part[b, 5 + w] = 0.0
-    for i in range(g0, g1):
+    for t in range(np.searchsorted(band, g0), np.searchsorted(band, g1)):
+        i = band[t]
         for w in range(nw):
             part[b, 5 + w] += s.wall_f[i, w]
 
@@ -743,15 +759,15 @@ def _move_blocks(q, v, force, inv_m, at_build, mix, alpha, scale, dt, dim, n, pa
 
 
 @njit(cache=True)
-def _grain_sums_serial(s, fg, mass, with_energy, with_stiffness, part):
+def _grain_sums_serial(s, fg, mass, with_energy, with_stiffness, part, band):
     for b in range(part.shape[0]):
-        _grain_sums_into(s, fg, mass, with_energy, with_stiffness, part, b)
+        _grain_sums_into(s, fg, mass, with_energy, with_stiffness, part, band, b)
 
 
 @njit(parallel=True, cache=True)
-def _grain_sums_blocks(s, fg, mass, with_energy, with_stiffness, part):
+def _grain_sums_blocks(s, fg, mass, with_energy, with_stiffness, part, band):
     for b in prange(part.shape[0]):
-        _grain_sums_into(s, fg, mass, with_energy, with_stiffness, part, b)
+        _grain_sums_into(s, fg, mass, with_energy, with_stiffness, part, band, b)
 
 
 class Tolerances(NamedTuple):

@@ -132,6 +132,11 @@ class VerletList(NamedTuple):
         Row ranges of the parallel force pass (:func:`scatter_chunks`); [0, N]: serial.
     cross : ndarray of int64, shape (N,)
         Where each row's pairs into the next chunk begin (:func:`scatter_chunks`).
+    band : ndarray of int64
+        The grains, ascending, whose wall terms the force pass evaluates (all by default;
+        the minimiser's walled lists keep those that may touch a wall before the list expires,
+        :func:`wall_band`).  ``wall_f`` rows of the other grains are not written: they must
+        hold zeros (the minimiser zeroes them at each rebuild).
 
     Built by :func:`verlet_list`.
     """
@@ -144,6 +149,7 @@ class VerletList(NamedTuple):
     image: np.ndarray
     chunks: np.ndarray
     cross: np.ndarray
+    band: np.ndarray
 
 
 class ContactSums(NamedTuple):
@@ -182,7 +188,7 @@ MIN_CHUNK = 2048  # fewest rows in a chunk of the parallel force pass (smaller l
 CHUNKS_PER_THREAD = 2  # chunks of the force pass per numba thread
 
 
-def verlet_list(offsets, neigh, at_build, skin: float, image=None, threads: int | None = None) -> VerletList:
+def verlet_list(offsets, neigh, at_build, skin: float, image=None, threads: int | None = None, band=None) -> VerletList:
     """A :class:`VerletList` of a full, row-sorted neighbour list, with its half starts and
     the chunks of the parallel force pass.
 
@@ -201,6 +207,8 @@ def verlet_list(offsets, neigh, at_build, skin: float, image=None, threads: int 
         chunks the rows are cut into: up to :data:`CHUNKS_PER_THREAD` per thread, each of at
         least :data:`MIN_CHUNK` rows (one chunk, the serial pass, below); the forces do not
         depend on it (:func:`compute_forces`).
+    band : ndarray of int64, optional
+        The grains whose wall terms are evaluated (:class:`VerletList`; default all).
 
     Returns
     -------
@@ -216,7 +224,36 @@ def verlet_list(offsets, neigh, at_build, skin: float, image=None, threads: int 
     chunks, cross = scatter_chunks(offsets, neigh, half, target, MIN_CHUNK)
     if image is None:
         image = NO_IMAGE[:, : at_build.shape[-1] if at_build.ndim == 2 else 0]
-    return VerletList(offsets, neigh, half, at_build, float(skin), image, chunks, cross)
+    band = np.arange(n, dtype=np.int64) if band is None else np.ascontiguousarray(band, dtype=np.int64)
+    return VerletList(offsets, neigh, half, at_build, float(skin), image, chunks, cross, band)
+
+
+def wall_band(pos, rad, walls, skin: float):
+    """The grains that may touch a wall before a Verlet list built now expires: those with a
+    wall closer than R_i + skin.  A list stays valid while a grain's displacement plus the
+    farthest a wall has moved inward since the build stays below the skin
+    (:func:`mechtemp.dem.fire_kernels.list_expired`), so no other grain can reach a wall.
+
+    Parameters
+    ----------
+    pos : ndarray, shape (N, D)
+        Grain centres [d].
+    rad : ndarray, shape (N,)
+        Radii [d].
+    walls : ndarray, shape (2D,)
+        Wall positions [lo_0, hi_0, lo_1, ...] [d].
+    skin : float
+        The list's skin [d].
+
+    Returns
+    -------
+    ndarray of int64
+        The grains, ascending.
+    """
+    pos = np.asarray(pos, dtype=np.float64)
+    walls = np.asarray(walls, dtype=np.float64)
+    h = np.minimum(pos - walls[0::2], walls[1::2] - pos).min(axis=1)  # the nearest wall's distance
+    return np.flatnonzero(h < np.asarray(rad) + skin).astype(np.int64)
 
 
 @njit(cache=True)
@@ -377,7 +414,7 @@ def compute_forces(ref, disp, rad, nl, law, Es, box, force, sums, mode=3):
         _zero(force, sums, 0, n, mode, box.kind)
         ends = nl.offsets[1:]
         _rows(ref, disp, rad, nl, nl.half, ends, ends, 0, n, law, Es, box, mode, True, force, sums)
-        _boundary(ref, disp, rad, 0, n, law, Es, box, mode, force, sums)
+        _boundary(ref, disp, rad, nl.band, 0, n, law, Es, box, mode, force, sums)
     else:
         _chunked(ref, disp, rad, nl, law, Es, box, mode, force, sums)
 
@@ -408,7 +445,7 @@ def _chunked(ref, disp, rad, nl, law, Es, box, mode, force, sums):
     for c in prange(n_chunks):
         r0, r1 = chunks[c], chunks[c + 1]
         _rows(ref, disp, rad, nl, half, cross, ends, r0, r1, law, Es, box, mode, True, force, sums)
-        _boundary(ref, disp, rad, r0, r1, law, Es, box, mode, force, sums)
+        _boundary(ref, disp, rad, nl.band, r0, r1, law, Es, box, mode, force, sums)
 
 
 @njit(cache=True)
@@ -606,22 +643,25 @@ def _rows_periodic(
 
 
 @njit(cache=True)
-def _boundary(ref, disp, rad, r0, r1, law, Es, box, mode, force, sums):
-    """Grains r0..r1 - 1 against the walls (:func:`_wall_pair`), after all their pairs;
-    nothing for a periodic cell or no boundary."""
+def _boundary(ref, disp, rad, band, r0, r1, law, Es, box, mode, force, sums):
+    """The band's grains among r0..r1 - 1 against the walls (:func:`_wall_pair`), after all
+    their pairs; nothing for a periodic cell or no boundary."""
     if box.kind != WALLS:
         return
+    t0 = np.searchsorted(band, r0)
+    t1 = np.searchsorted(band, r1)
     if mode == 0:  # the usual pass: its flags compiled in
-        _boundary_loop(ref, disp, rad, r0, r1, law, Es, box, False, False, force, sums)
+        _boundary_loop(ref, disp, rad, band, t0, t1, law, Es, box, False, False, force, sums)
     else:
-        _boundary_loop(ref, disp, rad, r0, r1, law, Es, box, (mode & 1) != 0, (mode & 2) != 0, force, sums)
+        _boundary_loop(ref, disp, rad, band, t0, t1, law, Es, box, (mode & 1) != 0, (mode & 2) != 0, force, sums)
 
 
 @njit(cache=True, inline="always")
-def _boundary_loop(ref, disp, rad, r0, r1, law, Es, box, with_energy, with_stiffness, force, sums):
-    """The loop of :func:`_boundary`, inlined once per set of flags."""
+def _boundary_loop(ref, disp, rad, band, t0, t1, law, Es, box, with_energy, with_stiffness, force, sums):
+    """The loop of :func:`_boundary` over band[t0:t1], inlined once per set of flags."""
     dim = ref.shape[1]
-    for i in range(r0, r1):
+    for t in range(t0, t1):
+        i = band[t]
         for k in range(dim):
             f_lo, f_hi, w, k_lo, k_hi = _wall_pair(
                 ref, disp, box.wall_ref, box.wall_disp, i, k, rad[i], law, Es, with_stiffness

@@ -45,7 +45,7 @@ from mechtemp.dem.fire_kernels import (
     n_blocks,
     run_chunk,
 )
-from mechtemp.dem.forces import ForceField, verlet_list
+from mechtemp.dem.forces import WALLS, ForceField, verlet_list, wall_band
 from mechtemp.dem.problem import (
     DivergenceError,
     Evaluation,
@@ -197,7 +197,11 @@ class Minimiser:
     def _rebuild(self, q):
         self.offsets, self.neigh, self.image = self.p.neighbour_list(q, self.p.skin)
         self.q_build = np.array(q, dtype=np.float64)
-        self.nl = verlet_list(self.offsets, self.neigh, self.q_build, float(self.p.skin), self.image)
+        band = None
+        if self.model.kind == WALLS:  # wall terms only for the grains that may reach a wall
+            band = wall_band(self.p.positions(q), self.p.rad, self.walls(q), float(self.p.skin))
+            self.ff.sums.wall_f[:] = 0.0  # the rows outside the band stay zero until the next rebuild
+        self.nl = verlet_list(self.offsets, self.neigh, self.q_build, float(self.p.skin), self.image, band=band)
         self.n_rebuilds += 1
 
     def _expired(self, q) -> bool:
