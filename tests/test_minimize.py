@@ -270,3 +270,8 @@ def test_wall_band_misses_no_wall_contact(dim):
     assert len(m.nl.band) < n  # the band leaves out the lattice's interior ...
     assert touched > 10  # ... and the walls reached the grains during the run
     assert np.all(np.abs(s.q[nd:]) > prob.skin)  # every wall travelled farther than the skin
+    # a rebuild resets the rows outside the new band (here: stale garbage everywhere)
+    m.ff.wall_f[:] = np.nan
+    m.q_build = None  # the next evaluation rebuilds the list
+    m.evaluate(s.q)
+    assert np.array_equal(m.ff.wall_f, sums.wall_f)
