@@ -387,7 +387,7 @@ def compute_forces(ref, disp, rad, nl, law, Es, box, force, sums, mode=3):
     rad : ndarray of float64, shape (N,)
         Radii [d].
     nl : VerletList
-        The full, row-sorted Verlet list with its half starts and chunks.
+        The full, row-sorted Verlet list with its half starts, chunks and wall band.
     law : int
         Contact-law id (:mod:`mechtemp.dem.contact`).
     Es : float
@@ -398,7 +398,8 @@ def compute_forces(ref, disp, rad, nl, law, Es, box, force, sums, mode=3):
         Output: total contact force on each grain [E d^(D-1)] (real, not scaled, coordinates).
     sums : ContactSums
         Output: the per-grain sums; ``sums.energy.sum()`` is the total elastic energy.
-        Periodic: ``wall_f[i, 2k+1]`` is the virial f d_k^2 / r of grain i's own pairs
+        Walls: ``wall_f`` rows are written for the list's band only (:class:`VerletList`; the
+        others must hold zeros).  Periodic: ``wall_f[i, 2k+1]`` is the virial f d_k^2 / r of grain i's own pairs
         (j > i), ``wall_f[i, 2k]`` 0.
     mode : int
         Bit 1: compute ``energy`` (else it is not written); bit 2: compute ``ksum`` (else not
@@ -428,8 +429,8 @@ def _chunked(ref, disp, rad, nl, law, Es, box, mode, force, sums):
     0), then add the j sides of c's *cross* pairs (j in chunk c + 1) to it; no other chunk
     writes there in this pass.
     Pass 2, chunk c: its rows' pairs inside the chunk (both sides), the i sides of its cross
-    pairs (each evaluated again, to the same bits), its grains' boundary terms; it writes
-    only its own grains.  A grain of chunk c thus receives chunk c - 1's pairs first (pass
+    pairs (each evaluated again, to the same bits), in one visit per row, then its band
+    grains' wall terms; it writes only its own grains.  A grain of chunk c thus receives chunk c - 1's pairs first (pass
     1, rows ascending), then its own chunk's (pass 2): the serial order."""
     chunks, half, cross, ends = nl.chunks, nl.half, nl.cross, nl.offsets[1:]
     n_chunks = chunks.shape[0] - 1
@@ -452,7 +453,7 @@ def _chunked(ref, disp, rad, nl, law, Es, box, mode, force, sums):
 def _zero(force, sums, r0, r1, mode, kind):
     """Zero grains r0..r1 - 1 of the outputs this pass accumulates into (the energy and the
     stiffness only if ``mode`` asks for them; ``wall_f`` only for the periodic virial: the
-    walls' loads are written whole by :func:`_boundary`)."""
+    walls' rows are written by :func:`_boundary` for the band, zero elsewhere)."""
     force[r0:r1] = 0.0  # one array at a time: contiguous stores
     sums.fsum[r0:r1] = 0.0
     sums.nc[r0:r1] = 0
