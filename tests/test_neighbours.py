@@ -101,3 +101,44 @@ def test_cell_order_groups_grains_by_cell():
         keys = [tuple(row) for row in c]
         assert keys == sorted(keys)  # cell-major (x, then y, then z) order
         assert np.array_equal(cell_order(x), o)  # deterministic
+
+
+@pytest.mark.parametrize("dim", [2, 3])
+def test_verlet_equals_kdtree_on_dense_and_flat_packings(dim):
+    """Against scipy's k-d tree (an independent search): a dense polydisperse packing of
+    thousands of grains (many cells, rows of the cell grid clipped at every face) and a box one
+    cell thick (rows of one cell)."""
+    from scipy.spatial import cKDTree
+
+    rng = np.random.default_rng(20 + dim)
+    n = 4000 if dim == 2 else 3000
+    side = (n / (1.3 if dim == 2 else 1.4)) ** (1.0 / dim)
+    flat = np.full(dim, 1.0)
+    flat[0] = 400.0
+    for pos, rad in (random_config(rng, n, dim, side, 0.2), (rng.uniform(0, 1, (n, dim)) * flat, np.full(n, 0.5))):
+        skin = 0.3
+        cut = 2.0 * rad.max() + skin
+        pairs = cKDTree(pos).query_pairs(cut, output_type="ndarray")
+        d = np.linalg.norm(pos[pairs[:, 0]] - pos[pairs[:, 1]], axis=1)
+        near = pairs[d < rad[pairs[:, 0]] + rad[pairs[:, 1]] + skin]
+        off, nb = build_verlet(pos, rad, skin)
+        assert pairs_of(off, nb) == {(int(min(a, b)), int(max(a, b))) for a, b in near}
+        assert all(np.all(np.diff(nb[off[i] : off[i + 1]]) > 0) for i in range(n))
+
+
+@pytest.mark.parametrize("dim", [2, 3])
+def test_wall_band_is_every_grain_within_its_radius_plus_skin_of_a_wall(dim):
+    from mechtemp.dem.forces import wall_band
+
+    rng = np.random.default_rng(30 + dim)
+    walls = np.ravel([[0.0, 12.0 + k] for k in range(dim)])
+    pos = rng.uniform(0.2, 11.8, (2000, dim))
+    rad = rng.uniform(0.45, 0.55, 2000)
+    pos[0, 0] = rad[0] + 0.3  # exactly R + skin from the lower wall of axis 0: outside (strict)
+    pos[0, 1:] = 6.0
+    skin = 0.3
+    h = np.minimum(pos - walls[0::2], walls[1::2] - pos).min(axis=1)
+    band = wall_band(pos, rad, walls, skin)
+    assert band.dtype == np.int64
+    assert np.array_equal(band, np.flatnonzero(h < rad + skin))
+    assert 0 not in band and 0 < len(band) < 2000

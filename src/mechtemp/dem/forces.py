@@ -250,10 +250,29 @@ def wall_band(pos, rad, walls, skin: float):
     ndarray of int64
         The grains, ascending.
     """
-    pos = np.asarray(pos, dtype=np.float64)
-    walls = np.asarray(walls, dtype=np.float64)
-    h = np.minimum(pos - walls[0::2], walls[1::2] - pos).min(axis=1)  # the nearest wall's distance
-    return np.flatnonzero(h < np.asarray(rad) + skin).astype(np.int64)
+    pos = np.ascontiguousarray(pos, dtype=np.float64)
+    walls = np.ascontiguousarray(walls, dtype=np.float64)
+    return _wall_band(pos, np.ascontiguousarray(rad, dtype=np.float64), walls, float(skin))
+
+
+@njit(cache=True)
+def _wall_band(pos, rad, walls, skin):
+    n, dim = pos.shape
+    near = np.zeros(n, dtype=np.bool_)
+    count = 0
+    for i in range(n):
+        reach = rad[i] + skin
+        for k in range(dim):
+            if pos[i, k] - walls[2 * k] < reach or walls[2 * k + 1] - pos[i, k] < reach:
+                near[i] = True
+        count += near[i]
+    band = np.empty(count, dtype=np.int64)
+    t = 0
+    for i in range(n):
+        if near[i]:
+            band[t] = i
+            t += 1
+    return band
 
 
 @njit(cache=True)

@@ -31,11 +31,11 @@ def _cell_grid(pos, cell_size):
     return lo, ncell
 
 
-@njit(cache=True)
+@njit(parallel=True, cache=True)
 def _cell_of(pos, lo, ncell, cell_size):
     n, dim = pos.shape
     cell = np.empty(n, dtype=np.int64)
-    for i in range(n):
+    for i in prange(n):
         c = 0
         stride = 1
         for k in range(dim):
@@ -77,58 +77,109 @@ def _stencil(dim):
 
 
 @njit(parallel=True, cache=True)
-def _scan(pos, rad, skin, lo, ncell, cell_size, cell, start, order, offsets, neighbours, fill):
-    """Count (fill=False) or write (fill=True) the neighbours of every grain."""
+def _in_cell_order(pos, rad, order):
+    """Positions and radii gathered into the cell sort's order: a cell's members, and a row
+    of cells, are then contiguous in memory for the scan."""
     n, dim = pos.shape
-    st = _stencil(dim)
+    spos = np.empty((n, dim))
+    srad = np.empty(n)
+    for m in prange(n):
+        j = order[m]
+        srad[m] = rad[j]
+        for k in range(dim):
+            spos[m, k] = pos[j, k]
+    return spos, srad
+
+
+@njit(cache=True, inline="always")
+def _cell_coords(c, n0, n1):
+    return c % n0, (c // n0) % n1, c // (n0 * n1)
+
+
+@njit(parallel=True, cache=True)
+def _candidates(cell, start, ncell, dim):
+    """Members of the 3^D cells around each grain's (itself included): a bound on its row."""
+    n = cell.shape[0]
+    n0 = ncell[0]
+    n1 = ncell[1] if dim > 1 else 1
+    n2 = ncell[2] if dim > 2 else 1
+    bound = np.empty(n + 1, dtype=np.int64)
+    bound[0] = 0
     for i in prange(n):
-        # cell coordinates of i (scalars: no allocation per grain)
-        c = cell[i]
-        c0 = c % ncell[0]
-        c1 = (c // ncell[0]) % ncell[1]
-        c2 = c // (ncell[0] * ncell[1]) if dim == 3 else 0
-        count = 0
-        w = offsets[i] if fill else 0
-        for s in range(st.shape[0]):
-            cn = 0
-            stride = 1
-            ok = True
-            for k in range(dim):
-                ck = (c0 if k == 0 else (c1 if k == 1 else c2)) + st[s, k]
-                if ck < 0 or ck >= ncell[k]:
-                    ok = False
-                    break
-                cn += ck * stride
-                stride *= ncell[k]
-            if not ok:
-                continue
-            for m in range(start[cn], start[cn + 1]):
-                j = order[m]
-                if j == i:
-                    continue
-                cut = rad[i] + rad[j] + skin
-                r2 = 0.0
-                for k in range(dim):
-                    d = pos[j, k] - pos[i, k]
-                    r2 += d * d
-                if r2 < cut * cut:
-                    if fill:
-                        neighbours[w] = j
-                        w += 1
-                    count += 1
-        if fill:
-            # canonical order (ascending j): forces are then summed in the same order whatever
-            # the positions at the last rebuild, so a resumed run is bit-identical
-            a = offsets[i]
-            for p in range(a + 1, a + count):
-                key = neighbours[p]
-                q = p - 1
-                while q >= a and neighbours[q] > key:
-                    neighbours[q + 1] = neighbours[q]
-                    q -= 1
-                neighbours[q + 1] = key
-        else:
-            offsets[i + 1] = count
+        c0, c1, c2 = _cell_coords(cell[i], n0, n1)
+        a0 = max(c0 - 1, 0)
+        b0 = min(c0 + 1, n0 - 1)
+        t = 0
+        for k2 in range(max(c2 - 1, 0), min(c2 + 1, n2 - 1) + 1):
+            for k1 in range(max(c1 - 1, 0), min(c1 + 1, n1 - 1) + 1):
+                row = (k2 * n1 + k1) * n0
+                t += start[row + b0 + 1] - start[row + a0]
+        bound[i + 1] = t
+    return bound
+
+
+@njit(parallel=True, cache=True)
+def _scan(pos, rad, skin, ncell, cell, start, order, spos, srad, slots, rows, count):
+    """The neighbours of every grain, written into its ``slots[i]:slots[i+1]`` of ``rows``
+    (``count[i]`` of them), each row ascending.
+
+    The 3^D stencil is visited as 3^(D-1) rows of three cells: consecutive cells along axis 0,
+    so each row's members are one contiguous range of the cell sort (``spos``, ``srad``: the
+    positions and radii in that order)."""
+    n, dim = pos.shape
+    n0 = ncell[0]
+    n1 = ncell[1] if dim > 1 else 1
+    n2 = ncell[2] if dim > 2 else 1
+    for i in prange(n):
+        c0, c1, c2 = _cell_coords(cell[i], n0, n1)
+        a0 = max(c0 - 1, 0)
+        b0 = min(c0 + 1, n0 - 1)
+        ri = rad[i]
+        x0 = pos[i, 0]
+        x1 = pos[i, 1] if dim > 1 else 0.0
+        x2 = pos[i, 2] if dim > 2 else 0.0
+        a = slots[i]
+        w = a
+        for k2 in range(max(c2 - 1, 0), min(c2 + 1, n2 - 1) + 1):
+            for k1 in range(max(c1 - 1, 0), min(c1 + 1, n1 - 1) + 1):
+                row = (k2 * n1 + k1) * n0
+                for m in range(start[row + a0], start[row + b0 + 1]):
+                    cut = ri + srad[m] + skin
+                    d = spos[m, 0] - x0
+                    r2 = d * d
+                    if dim > 1:
+                        d = spos[m, 1] - x1
+                        r2 += d * d
+                    if dim > 2:
+                        d = spos[m, 2] - x2
+                        r2 += d * d
+                    # written whether or not it is a neighbour (the row has room for every
+                    # member): no branch on the distance
+                    j = order[m]
+                    rows[w] = j
+                    w += (r2 < cut * cut) & (j != i)
+        # canonical order (ascending j): forces are then summed in the same order whatever
+        # the positions at the last rebuild, so a resumed run is bit-identical
+        for p in range(a + 1, w):
+            key = rows[p]
+            q = p - 1
+            while q >= a and rows[q] > key:
+                rows[q + 1] = rows[q]
+                q -= 1
+            rows[q + 1] = key
+        count[i] = w - a
+
+
+@njit(parallel=True, cache=True)
+def _compact(rows, slots, offsets):
+    """The rows of ``rows`` (row i at ``slots[i]``) packed into CSR at ``offsets``."""
+    n = offsets.shape[0] - 1
+    neighbours = np.empty(offsets[n], dtype=np.int64)
+    for i in prange(n):
+        a = slots[i]
+        for t in range(offsets[i], offsets[i + 1]):
+            neighbours[t] = rows[a + t - offsets[i]]
+    return neighbours
 
 
 def build_verlet(pos: np.ndarray, rad: np.ndarray, skin: float):
@@ -168,12 +219,13 @@ def build_verlet(pos: np.ndarray, rad: np.ndarray, skin: float):
         lo, ncell = _cell_grid(pos, cell_size)
     cell = _cell_of(pos, lo, ncell, cell_size)
     start, order = _sort_into_cells(cell, int(np.prod(ncell)))
-    dummy = np.zeros(0, dtype=np.int64)
-    _scan(pos, rad, skin, lo, ncell, cell_size, cell, start, order, offsets, dummy, False)
+    spos, srad = _in_cell_order(pos, rad, order)
+    # one distance pass: each row into room for its cells' members, then packed
+    slots = np.cumsum(_candidates(cell, start, ncell, pos.shape[1]))
+    rows = np.empty(slots[-1], dtype=np.int64)
+    _scan(pos, rad, skin, ncell, cell, start, order, spos, srad, slots, rows, offsets[1:])
     np.cumsum(offsets, out=offsets)
-    neighbours = np.empty(offsets[-1], dtype=np.int64)
-    _scan(pos, rad, skin, lo, ncell, cell_size, cell, start, order, offsets, neighbours, True)
-    return offsets, neighbours
+    return offsets, _compact(rows, slots, offsets)
 
 
 @njit(parallel=True, cache=True)
