@@ -142,3 +142,19 @@ def test_wall_band_is_every_grain_within_its_radius_plus_skin_of_a_wall(dim):
     assert band.dtype == np.int64
     assert np.array_equal(band, np.flatnonzero(h < rad + skin))
     assert 0 not in band and 0 < len(band) < 2000
+
+
+@pytest.mark.parametrize("dim", [2, 3])
+def test_list_built_in_blocks_is_the_same(dim):
+    """A small scratch makes the build scan blocks of 1,024 grains; the output grows past its
+    first block's estimate when the first block is sparse and the rest dense."""
+    rng = np.random.default_rng(40 + dim)
+    n = 5000
+    side = (n / 1.3) ** (1.0 / dim)
+    pos, rad = random_config(rng, n, dim, side)
+    pos[:1024] = rng.uniform(0, side, (1024, dim))
+    pos[:1024, 0] += 3 * side  # a sparse region first in grain order
+    whole = build_verlet(pos, rad, 0.3)
+    blocks = build_verlet(pos, rad, 0.3, scratch=1)
+    assert np.array_equal(whole[0], blocks[0]) and np.array_equal(whole[1], blocks[1])
+    assert pairs_of(*blocks) == brute_force_pairs(pos, rad, 0.3)

@@ -96,6 +96,9 @@ def _cell_coords(c, n0, n1):
     return c % n0, (c // n0) % n1, c // (n0 * n1)
 
 
+BUILD_SCRATCH = 1 << 21  # entries of the list build's scratch (16 MB): grains per block ~ this / their cells' members
+
+
 @njit(parallel=True, cache=True)
 def _candidates(cell, start, ncell, dim):
     """Members of the 3^D cells around each grain's (itself included): a bound on its row."""
@@ -103,8 +106,7 @@ def _candidates(cell, start, ncell, dim):
     n0 = ncell[0]
     n1 = ncell[1] if dim > 1 else 1
     n2 = ncell[2] if dim > 2 else 1
-    bound = np.empty(n + 1, dtype=np.int64)
-    bound[0] = 0
+    bound = np.empty(n, dtype=np.int64)
     for i in prange(n):
         c0, c1, c2 = _cell_coords(cell[i], n0, n1)
         a0 = max(c0 - 1, 0)
@@ -114,23 +116,25 @@ def _candidates(cell, start, ncell, dim):
             for k1 in range(max(c1 - 1, 0), min(c1 + 1, n1 - 1) + 1):
                 row = (k2 * n1 + k1) * n0
                 t += start[row + b0 + 1] - start[row + a0]
-        bound[i + 1] = t
+        bound[i] = t
     return bound
 
 
 @njit(parallel=True, cache=True)
-def _scan(pos, rad, skin, ncell, cell, start, order, spos, srad, slots, rows, count):
-    """The neighbours of every grain, written into its ``slots[i]:slots[i+1]`` of ``rows``
-    (``count[i]`` of them), each row ascending.
+def _scan(pos, rad, skin, ncell, cell, start, order, spos, srad, g0, slots, rows, count):
+    """The neighbours of grains g0 .. g0 + len(count) - 1: grain g0 + t's into
+    ``rows[slots[t]:slots[t+1]]`` (room for all its cells' members), ``count[t]`` of them,
+    ascending.
 
     The 3^D stencil is visited as 3^(D-1) rows of three cells: consecutive cells along axis 0,
     so each row's members are one contiguous range of the cell sort (``spos``, ``srad``: the
     positions and radii in that order)."""
-    n, dim = pos.shape
+    dim = pos.shape[1]
     n0 = ncell[0]
     n1 = ncell[1] if dim > 1 else 1
     n2 = ncell[2] if dim > 2 else 1
-    for i in prange(n):
+    for t in prange(count.shape[0]):
+        i = g0 + t
         c0, c1, c2 = _cell_coords(cell[i], n0, n1)
         a0 = max(c0 - 1, 0)
         b0 = min(c0 + 1, n0 - 1)
@@ -138,7 +142,7 @@ def _scan(pos, rad, skin, ncell, cell, start, order, spos, srad, slots, rows, co
         x0 = pos[i, 0]
         x1 = pos[i, 1] if dim > 1 else 0.0
         x2 = pos[i, 2] if dim > 2 else 0.0
-        a = slots[i]
+        a = slots[t]
         w = a
         for k2 in range(max(c2 - 1, 0), min(c2 + 1, n2 - 1) + 1):
             for k1 in range(max(c1 - 1, 0), min(c1 + 1, n1 - 1) + 1):
@@ -167,22 +171,50 @@ def _scan(pos, rad, skin, ncell, cell, start, order, spos, srad, slots, rows, co
                 rows[q + 1] = rows[q]
                 q -= 1
             rows[q + 1] = key
-        count[i] = w - a
+        count[t] = w - a
 
 
 @njit(parallel=True, cache=True)
-def _compact(rows, slots, offsets):
-    """The rows of ``rows`` (row i at ``slots[i]``) packed into CSR at ``offsets``."""
-    n = offsets.shape[0] - 1
-    neighbours = np.empty(offsets[n], dtype=np.int64)
-    for i in prange(n):
-        a = slots[i]
-        for t in range(offsets[i], offsets[i + 1]):
-            neighbours[t] = rows[a + t - offsets[i]]
-    return neighbours
+def _pack(rows, slots, offsets, g0, out):
+    """The block's rows (grain g0 + t's at ``rows[slots[t]]``) into CSR ``out`` at ``offsets``."""
+    for t in prange(slots.shape[0] - 1):
+        i = g0 + t
+        a = slots[t] - offsets[i]
+        for e in range(offsets[i], offsets[i + 1]):
+            out[e] = rows[a + e]
 
 
-def build_verlet(pos: np.ndarray, rad: np.ndarray, skin: float):
+@njit(cache=True)
+def _build_rows(pos, rad, skin, ncell, cell, start, order, scratch):
+    """The full list, CSR, in blocks of grains: each block's rows are found in one distance
+    pass into a scratch with room for their cells' members (about ``scratch`` entries, reused
+    from block to block), then packed."""
+    n = pos.shape[0]
+    spos, srad = _in_cell_order(pos, rad, order)
+    bound = _candidates(cell, start, ncell, pos.shape[1])
+    block = max(1024, int(scratch * n / max(bound.sum(), 1)))
+    room = 0
+    for g0 in range(0, n, block):
+        room = max(room, bound[g0 : min(n, g0 + block)].sum())
+    rows = np.empty(room, dtype=np.int64)
+    offsets = np.zeros(n + 1, dtype=np.int64)
+    out = np.empty(0, dtype=np.int64)
+    for g0 in range(0, n, block):
+        g1 = min(n, g0 + block)
+        slots = np.zeros(g1 - g0 + 1, dtype=np.int64)
+        slots[1:] = np.cumsum(bound[g0:g1])
+        _scan(pos, rad, skin, ncell, cell, start, order, spos, srad, g0, slots, rows, offsets[g0 + 1 : g1 + 1])
+        for i in range(g0, g1):
+            offsets[i + 1] += offsets[i]
+        if offsets[g1] > out.shape[0]:  # exact for the last block, else the rest at this density
+            grown = np.empty(offsets[n] if g1 == n else int(offsets[g1] * (n / g1) * 1.1) + 64, dtype=np.int64)
+            grown[: offsets[g0]] = out[: offsets[g0]]
+            out = grown
+        _pack(rows, slots, offsets, g0, out)
+    return offsets, out[: offsets[n]].copy() if out.shape[0] > offsets[n] else out
+
+
+def build_verlet(pos: np.ndarray, rad: np.ndarray, skin: float, scratch: int = BUILD_SCRATCH):
     """Full Verlet list of all pairs closer than R_i + R_j + skin.
 
     Parameters: ``pos`` (N, D) positions, ``rad`` (N,) radii, ``skin`` >= 0 (length d).
@@ -197,6 +229,10 @@ def build_verlet(pos: np.ndarray, rad: np.ndarray, skin: float):
         Grain radii [d].
     skin : float
         Skin [d], >= 0.
+    scratch : int
+        Entries of the build's scratch (a bound on its memory beyond the list): the grains
+        are scanned in blocks whose cells hold about this many members, at least 1,024
+        grains each.  The list does not depend on it.
 
     Returns
     -------
@@ -219,13 +255,7 @@ def build_verlet(pos: np.ndarray, rad: np.ndarray, skin: float):
         lo, ncell = _cell_grid(pos, cell_size)
     cell = _cell_of(pos, lo, ncell, cell_size)
     start, order = _sort_into_cells(cell, int(np.prod(ncell)))
-    spos, srad = _in_cell_order(pos, rad, order)
-    # one distance pass: each row into room for its cells' members, then packed
-    slots = np.cumsum(_candidates(cell, start, ncell, pos.shape[1]))
-    rows = np.empty(slots[-1], dtype=np.int64)
-    _scan(pos, rad, skin, ncell, cell, start, order, spos, srad, slots, rows, offsets[1:])
-    np.cumsum(offsets, out=offsets)
-    return offsets, _compact(rows, slots, offsets)
+    return _build_rows(pos, rad, skin, ncell, cell, start, order, scratch)
 
 
 @njit(parallel=True, cache=True)
