@@ -184,28 +184,26 @@ def _pack(rows, slots, offsets, g0, out):
             out[e] = rows[a + e]
 
 
-@njit(cache=True)
 def _build_rows(pos, rad, skin, ncell, cell, start, order, scratch):
     """The full list, CSR, in blocks of grains: each block's rows are found in one distance
     pass into a scratch with room for their cells' members (about ``scratch`` entries, reused
-    from block to block), then packed."""
+    from block to block), then packed.  A Python loop over the blocks: each kernel is its own
+    parallel region (one called from compiled code would run on one thread)."""
     n = pos.shape[0]
     spos, srad = _in_cell_order(pos, rad, order)
     bound = _candidates(cell, start, ncell, pos.shape[1])
-    block = max(1024, int(scratch * n / max(bound.sum(), 1)))
-    room = 0
-    for g0 in range(0, n, block):
-        room = max(room, bound[g0 : min(n, g0 + block)].sum())
+    block = max(1024, int(scratch * n / max(int(bound.sum()), 1)))
+    starts = list(range(0, n, block))
+    room = max(int(bound[g0 : g0 + block].sum()) for g0 in starts)
     rows = np.empty(room, dtype=np.int64)
     offsets = np.zeros(n + 1, dtype=np.int64)
     out = np.empty(0, dtype=np.int64)
-    for g0 in range(0, n, block):
+    for g0 in starts:
         g1 = min(n, g0 + block)
         slots = np.zeros(g1 - g0 + 1, dtype=np.int64)
-        slots[1:] = np.cumsum(bound[g0:g1])
+        np.cumsum(bound[g0:g1], out=slots[1:])
         _scan(pos, rad, skin, ncell, cell, start, order, spos, srad, g0, slots, rows, offsets[g0 + 1 : g1 + 1])
-        for i in range(g0, g1):
-            offsets[i + 1] += offsets[i]
+        np.cumsum(offsets[g0 : g1 + 1], out=offsets[g0 : g1 + 1])
         if offsets[g1] > out.shape[0]:  # exact for the last block, else the rest at this density
             grown = np.empty(offsets[n] if g1 == n else int(offsets[g1] * (n / g1) * 1.1) + 64, dtype=np.int64)
             grown[: offsets[g0]] = out[: offsets[g0]]
