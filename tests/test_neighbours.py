@@ -158,3 +158,39 @@ def test_list_built_in_blocks_is_the_same(dim):
     blocks = build_verlet(pos, rad, 0.3, scratch=1)
     assert np.array_equal(whole[0], blocks[0]) and np.array_equal(whole[1], blocks[1])
     assert pairs_of(*blocks) == brute_force_pairs(pos, rad, 0.3)
+
+
+@pytest.mark.parametrize("dim", [2, 3])
+def test_periodic_verlet_equals_kdtree_with_minimum_images(dim):
+    """The periodic list against scipy's periodic k-d tree (``boxsize``): the same pairs, each
+    entry's image shift the minimum image, for centres spread over several images, a stretched
+    cell, a grid of many cells (the stencil's rows wrapped at the faces) and one of exactly 3; in
+    blocks (a small scratch) the same list."""
+    from scipy.spatial import cKDTree
+
+    from mechtemp.dem.neighbours import build_verlet_periodic
+
+    rng = np.random.default_rng(50 + dim)
+    skin = 0.3
+    for n, side in ((3000 if dim == 2 else 2000, None), (60 if dim == 2 else 200, 3.05 * (1.1 + skin))):
+        rad = 0.5 * rng.uniform(0.9, 1.1, n)
+        L0 = np.full(dim, side or (n / (1.1 if dim == 2 else 1.3)) ** (1.0 / dim)) * rng.uniform(0.95, 1.05, dim)
+        lo = rng.uniform(-2, 2, dim)
+        lam = rng.uniform(0.97, 1.03, dim)
+        cell = np.ravel(np.stack([lo, lo + L0], axis=1))
+        s = lo + rng.uniform(-1.0, 2.0, (n, dim)) * L0  # any image
+        off, nb, image = build_verlet_periodic(s, rad, skin, cell, lam)
+        L = L0 * lam
+        x = np.mod(s - lo, L0) * lam
+        pairs = cKDTree(np.where(x >= L, 0.0, x), boxsize=L).query_pairs(2 * rad.max() + skin, output_type="ndarray")
+        d = x[pairs[:, 1]] - x[pairs[:, 0]]
+        d -= L * np.round(d / L)
+        near = pairs[np.linalg.norm(d, axis=1) < rad[pairs[:, 0]] + rad[pairs[:, 1]] + skin]
+        assert pairs_of(off, nb) == {(int(min(a, b)), int(max(a, b))) for a, b in near}
+        i = np.repeat(np.arange(n), np.diff(off))
+        sep = (s[nb] - s[i] - image * L0) * lam  # the entry's separation by its image
+        assert np.all(np.abs(sep) <= 0.5 * L + 1e-9)
+        assert np.all(np.linalg.norm(sep, axis=1) < rad[i] + rad[nb] + skin)
+        assert all(np.all(np.diff(nb[off[k] : off[k + 1]]) > 0) for k in range(n))
+        blocks = build_verlet_periodic(s, rad, skin, cell, lam, scratch=1)
+        assert all(np.array_equal(a, b) for a, b in zip((off, nb, image), blocks))

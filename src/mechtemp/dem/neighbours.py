@@ -7,6 +7,13 @@ kernel can gather per grain without write races: the result does not depend on t
 number of threads.  Building it costs O(N) through the cell list; it stays valid until
 two grains may have approached by more than the skin, i.e. until twice the largest
 displacement since the build exceeds the skin (:func:`needs_rebuild`).
+
+The build (:func:`build_verlet`; periodic, :func:`build_verlet_periodic`): the grains are sorted
+into cells of side >= 2 max(R) + skin; a grain's 3^D cells are visited as 3^(D-1) rows of three
+consecutive cells, each row one contiguous range of a cell-ordered copy of the positions and
+radii (wrapped at a periodic face: two ranges); one distance pass writes each grain's row into
+room for its cells' members, without a branch on the distance, in blocks of grains whose
+scratch stays near :data:`BUILD_SCRATCH` entries; the rows are then sorted and packed into CSR.
 """
 
 from __future__ import annotations
@@ -64,18 +71,6 @@ def _sort_into_cells(cell, ncells):
     return start, order
 
 
-@njit(cache=True)
-def _stencil(dim):
-    m = 3**dim
-    st = np.empty((m, dim), dtype=np.int64)
-    for s in range(m):
-        q = s
-        for k in range(dim):
-            st[s, k] = q % 3 - 1
-            q //= 3
-    return st
-
-
 @njit(parallel=True, cache=True)
 def _in_cell_order(pos, rad, order):
     """Positions and radii gathered into the cell sort's order: a cell's members, and a row
@@ -99,8 +94,22 @@ def _cell_coords(c, n0, n1):
 BUILD_SCRATCH = 1 << 21  # entries of the list build's scratch (16 MB): grains per block ~ this / their cells' members
 
 
+@njit(cache=True, inline="always")
+def _span(c, nc, wrap, part):
+    """Part 0 or 1 of the cells c - 1 .. c + 1 along an axis of ``nc`` cells, as a range
+    [lo, hi] of consecutive cells: clipped at the grid's faces, or (``wrap``, nc >= 3) split in
+    two where it crosses the periodic face (part 1 empty, hi < lo, when it does not)."""
+    if not wrap:
+        return (max(c - 1, 0), min(c + 1, nc - 1)) if part == 0 else (0, -1)
+    if c == 0:
+        return (0, 1) if part == 0 else (nc - 1, nc - 1)
+    if c == nc - 1:
+        return (nc - 2, nc - 1) if part == 0 else (0, 0)
+    return (c - 1, c + 1) if part == 0 else (0, -1)
+
+
 @njit(parallel=True, cache=True)
-def _candidates(cell, start, ncell, dim):
+def _candidates(cell, start, ncell, dim, wrap):
     """Members of the 3^D cells around each grain's (itself included): a bound on its row."""
     n = cell.shape[0]
     n0 = ncell[0]
@@ -109,22 +118,27 @@ def _candidates(cell, start, ncell, dim):
     bound = np.empty(n, dtype=np.int64)
     for i in prange(n):
         c0, c1, c2 = _cell_coords(cell[i], n0, n1)
-        a0 = max(c0 - 1, 0)
-        b0 = min(c0 + 1, n0 - 1)
         t = 0
-        for k2 in range(max(c2 - 1, 0), min(c2 + 1, n2 - 1) + 1):
-            for k1 in range(max(c1 - 1, 0), min(c1 + 1, n1 - 1) + 1):
-                row = (k2 * n1 + k1) * n0
-                t += start[row + b0 + 1] - start[row + a0]
+        for p2 in range(2 if dim > 2 else 1):
+            lo2, hi2 = _span(c2, n2, wrap and dim > 2, p2)
+            for k2 in range(lo2, hi2 + 1):
+                for p1 in range(2 if dim > 1 else 1):
+                    lo1, hi1 = _span(c1, n1, wrap and dim > 1, p1)
+                    for k1 in range(lo1, hi1 + 1):
+                        row = (k2 * n1 + k1) * n0
+                        for p0 in range(2):
+                            lo0, hi0 = _span(c0, n0, wrap, p0)
+                            if hi0 >= lo0:
+                                t += start[row + hi0 + 1] - start[row + lo0]
         bound[i] = t
     return bound
 
 
 @njit(parallel=True, cache=True)
-def _scan(pos, rad, skin, ncell, cell, start, order, spos, srad, g0, slots, rows, count):
+def _scan(pos, rad, skin, ncell, cell, start, order, spos, srad, g0, slots, rows, images, count):
     """The neighbours of grains g0 .. g0 + len(count) - 1: grain g0 + t's into
     ``rows[slots[t]:slots[t+1]]`` (room for all its cells' members), ``count[t]`` of them,
-    ascending.
+    ascending (``images`` is not used: walls).
 
     The 3^D stencil is visited as 3^(D-1) rows of three cells: consecutive cells along axis 0,
     so each row's members are one contiguous range of the cell sort (``spos``, ``srad``: the
@@ -175,41 +189,51 @@ def _scan(pos, rad, skin, ncell, cell, start, order, spos, srad, g0, slots, rows
 
 
 @njit(parallel=True, cache=True)
-def _pack(rows, slots, offsets, g0, out):
-    """The block's rows (grain g0 + t's at ``rows[slots[t]]``) into CSR ``out`` at ``offsets``."""
+def _pack(rows, rimg, slots, offsets, g0, out, oimg):
+    """The block's rows (grain g0 + t's at ``rows[slots[t]]``, with their image shifts
+    ``rimg`` if it has rows) into CSR ``out`` (and ``oimg``) at ``offsets``."""
+    with_images = rimg.shape[0] > 0
     for t in prange(slots.shape[0] - 1):
         i = g0 + t
         a = slots[t] - offsets[i]
         for e in range(offsets[i], offsets[i + 1]):
             out[e] = rows[a + e]
+            if with_images:
+                for k in range(rimg.shape[1]):
+                    oimg[e, k] = rimg[a + e, k]
 
 
-def _build_rows(pos, rad, skin, ncell, cell, start, order, scratch):
-    """The full list, CSR, in blocks of grains: each block's rows are found in one distance
-    pass into a scratch with room for their cells' members (about ``scratch`` entries, reused
-    from block to block), then packed.  A Python loop over the blocks: each kernel is its own
-    parallel region (one called from compiled code would run on one thread)."""
-    n = pos.shape[0]
-    spos, srad = _in_cell_order(pos, rad, order)
-    bound = _candidates(cell, start, ncell, pos.shape[1])
+def _build_rows(scan, args, n, dim, cell, start, ncell, scratch, wrap):
+    """The full list, CSR (and periodic: each entry's image shift), in blocks of grains: each
+    block's rows are found in one distance pass of ``scan(*args, g0, slots, rows, images,
+    count)`` into a scratch with room for their cells' members (about ``scratch`` entries,
+    reused from block to block), then packed.  A Python loop over the blocks: each kernel is
+    its own parallel region (one called from compiled code would run on one thread)."""
+    bound = _candidates(cell, start, ncell, dim, wrap)
     block = max(1024, int(scratch * n / max(int(bound.sum()), 1)))
     starts = list(range(0, n, block))
     room = max(int(bound[g0 : g0 + block].sum()) for g0 in starts)
     rows = np.empty(room, dtype=np.int64)
+    rimg = np.empty((room if wrap else 0, dim), dtype=np.int8)
     offsets = np.zeros(n + 1, dtype=np.int64)
     out = np.empty(0, dtype=np.int64)
+    oimg = np.empty((0, dim), dtype=np.int8)
     for g0 in starts:
         g1 = min(n, g0 + block)
         slots = np.zeros(g1 - g0 + 1, dtype=np.int64)
         np.cumsum(bound[g0:g1], out=slots[1:])
-        _scan(pos, rad, skin, ncell, cell, start, order, spos, srad, g0, slots, rows, offsets[g0 + 1 : g1 + 1])
+        scan(*args, g0, slots, rows, rimg, offsets[g0 + 1 : g1 + 1])
         np.cumsum(offsets[g0 : g1 + 1], out=offsets[g0 : g1 + 1])
         if offsets[g1] > out.shape[0]:  # exact for the last block, else the rest at this density
-            grown = np.empty(offsets[n] if g1 == n else int(offsets[g1] * (n / g1) * 1.1) + 64, dtype=np.int64)
-            grown[: offsets[g0]] = out[: offsets[g0]]
-            out = grown
-        _pack(rows, slots, offsets, g0, out)
-    return offsets, out[: offsets[n]].copy() if out.shape[0] > offsets[n] else out
+            size = offsets[n] if g1 == n else int(offsets[g1] * (n / g1) * 1.1) + 64
+            out = np.concatenate([out[: offsets[g0]], np.empty(size - offsets[g0], dtype=np.int64)])
+            if wrap:
+                oimg = np.concatenate([oimg[: offsets[g0]], np.empty((size - offsets[g0], dim), dtype=np.int8)])
+        _pack(rows, rimg, slots, offsets, g0, out, oimg)
+    m = offsets[n]
+    if out.shape[0] > m:
+        out, oimg = out[:m].copy(), oimg[:m].copy() if wrap else oimg
+    return offsets, out, oimg
 
 
 def build_verlet(pos: np.ndarray, rad: np.ndarray, skin: float, scratch: int = BUILD_SCRATCH):
@@ -253,7 +277,10 @@ def build_verlet(pos: np.ndarray, rad: np.ndarray, skin: float, scratch: int = B
         lo, ncell = _cell_grid(pos, cell_size)
     cell = _cell_of(pos, lo, ncell, cell_size)
     start, order = _sort_into_cells(cell, int(np.prod(ncell)))
-    return _build_rows(pos, rad, skin, ncell, cell, start, order, scratch)
+    spos, srad = _in_cell_order(pos, rad, order)
+    args = (pos, rad, skin, ncell, cell, start, order, spos, srad)
+    offsets, neighbours, _ = _build_rows(_scan, args, n, pos.shape[1], cell, start, ncell, scratch, False)
+    return offsets, neighbours
 
 
 @njit(parallel=True, cache=True)
@@ -401,67 +428,65 @@ def cell_order(x, cell: float = 1.3):
 
 
 @njit(parallel=True, cache=True)
-def _scan_periodic(s, x, rad, skin, L0, lam, ncell, cell, start, order, offsets, neighbours, image, fill):
-    """Count (fill=False) or write (fill=True) the minimum-image neighbours of every grain in a
-    periodic cell grid of ``ncell`` >= 3 cells per axis; ``x`` the wrapped real positions,
-    ``s`` the scaled unwrapped ones (the images are taken from those)."""
-    n, dim = x.shape
-    st = _stencil(dim)
-    for i in prange(n):
-        c = cell[i]
-        c0 = c % ncell[0]
-        c1 = (c // ncell[0]) % ncell[1]
-        c2 = c // (ncell[0] * ncell[1]) if dim == 3 else 0
-        count = 0
-        w = offsets[i] if fill else 0
-        for t in range(st.shape[0]):
-            cn = 0
-            stride = 1
-            for k in range(dim):
-                ck = ((c0 if k == 0 else (c1 if k == 1 else c2)) + st[t, k]) % ncell[k]
-                cn += ck * stride
-                stride *= ncell[k]
-            for m in range(start[cn], start[cn + 1]):
-                j = order[m]
-                if j == i:
-                    continue
-                cut = rad[i] + rad[j] + skin
-                r2 = 0.0
+def _scan_periodic(s, rad, skin, L0, lam, ncell, cell, start, order, ss, srad, g0, slots, rows, images, count):
+    """:func:`_scan` in a periodic cell grid of ``ncell`` >= 3 cells per axis: the
+    minimum-image neighbours and each one's image shift in cells (``images``, int8), from the
+    scaled unwrapped positions ``s`` (``ss``: in the cell sort's order).  The stencil's rows
+    wrap at the cell's faces (two ranges of cells, :func:`_span`)."""
+    dim = s.shape[1]
+    n0 = ncell[0]
+    n1 = ncell[1]
+    n2 = ncell[2] if dim > 2 else 1
+    for t in prange(count.shape[0]):
+        i = g0 + t
+        c0, c1, c2 = _cell_coords(cell[i], n0, n1)
+        ri = rad[i]
+        a = slots[t]
+        w = a
+        for p2 in range(2 if dim > 2 else 1):
+            lo2, hi2 = _span(c2, n2, dim > 2, p2)
+            for k2 in range(lo2, hi2 + 1):
+                for p1 in range(2):
+                    lo1, hi1 = _span(c1, n1, True, p1)
+                    for k1 in range(lo1, hi1 + 1):
+                        row = (k2 * n1 + k1) * n0
+                        for p0 in range(2):
+                            lo0, hi0 = _span(c0, n0, True, p0)
+                            if hi0 < lo0:
+                                continue
+                            for m in range(start[row + lo0], start[row + hi0 + 1]):
+                                cut = ri + srad[m] + skin
+                                r2 = 0.0
+                                for k in range(dim):
+                                    d = ss[m, k] - s[i, k]
+                                    img = np.round(d / L0[k])
+                                    images[w, k] = img  # in cells (int8)
+                                    d = lam[k] * (d - L0[k] * img)
+                                    r2 += d * d
+                                j = order[m]
+                                rows[w] = j  # written whatever the distance: the row has room
+                                w += (r2 < cut * cut) & (j != i)
+        # rows ascending in j (insertion sort, the images moved along)
+        for p in range(a + 1, w):
+            key = rows[p]
+            i0 = images[p, 0]
+            i1 = images[p, 1]
+            i2 = images[p, 2] if dim == 3 else images[p, 0]
+            q = p - 1
+            while q >= a and rows[q] > key:
+                rows[q + 1] = rows[q]
                 for k in range(dim):
-                    d = s[j, k] - s[i, k]
-                    d = lam[k] * (d - L0[k] * np.round(d / L0[k]))
-                    r2 += d * d
-                if r2 < cut * cut:
-                    if fill:
-                        neighbours[w] = j
-                        for k in range(dim):
-                            d = s[j, k] - s[i, k]
-                            image[w, k] = np.round(d / L0[k])  # in cells (int8)
-                        w += 1
-                    count += 1
-        if fill:  # rows ascending in j (insertion sort, the images moved along)
-            a = offsets[i]
-            for p in range(a + 1, a + count):
-                key = neighbours[p]
-                i0 = image[p, 0]
-                i1 = image[p, 1]
-                i2 = image[p, 2] if dim == 3 else image[p, 0]
-                q = p - 1
-                while q >= a and neighbours[q] > key:
-                    neighbours[q + 1] = neighbours[q]
-                    for k in range(dim):
-                        image[q + 1, k] = image[q, k]
-                    q -= 1
-                neighbours[q + 1] = key
-                image[q + 1, 0] = i0
-                image[q + 1, 1] = i1
-                if dim == 3:
-                    image[q + 1, 2] = i2
-        else:
-            offsets[i + 1] = count
+                    images[q + 1, k] = images[q, k]
+                q -= 1
+            rows[q + 1] = key
+            images[q + 1, 0] = i0
+            images[q + 1, 1] = i1
+            if dim == 3:
+                images[q + 1, 2] = i2
+        count[t] = w - a
 
 
-def build_verlet_periodic(pos: np.ndarray, rad: np.ndarray, skin: float, cell0, lam=None):
+def build_verlet_periodic(pos: np.ndarray, rad: np.ndarray, skin: float, cell0, lam=None, scratch: int = BUILD_SCRATCH):
     """Full Verlet list of a periodic orthorhombic cell, with each entry's image shift.
 
     Grains sit at real positions x = lam (pos - lo) in a cell of side L = lam L0 (scaled
@@ -481,6 +506,8 @@ def build_verlet_periodic(pos: np.ndarray, rad: np.ndarray, skin: float, cell0, 
         The reference cell [lo_0, hi_0, lo_1, ...] [d]; L0 = hi - lo.
     lam : ndarray, shape (D,), optional
         The cell's stretch L / L0 (default ones).
+    scratch : int
+        As in :func:`build_verlet`.
 
     Returns
     -------
@@ -534,13 +561,9 @@ def build_verlet_periodic(pos: np.ndarray, rad: np.ndarray, skin: float, cell0, 
             cell += np.minimum((x[:, k] / (L[k] / ncell[k])).astype(np.int64), ncell[k] - 1) * stride
             stride *= ncell[k]
         start, order = _sort_into_cells(cell, int(np.prod(ncell)))
-        dummy_i, dummy_f = np.zeros(0, dtype=np.int64), np.zeros((0, dim), dtype=np.int8)
-        _scan_periodic(s, x, rad, skin, L0, lam, ncell, cell, start, order, offsets, dummy_i, dummy_f, False)
-        np.cumsum(offsets, out=offsets)
-        neigh = np.empty(offsets[-1], dtype=np.int64)
-        image = np.empty((offsets[-1], dim), dtype=np.int8)
-        _scan_periodic(s, x, rad, skin, L0, lam, ncell, cell, start, order, offsets, neigh, image, True)
-        return offsets, neigh, image
+        ss, srad = _in_cell_order(s, rad, order)
+        args = (s, rad, skin, L0, lam, ncell, cell, start, order, ss, srad)
+        return _build_rows(_scan_periodic, args, n, dim, cell, start, ncell, scratch, True)
     # fewer than 3 cells across an axis: scipy's periodic k-d tree
     pairs = cKDTree(x, boxsize=L).query_pairs(reach, output_type="ndarray")
     i, j = pairs[:, 0].astype(np.int64), pairs[:, 1].astype(np.int64)
