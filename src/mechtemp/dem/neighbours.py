@@ -208,7 +208,8 @@ def _build_rows(scan, args, n, dim, cell, start, ncell, scratch, wrap):
     block's rows are found in one distance pass of ``scan(*args, g0, slots, rows, images,
     count)`` into a scratch with room for their cells' members (about ``scratch`` entries,
     reused from block to block), then packed.  A Python loop over the blocks: each kernel is
-    its own parallel region (one called from compiled code would run on one thread)."""
+    its own parallel region (called from a compiled loop, the kernels did not scale with the
+    threads: commit f1244ff)."""
     bound = _candidates(cell, start, ncell, dim, wrap)
     block = max(1024, int(scratch * n / max(int(bound.sum()), 1)))
     starts = list(range(0, n, block))
