@@ -134,11 +134,40 @@ def _candidates(cell, start, ncell, dim, wrap):
     return bound
 
 
+@njit(cache=True, inline="always")
+def _sort_row(rows, images, a, w):
+    """Sort ``rows[a:w]`` ascending (insertion sort: a row is short and nearly sorted), the
+    image shifts moved along when ``images`` has rows (periodic).  The canonical order makes
+    the forces summed in the same order whatever the positions at the last rebuild, so a
+    resumed run is bit-identical."""
+    with_images = images.shape[0] > 0
+    dim = images.shape[1]
+    for p in range(a + 1, w):
+        key = rows[p]
+        i0 = images[p, 0] if with_images else 0
+        i1 = images[p, 1] if with_images and dim > 1 else 0
+        i2 = images[p, 2] if with_images and dim > 2 else 0
+        q = p - 1
+        while q >= a and rows[q] > key:
+            rows[q + 1] = rows[q]
+            if with_images:
+                for k in range(dim):
+                    images[q + 1, k] = images[q, k]
+            q -= 1
+        rows[q + 1] = key
+        if with_images:
+            images[q + 1, 0] = i0
+            if dim > 1:
+                images[q + 1, 1] = i1
+            if dim > 2:
+                images[q + 1, 2] = i2
+
+
 @njit(parallel=True, cache=True)
 def _scan(pos, rad, skin, ncell, cell, start, order, spos, srad, g0, slots, rows, images, count):
     """The neighbours of grains g0 .. g0 + len(count) - 1: grain g0 + t's into
     ``rows[slots[t]:slots[t+1]]`` (room for all its cells' members), ``count[t]`` of them,
-    ascending (``images`` is not used: walls).
+    ascending (``images``: no rows, as walls have no image shifts).
 
     The 3^D stencil is visited as 3^(D-1) rows of three cells: consecutive cells along axis 0,
     so each row's members are one contiguous range of the cell sort (``spos``, ``srad``: the
@@ -176,15 +205,7 @@ def _scan(pos, rad, skin, ncell, cell, start, order, spos, srad, g0, slots, rows
                     j = order[m]
                     rows[w] = j
                     w += (r2 < cut * cut) & (j != i)
-        # canonical order (ascending j): forces are then summed in the same order whatever
-        # the positions at the last rebuild, so a resumed run is bit-identical
-        for p in range(a + 1, w):
-            key = rows[p]
-            q = p - 1
-            while q >= a and rows[q] > key:
-                rows[q + 1] = rows[q]
-                q -= 1
-            rows[q + 1] = key
+        _sort_row(rows, images, a, w)
         count[t] = w - a
 
 
@@ -467,23 +488,7 @@ def _scan_periodic(s, rad, skin, L0, lam, ncell, cell, start, order, ss, srad, g
                                 j = order[m]
                                 rows[w] = j  # written whatever the distance: the row has room
                                 w += (r2 < cut * cut) & (j != i)
-        # rows ascending in j (insertion sort, the images moved along)
-        for p in range(a + 1, w):
-            key = rows[p]
-            i0 = images[p, 0]
-            i1 = images[p, 1]
-            i2 = images[p, 2] if dim == 3 else images[p, 0]
-            q = p - 1
-            while q >= a and rows[q] > key:
-                rows[q + 1] = rows[q]
-                for k in range(dim):
-                    images[q + 1, k] = images[q, k]
-                q -= 1
-            rows[q + 1] = key
-            images[q + 1, 0] = i0
-            images[q + 1, 1] = i1
-            if dim == 3:
-                images[q + 1, 2] = i2
+        _sort_row(rows, images, a, w)
         count[t] = w - a
 
 
