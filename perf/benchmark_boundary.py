@@ -7,9 +7,11 @@
 For each seed, the same N disks (the paper2d law and +-10 % spread, one thread):
 
 1. a walled packing (gravity deposition, then the quasi-static press, unloading and dilation:
-   ``make_packing``, the container ``--width`` d wide) and a periodic one (random gas jammed by
-   the same press, unloading and dilation: ``make_periodic_packing``), with their FIRE
-   iterations (the press and unloading stages) and wall seconds;
+   ``make_packing``, the container ``--width`` d wide), a periodic one (random gas jammed by
+   the same press, unloading and dilation: ``make_periodic_packing``) and, as a control, the
+   periodic one's gas and route between walls at the cell's faces (``walls_gas``: the same
+   radii and centres, nothing but the boundary different), with their FIRE iterations (the
+   press and unloading stages) and wall seconds;
 2. each compacted from its strain-free state, compressed back by its dilation (the scenes'
    ``undo_dilation``), at 1e-4 and 1 unit (5e-7 and 5e-3 E): FIRE iterations and seconds;
 3. the cost of one FIRE iteration at 1 unit: ``Minimiser.run`` for ``--iters`` iterations
@@ -36,19 +38,35 @@ import numpy as np
 from mechtemp.core.units import reduced_modulus
 from mechtemp.dem import contact as C
 from mechtemp.dem.compaction import compact
-from mechtemp.dem.deposition import PackingParams, make_packing, undilate
+from mechtemp.dem.deposition import (
+    Packing,
+    PackingParams,
+    draw_radii,
+    make_packing,
+    periodic_gas,
+    quasistatic_strain_free,
+    undilate,
+)
 from mechtemp.dem.minimize import Minimiser, Problem
 
 ES = reduced_modulus(1.0, 0.3)
 PRESSURES = {"1e-4 unit": 5e-7, "1 unit": 5e-3}
 
 
-def packing(boundary, n, width, seed):
+def packing(kind, n, width, seed):
+    """``kind`` walls or periodic: ``make_packing``; walls_gas: ``make_periodic_packing``'s gas
+    and route (its radii and centres from the same seed) with walls at the cell's faces."""
     t0 = time.perf_counter()
-    pk = make_packing(
-        PackingParams(dim=2, n_grains=n, width=(width,), seed=seed, law="paper2d", Es=ES, boundary=boundary)
-    )
-    return pk, time.perf_counter() - t0
+    boundary = "walls" if kind == "walls" else "periodic"
+    prm = PackingParams(dim=2, n_grains=n, width=(width,), seed=seed, law="paper2d", Es=ES, boundary=boundary)
+    if kind != "walls_gas":
+        return make_packing(prm), time.perf_counter() - t0
+    rng = np.random.default_rng(prm.seed)  # make_periodic_packing's draws
+    rad = draw_radii(prm.n_grains, prm.polydispersity, rng)
+    pos, L = periodic_gas(rad, prm.dim, prm.phi_start, rng)
+    lo, hi = np.zeros(prm.dim), np.full(prm.dim, L)
+    x, lo, hi, diag = quasistatic_strain_free(pos, rad, lo, hi, law=C.PAPER2D, Es=ES, prm=prm, boundary="walls")
+    return Packing(x, rad, lo, hi, diag, boundary="walls"), time.perf_counter() - t0
 
 
 def start(pk):
@@ -78,25 +96,27 @@ def per_iteration(results, iters, rounds):
 
 
 def one_seed(seed, a):
-    """Both boundaries' packing, compactions and per-iteration cost for one seed: two rows."""
+    """Both boundaries' packing, compactions and per-iteration cost for one seed, and the
+    walled control from the periodic gas: three rows."""
     rows, done = [], {}
-    for b in ("walls", "periodic"):
+    for b in ("walls", "walls_gas", "periodic"):
         pk, secs = packing(b, a.n, a.width, seed)
         row = {"seed": seed, "boundary": b, "packing_iterations": pk.diagnostics["unload_iterations_total"]}
         row["packing_s"] = secs
         row["phi"] = pk.packing_fraction
         x0, lo0, hi0 = start(pk)
         for label, p in PRESSURES.items():
-            r = compact(x0, pk.radii, lo0, hi0, pressure=p, law=C.PAPER2D, Es=ES, boundary=b)
+            r = compact(x0, pk.radii, lo0, hi0, pressure=p, law=C.PAPER2D, Es=ES, boundary=pk.boundary)
             assert r.record["converged"], (seed, b, label)
             row[f"iterations_{label}"] = r.record["iterations"]
             row[f"seconds_{label}"] = r.record["wall_time"]
-        done[b] = (r.positions, r.radii, r.box_lo, r.box_hi)  # the 1-unit state
+        if b != "walls_gas":
+            done[b] = (r.positions, r.radii, r.box_lo, r.box_hi)  # the 1-unit state
         rows.append(row)
         print(row, flush=True)
     cost = per_iteration(done, a.iters, a.rounds)
     for row in rows:
-        row["s_per_iteration"] = cost[row["boundary"]]
+        row["s_per_iteration"] = cost.get(row["boundary"], float("nan"))
     return rows
 
 
@@ -151,28 +171,35 @@ def write_table(rows, a, states):
         f"# Walls against a periodic cell, {a.n} disks (paper2d law, +-10 %), one thread",
         "",
         f"`python perf/benchmark_boundary.py {opts}` at commit {commit} "
-        f"on {platform.node()}; ratios periodic / walls per seed (the same run).",
+        f"on {platform.node()}; ratios periodic / walls and periodic / walls from the periodic gas "
+        "(`walls_gas`: the periodic packing's own gas and route between walls) per seed (the same run).",
         "",
-        "| seed | quantity | walls | periodic | periodic / walls |",
-        "|---|---|---|---|---|",
+        "| seed | quantity | walls | walls_gas | periodic | periodic / walls | periodic / walls_gas |",
+        "|---|---|---|---|---|---|---|",
     ]
-    ratios = {}
+    ratios, ratios_gas = {}, {}
     for seed in a.seeds:
-        w, q = (next(r for r in rows if r["seed"] == seed and r["boundary"] == b) for b in ("walls", "periodic"))
+        w, g, q = (
+            next(r for r in rows if r["seed"] == seed and r["boundary"] == b)
+            for b in ("walls", "walls_gas", "periodic")
+        )
         for k in keys[2:]:
             if k == "phi":
-                lines.append(f"| {seed} | {k} | {w[k]:.4f} | {q[k]:.4f} | |")
+                lines.append(f"| {seed} | {k} | {w[k]:.4f} | {g[k]:.4f} | {q[k]:.4f} | | |")
                 continue
-            ratio = q[k] / w[k]
+            ratio, ratio_gas = q[k] / w[k], q[k] / g[k]
             ratios.setdefault(k, []).append(ratio)
-            wv, qv = (
+            if np.isfinite(ratio_gas):
+                ratios_gas.setdefault(k, []).append(ratio_gas)
+            wv, gv, qv = (
                 f"{int(v)}" if k.startswith(("iterations", "packing_iterations")) else f"{float(v):.3g}"
-                for v in (w[k], q[k])
+                for v in (w[k], g[k], q[k])
             )
-            lines.append(f"| {seed} | {k} | {wv} | {qv} | {ratio:.2f} |")
-    lines += ["", "Geometric mean of the ratios over the seeds:", ""]
+            lines.append(f"| {seed} | {k} | {wv} | {gv} | {qv} | {ratio:.2f} | {ratio_gas:.2f} |")
+    lines += ["", "Geometric mean of the ratios over the seeds (periodic / walls; periodic / walls_gas):", ""]
     for k, v in ratios.items():
-        lines.append(f"- {k}: {float(np.exp(np.mean(np.log(v)))):.2f}")
+        gas = f"; {float(np.exp(np.mean(np.log(ratios_gas[k])))):.2f}" if k in ratios_gas else ""
+        lines.append(f"- {k}: {float(np.exp(np.mean(np.log(v)))):.2f}{gas}")
     if states:
         lines += [
             "",

@@ -3,6 +3,7 @@
 
     python perf/benchmark_threads.py                                  # -> perf/benchmark_threads.md
     python perf/benchmark_threads.py --sizes 2:10000 --old /path/to/old/src   # beside an older engine
+    python perf/benchmark_threads.py --jammed 10000 --warm 20 --out perf/benchmark_threads_jammed
 
 For each (D, N): a strain-free, disordered start (grains of diameter U[0.9, 1.1] d on a
 jittered triangular (2D) or FCC (3D) lattice, radii shrunk until nothing overlaps, walls
@@ -16,7 +17,15 @@ then ``--iters`` timed ones, the Verlet rebuilds among them included.  Reported:
 * the force pass alone (``compute_forces``, forces only, best of 5 calls on the final state);
 * the *minimal force pass*: a bare parallel loop over the same Verlet list, a linear spring
   per pair and nothing else: the scaling a force loop can reach on this machine;
-* a SHA-256 of the final coordinates: equal on 1 and 2 threads when the trajectory is.
+* a SHA-256 of the final coordinates: equal on 1 and 2 threads when the trajectory is;
+* the contacts per grain of the final state (2 x touching pairs / N, rattlers included).
+
+From the start the compaction's first iterations are the grains' approach: few contacts (0.08
+per disk after 500 iterations at 1e5 disks) and a Verlet rebuild every ~10 iterations.  Most of
+a compaction's iterations come later, with the contact network formed.  ``--jammed K`` times
+that part: every run starts from the compaction's state (coordinates, velocities and FIRE's
+step, mixing and counters) after K iterations from the start, made once in a process with the
+machine's threads (the trajectory is the same bits on any number) and cached beside the start.
 
 Runs alternate the thread counts (``--rounds`` rounds; the best of each is kept), and every
 ratio is between runs of one invocation on one machine.  ``--old SRC`` adds 1-thread runs of
@@ -105,10 +114,13 @@ def minimal_pass_factory():
     return minimal
 
 
-def worker(dim: int, n: int, warm: int, iters: int, with_passes: bool) -> dict:
-    """One timed run in this process (NUMBA_NUM_THREADS and PYTHONPATH set by the caller)."""
-    import numba
+def jammed_path(dim: int, n: int, k: int) -> Path:
+    """Where the compaction's state after ``k`` iterations is cached (:func:`snapshot`)."""
+    return CACHE / f"threads_jammed_{dim}d_{n}_{k}.npz"
 
+
+def _problem(dim: int, n: int):
+    """The benchmark's compaction: its Problem and Minimiser (module doc)."""
     from mechtemp.dem import contact as C
     from mechtemp.dem.minimize import Minimiser, Problem
     from mechtemp.dem.neighbours import cell_order
@@ -120,8 +132,36 @@ def worker(dim: int, n: int, warm: int, iters: int, with_passes: bool) -> dict:
     walls = np.ravel(np.stack([lo, hi], axis=1))
     law = C.PAPER2D if dim == 2 else C.PAPER3D
     prob = Problem(ref=x, rad=rad, wall_ref=walls, law=law, Es=ES, pressure=P_COMPACT, skin=0.3)
-    m = Minimiser(prob)
+    return prob, Minimiser(prob)
+
+
+def snapshot(dim: int, n: int, k: int) -> None:
+    """Run the compaction ``k`` iterations from the start and cache its FIRE state."""
+    _, m = _problem(dim, n)
     s, _ = m.init()
+    s, _, _ = m.run(s, k)
+    path = jammed_path(dim, n, k)
+    tmp = path.with_suffix(".tmp.npz")
+    np.savez(tmp, q=s.q, v=s.v, scalars=np.array([s.dt, s.alpha, s.omega, s.n_pos, s.n_neg, s.it]))
+    tmp.replace(path)
+
+
+def worker(dim: int, n: int, warm: int, iters: int, with_passes: bool, jammed: int = 0) -> dict:
+    """One timed run in this process (NUMBA_NUM_THREADS and PYTHONPATH set by the caller)."""
+    import numba
+
+    from mechtemp.dem.problem import FireState
+
+    prob, m = _problem(dim, n)
+    if jammed:
+        with np.load(jammed_path(dim, n, jammed)) as z:
+            q, v, (dt, alpha, omega, n_pos, n_neg, it) = z["q"], z["v"], z["scalars"]
+        m.init(q)
+        s = FireState(
+            q=q.copy(), v=v.copy(), dt=dt, alpha=alpha, omega=omega, n_pos=int(n_pos), n_neg=int(n_neg), it=int(it)
+        )
+    else:
+        s, _ = m.init()
     s, _, _ = m.run(s, warm)
     r0 = m.n_rebuilds
     t0 = time.perf_counter()
@@ -137,6 +177,7 @@ def worker(dim: int, n: int, warm: int, iters: int, with_passes: bool) -> dict:
         rebuilds=m.n_rebuilds - r0,
         residual=float(ev.residual),
         sha=hashlib.sha256(np.ascontiguousarray(s.q).tobytes()).hexdigest()[:16],
+        contacts_per_grain=float(m.work.sums.nc.sum()) / n,
     )
     if with_passes:
         from mechtemp.dem.forces import Box, compute_forces
@@ -167,6 +208,7 @@ def worker(dim: int, n: int, warm: int, iters: int, with_passes: bool) -> dict:
 def run(dim, n, threads, src, args, with_passes) -> dict:
     env = dict(os.environ, NUMBA_NUM_THREADS=str(threads), PYTHONPATH=str(src))
     cmd = [sys.executable, __file__, "--worker", str(dim), str(n), "--warm", str(args.warm), "--iters", str(args.iters)]
+    cmd += ["--jammed", str(args.jammed)]
     if with_passes:
         cmd.append("--passes")
     p = subprocess.run(cmd, env=env, capture_output=True, text=True)
@@ -182,12 +224,19 @@ def main():
     ap.add_argument("--iters", type=int, default=300)
     ap.add_argument("--rounds", type=int, default=2)
     ap.add_argument("--old", default=None, help="src/ of another checkout: 1-thread runs beside ours")
+    ap.add_argument(
+        "--jammed", type=int, default=0, help="start every run from the compaction after this many iterations"
+    )
     ap.add_argument("--out", default=str(HERE / "benchmark_threads"))
     ap.add_argument("--worker", nargs=2, type=int, help=argparse.SUPPRESS)
     ap.add_argument("--passes", action="store_true", help=argparse.SUPPRESS)
+    ap.add_argument("--snapshot", nargs=2, type=int, help=argparse.SUPPRESS)
     args = ap.parse_args()
     if args.worker:
-        print(json.dumps(worker(*args.worker, args.warm, args.iters, args.passes)))
+        print(json.dumps(worker(*args.worker, args.warm, args.iters, args.passes, args.jammed)))
+        return
+    if args.snapshot:
+        snapshot(*args.snapshot, args.jammed)
         return
     t_start = time.perf_counter()
     load0 = os.getloadavg()
@@ -195,6 +244,12 @@ def main():
     for spec in args.sizes:
         dim, n = (int(v) for v in spec.split(":"))
         start_state(dim, n)
+        if args.jammed and not jammed_path(dim, n, args.jammed).exists():
+            t0 = time.perf_counter()
+            env = dict(os.environ, NUMBA_NUM_THREADS=str(os.cpu_count()), PYTHONPATH=str(SRC))
+            cmd = [sys.executable, __file__, "--snapshot", str(dim), str(n), "--jammed", str(args.jammed)]
+            subprocess.run(cmd, env=env, check=True)
+            print(f"{dim}D N={n}: state after {args.jammed} iterations in {time.perf_counter() - t0:.0f} s", flush=True)
         best: dict[str, dict] = {}
         for rnd in range(args.rounds):
             variants = [("ours", 1, SRC), ("ours", 2, SRC)]
@@ -214,12 +269,14 @@ def main():
         f"{(time.perf_counter() - t_start) / 60:.1f} min; load average at start {load0}, at end {os.getloadavg()}. "
         f"{platform.processor() or platform.machine()}, {os.cpu_count()} cores; "
         f"best of {args.rounds} alternated rounds; "
-        f"{args.warm} untimed then {args.iters} timed FIRE iterations per run (module doc).",
+        f"{args.warm} untimed then {args.iters} timed FIRE iterations per run, "
+        + (f"from the compaction's state after {args.jammed} iterations" if args.jammed else "from the start")
+        + " (module doc).",
         "",
         "| D | N | ms / iteration, 1 thread | 2 threads | 2 / 1 | grain-iterations/s, 2 threads "
         "| force pass 1 → 2 threads [ms] | minimal pass 1 → 2 threads [ms] | chunks (2 threads) "
-        "| same trajectory | old engine, 1 thread [ms] |",
-        "|---|---|---|---|---|---|---|---|---|---|---|",
+        "| same trajectory | contacts / grain | old engine, 1 thread [ms] |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for b in rows:
         one, two = b["ours-1"], b["ours-2"]
@@ -230,7 +287,8 @@ def main():
             f"| **{two['s_per_iter'] / one['s_per_iter']:.2f}** | {two['grain_iters_per_s']:.3g} "
             f"| {one['force_pass_s'] * 1e3:.2f} → {two['force_pass_s'] * 1e3:.2f} "
             f"| {one['minimal_pass_s'] * 1e3:.2f} → {two['minimal_pass_s'] * 1e3:.2f} "
-            f"| {two['chunks']} | {'yes' if one['sha'] == two['sha'] else 'no'} | {old_col} |"
+            f"| {two['chunks']} | {'yes' if one['sha'] == two['sha'] else 'no'} "
+            f"| {one['contacts_per_grain']:.2f} | {old_col} |"
         )
     lines += ["", f"Threading layer: {rows[0]['ours-2']['layer']}.", ""]
     Path(args.out + ".md").write_text("\n".join(lines))
