@@ -139,7 +139,9 @@ def main():
     ap.add_argument("--iters", type=int, default=2000)
     ap.add_argument("--rounds", type=int, default=3)
     ap.add_argument("--jobs", type=int, default=1, help="seeds run side by side in this many processes")
-    ap.add_argument("--state", nargs="*", default=[], help="compaction files of periodic states (item 4)")
+    ap.add_argument(
+        "--state", nargs="+", action="extend", default=[], help="compaction files of periodic states (item 4)"
+    )
     ap.add_argument("--out", default=str(Path(__file__).with_name("benchmark_boundary")))
     ap.add_argument("--table-only", action="store_true", help="rewrite the .md from an existing .csv")
     a = ap.parse_args()
@@ -192,10 +194,15 @@ def write_table(rows, a, states):
             if np.isfinite(ratio_gas):
                 ratios_gas.setdefault(k, []).append(ratio_gas)
             wv, gv, qv = (
-                f"{int(v)}" if k.startswith(("iterations", "packing_iterations")) else f"{float(v):.3g}"
+                "—"
+                if not np.isfinite(float(v))
+                else f"{int(v)}"
+                if k.startswith(("iterations", "packing_iterations"))
+                else f"{float(v):.3g}"
                 for v in (w[k], g[k], q[k])
             )
-            lines.append(f"| {seed} | {k} | {wv} | {gv} | {qv} | {ratio:.2f} | {ratio_gas:.2f} |")
+            gas = f"{ratio_gas:.2f}" if np.isfinite(ratio_gas) else "—"
+            lines.append(f"| {seed} | {k} | {wv} | {gv} | {qv} | {ratio:.2f} | {gas} |")
     lines += ["", "Geometric mean of the ratios over the seeds (periodic / walls; periodic / walls_gas):", ""]
     for k, v in ratios.items():
         gas = f"; {float(np.exp(np.mean(np.log(ratios_gas[k])))):.2f}" if k in ratios_gas else ""
