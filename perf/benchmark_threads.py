@@ -3,7 +3,7 @@
 
     python perf/benchmark_threads.py                                  # -> perf/benchmark_threads.md
     python perf/benchmark_threads.py --sizes 2:10000 --old /path/to/old/src   # beside an older engine
-    python perf/benchmark_threads.py --jammed 10000 --warm 20 --out perf/benchmark_threads_jammed
+    python perf/benchmark_threads.py --jammed 10000                  # and from the compaction after 10,000 iterations
 
 For each (D, N): a strain-free, disordered start (grains of diameter U[0.9, 1.1] d on a
 jittered triangular (2D) or FCC (3D) lattice, radii shrunk until nothing overlaps, walls
@@ -22,8 +22,8 @@ then ``--iters`` timed ones, the Verlet rebuilds among them included.  Reported:
 
 From the start the compaction's first iterations are the grains' approach: few contacts (0.08
 per disk after 500 iterations at 1e5 disks) and a Verlet rebuild every ~10 iterations.  Most of
-a compaction's iterations come later, with the contact network formed.  ``--jammed K`` times
-that part: every run starts from the compaction's state (coordinates, velocities and FIRE's
+a compaction's iterations come later, with the contact network formed.  ``--jammed K`` also times
+that part, in a second table: those runs start from the compaction's state (coordinates, velocities and FIRE's
 step, mixing and counters) after K iterations from the start, made once in a process with the
 machine's threads (the trajectory is the same bits on any number) and cached beside the start.
 
@@ -205,10 +205,10 @@ def worker(dim: int, n: int, warm: int, iters: int, with_passes: bool, jammed: i
     return out
 
 
-def run(dim, n, threads, src, args, with_passes) -> dict:
+def run(dim, n, threads, src, args, jammed, with_passes) -> dict:
     env = dict(os.environ, NUMBA_NUM_THREADS=str(threads), PYTHONPATH=str(src))
     cmd = [sys.executable, __file__, "--worker", str(dim), str(n), "--warm", str(args.warm), "--iters", str(args.iters)]
-    cmd += ["--jammed", str(args.jammed)]
+    cmd += ["--jammed", str(jammed)]
     if with_passes:
         cmd.append("--passes")
     p = subprocess.run(cmd, env=env, capture_output=True, text=True)
@@ -225,7 +225,10 @@ def main():
     ap.add_argument("--rounds", type=int, default=2)
     ap.add_argument("--old", default=None, help="src/ of another checkout: 1-thread runs beside ours")
     ap.add_argument(
-        "--jammed", type=int, default=0, help="start every run from the compaction after this many iterations"
+        "--jammed",
+        type=int,
+        default=0,
+        help="also time the runs from the compaction's state after this many iterations",
     )
     ap.add_argument("--out", default=str(HERE / "benchmark_threads"))
     ap.add_argument("--worker", nargs=2, type=int, help=argparse.SUPPRESS)
@@ -240,28 +243,8 @@ def main():
         return
     t_start = time.perf_counter()
     load0 = os.getloadavg()
-    rows = []
-    for spec in args.sizes:
-        dim, n = (int(v) for v in spec.split(":"))
-        start_state(dim, n)
-        if args.jammed and not jammed_path(dim, n, args.jammed).exists():
-            t0 = time.perf_counter()
-            env = dict(os.environ, NUMBA_NUM_THREADS=str(os.cpu_count()), PYTHONPATH=str(SRC))
-            cmd = [sys.executable, __file__, "--snapshot", str(dim), str(n), "--jammed", str(args.jammed)]
-            subprocess.run(cmd, env=env, check=True)
-            print(f"{dim}D N={n}: state after {args.jammed} iterations in {time.perf_counter() - t0:.0f} s", flush=True)
-        best: dict[str, dict] = {}
-        for rnd in range(args.rounds):
-            variants = [("ours", 1, SRC), ("ours", 2, SRC)]
-            if args.old:
-                variants.insert(0, ("old", 1, Path(args.old)))
-            for name, threads, src in variants:
-                r = run(dim, n, threads, src, args, with_passes=name == "ours" and rnd == 0)
-                key = f"{name}-{threads}"
-                print(f"{dim}D N={n} {key}: {r['s_per_iter'] * 1e3:.2f} ms/iteration ({r['sha']})", flush=True)
-                if key not in best or r["s_per_iter"] < best[key]["s_per_iter"]:
-                    best[key] = {**best.get(key, {}), **r}
-        rows.append(best)
+    regimes = [0] + ([args.jammed] if args.jammed else [])
+    tables = {k: [measure(spec, k, args) for spec in args.sizes] for k in regimes}
     lines = [
         "# Thread scaling of a compaction",
         "",
@@ -269,10 +252,46 @@ def main():
         f"{(time.perf_counter() - t_start) / 60:.1f} min; load average at start {load0}, at end {os.getloadavg()}. "
         f"{platform.processor() or platform.machine()}, {os.cpu_count()} cores; "
         f"best of {args.rounds} alternated rounds; "
-        f"{args.warm} untimed then {args.iters} timed FIRE iterations per run, "
-        + (f"from the compaction's state after {args.jammed} iterations" if args.jammed else "from the start")
-        + " (module doc).",
-        "",
+        f"{args.warm} untimed then {args.iters} timed FIRE iterations per run (module doc).",
+    ]
+    for k, rows in tables.items():
+        lines += ["", f"From the compaction's state after {k} iterations:" if k else "From the start:", ""]
+        lines += table(rows)
+    first = tables[0][0]
+    lines += ["", f"Threading layer: {first['ours-2']['layer']}.", ""]
+    Path(args.out + ".md").write_text("\n".join(lines))
+    Path(args.out + ".json").write_text(json.dumps({str(k): v for k, v in tables.items()}, indent=1))
+    print("\n".join(lines))
+
+
+def measure(spec: str, jammed: int, args) -> dict:
+    """One (D, N): the alternated rounds of runs, the best of each variant."""
+    dim, n = (int(v) for v in spec.split(":"))
+    start_state(dim, n)
+    if jammed and not jammed_path(dim, n, jammed).exists():
+        t0 = time.perf_counter()
+        env = dict(os.environ, NUMBA_NUM_THREADS=str(os.cpu_count()), PYTHONPATH=str(SRC))
+        cmd = [sys.executable, __file__, "--snapshot", str(dim), str(n), "--jammed", str(jammed)]
+        subprocess.run(cmd, env=env, check=True)
+        print(f"{dim}D N={n}: state after {jammed} iterations in {time.perf_counter() - t0:.0f} s", flush=True)
+    best: dict[str, dict] = {}
+    for rnd in range(args.rounds):
+        variants = [("ours", 1, SRC), ("ours", 2, SRC)]
+        if args.old:
+            variants.insert(0, ("old", 1, Path(args.old)))
+        for name, threads, src in variants:
+            r = run(dim, n, threads, src, args, jammed, with_passes=name == "ours" and rnd == 0)
+            key = f"{name}-{threads}"
+            print(
+                f"{dim}D N={n} from {jammed} {key}: {r['s_per_iter'] * 1e3:.2f} ms/iteration ({r['sha']})", flush=True
+            )
+            if key not in best or r["s_per_iter"] < best[key]["s_per_iter"]:
+                best[key] = {**best.get(key, {}), **r}
+    return best
+
+
+def table(rows) -> list:
+    lines = [
         "| D | N | ms / iteration, 1 thread | 2 threads | 2 / 1 | grain-iterations/s, 2 threads "
         "| force pass 1 → 2 threads [ms] | minimal pass 1 → 2 threads [ms] | chunks (2 threads) "
         "| same trajectory | contacts / grain | old engine, 1 thread [ms] |",
@@ -290,10 +309,7 @@ def main():
             f"| {two['chunks']} | {'yes' if one['sha'] == two['sha'] else 'no'} "
             f"| {one['contacts_per_grain']:.2f} | {old_col} |"
         )
-    lines += ["", f"Threading layer: {rows[0]['ours-2']['layer']}.", ""]
-    Path(args.out + ".md").write_text("\n".join(lines))
-    Path(args.out + ".json").write_text(json.dumps(rows, indent=1))
-    print("\n".join(lines))
+    return lines
 
 
 if __name__ == "__main__":
