@@ -26,6 +26,9 @@ a compaction's iterations come later, with the contact network formed.  ``--jamm
 that part, in a second table: those runs start from the compaction's state (coordinates, velocities and FIRE's
 step, mixing and counters) after K iterations from the start, made once in a process with the
 machine's threads (the trajectory is the same bits on any number) and cached beside the start.
+``--whole D:N ...`` times whole compactions too (``compact()`` from the start to max|F_i| /
+f-bar < 1e-8 and wall stress error < 1e-6, the scenes' tolerances), once on 1 thread and once on
+2, one after the other, in a third table.
 
 Runs alternate the thread counts (``--rounds`` rounds; the best of each is kept), and every
 ratio is between runs of one invocation on one machine.  ``--old SRC`` adds 1-thread runs of
@@ -146,6 +149,31 @@ def snapshot(dim: int, n: int, k: int) -> None:
     tmp.replace(path)
 
 
+def whole(dim: int, n: int) -> dict:
+    """One whole compaction in this process (NUMBA_NUM_THREADS set by the caller)."""
+    import numba
+
+    from mechtemp.dem import contact as C
+    from mechtemp.dem.compaction import compact
+
+    with np.load(start_state(dim, n)) as z:
+        x, rad, lo, hi = z["positions"], z["radii"], z["box_lo"], z["box_hi"]
+    law = C.PAPER2D if dim == 2 else C.PAPER3D
+    t0 = time.perf_counter()
+    r = compact(x, rad, lo, hi, pressure=P_COMPACT, law=law, Es=ES)
+    rec = r.record
+    return dict(
+        dim=dim,
+        N=n,
+        threads=numba.get_num_threads(),
+        seconds=time.perf_counter() - t0,
+        iterations=int(rec["iterations"]),
+        rebuilds=int(rec["n_rebuilds"]),
+        converged=bool(rec["converged"]),
+        sha=hashlib.sha256(np.ascontiguousarray(r.positions).tobytes()).hexdigest()[:16],
+    )
+
+
 def worker(dim: int, n: int, warm: int, iters: int, with_passes: bool, jammed: int = 0) -> dict:
     """One timed run in this process (NUMBA_NUM_THREADS and PYTHONPATH set by the caller)."""
     import numba
@@ -230,11 +258,16 @@ def main():
         default=0,
         help="also time the runs from the compaction's state after this many iterations",
     )
+    ap.add_argument("--whole", nargs="*", default=[], help="D:N of whole compactions, 1 and 2 threads")
     ap.add_argument("--out", default=str(HERE / "benchmark_threads"))
     ap.add_argument("--worker", nargs=2, type=int, help=argparse.SUPPRESS)
     ap.add_argument("--passes", action="store_true", help=argparse.SUPPRESS)
     ap.add_argument("--snapshot", nargs=2, type=int, help=argparse.SUPPRESS)
+    ap.add_argument("--whole-worker", nargs=2, type=int, help=argparse.SUPPRESS)
     args = ap.parse_args()
+    if args.whole_worker:
+        print(json.dumps(whole(*args.whole_worker)))
+        return
     if args.worker:
         print(json.dumps(worker(*args.worker, args.warm, args.iters, args.passes, args.jammed)))
         return
@@ -245,6 +278,7 @@ def main():
     load0 = os.getloadavg()
     regimes = [0] + ([args.jammed] if args.jammed else [])
     tables = {k: [measure(spec, k, args) for spec in args.sizes] for k in regimes}
+    wholes = [whole_pair(spec) for spec in args.whole]
     lines = [
         "# Thread scaling of a compaction",
         "",
@@ -257,11 +291,46 @@ def main():
     for k, rows in tables.items():
         lines += ["", f"From the compaction's state after {k} iterations:" if k else "From the start:", ""]
         lines += table(rows)
+    if wholes:
+        lines += [
+            "",
+            "Whole compactions from the start (`--whole`), 1 thread then 2:",
+            "",
+            "| D | N | FIRE iterations | Verlet rebuilds | s, 1 thread | 2 threads | 2 / 1 | same final state |",
+            "|---|---|---|---|---|---|---|---|",
+        ]
+        for one, two in wholes:
+            same = one["sha"] == two["sha"] and one["iterations"] == two["iterations"]
+            lines.append(
+                f"| {one['dim']} | {one['N']} | {one['iterations']} | {one['rebuilds']} | {one['seconds']:.1f} "
+                f"| {two['seconds']:.1f} | **{two['seconds'] / one['seconds']:.2f}** | {'yes' if same else 'no'} |"
+            )
     first = tables[0][0]
     lines += ["", f"Threading layer: {first['ours-2']['layer']}.", ""]
     Path(args.out + ".md").write_text("\n".join(lines))
-    Path(args.out + ".json").write_text(json.dumps({str(k): v for k, v in tables.items()}, indent=1))
+    out = {str(k): v for k, v in tables.items()} | {"whole": wholes}
+    Path(args.out + ".json").write_text(json.dumps(out, indent=1))
     print("\n".join(lines))
+
+
+def whole_pair(spec: str) -> tuple:
+    """A whole compaction on 1 thread, then on 2 (fresh processes)."""
+    dim, n = (int(v) for v in spec.split(":"))
+    start_state(dim, n)
+    out = []
+    for threads in (1, 2):
+        env = dict(os.environ, NUMBA_NUM_THREADS=str(threads), PYTHONPATH=str(SRC))
+        cmd = [sys.executable, __file__, "--whole-worker", str(dim), str(n)]
+        p = subprocess.run(cmd, env=env, capture_output=True, text=True)
+        if p.returncode != 0:
+            raise RuntimeError(p.stderr[-3000:])
+        out.append(json.loads(p.stdout.strip().splitlines()[-1]))
+        r = out[-1]
+        print(
+            f"{dim}D N={n} whole compaction, {threads} thread(s): {r['seconds']:.1f} s, {r['iterations']} its",
+            flush=True,
+        )
+    return tuple(out)
 
 
 def measure(spec: str, jammed: int, args) -> dict:
