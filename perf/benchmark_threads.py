@@ -20,15 +20,16 @@ then ``--iters`` timed ones, the Verlet rebuilds among them included.  Reported:
 * a SHA-256 of the final coordinates: equal on 1 and 2 threads when the trajectory is;
 * the contacts per grain of the final state (2 x touching pairs / N, rattlers included).
 
-From the start the compaction's first iterations are the grains' approach: few contacts (0.08
+From the start the compaction's first iterations are the grains' approach: few contacts (0.3
 per disk after 500 iterations at 1e5 disks) and a Verlet rebuild every ~10 iterations.  Most of
-a compaction's iterations come later, with the contact network formed.  ``--jammed K`` also times
-that part, in a second table: those runs start from the compaction's state (coordinates, velocities and FIRE's
-step, mixing and counters) after K iterations from the start, made once in a process with the
-machine's threads (the trajectory is the same bits on any number) and cached beside the start.
+a compaction's iterations come later, with the contact network formed.  ``--jammed K`` also
+times that part, in a second table: those runs start from the compaction's state (coordinates,
+velocities and FIRE's step, mixing and counters) after K iterations from the start, made once
+in a process with the machine's threads (the trajectory is the same bits on any number) and
+cached beside the start (a state to time from, made by whichever engine wrote it first).
 ``--whole D:N ...`` times whole compactions too (``compact()`` from the start to max|F_i| /
-f-bar < 1e-8 and wall stress error < 1e-6, the scenes' tolerances), once on 1 thread and once on
-2, one after the other, in a third table.
+f-bar < 1e-8 and wall stress error < 1e-6, the scenes' tolerances), once on 1 thread and once
+on 2, one after the other, in a third table.
 
 Runs alternate the thread counts (``--rounds`` rounds; the best of each is kept), and every
 ratio is between runs of one invocation on one machine.  ``--old SRC`` adds 1-thread runs of
