@@ -66,7 +66,7 @@ def packing(kind, n, width, seed):
     pos, L = periodic_gas(rad, prm.dim, prm.phi_start, rng)
     lo, hi = np.zeros(prm.dim), np.full(prm.dim, L)
     x, lo, hi, diag = quasistatic_strain_free(pos, rad, lo, hi, law=C.PAPER2D, Es=ES, prm=prm, boundary="walls")
-    return Packing(x, rad, lo, hi, diag, boundary="walls"), time.perf_counter() - t0
+    return Packing(x, rad, lo, hi, {**diag, "gas_side": L}, boundary="walls"), time.perf_counter() - t0
 
 
 def start(pk):
@@ -98,9 +98,11 @@ def per_iteration(results, iters, rounds):
 def one_seed(seed, a):
     """Both boundaries' packing, compactions and per-iteration cost for one seed, and the
     walled control from the periodic gas: three rows."""
-    rows, done = [], {}
+    rows, done, gas = [], {}, {}
     for b in ("walls", "walls_gas", "periodic"):
         pk, secs = packing(b, a.n, a.width, seed)
+        if b != "walls":  # the control must start from the periodic packing's own gas
+            gas[b] = (pk.radii, pk.diagnostics["gas_side"])
         row = {"seed": seed, "boundary": b, "packing_iterations": pk.diagnostics["unload_iterations_total"]}
         row["packing_s"] = secs
         row["phi"] = pk.packing_fraction
@@ -114,6 +116,8 @@ def one_seed(seed, a):
             done[b] = (r.positions, r.radii, r.box_lo, r.box_hi)  # the 1-unit state
         rows.append(row)
         print(row, flush=True)
+    (r_ctl, l_ctl), (r_per, l_per) = gas["walls_gas"], gas["periodic"]
+    assert np.array_equal(r_ctl, r_per) and l_ctl == l_per, "walls_gas no longer draws make_periodic_packing's gas"
     cost = per_iteration(done, a.iters, a.rounds)
     for row in rows:
         row["s_per_iteration"] = cost.get(row["boundary"], float("nan"))

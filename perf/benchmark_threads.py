@@ -123,18 +123,24 @@ def jammed_path(dim: int, n: int, k: int) -> Path:
     return CACHE / f"threads_jammed_{dim}d_{n}_{k}.npz"
 
 
-def _problem(dim: int, n: int):
-    """The benchmark's compaction: its Problem and Minimiser (module doc)."""
+def _start(dim: int, n: int):
+    """The cached start (positions, radii, box) and the paper's law of ``dim``."""
     from mechtemp.dem import contact as C
-    from mechtemp.dem.minimize import Minimiser, Problem
-    from mechtemp.dem.neighbours import cell_order
 
     with np.load(start_state(dim, n)) as z:
         x, rad, lo, hi = z["positions"], z["radii"], z["box_lo"], z["box_hi"]
+    return x, rad, lo, hi, C.PAPER2D if dim == 2 else C.PAPER3D
+
+
+def _problem(dim: int, n: int):
+    """The benchmark's compaction: its Problem and Minimiser (module doc)."""
+    from mechtemp.dem.minimize import Minimiser, Problem
+    from mechtemp.dem.neighbours import cell_order
+
+    x, rad, lo, hi, law = _start(dim, n)
     order = cell_order(x)
     x, rad = x[order], rad[order]
     walls = np.ravel(np.stack([lo, hi], axis=1))
-    law = C.PAPER2D if dim == 2 else C.PAPER3D
     prob = Problem(ref=x, rad=rad, wall_ref=walls, law=law, Es=ES, pressure=P_COMPACT, skin=0.3)
     return prob, Minimiser(prob)
 
@@ -154,12 +160,9 @@ def whole(dim: int, n: int) -> dict:
     """One whole compaction in this process (NUMBA_NUM_THREADS set by the caller)."""
     import numba
 
-    from mechtemp.dem import contact as C
     from mechtemp.dem.compaction import compact
 
-    with np.load(start_state(dim, n)) as z:
-        x, rad, lo, hi = z["positions"], z["radii"], z["box_lo"], z["box_hi"]
-    law = C.PAPER2D if dim == 2 else C.PAPER3D
+    x, rad, lo, hi, law = _start(dim, n)
     t0 = time.perf_counter()
     r = compact(x, rad, lo, hi, pressure=P_COMPACT, law=law, Es=ES)
     rec = r.record
@@ -234,16 +237,19 @@ def worker(dim: int, n: int, warm: int, iters: int, with_passes: bool, jammed: i
     return out
 
 
-def run(dim, n, threads, src, args, jammed, with_passes) -> dict:
+def child(flags: list, threads: int, src: Path = SRC) -> dict:
+    """This script with ``flags`` in a fresh process on ``threads`` numba threads and ``src``'s
+    package; the JSON of its last line."""
     env = dict(os.environ, NUMBA_NUM_THREADS=str(threads), PYTHONPATH=str(src))
-    cmd = [sys.executable, __file__, "--worker", str(dim), str(n), "--warm", str(args.warm), "--iters", str(args.iters)]
-    cmd += ["--jammed", str(jammed)]
-    if with_passes:
-        cmd.append("--passes")
-    p = subprocess.run(cmd, env=env, capture_output=True, text=True)
+    p = subprocess.run([sys.executable, __file__, *map(str, flags)], env=env, capture_output=True, text=True)
     if p.returncode != 0:
         raise RuntimeError(p.stderr[-3000:])
     return json.loads(p.stdout.strip().splitlines()[-1])
+
+
+def run(dim, n, threads, src, args, jammed, with_passes) -> dict:
+    flags = ["--worker", dim, n, "--warm", args.warm, "--iters", args.iters, "--jammed", jammed]
+    return child(flags + (["--passes"] if with_passes else []), threads, src)
 
 
 def main():
@@ -274,6 +280,7 @@ def main():
         return
     if args.snapshot:
         snapshot(*args.snapshot, args.jammed)
+        print(json.dumps({"snapshot": str(jammed_path(*args.snapshot, args.jammed))}))
         return
     t_start = time.perf_counter()
     load0 = os.getloadavg()
@@ -320,12 +327,7 @@ def whole_pair(spec: str) -> tuple:
     start_state(dim, n)
     out = []
     for threads in (1, 2):
-        env = dict(os.environ, NUMBA_NUM_THREADS=str(threads), PYTHONPATH=str(SRC))
-        cmd = [sys.executable, __file__, "--whole-worker", str(dim), str(n)]
-        p = subprocess.run(cmd, env=env, capture_output=True, text=True)
-        if p.returncode != 0:
-            raise RuntimeError(p.stderr[-3000:])
-        out.append(json.loads(p.stdout.strip().splitlines()[-1]))
+        out.append(child(["--whole-worker", dim, n], threads))
         r = out[-1]
         print(
             f"{dim}D N={n} whole compaction, {threads} thread(s): {r['seconds']:.1f} s, {r['iterations']} its",
@@ -340,9 +342,7 @@ def measure(spec: str, jammed: int, args) -> dict:
     start_state(dim, n)
     if jammed and not jammed_path(dim, n, jammed).exists():
         t0 = time.perf_counter()
-        env = dict(os.environ, NUMBA_NUM_THREADS=str(os.cpu_count()), PYTHONPATH=str(SRC))
-        cmd = [sys.executable, __file__, "--snapshot", str(dim), str(n), "--jammed", str(jammed)]
-        subprocess.run(cmd, env=env, check=True)
+        child(["--snapshot", dim, n, "--jammed", jammed], os.cpu_count())
         print(f"{dim}D N={n}: state after {jammed} iterations in {time.perf_counter() - t0:.0f} s", flush=True)
     best: dict[str, dict] = {}
     for rnd in range(args.rounds):
