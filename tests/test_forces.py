@@ -244,3 +244,75 @@ def test_damping_scatter_and_gather_agree_bit_for_bit(dim):
     assert np.array_equal(a, b)
     assert np.abs(a - base).max() > 1e-3  # contacts were damped
     np.testing.assert_allclose((a - base).sum(axis=0), 0.0, atol=1e-12)
+
+
+def numpy_extremes(x, rad, walls):
+    """Plain-NumPy reference of overlap_extremes: every pair i < j in row order, the first
+    maximum and the first collapsed contact; walls in the order grain, axis, lower/upper."""
+    from scipy.spatial import cKDTree
+
+    pairs = cKDTree(x).query_pairs(2.0 * rad.max(), output_type="ndarray")
+    i, j = pairs[np.lexsort((pairs[:, 1], pairs[:, 0]))].T  # row order
+    r = np.linalg.norm(x[j] - x[i], axis=1)
+    i, j, r = i[r < rad[i] + rad[j]], j[r < rad[i] + rad[j]], r[r < rad[i] + rad[j]]
+    ov = rad[i] + rad[j] - r
+    out = dict(pair_overlap=0.0, pair_i=-1, pair_j=-1, collapsed_i=-1, collapsed_j=-1, collapsed_r=-1.0)
+    if ov.max() > 0:
+        k = int(np.argmax(ov))
+        out.update(pair_overlap=ov[k], pair_i=i[k], pair_j=j[k])
+    bad = np.nonzero(r <= np.maximum(rad[i], rad[j]))[0]
+    if len(bad):
+        out.update(collapsed_i=i[bad[0]], collapsed_j=j[bad[0]], collapsed_r=r[bad[0]])
+    h = np.stack([x - walls[0::2], walls[1::2] - x], axis=2).reshape(len(x), -1)  # grain, (axis, lo/hi)
+    wov = rad[:, None] - h
+    k = int(np.argmax(wov))
+    out.update(wall_overlap=max(wov.flat[k], 0.0), wall_grain=k // h.shape[1] if wov.flat[k] > 0 else -1)
+    out.update(wall=k % h.shape[1] if wov.flat[k] > 0 else -1)
+    beyond = np.nonzero((h <= 0).ravel())[0]
+    out.update(
+        beyond_grain=beyond[0] // h.shape[1] if len(beyond) else -1,
+        beyond_wall=beyond[0] % h.shape[1] if len(beyond) else -1,
+    )
+    return out
+
+
+def test_overlap_extremes_in_parallel_blocks_name_the_first_extreme_in_row_order():
+    """A square lattice of 25,600 disks (four blocks of rows) with planted extremes: two equal
+    largest overlaps, two collapsed pairs, two equal wall overlaps and two grains beyond a
+    wall, each pair in different blocks.  On 1 and 2 threads the check names the first of
+    each in row order, as a plain-NumPy pass over the pairs does."""
+    from mechtemp.dem.forces import EXTREMES, EXTREMES_BLOCK, overlap_extremes
+
+    side = 160
+    g = np.arange(side, dtype=float)
+    x = np.stack(np.meshgrid(g, g, indexing="ij"), axis=-1).reshape(-1, 2)[:, ::-1].copy()  # row-major in y
+    rad = np.full(len(x), 0.45)
+    first, later = 3 * side + 40, 150 * side + 40  # grains in block 0 and block 2 or later
+    assert first // EXTREMES_BLOCK < later // EXTREMES_BLOCK
+    for a in (first, later):
+        rad[a] = rad[a + 1] = 0.8  # overlap 0.6 with the next grain along x: the largest, a tie
+        rad[a + 5] = 1.0  # the centres of its four neighbours lie on it: collapsed
+    walls = np.array([-0.2, side - 0.8, -0.5, side - 0.5])
+    x[first - 40, 0] = x[later - 40, 0] = -0.3  # centres beyond the x-lo wall (the largest wall overlap)
+    expected = numpy_extremes(x, rad, walls)
+    off, nb = build_verlet(x, rad, 0.0)
+    box = walls_box(walls, np.zeros(4))
+    before = numba.get_num_threads()
+    got = {}
+    try:
+        for th in (1, min(2, numba.config.NUMBA_NUM_THREADS)):
+            numba.set_num_threads(th)
+            out = np.empty(len(EXTREMES))
+            overlap_extremes(x, np.zeros_like(x), rad, off, nb, C.PAPER2D, box, out)
+            got[th] = dict(zip(EXTREMES, out))
+    finally:
+        numba.set_num_threads(before)
+    assert (expected["pair_i"], expected["collapsed_i"], expected["collapsed_j"]) == (
+        first,
+        first + 5 - side,
+        first + 5,
+    )
+    assert expected["wall_grain"] == expected["beyond_grain"] == first - 40
+    for th, o in got.items():
+        for key, val in expected.items():
+            assert o[key] == pytest.approx(val, rel=1e-14, abs=0), (th, key)

@@ -185,7 +185,7 @@ class ContactSums(NamedTuple):
 
 
 MIN_CHUNK = 2048  # fewest rows in a chunk of the parallel force pass (smaller lists run serially)
-CHUNKS_PER_THREAD = 2  # chunks of the force pass per numba thread
+CHUNKS_PER_THREAD = 1  # chunks of the force pass per numba thread (more: more cross pairs, evaluated twice)
 
 
 def verlet_list(offsets, neigh, at_build, skin: float, image=None, threads: int | None = None, band=None) -> VerletList:
@@ -877,7 +877,9 @@ class ForceField:
         return float(self.fsum.sum() / n) if n else 0.0
 
 
-@njit(cache=True)
+EXTREMES_BLOCK = 8_192  # rows per block of overlap_extremes (lists of fewer rows: one serial pass)
+
+
 def overlap_extremes(ref, disp, rad, offsets, neighbours, law, box, out):
     """Largest overlaps and contacts beyond the contact law's range (validity checks).
 
@@ -903,43 +905,102 @@ def overlap_extremes(ref, disp, rad, offsets, neighbours, law, box, out):
     break down: the geometric laws (paper2d, paper3d) stop growing with the overlap at
     r^2 = |R1^2 - R2^2| (< max(R)^2) and at h = 0, their wall force turns attractive past
     h = -R, and at r = 0 no law has a direction (NaN).  ``law`` is accepted for future
-    law-specific limits.  Serial: run once per chunk, not in the hot loop.
+    law-specific limits.  Run once per chunk of the minimiser, not in the hot loop: the rows
+    in blocks of :data:`EXTREMES_BLOCK`, in parallel, then the blocks in order, so that
+    every slot names the first extreme in row order, as one serial pass would
+    (:func:`_extremes_rows`), on any number of threads.
     """
-    n, dim = ref.shape
-    for k in range(11):
-        out[k] = -1.0
-    out[0] = 0.0
-    out[3] = 0.0
+    n = ref.shape[0]
+    nblk = (n + EXTREMES_BLOCK - 1) // EXTREMES_BLOCK
+    if nblk <= 1 or numba.get_num_threads() == 1:
+        _extremes_rows(ref, disp, rad, offsets, neighbours, box, 0, n, out)
+        return
+    part = np.empty((nblk, out.shape[0]))
+    _extremes_blocks(ref, disp, rad, offsets, neighbours, box, part)
+    _merge_extremes(part, out)
+
+
+@njit(parallel=True, cache=True)
+def _extremes_blocks(ref, disp, rad, offsets, neighbours, box, part):
+    n = ref.shape[0]
+    for b in prange(part.shape[0]):
+        r0 = b * EXTREMES_BLOCK
+        _extremes_rows(ref, disp, rad, offsets, neighbours, box, r0, min(n, r0 + EXTREMES_BLOCK), part[b])
+
+
+@njit(cache=True)
+def _merge_extremes(part, out):
+    """The blocks' extremes in block order: a later block's replaces a maximum only when
+    larger, and a "first" slot only when still empty (the serial pass's rule)."""
+    for k in range(out.shape[0]):
+        out[k] = part[0, k]
+    for b in range(1, part.shape[0]):
+        if part[b, 0] > out[0]:
+            out[0], out[1], out[2] = part[b, 0], part[b, 1], part[b, 2]
+        if part[b, 3] > out[3]:
+            out[3], out[4], out[5] = part[b, 3], part[b, 4], part[b, 5]
+        if out[6] < 0.0 and part[b, 6] >= 0.0:
+            out[6], out[7], out[10] = part[b, 6], part[b, 7], part[b, 10]
+        if out[8] < 0.0 and part[b, 8] >= 0.0:
+            out[8], out[9] = part[b, 8], part[b, 9]
+
+
+@njit(cache=True)
+def _extremes_rows(ref, disp, rad, offsets, neighbours, box, r0, r1, out):
+    """:func:`overlap_extremes` over rows r0..r1 - 1, into ``out``."""
+    if box.kind == PERIODIC:
+        _extremes_loop(ref, disp, rad, offsets, neighbours, box, r0, r1, out, True)
+    else:
+        _extremes_loop(ref, disp, rad, offsets, neighbours, box, r0, r1, out, False)
+
+
+@njit(cache=True, inline="always")
+def _extremes_loop(ref, disp, rad, offsets, neighbours, box, r0, r1, out, periodic):
+    """The loop of :func:`_extremes_rows`, inlined once per boundary kind (the walls' loop
+    then carries no test of the box: at 1e5 spheres it runs in half the time), the extremes
+    kept in local variables until the end.  The square root is taken for touching pairs only
+    (an overlap > 0), which leaves the results as they are."""
+    dim = ref.shape[1]
+    pair_ov, pair_i, pair_j = 0.0, -1, -1
+    wall_ov, wall_i, wall_w = 0.0, -1, -1
+    col_i, col_j, col_r = -1, -1, -1.0
+    bey_i, bey_w = -1, -1
     wall_ref, wall_disp = box.wall_ref, box.wall_disp
-    for i in range(n):
+    for i in range(r0, r1):
         Ri = rad[i]
         for m in range(offsets[i], offsets[i + 1]):
             j = neighbours[m]
             if j <= i:
                 continue
-            dx, dy, dz = _separation(ref, disp, i, j, m, box)
+            if periodic:
+                dx, dy, dz = _separation(ref, disp, i, j, m, box)
+            else:  # _separation's walls branch, without its test of the box in the loop
+                dx = (ref[j, 0] - ref[i, 0]) + (disp[j, 0] - disp[i, 0])
+                dy = (ref[j, 1] - ref[i, 1]) + (disp[j, 1] - disp[i, 1])
+                dz = (ref[j, 2] - ref[i, 2]) + (disp[j, 2] - disp[i, 2]) if dim == 3 else 0.0
             r2 = dx * dx + dy * dy + dz * dz
             Rj = rad[j]
-            ov = Ri + Rj - np.sqrt(r2)
-            if ov > out[0]:
-                out[0] = ov
-                out[1] = i
-                out[2] = j
+            Rsum = Ri + Rj
+            if r2 < Rsum * Rsum:
+                ov = Rsum - np.sqrt(r2)
+                if ov > pair_ov:
+                    pair_ov, pair_i, pair_j = ov, i, j
             Rmax = max(Ri, Rj)
-            if out[6] < 0.0 and not r2 > Rmax * Rmax:  # also catches NaN
-                out[6] = i
-                out[7] = j
-                out[10] = np.sqrt(r2)
+            if col_i < 0 and not r2 > Rmax * Rmax:  # also catches NaN
+                col_i, col_j, col_r = i, j, np.sqrt(r2)
         if box.kind != WALLS:
             continue
         for k in range(dim):
             h_lo = (ref[i, k] - wall_ref[2 * k]) + (disp[i, k] - wall_disp[2 * k])
             h_hi = (wall_ref[2 * k + 1] - ref[i, k]) + (wall_disp[2 * k + 1] - disp[i, k])
-            for w, h in ((2 * k, h_lo), (2 * k + 1, h_hi)):
-                if Ri - h > out[3]:
-                    out[3] = Ri - h
-                    out[4] = i
-                    out[5] = w
-                if out[8] < 0.0 and not h > 0.0:  # also catches NaN
-                    out[8] = i
-                    out[9] = w
+            if Ri - h_lo > wall_ov:
+                wall_ov, wall_i, wall_w = Ri - h_lo, i, 2 * k
+            if Ri - h_hi > wall_ov:
+                wall_ov, wall_i, wall_w = Ri - h_hi, i, 2 * k + 1
+            if bey_i < 0 and not h_lo > 0.0:  # also catches NaN
+                bey_i, bey_w = i, 2 * k
+            if bey_i < 0 and not h_hi > 0.0:
+                bey_i, bey_w = i, 2 * k + 1
+    out[0], out[1], out[2] = pair_ov, pair_i, pair_j
+    out[3], out[4], out[5] = wall_ov, wall_i, wall_w
+    out[6], out[7], out[8], out[9], out[10] = col_i, col_j, bey_i, bey_w, col_r
