@@ -316,3 +316,45 @@ def test_overlap_extremes_in_parallel_blocks_name_the_first_extreme_in_row_order
     for th, o in got.items():
         for key, val in expected.items():
             assert o[key] == pytest.approx(val, rel=1e-14, abs=0), (th, key)
+
+
+def test_overlap_extremes_in_a_periodic_cell_follow_the_minimum_image():
+    """The same lattice in a periodic cell of 160 x 160: the largest overlap is planted
+    across the cell's x face (grains in columns 159 and 0 of one row) and tied in a later
+    block; the check names the seam's pair, at its minimum-image distance, on 1 and 2 threads,
+    as scipy's periodic KD-tree does."""
+    from scipy.spatial import cKDTree
+
+    from mechtemp.dem.forces import EXTREMES, EXTREMES_BLOCK, PERIODIC, Box, overlap_extremes
+    from mechtemp.dem.neighbours import build_verlet_periodic
+
+    side = 160
+    g = np.arange(side, dtype=float) + 0.5
+    x = np.stack(np.meshgrid(g, g, indexing="ij"), axis=-1).reshape(-1, 2)[:, ::-1].copy()
+    rad = np.full(len(x), 0.45)
+    seam, later = 3 * side, 150 * side + 40
+    assert seam // EXTREMES_BLOCK < later // EXTREMES_BLOCK
+    rad[seam] = rad[seam + side - 1] = 0.8  # columns 0 and 159 of row 3: neighbours across the face
+    rad[later] = rad[later + 1] = 0.8
+    cell = np.array([0.0, side, 0.0, side])
+    pairs = cKDTree(x, boxsize=side).query_pairs(1.7, output_type="ndarray")
+    d = x[pairs[:, 1]] - x[pairs[:, 0]]
+    r = np.linalg.norm(d - side * np.round(d / side), axis=1)
+    ov = rad[pairs[:, 0]] + rad[pairs[:, 1]] - r
+    best = np.sort(pairs[ov == ov.max()], axis=1)
+    first = tuple(best[np.lexsort((best[:, 1], best[:, 0]))][0])
+    assert first == (seam, seam + side - 1)
+    off, nb, image = build_verlet_periodic(x, rad, 0.0, cell)
+    box = Box(PERIODIC, cell, np.zeros(4), np.ones(2), image)
+    before = numba.get_num_threads()
+    try:
+        for th in (1, min(2, numba.config.NUMBA_NUM_THREADS)):
+            numba.set_num_threads(th)
+            out = np.empty(len(EXTREMES))
+            overlap_extremes(x, np.zeros_like(x), rad, off, nb, C.PAPER2D, box, out)
+            o = dict(zip(EXTREMES, out))
+            assert (o["pair_i"], o["pair_j"]) == first, th
+            assert o["pair_overlap"] == pytest.approx(ov.max(), rel=1e-14)
+            assert o["collapsed_i"] == -1 and o["wall_grain"] == -1 and o["wall_overlap"] == 0.0
+    finally:
+        numba.set_num_threads(before)

@@ -185,7 +185,7 @@ class ContactSums(NamedTuple):
 
 
 MIN_CHUNK = 2048  # fewest rows in a chunk of the parallel force pass (smaller lists run serially)
-CHUNKS_PER_THREAD = 1  # chunks of the force pass per numba thread (more: more cross pairs, evaluated twice)
+CHUNKS_PER_THREAD = 2  # chunks of the force pass per numba thread
 
 
 def verlet_list(offsets, neigh, at_build, skin: float, image=None, threads: int | None = None, band=None) -> VerletList:

@@ -248,20 +248,14 @@ def _build_rows(scan, args, n, dim, cell, start, ncell, scratch, wrap):
         np.cumsum(offsets[g0 : g1 + 1], out=offsets[g0 : g1 + 1])
         if offsets[g1] > out.shape[0]:  # exact for the last block, else the rest at this density
             size = offsets[n] if g1 == n else int(offsets[g1] * (n / g1) * 1.1) + 64
-            out = _grown(out, offsets[g0], size)
+            out = np.concatenate([out[: offsets[g0]], np.empty(size - offsets[g0], dtype=np.int64)])
             if wrap:
-                oimg = _grown(oimg, offsets[g0], size)
+                oimg = np.concatenate([oimg[: offsets[g0]], np.empty((size - offsets[g0], dim), dtype=np.int8)])
         _pack(rows, rimg, slots, offsets, g0, out, oimg)
     m = offsets[n]
-    # a view of the list when the estimate was high (its spare room, about 10 %): no copy
-    return offsets, out[:m], oimg[:m] if wrap else oimg
-
-
-def _grown(a, keep, size):
-    """A new array of ``size`` rows with ``a``'s first ``keep`` copied (the rest not written)."""
-    b = np.empty((size,) + a.shape[1:], dtype=a.dtype)
-    b[:keep] = a[:keep]
-    return b
+    if out.shape[0] > m:
+        out, oimg = out[:m].copy(), oimg[:m].copy() if wrap else oimg
+    return offsets, out, oimg
 
 
 def build_verlet(pos: np.ndarray, rad: np.ndarray, skin: float, scratch: int = BUILD_SCRATCH):
