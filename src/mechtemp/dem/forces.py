@@ -360,10 +360,16 @@ def _separation(ref, disp, i, j, m, box):
         if dim == 3:
             dz = lam[2] * (((ref[j, 2] - ref[i, 2]) - im[m, 2] * (w[5] - w[4])) + (disp[j, 2] - disp[i, 2]))
     else:
-        dx = (ref[j, 0] - ref[i, 0]) + (disp[j, 0] - disp[i, 0])
-        dy = (ref[j, 1] - ref[i, 1]) + (disp[j, 1] - disp[i, 1])
-        if dim == 3:
-            dz = (ref[j, 2] - ref[i, 2]) + (disp[j, 2] - disp[i, 2])
+        dx, dy, dz = _walls_separation(ref, disp, i, j)
+    return dx, dy, dz
+
+
+@njit(cache=True, inline="always")
+def _walls_separation(ref, disp, i, j):
+    """:func:`_separation` with walls or no boundary: ``(ref_j - ref_i) + (disp_j - disp_i)``."""
+    dx = (ref[j, 0] - ref[i, 0]) + (disp[j, 0] - disp[i, 0])
+    dy = (ref[j, 1] - ref[i, 1]) + (disp[j, 1] - disp[i, 1])
+    dz = (ref[j, 2] - ref[i, 2]) + (disp[j, 2] - disp[i, 2]) if ref.shape[1] == 3 else 0.0
     return dx, dy, dz
 
 
@@ -974,10 +980,8 @@ def _extremes_loop(ref, disp, rad, offsets, neighbours, box, r0, r1, out, period
                 continue
             if periodic:
                 dx, dy, dz = _separation(ref, disp, i, j, m, box)
-            else:  # _separation's walls branch, without its test of the box in the loop
-                dx = (ref[j, 0] - ref[i, 0]) + (disp[j, 0] - disp[i, 0])
-                dy = (ref[j, 1] - ref[i, 1]) + (disp[j, 1] - disp[i, 1])
-                dz = (ref[j, 2] - ref[i, 2]) + (disp[j, 2] - disp[i, 2]) if dim == 3 else 0.0
+            else:  # without _separation's test of the box in the loop
+                dx, dy, dz = _walls_separation(ref, disp, i, j)
             r2 = dx * dx + dy * dy + dz * dz
             Rj = rad[j]
             Rsum = Ri + Rj
