@@ -911,7 +911,7 @@ def overlap_extremes(ref, disp, rad, offsets, neighbours, law, box, out):
     break down: the geometric laws (paper2d, paper3d) stop growing with the overlap at
     r^2 = |R1^2 - R2^2| (< max(R)^2) and at h = 0, their wall force turns attractive past
     h = -R, and at r = 0 no law has a direction (NaN).  ``law`` is accepted for future
-    law-specific limits.  Run once per chunk of the minimiser, not in the hot loop: the rows
+    law-specific limits.  Run by ``relax`` once per chunk (100 iterations by default), not in the hot loop: the rows
     in blocks of :data:`EXTREMES_BLOCK`, in parallel, then the blocks in order, so that
     every slot names the first extreme in row order, as one serial pass would
     (:func:`_extremes_rows`), on any number of threads.
@@ -937,7 +937,9 @@ def _extremes_blocks(ref, disp, rad, offsets, neighbours, box, part):
 @njit(cache=True)
 def _merge_extremes(part, out):
     """The blocks' extremes in block order: a later block's replaces a maximum only when
-    larger, and a "first" slot only when still empty (the serial pass's rule)."""
+    larger, and a "first" slot only when still empty (the serial pass's rule).  Slots as in
+    :data:`EXTREMES`: 0-2 the pair overlap and its grains, 3-5 the wall overlap, its grain and
+    wall, 6, 7, 10 the collapsed pair and its distance, 8, 9 the grain beyond a wall."""
     for k in range(out.shape[0]):
         out[k] = part[0, k]
     for b in range(1, part.shape[0]):
