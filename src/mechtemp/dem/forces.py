@@ -911,10 +911,10 @@ def overlap_extremes(ref, disp, rad, offsets, neighbours, law, box, out):
     break down: the geometric laws (paper2d, paper3d) stop growing with the overlap at
     r^2 = |R1^2 - R2^2| (< max(R)^2) and at h = 0, their wall force turns attractive past
     h = -R, and at r = 0 no law has a direction (NaN).  ``law`` is accepted for future
-    law-specific limits.  Run by ``relax`` once per chunk (100 iterations by default), not in the hot loop: the rows
-    in blocks of :data:`EXTREMES_BLOCK`, in parallel, then the blocks in order, so that
-    every slot names the first extreme in row order, as one serial pass would
-    (:func:`_extremes_rows`), on any number of threads.
+    law-specific limits.  Run by ``relax`` once per chunk (100 iterations by default), not
+    in the hot loop: the rows in blocks of :data:`EXTREMES_BLOCK`, in parallel, then the
+    blocks in order, so that every slot names the first extreme in row order, as one serial
+    pass would (:func:`_extremes_rows`), on any number of threads.
     """
     n = ref.shape[0]
     nblk = (n + EXTREMES_BLOCK - 1) // EXTREMES_BLOCK
