@@ -10,6 +10,7 @@ from mechtemp.dem import contact as C
 from mechtemp.dem.forces import (
     ContactSums,
     ForceField,
+    chunked,
     compute_forces,
     quantise,
     scatter_chunks,
@@ -125,8 +126,7 @@ def chunkings(off, nb, at_build, image=None):
     base = verlet_list(off, nb, at_build, 0.3, image, threads=1)
     out = [base]
     for target in (2, 5, 13):
-        chunks, cross = scatter_chunks(base.offsets, base.neigh, base.half, target, 16)
-        out.append(base._replace(chunks=chunks, cross=cross))
+        out.append(chunked(base, target, 16))
     return out
 
 

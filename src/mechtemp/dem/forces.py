@@ -132,6 +132,14 @@ class VerletList(NamedTuple):
         Row ranges of the parallel force pass (:func:`scatter_chunks`); [0, N]: serial.
     cross : ndarray of int64, shape (N,)
         Where each row's pairs into the next chunk begin (:func:`scatter_chunks`).
+    xoff : ndarray of int64, shape (N + 1,)
+        Where each row's cross pairs (``cross[i]:offsets[i + 1]``) begin in ``xbuf``.
+    xparts : ndarray of int64
+        Row ranges of the parallel pass that evaluates the cross pairs, with about as many
+        cross pairs each (:func:`_chunked`).
+    xbuf : ndarray of float64, shape (xoff[N], 8)
+        Scratch of the parallel pass: each cross pair's terms, evaluated once (touching as
+        1 or 0, f, s = f / r, w, k, dx, dy, dz).
     band : ndarray of int64
         The grains, ascending, whose wall terms the force pass evaluates (all by default;
         the minimiser's walled lists keep those that may touch a wall before the list expires,
@@ -149,6 +157,9 @@ class VerletList(NamedTuple):
     image: np.ndarray
     chunks: np.ndarray
     cross: np.ndarray
+    xoff: np.ndarray
+    xparts: np.ndarray
+    xbuf: np.ndarray
     band: np.ndarray
 
 
@@ -221,11 +232,42 @@ def verlet_list(offsets, neigh, at_build, skin: float, image=None, threads: int 
     n = offsets.shape[0] - 1
     per_thread = min(CHUNKS_PER_THREAD, n // (threads * MIN_CHUNK)) if threads > 1 else 0
     target = threads * per_thread if per_thread > 0 else 1  # a multiple of the threads: balanced
-    chunks, cross = scatter_chunks(offsets, neigh, half, target, MIN_CHUNK)
     if image is None:
         image = NO_IMAGE[:, : at_build.shape[-1] if at_build.ndim == 2 else 0]
     band = np.arange(n, dtype=np.int64) if band is None else np.ascontiguousarray(band, dtype=np.int64)
-    return VerletList(offsets, neigh, half, at_build, float(skin), image, chunks, cross, band)
+    parts = _chunk_fields(offsets, neigh, half, target, MIN_CHUNK)
+    return VerletList(offsets, neigh, half, at_build, float(skin), image, band=band, **parts)
+
+
+def chunked(nl: VerletList, target: int, min_rows: int) -> VerletList:
+    """``nl`` cut into another number of chunks (:func:`verlet_list` picks them by the threads).
+
+    Parameters
+    ----------
+    nl : VerletList
+    target : int
+        Chunks wanted (1: the serial pass).
+    min_rows : int
+        Fewest rows per chunk (:func:`scatter_chunks`).
+
+    Returns
+    -------
+    VerletList
+        ``nl`` with new ``chunks``, ``cross``, ``xoff``, ``xparts`` and ``xbuf``.
+    """
+    return nl._replace(**_chunk_fields(nl.offsets, nl.neigh, nl.half, target, min_rows))
+
+
+def _chunk_fields(offsets, neigh, half, target, min_rows) -> dict:
+    """The chunks of the parallel force pass and its cross pairs' scratch (:class:`VerletList`)."""
+    n = half.shape[0]
+    chunks, cross = scatter_chunks(offsets, neigh, half, target, min_rows)
+    xoff = np.zeros(n + 1, dtype=np.int64)
+    np.cumsum(offsets[1:] - cross, out=xoff[1:])
+    parts = len(chunks) - 1  # as many as the chunks: a multiple of the threads
+    xparts = np.searchsorted(xoff, xoff[-1] * np.arange(parts + 1) // parts).astype(np.int64)
+    xparts[-1] = n
+    return {"chunks": chunks, "cross": cross, "xoff": xoff, "xparts": xparts, "xbuf": np.empty((xoff[-1], 8))}
 
 
 def wall_band(pos, rad, walls, skin: float):
@@ -439,7 +481,7 @@ def compute_forces(ref, disp, rad, nl, law, Es, box, force, sums, mode=3):
     if nl.chunks.shape[0] <= 2:  # one chunk: the serial scatter, no parallel region
         _zero(force, sums, 0, n, mode, box.kind)
         ends = nl.offsets[1:]
-        _rows(ref, disp, rad, nl, nl.half, ends, ends, 0, n, law, Es, box, mode, True, force, sums)
+        _rows(ref, disp, rad, nl, nl.half, ends, ends, 0, n, law, Es, box, mode, force, sums)
         _boundary(ref, disp, rad, nl.band, 0, n, law, Es, box, mode, force, sums)
     else:
         _chunked(ref, disp, rad, nl, law, Es, box, mode, force, sums)
@@ -450,28 +492,90 @@ def _chunked(ref, disp, rad, nl, law, Es, box, mode, force, sums):
     """:func:`compute_forces` over the list's chunks, in two parallel passes.
 
     The chunks are ranges of rows such that a row's pairs j > i end in the next chunk
-    (:func:`scatter_chunks`).  Pass 1, chunk c: zero chunk c + 1 (the last chunk zeroes chunk
-    0), then add the j sides of c's *cross* pairs (j in chunk c + 1) to it; no other chunk
-    writes there in this pass.
-    Pass 2, chunk c: its rows' pairs inside the chunk (both sides), the i sides of its cross
-    pairs (each evaluated again, to the same bits), in one visit per row, then its band
-    grains' wall terms; it writes only its own grains.  A grain of chunk c thus receives chunk c - 1's pairs first (pass
-    1, rows ascending), then its own chunk's (pass 2): the serial order."""
-    chunks, half, cross, ends = nl.chunks, nl.half, nl.cross, nl.offsets[1:]
-    n_chunks = chunks.shape[0] - 1
-    for c in prange(n_chunks):
-        # each chunk zeroes one: the next (before it adds to it), the last chunk chunk 0
-        # (which no chunk adds to in this pass): balanced over the threads
-        nxt = (c + 1) % n_chunks
-        _zero(force, sums, chunks[nxt], chunks[nxt + 1], mode, box.kind)
-        if c + 1 < n_chunks:
-            _rows(
-                ref, disp, rad, nl, cross, ends, ends, chunks[c], chunks[c + 1], law, Es, box, mode, False, force, sums
-            )
-    for c in prange(n_chunks):
+    (:func:`scatter_chunks`); a row's *cross* pairs are those with j in the next chunk.
+    Pass 1: every cross pair evaluated once into the list's scratch ``xbuf``, the rows cut
+    into parts of about as many cross pairs each (``xparts``); it writes nothing else.
+    Pass 2, chunk c: zero its grains, add to them the j sides of chunk c - 1's cross pairs
+    (rows ascending, from ``xbuf``), then its rows' pairs inside the chunk (both sides) and the
+    i sides of its cross pairs (from ``xbuf``), in one visit per row, then its band grains'
+    wall terms; it writes only its own grains.  A grain of chunk c thus receives chunk c - 1's
+    pairs first, then its own chunk's: the serial order, with the same terms."""
+    chunks, half, cross, ends, parts = nl.chunks, nl.half, nl.cross, nl.offsets[1:], nl.xparts
+    for p in prange(parts.shape[0] - 1):
+        _cross_terms(ref, disp, rad, nl, parts[p], parts[p + 1], law, Es, box, mode)
+    for c in prange(chunks.shape[0] - 1):
         r0, r1 = chunks[c], chunks[c + 1]
-        _rows(ref, disp, rad, nl, half, cross, ends, r0, r1, law, Es, box, mode, True, force, sums)
+        _zero(force, sums, r0, r1, mode, box.kind)
+        if c > 0:
+            _cross_j_sides(nl, chunks[c - 1], r0, mode, force, sums)
+        _rows(ref, disp, rad, nl, half, cross, ends, r0, r1, law, Es, box, mode, force, sums)
         _boundary(ref, disp, rad, nl.band, r0, r1, law, Es, box, mode, force, sums)
+
+
+@njit(cache=True)
+def _cross_terms(ref, disp, rad, nl, r0, r1, law, Es, box, mode):
+    """Pass 1 of :func:`_chunked`: the cross pairs of rows r0..r1 - 1 into ``nl.xbuf``."""
+    periodic = box.kind == PERIODIC
+    if mode == 0:  # the usual pass: its flags compiled in
+        if periodic:
+            _cross_loop(ref, disp, rad, nl, r0, r1, law, Es, box, False, False, True)
+        else:
+            _cross_loop(ref, disp, rad, nl, r0, r1, law, Es, box, False, False, False)
+    else:
+        we, ws = (mode & 1) != 0, (mode & 2) != 0
+        if periodic:
+            _cross_loop(ref, disp, rad, nl, r0, r1, law, Es, box, we, ws, True)
+        else:
+            _cross_loop(ref, disp, rad, nl, r0, r1, law, Es, box, we, ws, False)
+
+
+@njit(cache=True, inline="always")
+def _cross_loop(ref, disp, rad, nl, r0, r1, law, Es, box, with_energy, with_stiffness, periodic):
+    """The loop of :func:`_cross_terms`, inlined once per boundary kind."""
+    neigh, cross, ends, xoff, buf = nl.neigh, nl.cross, nl.offsets[1:], nl.xoff, nl.xbuf
+    for i in range(r0, r1):
+        t = xoff[i]
+        Ri = rad[i]
+        for m in range(cross[i], ends[i]):
+            j = neigh[m]
+            if periodic:
+                dx, dy, dz = _separation(ref, disp, i, j, m, box)
+            else:
+                dx, dy, dz = _walls_separation(ref, disp, i, j)
+            hit, f, s, w, kp = _law_terms(dx, dy, dz, Ri, rad[j], law, Es, with_energy, with_stiffness)
+            buf[t, 0] = 1.0 if hit else 0.0
+            buf[t, 1] = f
+            buf[t, 2] = s
+            buf[t, 3] = w
+            buf[t, 4] = kp
+            buf[t, 5] = dx
+            buf[t, 6] = dy
+            buf[t, 7] = dz
+            t += 1
+
+
+@njit(cache=True)
+def _cross_j_sides(nl, r0, r1, mode, force, sums):
+    """Pass 2 of :func:`_chunked`: the j sides of the cross pairs of rows r0..r1 - 1 (the
+    previous chunk's), from ``nl.xbuf``, in the serial scatter's order."""
+    neigh, cross, ends, xoff, buf = nl.neigh, nl.cross, nl.offsets[1:], nl.xoff, nl.xbuf
+    dim = force.shape[1]
+    we, ws = (mode & 1) != 0, (mode & 2) != 0
+    for i in range(r0, r1):
+        t = xoff[i]
+        for m in range(cross[i], ends[i]):
+            if buf[t, 0] != 0.0:
+                j = neigh[m]
+                s = buf[t, 2]
+                force[j, 0] += s * buf[t, 5]
+                force[j, 1] += s * buf[t, 6]
+                if dim == 3:
+                    force[j, 2] += s * buf[t, 7]
+                if we:
+                    sums.energy[j] += 0.5 * buf[t, 3]
+                if ws:
+                    sums.ksum[j] += buf[t, 4]
+            t += 1
 
 
 @njit(cache=True)
@@ -510,37 +614,51 @@ def _law_terms(dx, dy, dz, Ri, Rj, law, Es, with_energy, with_stiffness):
 
 
 @njit(cache=True)
-def _rows(ref, disp, rad, nl, first, split, last, r0, r1, law, Es, box, mode, store_i, force, sums):
-    """The pairs of rows r0..r1 - 1, entries first[i]..last[i] - 1 (neighbours j > i), the j
-    sides added for the entries before split[i].
+def _rows(ref, disp, rad, nl, first, split, last, r0, r1, law, Es, box, mode, force, sums):
+    """The pairs of rows r0..r1 - 1, entries first[i]..last[i] - 1 (neighbours j > i): those
+    before split[i] evaluated and added to both grains, the others (the cross pairs of the
+    parallel pass, :func:`_chunked`) read from ``nl.xbuf`` and added to grain i only.
 
     Grain i's sums so far are continued in registers through its row (which writes only to
-    j > i) and stored if ``store_i``.  The boundary kind picks one of two copies of the loop,
+    j > i) and then stored.  The boundary kind picks one of two copies of the loop,
     so that the walls' loop does not carry the periodic images; each copy is compiled once
     with the flags of the minimiser's usual pass constant (mode 0: no energy, no stiffness),
     which lets the compiler drop their branches (docs/engine.md, "Threads")."""
     periodic = box.kind == PERIODIC
-    if mode == 0 and store_i:
+    if mode == 0:
         if periodic:
-            _rows_periodic(
-                ref, disp, rad, nl, first, split, last, r0, r1, law, Es, box, False, False, True, force, sums
-            )
+            _rows_periodic(ref, disp, rad, nl, first, split, last, r0, r1, law, Es, box, False, False, force, sums)
         else:
-            _rows_walls(ref, disp, rad, nl.neigh, first, split, last, r0, r1, law, Es, False, False, True, force, sums)
+            _rows_walls(ref, disp, rad, nl, first, split, last, r0, r1, law, Es, False, False, force, sums)
     else:
         we, ws = (mode & 1) != 0, (mode & 2) != 0
         if periodic:
-            _rows_periodic(ref, disp, rad, nl, first, split, last, r0, r1, law, Es, box, we, ws, store_i, force, sums)
+            _rows_periodic(ref, disp, rad, nl, first, split, last, r0, r1, law, Es, box, we, ws, force, sums)
         else:
-            _rows_walls(ref, disp, rad, nl.neigh, first, split, last, r0, r1, law, Es, we, ws, store_i, force, sums)
+            _rows_walls(ref, disp, rad, nl, first, split, last, r0, r1, law, Es, we, ws, force, sums)
 
 
 @njit(cache=True, inline="always")
-def _rows_walls(
-    ref, disp, rad, neigh, first, split, last, r0, r1, law, Es, with_energy, with_stiffness, store_i, force, sums
-):
+def _buffered(nl, i, m, sp):
+    """Cross entry m (>= sp) of row i from the parallel pass's scratch: (touching, f, s, w, k,
+    dx, dy, dz), as :func:`_law_terms` and the separation gave them in pass 1."""
+    b = nl.xbuf
+    t = nl.xoff[i] + (m - sp)
+    return b[t, 0] != 0.0, b[t, 1], b[t, 2], b[t, 3], b[t, 4], b[t, 5], b[t, 6], b[t, 7]
+
+
+@njit(cache=True, inline="always")
+def _add_to_i(fx, fy, fz, e, fs, ks, c, f, s, w, kp, dx, dy, dz):
+    """One touching pair's terms added to row i's running sums (:func:`_rows`)."""
+    # repulsion pushes i away from j; the pair's f counted at its row for both grains (ContactSums)
+    return fx - s * dx, fy - s * dy, fz - s * dz, e + 0.5 * w, fs + 2.0 * f, ks + kp, c + 2
+
+
+@njit(cache=True, inline="always")
+def _rows_walls(ref, disp, rad, nl, first, split, last, r0, r1, law, Es, with_energy, with_stiffness, force, sums):
     """:func:`_rows` with walls or no boundary: x_j - x_i = (ref_j - ref_i) + (disp_j - disp_i)."""
     dim = ref.shape[1]
+    neigh = nl.neigh
     energy, fsum, nc, ksum = sums.energy, sums.fsum, sums.nc, sums.ksum
     for i in range(r0, r1):
         a, sp, b = first[i], split[i], last[i]
@@ -554,7 +672,7 @@ def _rows_walls(
         fs = fsum[i]
         ks = ksum[i] if with_stiffness else 0.0
         c = nc[i]
-        for m in range(a, b):
+        for m in range(a, sp):
             j = neigh[m]
             dx = (ref[j, 0] - ref[i, 0]) + (disp[j, 0] - disp[i, 0])
             dy = (ref[j, 1] - ref[i, 1]) + (disp[j, 1] - disp[i, 1])
@@ -564,38 +682,34 @@ def _rows_walls(
             hit, f, s, w, kp = _law_terms(dx, dy, dz, Ri, rad[j], law, Es, with_energy, with_stiffness)
             if not hit:
                 continue
-            fx -= s * dx  # repulsion pushes i away from j ...
-            fy -= s * dy
-            fz -= s * dz
-            e += 0.5 * w
-            fs += 2.0 * f  # the pair's f on both grains, counted at its row (ContactSums)
-            ks += kp
-            c += 2
-            if m < sp:
-                force[j, 0] += s * dx  # ... and j away from i
-                force[j, 1] += s * dy
-                if dim == 3:
-                    force[j, 2] += s * dz
-                if with_energy:
-                    energy[j] += 0.5 * w
-                if with_stiffness:
-                    ksum[j] += kp
-        if store_i:
-            force[i, 0] = fx
-            force[i, 1] = fy
+            fx, fy, fz, e, fs, ks, c = _add_to_i(fx, fy, fz, e, fs, ks, c, f, s, w, kp, dx, dy, dz)
+            force[j, 0] += s * dx  # ... and j away from i
+            force[j, 1] += s * dy
             if dim == 3:
-                force[i, 2] = fz
+                force[j, 2] += s * dz
             if with_energy:
-                energy[i] = e
-            fsum[i] = fs
+                energy[j] += 0.5 * w
             if with_stiffness:
-                ksum[i] = ks
-            nc[i] = c
+                ksum[j] += kp
+        for m in range(sp, b):  # the cross pairs of the parallel pass: grain i's side only
+            hit, f, s, w, kp, dx, dy, dz = _buffered(nl, i, m, sp)
+            if hit:
+                fx, fy, fz, e, fs, ks, c = _add_to_i(fx, fy, fz, e, fs, ks, c, f, s, w, kp, dx, dy, dz)
+        force[i, 0] = fx
+        force[i, 1] = fy
+        if dim == 3:
+            force[i, 2] = fz
+        if with_energy:
+            energy[i] = e
+        fsum[i] = fs
+        if with_stiffness:
+            ksum[i] = ks
+        nc[i] = c
 
 
 @njit(cache=True, inline="always")
 def _rows_periodic(
-    ref, disp, rad, nl, first, split, last, r0, r1, law, Es, box, with_energy, with_stiffness, store_i, force, sums
+    ref, disp, rad, nl, first, split, last, r0, r1, law, Es, box, with_energy, with_stiffness, force, sums
 ):
     """:func:`_rows` in a periodic cell: x_j - x_i = lam ((ref_j - ref_i - image) + (disp_j -
     disp_i)) (:class:`Box`; image in cells of L0), each pair's virial f d_k^2 / r added at its row i."""
@@ -625,12 +739,15 @@ def _rows_periodic(
         vz = vir[i, 5] if dim == 3 else 0.0
         for m in range(a, b):
             j = neigh[m]
-            dx = l0 * (((ref[j, 0] - ref[i, 0]) - im[m, 0] * c0) + (disp[j, 0] - disp[i, 0]))
-            dy = l1 * (((ref[j, 1] - ref[i, 1]) - im[m, 1] * c1) + (disp[j, 1] - disp[i, 1]))
-            dz = 0.0
-            if dim == 3:
-                dz = l2 * (((ref[j, 2] - ref[i, 2]) - im[m, 2] * c2) + (disp[j, 2] - disp[i, 2]))
-            hit, f, s, w, kp = _law_terms(dx, dy, dz, Ri, rad[j], law, Es, with_energy, with_stiffness)
+            if m < sp:
+                dx = l0 * (((ref[j, 0] - ref[i, 0]) - im[m, 0] * c0) + (disp[j, 0] - disp[i, 0]))
+                dy = l1 * (((ref[j, 1] - ref[i, 1]) - im[m, 1] * c1) + (disp[j, 1] - disp[i, 1]))
+                dz = 0.0
+                if dim == 3:
+                    dz = l2 * (((ref[j, 2] - ref[i, 2]) - im[m, 2] * c2) + (disp[j, 2] - disp[i, 2]))
+                hit, f, s, w, kp = _law_terms(dx, dy, dz, Ri, rad[j], law, Es, with_energy, with_stiffness)
+            else:
+                hit, f, s, w, kp, dx, dy, dz = _buffered(nl, i, m, sp)
             if not hit:
                 continue
             fx -= s * dx  # repulsion pushes i away from j ...
@@ -652,20 +769,19 @@ def _rows_periodic(
                     energy[j] += 0.5 * w
                 if with_stiffness:
                     ksum[j] += kp
-        if store_i:
-            force[i, 0] = fx
-            force[i, 1] = fy
-            vir[i, 1] = vx
-            vir[i, 3] = vy
-            if dim == 3:
-                force[i, 2] = fz
-                vir[i, 5] = vz
-            if with_energy:
-                energy[i] = e
-            fsum[i] = fs
-            if with_stiffness:
-                ksum[i] = ks
-            nc[i] = c
+        force[i, 0] = fx
+        force[i, 1] = fy
+        vir[i, 1] = vx
+        vir[i, 3] = vy
+        if dim == 3:
+            force[i, 2] = fz
+            vir[i, 5] = vz
+        if with_energy:
+            energy[i] = e
+        fsum[i] = fs
+        if with_stiffness:
+            ksum[i] = ks
+        nc[i] = c
 
 
 @njit(cache=True)
