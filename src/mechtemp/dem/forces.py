@@ -683,7 +683,7 @@ def _rows_walls(ref, disp, rad, nl, first, split, last, r0, r1, law, Es, with_en
             if not hit:
                 continue
             fx, fy, fz, e, fs, ks, c = _add_to_i(fx, fy, fz, e, fs, ks, c, f, s, w, kp, dx, dy, dz)
-            force[j, 0] += s * dx  # ... and j away from i
+            force[j, 0] += s * dx  # and j away from i (i's side: _add_to_i)
             force[j, 1] += s * dy
             if dim == 3:
                 force[j, 2] += s * dz
@@ -737,38 +737,31 @@ def _rows_periodic(
         vx = vir[i, 1]
         vy = vir[i, 3]
         vz = vir[i, 5] if dim == 3 else 0.0
-        for m in range(a, b):
+        for m in range(a, sp):
             j = neigh[m]
-            if m < sp:
-                dx = l0 * (((ref[j, 0] - ref[i, 0]) - im[m, 0] * c0) + (disp[j, 0] - disp[i, 0]))
-                dy = l1 * (((ref[j, 1] - ref[i, 1]) - im[m, 1] * c1) + (disp[j, 1] - disp[i, 1]))
-                dz = 0.0
-                if dim == 3:
-                    dz = l2 * (((ref[j, 2] - ref[i, 2]) - im[m, 2] * c2) + (disp[j, 2] - disp[i, 2]))
-                hit, f, s, w, kp = _law_terms(dx, dy, dz, Ri, rad[j], law, Es, with_energy, with_stiffness)
-            else:
-                hit, f, s, w, kp, dx, dy, dz = _buffered(nl, i, m, sp)
+            dx = l0 * (((ref[j, 0] - ref[i, 0]) - im[m, 0] * c0) + (disp[j, 0] - disp[i, 0]))
+            dy = l1 * (((ref[j, 1] - ref[i, 1]) - im[m, 1] * c1) + (disp[j, 1] - disp[i, 1]))
+            dz = 0.0
+            if dim == 3:
+                dz = l2 * (((ref[j, 2] - ref[i, 2]) - im[m, 2] * c2) + (disp[j, 2] - disp[i, 2]))
+            hit, f, s, w, kp = _law_terms(dx, dy, dz, Ri, rad[j], law, Es, with_energy, with_stiffness)
             if not hit:
                 continue
-            fx -= s * dx  # repulsion pushes i away from j ...
-            fy -= s * dy
-            fz -= s * dz
-            vx += s * dx * dx  # the pair's virial, counted at its row (ContactSums)
-            vy += s * dy * dy
-            vz += s * dz * dz
-            e += 0.5 * w
-            fs += 2.0 * f
-            ks += kp
-            c += 2
-            if m < sp:
-                force[j, 0] += s * dx  # ... and j away from i
-                force[j, 1] += s * dy
-                if dim == 3:
-                    force[j, 2] += s * dz
-                if with_energy:
-                    energy[j] += 0.5 * w
-                if with_stiffness:
-                    ksum[j] += kp
+            fx, fy, fz, e, fs, ks, c = _add_to_i(fx, fy, fz, e, fs, ks, c, f, s, w, kp, dx, dy, dz)
+            vx, vy, vz = vx + s * dx * dx, vy + s * dy * dy, vz + s * dz * dz  # the virial, at its row
+            force[j, 0] += s * dx  # and j away from i (i's side: _add_to_i)
+            force[j, 1] += s * dy
+            if dim == 3:
+                force[j, 2] += s * dz
+            if with_energy:
+                energy[j] += 0.5 * w
+            if with_stiffness:
+                ksum[j] += kp
+        for m in range(sp, b):  # the cross pairs of the parallel pass: grain i's side only
+            hit, f, s, w, kp, dx, dy, dz = _buffered(nl, i, m, sp)
+            if hit:
+                fx, fy, fz, e, fs, ks, c = _add_to_i(fx, fy, fz, e, fs, ks, c, f, s, w, kp, dx, dy, dz)
+                vx, vy, vz = vx + s * dx * dx, vy + s * dy * dy, vz + s * dz * dz
         force[i, 0] = fx
         force[i, 1] = fy
         vir[i, 1] = vx
