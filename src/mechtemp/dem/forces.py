@@ -481,7 +481,7 @@ def compute_forces(ref, disp, rad, nl, law, Es, box, force, sums, mode=3):
     if nl.chunks.shape[0] <= 2:  # one chunk: the serial scatter, no parallel region
         _zero(force, sums, 0, n, mode, box.kind)
         ends = nl.offsets[1:]
-        _rows(ref, disp, rad, nl, nl.half, ends, ends, 0, n, law, Es, box, mode, force, sums)
+        _rows(ref, disp, rad, nl, nl.half, ends, ends, 0, n, law, Es, box, mode, False, force, sums)
         _boundary(ref, disp, rad, nl.band, 0, n, law, Es, box, mode, force, sums)
     else:
         _chunked(ref, disp, rad, nl, law, Es, box, mode, force, sums)
@@ -508,7 +508,7 @@ def _chunked(ref, disp, rad, nl, law, Es, box, mode, force, sums):
         _zero(force, sums, r0, r1, mode, box.kind)
         if c > 0:
             _cross_j_sides(nl, chunks[c - 1], r0, mode, force, sums)
-        _rows(ref, disp, rad, nl, half, cross, ends, r0, r1, law, Es, box, mode, force, sums)
+        _rows(ref, disp, rad, nl, half, cross, ends, r0, r1, law, Es, box, mode, True, force, sums)
         _boundary(ref, disp, rad, nl.band, r0, r1, law, Es, box, mode, force, sums)
 
 
@@ -614,36 +614,47 @@ def _law_terms(dx, dy, dz, Ri, Rj, law, Es, with_energy, with_stiffness):
 
 
 @njit(cache=True)
-def _rows(ref, disp, rad, nl, first, split, last, r0, r1, law, Es, box, mode, force, sums):
+def _rows(ref, disp, rad, nl, first, split, last, r0, r1, law, Es, box, mode, buffered, force, sums):
     """The pairs of rows r0..r1 - 1, entries first[i]..last[i] - 1 (neighbours j > i): those
-    before split[i] evaluated and added to both grains, the others (the cross pairs of the
-    parallel pass, :func:`_chunked`) read from ``nl.xbuf`` and added to grain i only.
+    before split[i] evaluated and added to both grains; with ``buffered`` (the parallel pass,
+    :func:`_chunked`), the others, its cross pairs, read from ``nl.xbuf`` and added to grain i
+    only (the serial pass has none: split = last).
 
     Grain i's sums so far are continued in registers through its row (which writes only to
-    j > i) and then stored.  The boundary kind picks one of two copies of the loop,
-    so that the walls' loop does not carry the periodic images; each copy is compiled once
-    with the flags of the minimiser's usual pass constant (mode 0: no energy, no stiffness),
-    which lets the compiler drop their branches (docs/engine.md, "Threads")."""
-    periodic = box.kind == PERIODIC
+    j > i) and then stored.  The boundary kind picks one of two copies of the loop, so that
+    the walls' loop does not carry the periodic images; each copy is compiled with the flags
+    of the minimiser's usual pass (mode 0: no energy, no stiffness) and ``buffered`` constant,
+    which lets the compiler drop their branches and the serial pass its cross-pair loop
+    (docs/engine.md, "Threads")."""
     if mode == 0:
-        if periodic:
-            _rows_periodic(ref, disp, rad, nl, first, split, last, r0, r1, law, Es, box, False, False, force, sums)
+        if buffered:
+            _rows_kind(ref, disp, rad, nl, first, split, last, r0, r1, law, Es, box, False, False, True, force, sums)
         else:
-            _rows_walls(ref, disp, rad, nl, first, split, last, r0, r1, law, Es, False, False, force, sums)
+            _rows_kind(ref, disp, rad, nl, first, split, last, r0, r1, law, Es, box, False, False, False, force, sums)
     else:
         we, ws = (mode & 1) != 0, (mode & 2) != 0
-        if periodic:
-            _rows_periodic(ref, disp, rad, nl, first, split, last, r0, r1, law, Es, box, we, ws, force, sums)
-        else:
-            _rows_walls(ref, disp, rad, nl, first, split, last, r0, r1, law, Es, we, ws, force, sums)
+        _rows_kind(ref, disp, rad, nl, first, split, last, r0, r1, law, Es, box, we, ws, buffered, force, sums)
 
 
 @njit(cache=True, inline="always")
-def _buffered(nl, i, m, sp):
+def _rows_kind(ref, disp, rad, nl, first, split, last, r0, r1, law, Es, box, we, ws, buffered, force, sums):
+    """:func:`_rows`' choice of the loop by the boundary kind."""
+    neigh, xoff, xbuf = nl.neigh, nl.xoff, nl.xbuf
+    if box.kind == PERIODIC:
+        _rows_periodic(
+            ref, disp, rad, neigh, xoff, xbuf, first, split, last, r0, r1, law, Es, box, we, ws, buffered, force, sums
+        )
+    else:
+        _rows_walls(
+            ref, disp, rad, neigh, xoff, xbuf, first, split, last, r0, r1, law, Es, we, ws, buffered, force, sums
+        )
+
+
+@njit(cache=True, inline="always")
+def _buffered(xoff, b, i, m, sp):
     """Cross entry m (>= sp) of row i from the parallel pass's scratch: (touching, f, s, w, k,
     dx, dy, dz), as :func:`_law_terms` and the separation gave them in pass 1."""
-    b = nl.xbuf
-    t = nl.xoff[i] + (m - sp)
+    t = xoff[i] + (m - sp)
     return b[t, 0] != 0.0, b[t, 1], b[t, 2], b[t, 3], b[t, 4], b[t, 5], b[t, 6], b[t, 7]
 
 
@@ -655,10 +666,28 @@ def _add_to_i(fx, fy, fz, e, fs, ks, c, f, s, w, kp, dx, dy, dz):
 
 
 @njit(cache=True, inline="always")
-def _rows_walls(ref, disp, rad, nl, first, split, last, r0, r1, law, Es, with_energy, with_stiffness, force, sums):
+def _rows_walls(
+    ref,
+    disp,
+    rad,
+    neigh,
+    xoff,
+    xbuf,
+    first,
+    split,
+    last,
+    r0,
+    r1,
+    law,
+    Es,
+    with_energy,
+    with_stiffness,
+    buffered,
+    force,
+    sums,
+):
     """:func:`_rows` with walls or no boundary: x_j - x_i = (ref_j - ref_i) + (disp_j - disp_i)."""
     dim = ref.shape[1]
-    neigh = nl.neigh
     energy, fsum, nc, ksum = sums.energy, sums.fsum, sums.nc, sums.ksum
     for i in range(r0, r1):
         a, sp, b = first[i], split[i], last[i]
@@ -691,10 +720,11 @@ def _rows_walls(ref, disp, rad, nl, first, split, last, r0, r1, law, Es, with_en
                 energy[j] += 0.5 * w
             if with_stiffness:
                 ksum[j] += kp
-        for m in range(sp, b):  # the cross pairs of the parallel pass: grain i's side only
-            hit, f, s, w, kp, dx, dy, dz = _buffered(nl, i, m, sp)
-            if hit:
-                fx, fy, fz, e, fs, ks, c = _add_to_i(fx, fy, fz, e, fs, ks, c, f, s, w, kp, dx, dy, dz)
+        if buffered:  # the cross pairs of the parallel pass: grain i's side only
+            for m in range(sp, b):
+                hit, f, s, w, kp, dx, dy, dz = _buffered(xoff, xbuf, i, m, sp)
+                if hit:
+                    fx, fy, fz, e, fs, ks, c = _add_to_i(fx, fy, fz, e, fs, ks, c, f, s, w, kp, dx, dy, dz)
         force[i, 0] = fx
         force[i, 1] = fy
         if dim == 3:
@@ -709,12 +739,30 @@ def _rows_walls(ref, disp, rad, nl, first, split, last, r0, r1, law, Es, with_en
 
 @njit(cache=True, inline="always")
 def _rows_periodic(
-    ref, disp, rad, nl, first, split, last, r0, r1, law, Es, box, with_energy, with_stiffness, force, sums
+    ref,
+    disp,
+    rad,
+    neigh,
+    xoff,
+    xbuf,
+    first,
+    split,
+    last,
+    r0,
+    r1,
+    law,
+    Es,
+    box,
+    with_energy,
+    with_stiffness,
+    buffered,
+    force,
+    sums,
 ):
     """:func:`_rows` in a periodic cell: x_j - x_i = lam ((ref_j - ref_i - image) + (disp_j -
     disp_i)) (:class:`Box`; image in cells of L0), each pair's virial f d_k^2 / r added at its row i."""
     dim = ref.shape[1]
-    neigh, im = nl.neigh, box.image
+    im = box.image
     l0 = box.lam[0]
     l1 = box.lam[1]
     l2 = box.lam[2] if dim == 3 else 1.0
@@ -757,11 +805,12 @@ def _rows_periodic(
                 energy[j] += 0.5 * w
             if with_stiffness:
                 ksum[j] += kp
-        for m in range(sp, b):  # the cross pairs of the parallel pass: grain i's side only
-            hit, f, s, w, kp, dx, dy, dz = _buffered(nl, i, m, sp)
-            if hit:
-                fx, fy, fz, e, fs, ks, c = _add_to_i(fx, fy, fz, e, fs, ks, c, f, s, w, kp, dx, dy, dz)
-                vx, vy, vz = vx + s * dx * dx, vy + s * dy * dy, vz + s * dz * dz
+        if buffered:  # the cross pairs of the parallel pass: grain i's side only
+            for m in range(sp, b):
+                hit, f, s, w, kp, dx, dy, dz = _buffered(xoff, xbuf, i, m, sp)
+                if hit:
+                    fx, fy, fz, e, fs, ks, c = _add_to_i(fx, fy, fz, e, fs, ks, c, f, s, w, kp, dx, dy, dz)
+                    vx, vy, vz = vx + s * dx * dx, vy + s * dy * dy, vz + s * dz * dz
         force[i, 0] = fx
         force[i, 1] = fy
         vir[i, 1] = vx
