@@ -651,11 +651,11 @@ def _rows_kind(ref, disp, rad, nl, first, split, last, r0, r1, law, Es, box, we,
 
 
 @njit(cache=True, inline="always")
-def _buffered(xoff, b, i, m, sp):
-    """Cross entry m (>= sp) of row i from the parallel pass's scratch: (touching, f, s, w, k,
-    dx, dy, dz), as :func:`_law_terms` and the separation gave them in pass 1."""
+def _buffered(xoff, xbuf, i, m, sp):
+    """Cross entry m (>= sp) of row i from the parallel pass's scratch (:class:`VerletList`):
+    (touching, f, s, w, k, dx, dy, dz), as :func:`_law_terms` and the separation gave them in pass 1."""
     t = xoff[i] + (m - sp)
-    return b[t, 0] != 0.0, b[t, 1], b[t, 2], b[t, 3], b[t, 4], b[t, 5], b[t, 6], b[t, 7]
+    return xbuf[t, 0] != 0.0, xbuf[t, 1], xbuf[t, 2], xbuf[t, 3], xbuf[t, 4], xbuf[t, 5], xbuf[t, 6], xbuf[t, 7]
 
 
 @njit(cache=True, inline="always")
