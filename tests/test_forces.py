@@ -206,6 +206,27 @@ def test_scatter_chunks_reach_only_into_the_next_chunk():
     assert list(one) == [0, len(rad)]
 
 
+def test_cross_pairs_scratch_indexes_every_cross_pair_once_in_balanced_parts():
+    """``xoff`` gives each row's cross pairs their own rows of ``xbuf`` (none shared, none
+    left out), and the parts of the pass that fills it cover every row, each holding the
+    cross pairs of about 1 / parts of the total (within one row's share); one chunk: none."""
+    rng = np.random.default_rng(6)
+    x, rad, _ = jammed_gas(rng, 3000, 3)
+    x, rad = x[cell_order(x)], rad[cell_order(x)]
+    off, nb = build_verlet(x, rad, 0.3)
+    base = verlet_list(off, nb, x, 0.3, threads=1)
+    assert base.xoff[-1] == 0 and base.xbuf.shape == (0, 8)
+    nl = chunked(base, 6, 16)
+    count = off[1:] - nl.cross
+    assert np.array_equal(np.diff(nl.xoff), count) and nl.xbuf.shape == (count.sum(), 8)
+    assert count.sum() > 0 and np.all(count[nl.chunks[-2] :] == 0)  # the last chunk crosses nowhere
+    parts = nl.xparts
+    assert parts[0] == 0 and parts[-1] == len(rad) and np.all(np.diff(parts) >= 0)
+    per_part = np.diff(nl.xoff[parts])
+    assert len(per_part) == len(nl.chunks) - 1
+    assert np.abs(per_part - count.sum() / len(per_part)).max() <= count.max()
+
+
 def test_displacement_split_resolves_tiny_overlaps_far_from_origin():
     """Two grains 150 d from the origin overlapping by 1e-9 d: with x = ref + disp the
     force is exact to ~1e-6 relative; with absolute positions it is off by ~1e-5 or worse."""

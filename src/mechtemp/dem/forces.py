@@ -263,7 +263,8 @@ def _chunk_fields(offsets, neigh, half, target, min_rows) -> dict:
     n = half.shape[0]
     chunks, cross = scatter_chunks(offsets, neigh, half, target, min_rows)
     xoff = np.zeros(n + 1, dtype=np.int64)
-    np.cumsum(offsets[1:] - cross, out=xoff[1:])
+    if len(chunks) > 2:  # one chunk (the serial pass) has no cross pairs
+        np.cumsum(offsets[1:] - cross, out=xoff[1:])
     parts = len(chunks) - 1  # as many as the chunks: a multiple of the threads
     xparts = np.searchsorted(xoff, xoff[-1] * np.arange(parts + 1) // parts).astype(np.int64)
     xparts[-1] = n
